@@ -1,0 +1,1 @@
+//! The paper's robust-stability certificates and their tight versions.

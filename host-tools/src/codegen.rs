@@ -1,0 +1,1 @@
+//! Code generation: Rust const tables and postcard blobs.

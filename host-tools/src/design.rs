@@ -1,0 +1,1 @@
+//! The design file: TOML schema, parsing and validation into a [`Design`].

@@ -1,0 +1,1 @@
+//! The coupled Diophantine equations of step 2 (F, G, H).

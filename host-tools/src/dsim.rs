@@ -1,0 +1,1 @@
+//! The discrete loop stepper shared by the in-process simulation and the plant process.

@@ -1,0 +1,4 @@
+//! The `hinf` command line.
+fn main() -> std::process::ExitCode {
+    host_tools::cli::main()
+}

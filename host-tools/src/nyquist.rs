@@ -1,0 +1,1 @@
+//! Exact stability tests with the true delay e^(−sT): Nyquist, delay margin.

@@ -1,0 +1,1 @@
+//! Padé approximants [n/n] of e^(−sT).

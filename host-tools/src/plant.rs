@@ -1,0 +1,1 @@
+//! The exact (ZOH) discrete plant B/A·e^(−sT) with C/A noise.

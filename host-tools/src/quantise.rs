@@ -1,0 +1,1 @@
+//! Q31 quantisation and the quantisation report.

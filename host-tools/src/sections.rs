@@ -1,0 +1,1 @@
+//! Second-order sections: pairing, ordering and scaling.

@@ -1,0 +1,1 @@
+//! Continuous-time simulation of the loop with the exact delay.

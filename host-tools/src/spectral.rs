@@ -1,0 +1,1 @@
+//! Spectral factorisation of even polynomials.

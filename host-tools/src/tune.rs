@@ -1,0 +1,1 @@
+//! Auto-tuning of the M weight's gain against a certificate.
