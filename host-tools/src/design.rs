@@ -37,6 +37,7 @@
 //! ```
 
 use crate::poly::Poly;
+use crate::rational::Rational;
 
 /// The real process `G = B/A·e^(−s·delay)`.
 #[derive(Clone, Debug, PartialEq)]
@@ -168,4 +169,545 @@ pub struct Design {
     pub runtime: RuntimeSpec,
     /// Simulation settings.
     pub sim: SimSpec,
+}
+
+/// The largest Padé order accepted (the closed form is exact in f64 well past it).
+pub const MAX_PADE_ORDER: usize = 12;
+
+/// A problem with a design file: reading, TOML syntax, schema or values.
+#[derive(Debug, thiserror::Error)]
+pub enum DesignError {
+    /// The file could not be read.
+    #[error("cannot read design file {path}: {source}")]
+    Read {
+        /// The path given.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The text is not valid TOML.
+    #[error("TOML syntax: {0}")]
+    Syntax(String),
+    /// Valid TOML that does not fit the schema (unknown key, missing key, wrong type).
+    #[error("design schema: {0}")]
+    Schema(String),
+    /// A polynomial with no coefficients.
+    #[error("`{field}` is an empty polynomial")]
+    EmptyPolynomial {
+        /// The key.
+        field: &'static str,
+    },
+    /// A polynomial whose highest-power coefficient is zero.
+    #[error("`{field}` has a zero leading coefficient")]
+    ZeroLeading {
+        /// The key.
+        field: &'static str,
+    },
+    /// A NaN or infinite coefficient.
+    #[error("`{field}` has a non-finite coefficient")]
+    NonFinite {
+        /// The key.
+        field: &'static str,
+    },
+    /// A delay that is negative or not finite.
+    #[error("`{field}` = {value} must be a finite delay ≥ 0 s")]
+    Delay {
+        /// The key.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A Padé order outside 1..=MAX_PADE_ORDER.
+    #[error("pade_order = {order} is outside 1..={max}")]
+    PadeOrder {
+        /// The order given.
+        order: i64,
+        /// The largest supported order.
+        max: usize,
+    },
+    /// A key that belongs to another scenario.
+    #[error("key `{key}` does not apply to scenario \"{scenario}\"")]
+    MisplacedKey {
+        /// The key.
+        key: &'static str,
+        /// The scenario of the design.
+        scenario: &'static str,
+    },
+    /// Any other out-of-range value.
+    #[error("`{field}`: {reason}")]
+    Value {
+        /// The key.
+        field: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+mod raw {
+    //! The file as written, before validation.
+    use serde::Deserialize;
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct File {
+        pub name: String,
+        pub plant: Plant,
+        pub noise: Option<Noise>,
+        pub weights: Weights,
+        pub design: DesignSection,
+        pub discrete: Option<Discrete>,
+        pub runtime: Option<Runtime>,
+        pub sim: Option<Sim>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Plant {
+        pub num: Vec<f64>,
+        pub den: Vec<f64>,
+        pub delay: f64,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Noise {
+        pub num: Vec<f64>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Weights {
+        pub s_num: Vec<f64>,
+        pub s_den: Vec<f64>,
+        pub m_num: Vec<f64>,
+        pub m_den: Vec<f64>,
+    }
+
+    #[derive(Deserialize, Clone, Copy)]
+    #[serde(rename_all = "lowercase")]
+    pub enum Scenario {
+        Neglect,
+        Pade,
+        Smith,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct DesignSection {
+        pub scenario: Scenario,
+        pub pade_order: Option<i64>,
+        pub model_delay: Option<f64>,
+        pub delay_bound: Option<f64>,
+    }
+
+    #[derive(Deserialize, Clone, Copy)]
+    #[serde(rename_all = "lowercase")]
+    pub enum Method {
+        Tustin,
+        Zoh,
+        Matched,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Discrete {
+        pub ts: Option<f64>,
+        pub method: Option<Method>,
+        pub prewarp: Option<f64>,
+    }
+
+    #[derive(Deserialize, Clone, Copy)]
+    #[serde(rename_all = "lowercase")]
+    pub enum Format {
+        F32,
+        F64,
+        Q31,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Runtime {
+        pub format: Option<Format>,
+        pub u_min: Option<f64>,
+        pub u_max: Option<f64>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Sim {
+        pub t_end: Option<f64>,
+        pub dt: Option<f64>,
+        pub reference: Option<f64>,
+        pub load_step: Option<f64>,
+        pub load_time: Option<f64>,
+        pub noise_std: Option<f64>,
+        pub seed: Option<u64>,
+    }
+}
+
+/// Check one polynomial of the file (highest power first) and convert it.
+fn poly_field(field: &'static str, desc: &[f64]) -> Result<Poly, DesignError> {
+    if desc.is_empty() {
+        return Err(DesignError::EmptyPolynomial { field });
+    }
+    if desc.iter().any(|c| !c.is_finite()) {
+        return Err(DesignError::NonFinite { field });
+    }
+    if desc[0] == 0.0 {
+        return Err(DesignError::ZeroLeading { field });
+    }
+    Ok(Poly::from_desc(desc))
+}
+
+/// Check an in-memory polynomial (lowest power first, as stored).
+fn check_poly(field: &'static str, p: &Poly) -> Result<(), DesignError> {
+    if p.is_zero() {
+        return Err(DesignError::EmptyPolynomial { field });
+    }
+    if !p.is_finite() {
+        return Err(DesignError::NonFinite { field });
+    }
+    Ok(())
+}
+
+fn delay_field(field: &'static str, value: f64) -> Result<f64, DesignError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(DesignError::Delay { field, value })
+    }
+}
+
+fn positive(field: &'static str, value: f64) -> Result<f64, DesignError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(DesignError::Value {
+            field,
+            reason: format!("{value} must be finite and > 0"),
+        })
+    }
+}
+
+fn finite(field: &'static str, value: f64) -> Result<f64, DesignError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(DesignError::Value {
+            field,
+            reason: format!("{value} must be finite"),
+        })
+    }
+}
+
+impl Design {
+    /// Parse and validate a design from TOML text.
+    pub fn from_toml_str(text: &str) -> Result<Design, DesignError> {
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| DesignError::Syntax(e.message().to_string()))?;
+        let file: raw::File = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| DesignError::Schema(e.message().to_string()))?;
+        Design::from_raw(file)
+    }
+
+    /// Read, parse and validate a design file.
+    pub fn load(path: &std::path::Path) -> Result<Design, DesignError> {
+        let text = std::fs::read_to_string(path).map_err(|source| DesignError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Design::from_toml_str(&text)
+    }
+
+    fn from_raw(f: raw::File) -> Result<Design, DesignError> {
+        let plant = Plant {
+            num: poly_field("plant.num", &f.plant.num)?,
+            den: poly_field("plant.den", &f.plant.den)?,
+            delay: delay_field("plant.delay", f.plant.delay)?,
+        };
+        let noise = match f.noise {
+            Some(n) => Some(poly_field("noise.num", &n.num)?),
+            None => None,
+        };
+        let weights = Weights {
+            s_num: poly_field("weights.s_num", &f.weights.s_num)?,
+            s_den: poly_field("weights.s_den", &f.weights.s_den)?,
+            m_num: poly_field("weights.m_num", &f.weights.m_num)?,
+            m_den: poly_field("weights.m_den", &f.weights.m_den)?,
+        };
+        let d = &f.design;
+        let bound = |default: f64| match d.delay_bound {
+            Some(k) => delay_field("design.delay_bound", k),
+            None => Ok(default),
+        };
+        let scenario = match d.scenario {
+            raw::Scenario::Neglect => {
+                if d.pade_order.is_some() {
+                    return Err(DesignError::MisplacedKey {
+                        key: "pade_order",
+                        scenario: "neglect",
+                    });
+                }
+                if d.model_delay.is_some() {
+                    return Err(DesignError::MisplacedKey {
+                        key: "model_delay",
+                        scenario: "neglect",
+                    });
+                }
+                Scenario::Neglect {
+                    delay_bound: bound(plant.delay)?,
+                }
+            }
+            raw::Scenario::Pade => {
+                if d.model_delay.is_some() {
+                    return Err(DesignError::MisplacedKey {
+                        key: "model_delay",
+                        scenario: "pade",
+                    });
+                }
+                let order = d.pade_order.unwrap_or(1);
+                if order < 1 || order > MAX_PADE_ORDER as i64 {
+                    return Err(DesignError::PadeOrder {
+                        order,
+                        max: MAX_PADE_ORDER,
+                    });
+                }
+                Scenario::Pade {
+                    order: order as usize,
+                    delay_bound: bound(plant.delay)?,
+                }
+            }
+            raw::Scenario::Smith => {
+                if d.pade_order.is_some() {
+                    return Err(DesignError::MisplacedKey {
+                        key: "pade_order",
+                        scenario: "smith",
+                    });
+                }
+                let model_delay = match d.model_delay {
+                    Some(t) => delay_field("design.model_delay", t)?,
+                    None => plant.delay,
+                };
+                Scenario::Smith {
+                    model_delay,
+                    delay_bound: bound((plant.delay - model_delay).abs())?,
+                }
+            }
+        };
+        let discrete = match f.discrete {
+            None => DiscreteSpec::default(),
+            Some(r) => {
+                let def = DiscreteSpec::default();
+                let method = match r.method {
+                    None => def.method,
+                    Some(raw::Method::Tustin) => Method::Tustin,
+                    Some(raw::Method::Zoh) => Method::Zoh,
+                    Some(raw::Method::Matched) => Method::Matched,
+                };
+                let prewarp = match r.prewarp {
+                    None => None,
+                    Some(w) => {
+                        if method != Method::Tustin {
+                            return Err(DesignError::Value {
+                                field: "discrete.prewarp",
+                                reason: "prewarping applies to method \"tustin\" only".into(),
+                            });
+                        }
+                        Some(positive("discrete.prewarp", w)?)
+                    }
+                };
+                DiscreteSpec {
+                    ts: positive("discrete.ts", r.ts.unwrap_or(def.ts))?,
+                    method,
+                    prewarp,
+                }
+            }
+        };
+        let runtime = match f.runtime {
+            None => RuntimeSpec::default(),
+            Some(r) => {
+                let def = RuntimeSpec::default();
+                let format = match r.format {
+                    None => def.format,
+                    Some(raw::Format::F32) => Format::F32,
+                    Some(raw::Format::F64) => Format::F64,
+                    Some(raw::Format::Q31) => Format::Q31,
+                };
+                let u_min = finite("runtime.u_min", r.u_min.unwrap_or(def.u_min))?;
+                let u_max = finite("runtime.u_max", r.u_max.unwrap_or(def.u_max))?;
+                if u_min >= u_max {
+                    return Err(DesignError::Value {
+                        field: "runtime.u_min",
+                        reason: format!("u_min = {u_min} must be below u_max = {u_max}"),
+                    });
+                }
+                RuntimeSpec {
+                    format,
+                    u_min,
+                    u_max,
+                }
+            }
+        };
+        let sim = match f.sim {
+            None => SimSpec::default(),
+            Some(r) => {
+                let def = SimSpec::default();
+                let noise_std = finite("sim.noise_std", r.noise_std.unwrap_or(def.noise_std))?;
+                if noise_std < 0.0 {
+                    return Err(DesignError::Value {
+                        field: "sim.noise_std",
+                        reason: format!("{noise_std} must be ≥ 0"),
+                    });
+                }
+                SimSpec {
+                    t_end: positive("sim.t_end", r.t_end.unwrap_or(def.t_end))?,
+                    dt: positive("sim.dt", r.dt.unwrap_or(def.dt))?,
+                    reference: finite("sim.reference", r.reference.unwrap_or(def.reference))?,
+                    load_step: finite("sim.load_step", r.load_step.unwrap_or(def.load_step))?,
+                    load_time: delay_field("sim.load_time", r.load_time.unwrap_or(def.load_time))?,
+                    noise_std,
+                    seed: r.seed.unwrap_or(def.seed),
+                }
+            }
+        };
+        let design = Design {
+            name: f.name,
+            plant,
+            noise,
+            weights,
+            scenario,
+            discrete,
+            runtime,
+            sim,
+        };
+        design.validate()?;
+        Ok(design)
+    }
+
+    /// Re-check the values a design built in code must satisfy (the same
+    /// conditions the parser enforces on polynomials, delays and the Padé order).
+    pub fn validate(&self) -> Result<(), DesignError> {
+        check_poly("plant.num", &self.plant.num)?;
+        check_poly("plant.den", &self.plant.den)?;
+        delay_field("plant.delay", self.plant.delay)?;
+        if let Some(c) = &self.noise {
+            check_poly("noise.num", c)?;
+        }
+        check_poly("weights.s_num", &self.weights.s_num)?;
+        check_poly("weights.s_den", &self.weights.s_den)?;
+        check_poly("weights.m_num", &self.weights.m_num)?;
+        check_poly("weights.m_den", &self.weights.m_den)?;
+        match self.scenario {
+            Scenario::Neglect { delay_bound } => {
+                delay_field("design.delay_bound", delay_bound)?;
+            }
+            Scenario::Pade { order, delay_bound } => {
+                if !(1..=MAX_PADE_ORDER).contains(&order) {
+                    return Err(DesignError::PadeOrder {
+                        order: order as i64,
+                        max: MAX_PADE_ORDER,
+                    });
+                }
+                delay_field("design.delay_bound", delay_bound)?;
+            }
+            Scenario::Smith {
+                model_delay,
+                delay_bound,
+            } => {
+                delay_field("design.model_delay", model_delay)?;
+                delay_field("design.delay_bound", delay_bound)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The scenario's name as written in the file.
+    pub fn scenario_name(&self) -> &'static str {
+        match self.scenario {
+            Scenario::Neglect { .. } => "neglect",
+            Scenario::Pade { .. } => "pade",
+            Scenario::Smith { .. } => "smith",
+        }
+    }
+
+    /// The synthesis model G0: B/A for neglect and smith, B·P(−s)/(A·P(s)) for pade.
+    pub fn synthesis_model(&self) -> Rational {
+        let b = self.plant.num.clone();
+        let a = self.plant.den.clone();
+        match self.scenario {
+            Scenario::Pade { order, .. } => {
+                let p = crate::pade::pade_denominator(order, self.plant.delay);
+                Rational::new(&b * &p.adjoint(), &a * &p)
+            }
+            _ => Rational::new(b, a),
+        }
+    }
+
+    /// The noise numerator C: as given, or the synthesis model's denominator.
+    pub fn noise_numerator(&self) -> Poly {
+        match &self.noise {
+            Some(c) => c.clone(),
+            None => self.synthesis_model().den,
+        }
+    }
+
+    /// K, s: the delay bound of the scenario's certificate.
+    pub fn delay_bound(&self) -> f64 {
+        match self.scenario {
+            Scenario::Neglect { delay_bound }
+            | Scenario::Pade { delay_bound, .. }
+            | Scenario::Smith { delay_bound, .. } => delay_bound,
+        }
+    }
+
+    /// The Smith predictor's model delay T2, s (smith only).
+    pub fn smith_model_delay(&self) -> Option<f64> {
+        match self.scenario {
+            Scenario::Smith { model_delay, .. } => Some(model_delay),
+            _ => None,
+        }
+    }
+
+    /// The same design with the M weight's numerator multiplied by `k`.
+    pub fn with_m_scale(&self, k: f64) -> Design {
+        let mut d = self.clone();
+        d.weights.m_num = d.weights.m_num.scale(k);
+        d
+    }
+}
+
+impl Default for DiscreteSpec {
+    fn default() -> Self {
+        DiscreteSpec {
+            ts: 0.05,
+            method: Method::Tustin,
+            prewarp: None,
+        }
+    }
+}
+
+impl Default for RuntimeSpec {
+    fn default() -> Self {
+        RuntimeSpec {
+            format: Format::F64,
+            u_min: -10.0,
+            u_max: 10.0,
+        }
+    }
+}
+
+impl Default for SimSpec {
+    fn default() -> Self {
+        SimSpec {
+            t_end: 60.0,
+            dt: 1e-3,
+            reference: 1.0,
+            load_step: 0.0,
+            load_time: 30.0,
+            noise_std: 0.0,
+            seed: 1,
+        }
+    }
 }
