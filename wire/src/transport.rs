@@ -1,0 +1,667 @@
+//! The iceoryx2 side of the loop, shared by both processes: service names
+//! (with the run id), the one-slot mailbox settings, the ports of each side,
+//! the two wake-up strategies and the stale-resource cleanup.
+//!
+//! Services of run `R` (all `ipc`):
+//! - `hinf/R/y`: [`Measurement`], plant → controller;
+//! - `hinf/R/u`: [`Actuation`], controller → plant;
+//! - `hinf/R/hello`: [`Hello`], controller → plant;
+//! - `hinf/R/y-ready`, `hinf/R/u-ready`: events, used when the receiving side
+//!   waits on events rather than busy polling.
+//!
+//! Every pub/sub service is a one-slot mailbox: no history, a subscriber
+//! buffer of one sample, safe overflow (the newest sample replaces an unread
+//! one; a publisher never blocks on a stalled peer). A replaced sample shows
+//! up as a sequence gap, which the receiver counts.
+
+use std::fmt::Debug;
+use std::str::FromStr;
+use std::time::Duration;
+
+use iceoryx2::node::NodeState;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
+
+use crate::clock::Monotonic;
+use crate::{Actuation, Hello, Measurement};
+
+/// The iceoryx2 service flavour of the loop: inter-process, shared memory.
+pub type Ipc = ipc::Service;
+
+/// The iceoryx2 version every process of a run must use (checked by
+/// iceoryx2 itself when a service is opened).
+pub const ICEORYX2_VERSION: &str = "0.10";
+
+/// Longest run id, characters (keeps service and node names short).
+pub const MAX_RUN_ID_LEN: usize = 48;
+
+/// Publishers or subscribers a service admits: one live peer plus one slot for
+/// a crashed one whose resources were not cleaned up yet (a rejoin must work).
+const MAX_PORTS_PER_SIDE: usize = 2;
+
+/// Attempts at opening a service that another process is creating or removing at the same moment.
+const OPEN_ATTEMPTS: usize = 50;
+
+/// Back-off between such attempts (a retry, not a synchronisation: the other
+/// process finishes creating the service within microseconds).
+const OPEN_RETRY: Duration = Duration::from_millis(10);
+
+/// Busy-poll iterations before the poller starts yielding the CPU between polls
+/// (a few tens of µs: keeps the fast path a pure spin, and two spinners that
+/// share a core still make progress).
+const SPIN_BEFORE_YIELD: u32 = 2_000;
+
+/// Longest single blocking wait on an event, so a waiter re-checks its
+/// deadline and its data even if a notification were lost.
+const MAX_EVENT_WAIT: Duration = Duration::from_millis(100);
+
+/// A failure of the transport, with the violated condition named.
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    /// The run id has characters or a length iceoryx2 names do not take.
+    #[error(
+        "invalid run id {0:?}: use 1 to {MAX_RUN_ID_LEN} characters of A-Z, a-z, 0-9, '_' and '-'"
+    )]
+    InvalidRunId(String),
+    /// The peer's messages carry another protocol version.
+    #[error(
+        "incompatible wire protocol: the {peer} speaks version {theirs}, this process version {ours} (rebuild both from one workspace)"
+    )]
+    IncompatibleVersion {
+        /// Which peer.
+        peer: &'static str,
+        /// Its version.
+        theirs: u32,
+        /// Ours.
+        ours: u32,
+    },
+    /// The service exists with another payload type or layout.
+    #[error(
+        "incompatible wire type on service {service}: it carries another payload type than {ty} (both processes must use the same hinf-wire)"
+    )]
+    IncompatibleTypes {
+        /// The service.
+        service: String,
+        /// Our payload type's name.
+        ty: &'static str,
+    },
+    /// The service was created by another iceoryx2 version.
+    #[error(
+        "service {service} was created by another iceoryx2 version: every process must use iceoryx2 {ICEORYX2_VERSION}"
+    )]
+    Iceoryx2VersionMismatch {
+        /// The service.
+        service: String,
+    },
+    /// The peer runs with another sample period.
+    #[error("the {peer} runs at ts = {theirs} s, this process at ts = {ours} s")]
+    PeriodMismatch {
+        /// Which peer.
+        peer: &'static str,
+        /// Its period, s.
+        theirs: f64,
+        /// Ours, s.
+        ours: f64,
+    },
+    /// Any other iceoryx2 failure.
+    #[error("iceoryx2: {what}: {detail}")]
+    Ipc {
+        /// What was being done.
+        what: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+}
+
+fn ipc_err(what: impl Into<String>, e: impl Debug) -> TransportError {
+    TransportError::Ipc {
+        what: what.into(),
+        detail: format!("{e:?}"),
+    }
+}
+
+/// Keep iceoryx2's own logging to errors (no "[W] No config file was loaded"
+/// at every start), unless `IOX2_LOG_LEVEL` asks for more. Call before
+/// anything else of iceoryx2.
+pub fn quiet_iceoryx2_log() {
+    set_log_level_from_env_or(LogLevel::Error);
+}
+
+/// The run a process belongs to: part of every service and node name, so
+/// parallel runs never collide.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct RunId(String);
+
+impl RunId {
+    /// A run id unique on this machine: process id and monotonic time.
+    pub fn fresh() -> RunId {
+        RunId(format!("r{}-{:x}", std::process::id(), Monotonic::now().0))
+    }
+
+    /// The id as text.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    /// The full iceoryx2 service name of one of the run's services.
+    pub fn service(&self, what: &str) -> String {
+        format!("hinf/{}/{what}", self.0)
+    }
+}
+
+impl FromStr for RunId {
+    type Err = TransportError;
+    fn from_str(s: &str) -> Result<RunId, TransportError> {
+        let ok = !s.is_empty()
+            && s.len() <= MAX_RUN_ID_LEN
+            && s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        if ok {
+            Ok(RunId(s.to_string()))
+        } else {
+            Err(TransportError::InvalidRunId(s.to_string()))
+        }
+    }
+}
+
+impl std::fmt::Display for RunId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// How a process waits for its peer's next sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WakeMode {
+    /// Busy polling: lowest latency, needs a core of its own.
+    Poll,
+    /// Blocking on an iceoryx2 event the peer sends after each sample.
+    Event,
+}
+
+impl FromStr for WakeMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<WakeMode, String> {
+        match s {
+            "poll" => Ok(WakeMode::Poll),
+            "event" => Ok(WakeMode::Event),
+            _ => Err(format!(
+                "wake-up mode must be \"poll\" or \"event\", not {s:?}"
+            )),
+        }
+    }
+}
+
+impl WakeMode {
+    /// The flag's spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            WakeMode::Poll => "poll",
+            WakeMode::Event => "event",
+        }
+    }
+}
+
+/// Remove the resources of dead iceoryx2 nodes (a process killed with
+/// `kill -9` leaves them behind). Returns how many dead nodes were cleaned;
+/// nodes another process is cleaning at the same moment are skipped.
+pub fn remove_stale_nodes() -> Result<usize, TransportError> {
+    let mut dead = Vec::new();
+    Node::<Ipc>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(view);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| ipc_err("listing the nodes", e))?;
+    let mut cleaned = 0;
+    for view in dead {
+        if view.try_remove_stale_resources().is_ok() {
+            cleaned += 1;
+        }
+    }
+    Ok(cleaned)
+}
+
+/// Dead nodes whose name contains `needle` (a run id), for checks after a crash.
+pub fn dead_nodes_named(needle: &str) -> Result<usize, TransportError> {
+    let mut n = 0;
+    Node::<Ipc>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = &state {
+            use iceoryx2::node::NodeView;
+            if view
+                .details()
+                .as_ref()
+                .is_some_and(|d| d.name().as_str().contains(needle))
+            {
+                n += 1;
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| ipc_err("listing the nodes", e))?;
+    Ok(n)
+}
+
+fn node(name: &str) -> Result<Node<Ipc>, TransportError> {
+    let name = NodeName::new(name).map_err(|e| ipc_err(format!("node name {name:?}"), e))?;
+    NodeBuilder::new()
+        .name(&name)
+        // We handle signals ourselves (a killed process is the fault we test).
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(|e| ipc_err("creating the node", e))
+}
+
+fn service_name(name: &str) -> Result<ServiceName, TransportError> {
+    ServiceName::new(name).map_err(|e| ipc_err(format!("service name {name:?}"), e))
+}
+
+/// Whether an open-or-create failure is a transient race with another process.
+fn pubsub_is_transient(e: &PublishSubscribeOpenOrCreateError) -> bool {
+    use PublishSubscribeOpenError as O;
+    match e {
+        PublishSubscribeOpenOrCreateError::SystemInFlux => true,
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(o) => {
+            matches!(
+                o,
+                O::HangsInCreation | O::IsMarkedForDestruction | O::DoesNotExist
+            )
+        }
+        PublishSubscribeOpenOrCreateError::PublishSubscribeCreateError(_) => true,
+    }
+}
+
+type PubSub<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>;
+type EventService = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
+
+fn pubsub<T: Debug + Copy + ZeroCopySend>(
+    node: &Node<Ipc>,
+    name: &str,
+) -> Result<PubSub<T>, TransportError> {
+    let sname = service_name(name)?;
+    let mut last = None;
+    for _ in 0..OPEN_ATTEMPTS {
+        let r = node
+            .service_builder(&sname)
+            .publish_subscribe::<T>()
+            .history_size(0)
+            .subscriber_max_buffer_size(1)
+            .enable_safe_overflow(true)
+            .max_publishers(MAX_PORTS_PER_SIDE)
+            .max_subscribers(MAX_PORTS_PER_SIDE)
+            .open_or_create();
+        match r {
+            Ok(s) => return Ok(s),
+            Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::IncompatibleTypes,
+            )) => {
+                return Err(TransportError::IncompatibleTypes {
+                    service: name.to_string(),
+                    // SAFETY: reading the type's name has no preconditions.
+                    ty: unsafe { <T as ZeroCopySend>::type_name() },
+                });
+            }
+            Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::VersionMismatch,
+            )) => {
+                return Err(TransportError::Iceoryx2VersionMismatch {
+                    service: name.to_string(),
+                });
+            }
+            Err(e) if pubsub_is_transient(&e) => {
+                last = Some(e);
+                std::thread::sleep(OPEN_RETRY);
+            }
+            Err(e) => return Err(ipc_err(format!("opening service {name}"), e)),
+        }
+    }
+    Err(ipc_err(format!("opening service {name}"), last))
+}
+
+fn event(node: &Node<Ipc>, name: &str) -> Result<EventService, TransportError> {
+    let sname = service_name(name)?;
+    let mut last = None;
+    for _ in 0..OPEN_ATTEMPTS {
+        match node.service_builder(&sname).event().open_or_create() {
+            Ok(s) => return Ok(s),
+            Err(EventOpenOrCreateError::EventOpenError(EventOpenError::VersionMismatch)) => {
+                return Err(TransportError::Iceoryx2VersionMismatch {
+                    service: name.to_string(),
+                });
+            }
+            Err(e) => {
+                last = Some(e);
+                std::thread::sleep(OPEN_RETRY);
+            }
+        }
+    }
+    Err(ipc_err(format!("opening event service {name}"), last))
+}
+
+/// Publish one value through a loaned sample; returns how many subscribers got it
+/// (0 means it was lost: no subscriber existed yet).
+pub fn publish<T: Debug + Copy + ZeroCopySend>(
+    publisher: &Publisher<Ipc, T, ()>,
+    value: T,
+) -> Result<usize, TransportError> {
+    let sample = publisher
+        .loan_uninit()
+        .map_err(|e| ipc_err("loaning a sample", e))?;
+    sample
+        .write_payload(value)
+        .send()
+        .map_err(|e| ipc_err("sending a sample", e))
+}
+
+/// Take the oldest unread value, if any.
+pub fn take<T: Debug + Copy + ZeroCopySend>(
+    subscriber: &Subscriber<Ipc, T, ()>,
+) -> Result<Option<T>, TransportError> {
+    match subscriber.receive() {
+        Ok(Some(sample)) => Ok(Some(*sample.payload())),
+        Ok(None) => Ok(None),
+        Err(e) => Err(ipc_err("receiving a sample", e)),
+    }
+}
+
+/// Waits for the peer's next sample, by busy polling or on an event.
+pub struct Waiter<'a> {
+    mode: WakeMode,
+    listener: &'a Listener<Ipc>,
+}
+
+impl<'a> Waiter<'a> {
+    /// A waiter in `mode` that blocks on `listener` in event mode.
+    pub fn new(mode: WakeMode, listener: &'a Listener<Ipc>) -> Waiter<'a> {
+        Waiter { mode, listener }
+    }
+
+    /// The wake-up mode.
+    pub fn mode(&self) -> WakeMode {
+        self.mode
+    }
+
+    /// Call `poll` until it yields a value or `deadline` (if any) passes;
+    /// `Ok(None)` means the deadline passed.
+    pub fn wait_for<T>(
+        &self,
+        deadline: Option<Monotonic>,
+        mut poll: impl FnMut() -> Result<Option<T>, TransportError>,
+    ) -> Result<Option<T>, TransportError> {
+        let mut spins: u32 = 0;
+        loop {
+            if let Some(v) = poll()? {
+                return Ok(Some(v));
+            }
+            let remaining = match deadline {
+                Some(d) => {
+                    let r = d.remaining();
+                    if r.is_zero() {
+                        return Ok(None);
+                    }
+                    r
+                }
+                None => Duration::MAX,
+            };
+            match self.mode {
+                WakeMode::Poll => {
+                    if spins < SPIN_BEFORE_YIELD {
+                        spins += 1;
+                        std::hint::spin_loop();
+                    } else {
+                        std::thread::yield_now();
+                    }
+                }
+                WakeMode::Event => {
+                    // A notification sent between `poll` and here is pending in the
+                    // listener, so this returns at once: no lost wake-up.
+                    self.listener
+                        .timed_wait(|_| {}, remaining.min(MAX_EVENT_WAIT))
+                        .map_err(|e| ipc_err("waiting for an event", e))?;
+                }
+            }
+        }
+    }
+
+    /// Drop notifications that are already pending (after a restart of the peer).
+    pub fn drain(&self) -> Result<(), TransportError> {
+        self.listener
+            .try_wait(|_| {})
+            .map(|_| ())
+            .map_err(|e| ipc_err("draining events", e))
+    }
+}
+
+/// Notify the peer if it waits on events.
+pub fn notify(notifier: &Notifier<Ipc>, peer_waits_on_events: bool) -> Result<(), TransportError> {
+    if peer_waits_on_events {
+        notifier
+            .notify()
+            .map_err(|e| ipc_err("notifying the peer", e))?;
+    }
+    Ok(())
+}
+
+/// The plant's ports.
+pub struct PlantPorts {
+    /// The node (kept alive with the ports).
+    pub node: Node<Ipc>,
+    /// y\[k\] out.
+    pub measurements: Publisher<Ipc, Measurement, ()>,
+    /// u\[k\] in.
+    pub actuations: Subscriber<Ipc, Actuation, ()>,
+    /// Controllers announcing themselves.
+    pub hellos: Subscriber<Ipc, Hello, ()>,
+    /// Tells an event-waiting controller that y\[k\] is there.
+    pub y_ready: Notifier<Ipc>,
+    /// Wakes the plant when u\[k\] is there (event mode).
+    pub u_ready: Listener<Ipc>,
+}
+
+impl PlantPorts {
+    /// Open (or create) the run's services and the plant's ports. The plant's
+    /// subscribers exist when this returns, so nothing a controller sends later is lost.
+    pub fn open(run: &RunId) -> Result<PlantPorts, TransportError> {
+        let node = node(&format!("plant-{run}"))?;
+        let y = pubsub::<Measurement>(&node, &run.service("y"))?;
+        let u = pubsub::<Actuation>(&node, &run.service("u"))?;
+        let hello = pubsub::<Hello>(&node, &run.service("hello"))?;
+        let y_ready = event(&node, &run.service("y-ready"))?;
+        let u_ready = event(&node, &run.service("u-ready"))?;
+        Ok(PlantPorts {
+            measurements: y
+                .publisher_builder()
+                .create()
+                .map_err(|e| ipc_err("creating the y publisher", e))?,
+            actuations: u
+                .subscriber_builder()
+                .buffer_size(1)
+                .create()
+                .map_err(|e| ipc_err("creating the u subscriber", e))?,
+            hellos: hello
+                .subscriber_builder()
+                .buffer_size(1)
+                .create()
+                .map_err(|e| ipc_err("creating the hello subscriber", e))?,
+            y_ready: y_ready
+                .notifier_builder()
+                .create()
+                .map_err(|e| ipc_err("creating the y notifier", e))?,
+            u_ready: u_ready
+                .listener_builder()
+                .create()
+                .map_err(|e| ipc_err("creating the u listener", e))?,
+            node,
+        })
+    }
+}
+
+/// The controller's ports.
+pub struct ControllerPorts {
+    /// The node (kept alive with the ports).
+    pub node: Node<Ipc>,
+    /// y\[k\] in.
+    pub measurements: Subscriber<Ipc, Measurement, ()>,
+    /// u\[k\] out.
+    pub actuations: Publisher<Ipc, Actuation, ()>,
+    /// Announces this controller to the plant.
+    pub hellos: Publisher<Ipc, Hello, ()>,
+    /// Wakes the controller when y\[k\] is there (event mode).
+    pub y_ready: Listener<Ipc>,
+    /// Tells an event-waiting plant that u\[k\] is there.
+    pub u_ready: Notifier<Ipc>,
+}
+
+impl ControllerPorts {
+    /// Open (or create) the run's services and the controller's ports. The
+    /// measurement subscriber exists when this returns: a [`Hello`] sent
+    /// afterwards guarantees the plant's first sample reaches it.
+    pub fn open(run: &RunId) -> Result<ControllerPorts, TransportError> {
+        let node = node(&format!("controller-{run}"))?;
+        let y = pubsub::<Measurement>(&node, &run.service("y"))?;
+        let u = pubsub::<Actuation>(&node, &run.service("u"))?;
+        let hello = pubsub::<Hello>(&node, &run.service("hello"))?;
+        let y_ready = event(&node, &run.service("y-ready"))?;
+        let u_ready = event(&node, &run.service("u-ready"))?;
+        Ok(ControllerPorts {
+            measurements: y
+                .subscriber_builder()
+                .buffer_size(1)
+                .create()
+                .map_err(|e| ipc_err("creating the y subscriber", e))?,
+            actuations: u
+                .publisher_builder()
+                .create()
+                .map_err(|e| ipc_err("creating the u publisher", e))?,
+            hellos: hello
+                .publisher_builder()
+                .create()
+                .map_err(|e| ipc_err("creating the hello publisher", e))?,
+            y_ready: y_ready
+                .listener_builder()
+                .create()
+                .map_err(|e| ipc_err("creating the y listener", e))?,
+            u_ready: u_ready
+                .notifier_builder()
+                .create()
+                .map_err(|e| ipc_err("creating the u notifier", e))?,
+            node,
+        })
+    }
+}
+
+/// Sequence bookkeeping of one receiving direction: gaps and duplicates are
+/// counted, never silent.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SeqCounter {
+    /// The last sequence number accepted.
+    pub last: Option<u64>,
+    /// Numbers skipped (samples that never arrived).
+    pub lost: u64,
+    /// Samples that repeated or went back to an accepted number.
+    pub duplicated: u64,
+    /// Samples accepted in order.
+    pub received: u64,
+}
+
+/// What [`SeqCounter::accept`] made of a sequence number.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SeqVerdict {
+    /// The next number (or the first one seen).
+    InOrder,
+    /// Newer than expected: this many numbers in between were lost.
+    Gap(u64),
+    /// Not newer than the last accepted one: drop it.
+    Duplicate,
+}
+
+impl SeqCounter {
+    /// Account for `seq`.
+    pub fn accept(&mut self, seq: u64) -> SeqVerdict {
+        let verdict = match self.last {
+            None => SeqVerdict::InOrder,
+            Some(last) if seq == last + 1 => SeqVerdict::InOrder,
+            Some(last) if seq > last => SeqVerdict::Gap(seq - last - 1),
+            Some(_) => SeqVerdict::Duplicate,
+        };
+        match verdict {
+            SeqVerdict::InOrder => self.received += 1,
+            SeqVerdict::Gap(n) => {
+                self.lost += n;
+                self.received += 1;
+            }
+            SeqVerdict::Duplicate => {
+                self.duplicated += 1;
+                return verdict;
+            }
+        }
+        self.last = Some(seq);
+        verdict
+    }
+
+    /// Forget the last number (a new peer starts its own count).
+    pub fn restart(&mut self) {
+        self.last = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_ids_are_checked() {
+        assert!("loop-test_1".parse::<RunId>().is_ok());
+        assert!("".parse::<RunId>().is_err());
+        assert!("a/b".parse::<RunId>().is_err());
+        assert!("x".repeat(MAX_RUN_ID_LEN + 1).parse::<RunId>().is_err());
+        let fresh = RunId::fresh();
+        assert_eq!(fresh.as_str().parse::<RunId>().unwrap(), fresh);
+        assert_eq!("abc".parse::<RunId>().unwrap().service("y"), "hinf/abc/y");
+    }
+
+    #[test]
+    fn gaps_and_duplicates_are_counted() {
+        let mut c = SeqCounter::default();
+        assert_eq!(c.accept(5), SeqVerdict::InOrder);
+        assert_eq!(c.accept(6), SeqVerdict::InOrder);
+        assert_eq!(c.accept(9), SeqVerdict::Gap(2));
+        assert_eq!(c.accept(9), SeqVerdict::Duplicate);
+        assert_eq!(c.accept(3), SeqVerdict::Duplicate);
+        assert_eq!(c.accept(10), SeqVerdict::InOrder);
+        assert_eq!((c.received, c.lost, c.duplicated), (4, 2, 2));
+    }
+
+    #[test]
+    fn one_process_can_talk_to_itself_through_the_mailbox() {
+        quiet_iceoryx2_log();
+        let run = RunId::fresh();
+        let plant = PlantPorts::open(&run).unwrap();
+        let ctl = ControllerPorts::open(&run).unwrap();
+        let m = Measurement {
+            seq: 3,
+            y: 0.25,
+            ..Default::default()
+        };
+        assert_eq!(publish(&plant.measurements, m).unwrap(), 1);
+        // One slot, safe overflow: a second sample replaces the unread first one.
+        let m2 = Measurement { seq: 4, ..m };
+        publish(&plant.measurements, m2).unwrap();
+        assert_eq!(take(&ctl.measurements).unwrap(), Some(m2));
+        assert_eq!(take(&ctl.measurements).unwrap(), None);
+        let waiter = Waiter::new(WakeMode::Event, &ctl.y_ready);
+        let got = waiter.wait_for(
+            Some(Monotonic::now().after(Duration::from_millis(5))),
+            || take(&ctl.measurements),
+        );
+        assert_eq!(got.unwrap(), None, "nothing sent: the deadline passes");
+    }
+}
