@@ -1,0 +1,102 @@
+//! The Q31 section kernel: DF1, `i64` accumulator, first-order error feedback, saturation.
+//!
+//! The number format, rounding and overflow behaviour are documented once, in
+//! [`crate::coefficients`] ("The Q31 number format"), with doctests.
+
+use crate::coefficients::SectionQ31;
+
+/// One Q31 section ready to run: coefficients with the feedback terms negated, and the shift.
+///
+/// Plain `Copy` data, shareable across channels; the history lives in [`Q31State`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Q31Section {
+    /// `[b0, b1, b2, −a1, −a2]` (negation saturates, so `i32::MIN` becomes `i32::MAX`).
+    pub ba: [i32; 5],
+    /// Fractional bits `f` of the coefficients (the right shift of the accumulator).
+    pub shift: u32,
+}
+
+/// The history of one Q31 section: inputs, outputs, and the fed-back low bits.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Q31State {
+    /// x[k−1], x[k−2].
+    pub x: [i32; 2],
+    /// y[k−1], y[k−2].
+    pub y: [i32; 2],
+    /// The low `f` bits of the last accumulator (`0 ≤ err < 2^f`), added back next sample.
+    pub err: u32,
+}
+
+impl Q31Section {
+    /// The pass-through section (b0 = 1).
+    pub const fn identity(shift: u32) -> Self {
+        let one = if shift < 31 { 1i32 << shift } else { i32::MAX };
+        Q31Section {
+            ba: [one, 0, 0, 0, 0],
+            shift,
+        }
+    }
+
+    /// A runtime section from table coefficients with `frac_bits` fractional bits.
+    pub const fn new(s: &SectionQ31, frac_bits: u32) -> Self {
+        Q31Section {
+            ba: [
+                s.b0,
+                s.b1,
+                s.b2,
+                s.a1.saturating_neg(),
+                s.a2.saturating_neg(),
+            ],
+            shift: frac_bits,
+        }
+    }
+
+    /// One sample: y = sat((err + b0·x + b1·x1 + b2·x2 − a1·y1 − a2·y2) >> f).
+    ///
+    /// Every i32·i32 product fits an i64; the sums wrap only for sections violating the
+    /// validated bound [`Q31_COEFF_ABS_SUM_LIMIT`](crate::coefficients::Q31_COEFF_ABS_SUM_LIMIT)
+    /// (never a panic, whatever the coefficients).
+    #[inline]
+    pub fn update(&self, s: &mut Q31State, x: i32) -> i32 {
+        let [b0, b1, b2, a1, a2] = self.ba;
+        let acc = i64::from(s.err)
+            .wrapping_add(i64::from(b0) * i64::from(x))
+            .wrapping_add(i64::from(b1) * i64::from(s.x[0]))
+            .wrapping_add(i64::from(b2) * i64::from(s.x[1]))
+            .wrapping_add(i64::from(a1) * i64::from(s.y[0]))
+            .wrapping_add(i64::from(a2) * i64::from(s.y[1]));
+        let wide = acc.wrapping_shr(self.shift);
+        let y = saturate_i32(wide);
+        // The bits shifted out: acc − (wide << f), always in [0, 2^f).
+        s.err = (acc.wrapping_sub(wide.wrapping_shl(self.shift))) as u32;
+        s.x = [x, s.x[0]];
+        s.y = [y, s.y[0]];
+        y
+    }
+}
+
+/// Saturates an `i64` to the `i32` range.
+#[inline]
+pub fn saturate_i32(x: i64) -> i32 {
+    if x > i64::from(i32::MAX) {
+        i32::MAX
+    } else if x < i64::from(i32::MIN) {
+        i32::MIN
+    } else {
+        x as i32
+    }
+}
+
+/// Physical value → Q31 with full scale `scale = 2^31 / full_scale`: round half away from
+/// zero, saturate (NaN maps to 0; callers reject non-finite samples before).
+#[inline]
+pub fn from_phys(x: f32, scale: f32) -> i32 {
+    // `as` from float saturates and maps NaN to 0: no UB, no panic.
+    libm::roundf(x * scale) as i32
+}
+
+/// Q31 → physical value with `inv_scale = full_scale / 2^31`.
+#[inline]
+pub fn to_phys(q: i32, inv_scale: f32) -> f32 {
+    q as f32 * inv_scale
+}
