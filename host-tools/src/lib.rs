@@ -29,6 +29,8 @@ pub mod plant;
 pub mod quantise;
 pub mod sections;
 
+pub mod latency;
+pub mod paper;
 pub mod plot;
 
 pub mod cli;
