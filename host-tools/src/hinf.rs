@@ -1,9 +1,17 @@
 //! The H∞ synthesis: bounds, the λ iteration and the controller (steps 3–5).
 
+use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
-use crate::design::Design;
+use crate::design::{Design, DesignError};
+use crate::diophantine::{
+    DiophantineError, EXACT_DIVISION_TOL, conv_matrix, divide_exact, exact_quotient, solve_bezout,
+};
+use crate::poly::Poly;
 use crate::rational::Rational;
+use crate::spectral::{
+    SpectralError, abs2_in_x, spectral_factor, spectral_factor_x, sup_ratio_in_x,
+};
 
 /// The min and max of `sqrt(X(ω))` over the check grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,7 +30,7 @@ pub struct Synthesis {
     /// The synthesis model G0 = B/A (neglect, smith) or B·P(−s)/(A·P(s)) (pade).
     pub g0: Rational,
     /// The noise colouring numerator C used.
-    pub c: crate::poly::Poly,
+    pub c: Poly,
     /// λ_opt.
     pub lambda: f64,
     /// λ_lo.
@@ -39,4 +47,569 @@ pub struct Synthesis {
     pub closed_loop_poles: Vec<Complex64>,
     /// sqrt(X(ω)) flatness over 1e-4…1e4 rad/s.
     pub equalizing: Equalizing,
+    /// The intermediate polynomials (Dc, F, G, H, Aσ, N, u, …).
+    pub parts: Parts,
+}
+
+/// Relative tolerance of the equalizing certificate: `(max − min)/max` of
+/// sqrt(X(ω)) over the check grid (the 1e-8).
+pub const EQUALIZING_TOL: f64 = 1e-8;
+
+/// Relative width at which the λ bisection stops (the 1e-12).
+pub const LAMBDA_REL_TOL: f64 = 1e-12;
+
+/// Relative offset above λ_lo where the non-generic test is made, and where
+/// the non-generic controller is computed: Aσ's roots are then about
+/// sqrt(1e-8) = 1e-4 (relative) off the jω axis, far above rounding.
+pub const NONGENERIC_EPS: f64 = 1e-8;
+
+/// Two controller roots closer than this (relative to max(1, |r|)) are a
+/// common factor of numerator and denominator and are cancelled. The exact
+/// optimum has exact common roots; rounding puts them ~1e-10 apart.
+pub const CANCEL_TOL: f64 = 1e-7;
+
+/// A root of Dc with `Re s ≥ −DC_AXIS_TOL·|s|` is on the jω axis: a double
+/// root of E splits by ~sqrt(ε) ≈ 1e-8 under rounding; 1e-7 flags it.
+pub const DC_AXIS_TOL: f64 = 1e-7;
+
+/// Two roots closer than this (relative to max(1, |r|)) are common (the
+/// hidden-mode and coprimality tests on data polynomials).
+pub const COMMON_ROOT_TOL: f64 = 1e-7;
+
+/// An eigenvalue with `|Im μ| ≤ REAL_EIG_TOL·|μ|` is real.
+pub const REAL_EIG_TOL: f64 = 1e-8;
+
+/// Lowest frequency of the equalizing check grid, rad/s.
+pub const GRID_OMEGA_MIN: f64 = 1e-4;
+/// Highest frequency of the equalizing check grid, rad/s.
+pub const GRID_OMEGA_MAX: f64 = 1e4;
+/// Points per decade of the equalizing check grid.
+pub const GRID_POINTS_PER_DECADE: usize = 50;
+
+/// Bisection steps allowed: 1e-12 relative from any bracket in f64 needs < 200.
+const MAX_LAMBDA_STEPS: usize = 200;
+
+/// Why a design could not be synthesised, or a result failed its certificate.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthError {
+    /// The design itself is invalid (polynomials, delays, Padé order).
+    #[error(transparent)]
+    Design(#[from] DesignError),
+    /// A transfer function that must be proper is not.
+    #[error(
+        "{what} is not proper (numerator degree {num_degree} > denominator degree {den_degree})"
+    )]
+    NotProper {
+        /// Which one.
+        what: &'static str,
+        /// Its numerator degree.
+        num_degree: usize,
+        /// Its denominator degree.
+        den_degree: usize,
+    },
+    /// B and A share a root: a mode hidden from the input or output.
+    #[error("B and A have a common root at s = {root} (a hidden mode)")]
+    HiddenMode {
+        /// The common root.
+        root: Complex64,
+    },
+    /// C has a root with Re s ≥ 0.
+    #[error("C is not strictly stable: root at s = {root}")]
+    NoiseNotStable {
+        /// The offending root.
+        root: Complex64,
+    },
+    /// Aq or Ar has a root in the open right half plane.
+    #[error("{which} has a root in the open right half plane at s = {root}")]
+    UnstableWeight {
+        /// "Aq" or "Ar".
+        which: &'static str,
+        /// The offending root.
+        root: Complex64,
+    },
+    /// The spectral factor Dc has a root on the jω axis.
+    #[error("Dc has a root on the jω axis at s = {root} (A2 and B2 share it)")]
+    DcOnAxis {
+        /// The root.
+        root: Complex64,
+    },
+    /// A·Aq and Dc* share a root.
+    #[error("A·Aq and Dc* are not coprime: common root near s = {root}")]
+    NotCoprime {
+        /// The common root.
+        root: Complex64,
+    },
+    /// The spectral factorisation failed numerically.
+    #[error("spectral factor {which}: {source}")]
+    Spectral {
+        /// "Dc" or "Aσ".
+        which: &'static str,
+        /// What went wrong, with the figures.
+        source: SpectralError,
+    },
+    /// The step-2 equations or an exact division failed numerically.
+    #[error("Diophantine step: {0}")]
+    Diophantine(#[from] DiophantineError),
+    /// The step-4 eigenvalue problem has no real eigenvalue.
+    #[error("no real eigenvalue in the step-4 problem at λ = {lambda}")]
+    NoRealEigenvalue {
+        /// The λ tried.
+        lambda: f64,
+    },
+    /// The closed loop of the result has a pole with Re s ≥ 0.
+    #[error("certificate failed: closed-loop pole at s = {pole}")]
+    ClosedLoopUnstable {
+        /// The offending pole.
+        pole: Complex64,
+    },
+    /// sqrt(X(ω)) of the result is not flat.
+    #[error(
+        "certificate failed: sqrt(X) ranges over [{min}, {max}], not flat to {EQUALIZING_TOL:.0e}"
+    )]
+    NotEqualizing {
+        /// Smallest value on the grid.
+        min: f64,
+        /// Largest value on the grid.
+        max: f64,
+    },
+    /// λ is outside [λ_lo, λ_hi].
+    #[error("certificate failed: λ = {lambda} outside [λ_lo, λ_hi] = [{lo}, {hi}]")]
+    OutOfBounds {
+        /// λ.
+        lambda: f64,
+        /// λ_lo.
+        lo: f64,
+        /// λ_hi.
+        hi: f64,
+    },
+    /// The controller denominator lost the factor Aq.
+    #[error(
+        "certificate failed: Aq does not divide the controller denominator (residual {residual:.3e})"
+    )]
+    NoAqInController {
+        /// Relative remainder of the division.
+        residual: f64,
+    },
+}
+
+impl SynthError {
+    /// True when the design violates an assumption of the method (exit 2),
+    /// false for a numerical or certificate failure (exit 1).
+    pub fn is_invalid_design(&self) -> bool {
+        matches!(
+            self,
+            SynthError::Design(_)
+                | SynthError::NotProper { .. }
+                | SynthError::HiddenMode { .. }
+                | SynthError::NoiseNotStable { .. }
+                | SynthError::UnstableWeight { .. }
+                | SynthError::DcOnAxis { .. }
+                | SynthError::NotCoprime { .. }
+        )
+    }
+}
+
+/// The intermediate polynomials of the algorithm, for verification.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Parts {
+    /// Synthesis-model numerator B.
+    pub b: Poly,
+    /// Synthesis-model denominator A.
+    pub a: Poly,
+    /// A2 = A·Br·Aq.
+    pub a2: Poly,
+    /// B2 = B·Ar·Bq.
+    pub b2: Poly,
+    /// C2 = C·Bq·Br.
+    pub c2: Poly,
+    /// The stable spectral factor, Dc·Dc* = A2·A2* + B2·B2*.
+    pub dc: Poly,
+    /// F of step 2 (deg F < deg Dc).
+    pub f: Poly,
+    /// G of step 2.
+    pub g: Poly,
+    /// H of step 2.
+    pub h: Poly,
+    /// Aσ at the returned λ.
+    pub a_sigma: Poly,
+    /// N of step 4.
+    pub n: Poly,
+    /// u of step 4 (u* is Hurwitz).
+    pub u: Poly,
+    /// The step-4 eigenvalue at the returned λ (equal to λ to the bisection width).
+    pub mu: f64,
+    /// Con/Dc before cancellation.
+    pub con: Poly,
+    /// Cod/Dc before cancellation.
+    pub cod: Poly,
+}
+
+/// Roots of `p` (monic roots, with multiplicity).
+fn first_common_root(p: &[Complex64], q: &[Complex64], tol: f64) -> Option<Complex64> {
+    p.iter()
+        .find(|&&r| q.iter().any(|&z| (r - z).norm() <= tol * r.norm().max(1.0)))
+        .copied()
+}
+
+/// The step-4 problem for one design: everything that does not depend on λ.
+struct Step4 {
+    n: usize,
+    /// |E|² in x = s² (E = Dc·Dc*).
+    e_x: Poly,
+    /// C2·C2* in x = s².
+    c2_x: Poly,
+    /// Orthonormal basis of the left null space of conv(Dc*), as rows (n × 2n).
+    q2t: DMatrix<f64>,
+    /// conv(Dc*) (2n × n).
+    conv_dc_adj: DMatrix<f64>,
+    /// conv(F)·J (2n × n), J the sign flip u ↦ u*.
+    conv_f_flip: DMatrix<f64>,
+    /// Q2ᵀ·conv(F)·J (n × n).
+    m1: DMatrix<f64>,
+}
+
+/// The step-4 solution at one λ.
+struct Step4At {
+    mu: f64,
+    a_sigma: Poly,
+    m2: DMatrix<f64>,
+}
+
+impl Step4 {
+    fn new(e: &Poly, c2: &Poly, dc: &Poly, f: &Poly) -> Step4 {
+        let n = dc.degree();
+        let rows = 2 * n;
+        let conv_dc_adj = conv_matrix(&dc.adjoint(), n, rows);
+        let mut square = DMatrix::zeros(rows, rows);
+        square.view_mut((0, 0), (rows, n)).copy_from(&conv_dc_adj);
+        let q = square.qr().q();
+        let q2t = q.columns(n, n).transpose();
+        let mut conv_f_flip = conv_matrix(f, n, rows);
+        for j in (1..n).step_by(2) {
+            conv_f_flip.column_mut(j).neg_mut();
+        }
+        let m1 = &q2t * &conv_f_flip;
+        Step4 {
+            n,
+            e_x: e.even_in_x(),
+            c2_x: (c2 * &c2.adjoint()).even_in_x(),
+            q2t,
+            conv_dc_adj,
+            conv_f_flip,
+            m1,
+        }
+    }
+
+    /// Aσ at λ and the real eigenvalue μ of largest magnitude of
+    /// `Q2ᵀ·(conv(F)·J + μ·conv(Aσ))·u = 0`.
+    fn at(&self, lambda: f64) -> Result<Step4At, SynthError> {
+        let q = &self.e_x - &self.c2_x.scale(lambda.powi(-2));
+        let a_sigma = spectral_factor_x(&q).map_err(|source| SynthError::Spectral {
+            which: "Aσ",
+            source,
+        })?;
+        let m2 = &self.q2t * conv_matrix(&a_sigma, self.n, 2 * self.n);
+        let lu = m2.clone().lu();
+        let k = lu
+            .solve(&self.m1)
+            .ok_or(SynthError::NoRealEigenvalue { lambda })?;
+        let k = -k;
+        let eig = k.complex_eigenvalues();
+        let mu = eig
+            .iter()
+            .filter(|z| z.im.abs() <= REAL_EIG_TOL * z.norm() && z.re.is_finite())
+            .map(|z| z.re)
+            .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+            .ok_or(SynthError::NoRealEigenvalue { lambda })?;
+        Ok(Step4At { mu, a_sigma, m2 })
+    }
+
+    /// N and u for the eigenvalue μ at λ.
+    fn vectors(&self, s: &Step4At) -> (Poly, Poly) {
+        let n = self.n;
+        let pencil = &self.m1 + &s.m2 * s.mu;
+        let svd = pencil.svd(false, true);
+        let v_t = svd.v_t.expect("v_t was requested");
+        let (imin, _) = svd
+            .singular_values
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .expect("n ≥ 1");
+        let u_vec = v_t.row(imin).transpose();
+        let rhs = (&self.conv_f_flip + conv_matrix(&s.a_sigma, n, 2 * n) * s.mu) * &u_vec;
+        let qr = self.conv_dc_adj.clone().qr();
+        let n_vec = qr
+            .r()
+            .solve_upper_triangular(&(qr.q().transpose() * rhs))
+            .unwrap_or_else(|| DVector::zeros(n));
+        (
+            Poly::new(n_vec.iter().copied().collect()),
+            Poly::new(u_vec.iter().copied().collect()),
+        )
+    }
+}
+
+/// The log grid of the equalizing certificate.
+pub fn check_grid() -> impl Iterator<Item = f64> {
+    let decades = (GRID_OMEGA_MAX / GRID_OMEGA_MIN).log10();
+    let count = (decades * GRID_POINTS_PER_DECADE as f64).round() as usize;
+    (0..=count).map(move |i| GRID_OMEGA_MIN * 10f64.powf(decades * i as f64 / count as f64))
+}
+
+/// The pieces of X(ω) for a controller num/den, with den = Aq·den_q.
+struct Cost<'a> {
+    bq: &'a Poly,
+    br: &'a Poly,
+    ar: &'a Poly,
+    c: &'a Poly,
+    num: &'a Poly,
+    den_q: Poly,
+    cl: Poly,
+}
+
+impl Cost<'_> {
+    /// sqrt(X(ω)) = sqrt(|Bq·den_q·C/CL|² + |Br·num·C/(Ar·CL)|²).
+    fn at(&self, omega: f64) -> f64 {
+        let cl = self.cl.eval_jw(omega);
+        let c = self.c.eval_jw(omega);
+        let s_term = self.bq.eval_jw(omega) * self.den_q.eval_jw(omega) * c / cl;
+        let m_term =
+            self.br.eval_jw(omega) * self.num.eval_jw(omega) * c / (self.ar.eval_jw(omega) * cl);
+        (s_term.norm_sqr() + m_term.norm_sqr()).sqrt()
+    }
+}
+
+impl Synthesis {
+    /// sqrt(X(ω)) of the returned controller on the synthesis model.
+    pub fn cost_at(&self, omega: f64) -> f64 {
+        let w = &self.design.weights;
+        let (den_q, _) = exact_quotient(&self.controller.den, &w.s_den);
+        let cost = Cost {
+            bq: &w.s_num,
+            br: &w.m_num,
+            ar: &w.m_den,
+            c: &self.c,
+            num: &self.controller.num,
+            den_q,
+            cl: &(&self.g0.den * &self.controller.den) + &(&self.g0.num * &self.controller.num),
+        };
+        cost.at(omega)
+    }
+
+    /// The closed-loop polynomial A·Cod + B·Con on the synthesis model.
+    pub fn closed_loop_polynomial(&self) -> Poly {
+        &(&self.g0.den * &self.controller.den) + &(&self.g0.num * &self.controller.num)
+    }
+}
+
+/// Check the method's assumptions on the data polynomials.
+fn check_assumptions(
+    b: &Poly,
+    a: &Poly,
+    c: &Poly,
+    w: &crate::design::Weights,
+) -> Result<(), SynthError> {
+    let proper = |what, num: &Poly, den: &Poly| {
+        if num.degree() > den.degree() {
+            Err(SynthError::NotProper {
+                what,
+                num_degree: num.degree(),
+                den_degree: den.degree(),
+            })
+        } else {
+            Ok(())
+        }
+    };
+    proper("G0 = B/A", b, a)?;
+    let a2 = &(a * &w.m_num) * &w.s_den;
+    proper("A2⁻¹·B2", &(&(b * &w.m_den) * &w.s_num), &a2)?;
+    proper("A2⁻¹·C2", &(&(c * &w.s_num) * &w.m_num), &a2)?;
+    let ra = a.roots();
+    if let Some(root) = first_common_root(&ra, &b.roots(), COMMON_ROOT_TOL) {
+        return Err(SynthError::HiddenMode { root });
+    }
+    if let Some(&root) = c.roots().iter().find(|r| r.re >= 0.0) {
+        return Err(SynthError::NoiseNotStable { root });
+    }
+    for (which, p) in [("Aq", &w.s_den), ("Ar", &w.m_den)] {
+        if let Some(&root) = p.roots().iter().find(|r| r.re > 0.0) {
+            return Err(SynthError::UnstableWeight { which, root });
+        }
+    }
+    Ok(())
+}
+
+/// The optimal H∞ controller of a design, with every certificate checked.
+pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
+    design.validate()?;
+    let g0 = design.synthesis_model();
+    let c = design.noise_numerator();
+    let w = &design.weights;
+    let (b, a) = (&g0.num, &g0.den);
+    let (bq, aq, br, ar) = (&w.s_num, &w.s_den, &w.m_num, &w.m_den);
+    check_assumptions(b, a, &c, w)?;
+
+    // Step 1: A2, B2, C2 and the spectral factor Dc.
+    let a2 = &(a * br) * aq;
+    let b2 = &(b * ar) * bq;
+    let c2 = &(&c * bq) * br;
+    let e = &(&a2 * &a2.adjoint()) + &(&b2 * &b2.adjoint());
+    let dc = spectral_factor(&e).map_err(|source| match source {
+        SpectralError::OnAxis { root } => SynthError::DcOnAxis { root },
+        source => SynthError::Spectral {
+            which: "Dc",
+            source,
+        },
+    })?;
+    let dc_roots = dc.roots();
+    if let Some(&root) = dc_roots.iter().find(|r| r.re >= -DC_AXIS_TOL * r.norm()) {
+        return Err(SynthError::DcOnAxis { root });
+    }
+    let dc_adj = dc.adjoint();
+    let a_aq = a * aq;
+    let dc_adj_roots: Vec<Complex64> = dc_roots.iter().map(|r| -r).collect();
+    if let Some(root) = first_common_root(&a_aq.roots(), &dc_adj_roots, COMMON_ROOT_TOL) {
+        return Err(SynthError::NotCoprime { root });
+    }
+
+    // Step 2: Dc*·G + F·A·Aq = B2*·Bq·C, then H by exact division.
+    let (f, g) = solve_bezout(&dc_adj, &a_aq, &(&(&b2.adjoint() * bq) * &c))?;
+    let h = divide_exact(
+        &(&(&(&a2.adjoint() * br) * &c) + &(&(&f * b) * ar)),
+        &dc_adj,
+        "H",
+    )?;
+
+    // Step 3: exact bounds.
+    let dc_abs2 = abs2_in_x(&dc);
+    let c2_abs2 = abs2_in_x(&c2);
+    let lambda_lo = sup_ratio_in_x(&c2_abs2, &dc_abs2).value.sqrt();
+    let lambda_hi = sup_ratio_in_x(&(&abs2_in_x(&f) + &c2_abs2), &dc_abs2)
+        .value
+        .sqrt();
+
+    // Step 4: bisection on the sign of μ(λ) − λ.
+    let step4 = Step4::new(&e, &c2, &dc, &f);
+    let lo_test = lambda_lo * (1.0 + NONGENERIC_EPS);
+    let generic = lambda_hi > lo_test
+        && match step4.at(lo_test) {
+            Ok(s) => s.mu.abs() > lo_test,
+            Err(_) => true,
+        };
+    let (lambda, at) = if generic {
+        let (mut lo, mut hi) = (lo_test, lambda_hi);
+        for _ in 0..MAX_LAMBDA_STEPS {
+            if hi - lo <= LAMBDA_REL_TOL * hi {
+                break;
+            }
+            let mid = 0.5 * (lo + hi);
+            let above = match step4.at(mid) {
+                Ok(s) => s.mu.abs() > mid,
+                Err(SynthError::Spectral { .. }) => true,
+                Err(e) => return Err(e),
+            };
+            if above { lo = mid } else { hi = mid }
+        }
+        (hi, step4.at(hi)?)
+    } else {
+        (lo_test, step4.at(lo_test)?)
+    };
+    let (n_poly, u) = step4.vectors(&at);
+    let u_adj = u.adjoint();
+
+    // Step 5: the controller, Dc divided out of the inner factors exactly.
+    let con_inner = &(&g * &u_adj) + &(&a_aq * &n_poly);
+    let cod_inner = &(&h * &u_adj) - &(&(b * ar) * &n_poly);
+    let con = ar * &divide_exact(&con_inner, &dc, "Con by Dc")?;
+    let cod = aq * &divide_exact(&cod_inner, &dc, "Cod by Dc")?;
+    let (mut num, mut den) = (con.clone(), cod.clone());
+    let mut cancelled_roots = Vec::new();
+    let mut den_roots = den.roots();
+    for r in num.roots() {
+        let tol = CANCEL_TOL * r.norm().max(1.0);
+        if let Some(i) = den_roots.iter().position(|&z| (z - r).norm() <= tol) {
+            den_roots.swap_remove(i);
+            cancelled_roots.push(r);
+        }
+    }
+    if !cancelled_roots.is_empty() {
+        let common = Poly::from_roots(&cancelled_roots);
+        num = divide_exact(&num, &common, "controller numerator by common roots")?;
+        den = divide_exact(&den, &common, "controller denominator by common roots")?;
+    }
+    let lead = den.leading();
+    let (num, den) = (num.scale(1.0 / lead), den.scale(1.0 / lead));
+
+    // Certificates.
+    let cl = &(a * &den) + &(b * &num);
+    let closed_loop_poles = cl.roots();
+    if let Some(&pole) = closed_loop_poles
+        .iter()
+        .find(|p| p.re.is_nan() || p.re >= 0.0)
+    {
+        return Err(SynthError::ClosedLoopUnstable { pole });
+    }
+    let (den_q, residual) = exact_quotient(&den, aq);
+    if residual.is_nan() || residual > EXACT_DIVISION_TOL {
+        return Err(SynthError::NoAqInController { residual });
+    }
+    let cost = Cost {
+        bq,
+        br,
+        ar,
+        c: &c,
+        num: &num,
+        den_q,
+        cl,
+    };
+    let (min, max) = check_grid()
+        .map(|wv| cost.at(wv))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    let spread = max - min;
+    if generic && (spread.is_nan() || spread > EQUALIZING_TOL * max) {
+        return Err(SynthError::NotEqualizing { min, max });
+    }
+    let bound_slack = LAMBDA_REL_TOL * lambda_hi;
+    if !(lambda_lo <= lambda + bound_slack && lambda <= lambda_hi + bound_slack) {
+        return Err(SynthError::OutOfBounds {
+            lambda,
+            lo: lambda_lo,
+            hi: lambda_hi,
+        });
+    }
+
+    let parts = Parts {
+        b: b.clone(),
+        a: a.clone(),
+        a2,
+        b2,
+        c2,
+        dc,
+        f,
+        g,
+        h,
+        a_sigma: at.a_sigma.clone(),
+        n: n_poly,
+        u,
+        mu: at.mu,
+        con,
+        cod,
+    };
+    Ok(Synthesis {
+        design: design.clone(),
+        g0: g0.clone(),
+        c,
+        lambda,
+        lambda_lo,
+        lambda_hi,
+        generic,
+        controller: Rational::new(num, den),
+        cancelled_roots,
+        closed_loop_poles,
+        equalizing: Equalizing { min, max },
+        parts,
+    })
 }

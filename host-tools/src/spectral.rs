@@ -1,1 +1,199 @@
-//! Spectral factorisation of even polynomials.
+//! Even polynomials: spectral factorisation and exact suprema on the jω axis.
+//!
+//! An even polynomial `E(s) = E(−s)` is a polynomial `Q` in `x = s²`. Its
+//! stable spectral factor `D` (`D·D* = E`, roots in the open left half
+//! plane) comes from the roots `xᵢ` of `Q`: `sᵢ = −√xᵢ` (principal root).
+//! This halves the degree and needs no pairing of ± roots.
+
+use num_complex::Complex64;
+
+use crate::poly::Poly;
+
+/// Relative residual `‖D·D* − E‖∞/‖E‖∞` above which a spectral factor is
+/// rejected. Polished roots give about 1e-14 on the paper's designs; the
+/// margin covers the conditioning of clustered roots of degree-12 factors.
+pub const SPECTRAL_RESIDUAL_TOL: f64 = 1e-9;
+
+/// A root `x` of `Q` with `|Im x| ≤ AXIS_TOL·|x|` and `Re x ≤ 0` gives a
+/// factor root on the jω axis. Rounding in a polished root is ~1e-15
+/// relative; anything above 1e-12 is a genuine distance from the axis.
+pub const AXIS_TOL: f64 = 1e-12;
+
+/// Why a spectral factor does not exist or was not found accurately.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SpectralError {
+    /// `E` is the zero polynomial.
+    #[error("spectral factorisation of the zero polynomial")]
+    Zero,
+    /// `E(jω)` is not positive for large ω or at ω = 0 (wrong sign).
+    #[error("E(jω) is not positive on the jω axis: no spectral factor")]
+    NotPositive,
+    /// The factor would have a root on the jω axis.
+    #[error("the spectral factor has a root on the jω axis at s = {root}")]
+    OnAxis {
+        /// The root, on the axis.
+        root: Complex64,
+    },
+    /// The factor found does not reproduce `E`.
+    #[error("spectral-factor residual {residual:.3e} exceeds {tolerance:.1e}")]
+    Residual {
+        /// ‖D·D* − E‖∞/‖E‖∞.
+        residual: f64,
+        /// [`SPECTRAL_RESIDUAL_TOL`].
+        tolerance: f64,
+    },
+}
+
+/// The stable spectral factor `D` of the even polynomial `E`, with a positive
+/// leading coefficient and the residual check of [`SPECTRAL_RESIDUAL_TOL`].
+/// Odd coefficients of `E` are taken as rounding noise and ignored.
+pub fn spectral_factor(e: &Poly) -> Result<Poly, SpectralError> {
+    let d = spectral_factor_x(&e.even_in_x())?;
+    let back = (&d * &d.adjoint()).even_in_x();
+    let q = e.even_in_x();
+    let residual = (&back - &q).norm_inf() / q.norm_inf();
+    if residual.is_finite() && residual <= SPECTRAL_RESIDUAL_TOL {
+        Ok(d)
+    } else {
+        Err(SpectralError::Residual {
+            residual,
+            tolerance: SPECTRAL_RESIDUAL_TOL,
+        })
+    }
+}
+
+/// The stable spectral factor of `E(s) = Q(s²)`, given `Q`, without the
+/// residual check (the λ iteration calls this many times).
+pub fn spectral_factor_x(q: &Poly) -> Result<Poly, SpectralError> {
+    if q.is_zero() || !q.is_finite() {
+        return Err(SpectralError::Zero);
+    }
+    let n = q.degree();
+    // Leading term of D·D* is (−1)ⁿ·dₙ²·s²ⁿ; E(0) = D(0)² must be ≥ 0.
+    let lead = q.leading() * if n.is_multiple_of(2) { 1.0 } else { -1.0 };
+    if lead <= 0.0 || q.coeff(0) < 0.0 {
+        return Err(SpectralError::NotPositive);
+    }
+    let mut roots = Vec::with_capacity(n);
+    for x in q.roots() {
+        if x.re <= 0.0 && x.im.abs() <= AXIS_TOL * x.norm() || x == Complex64::new(0.0, 0.0) {
+            return Err(SpectralError::OnAxis { root: x.sqrt() });
+        }
+        roots.push(-x.sqrt());
+    }
+    Ok(Poly::from_roots(&roots).scale(lead.sqrt()))
+}
+
+/// `|p(jω)|²` as a polynomial in `x = ω²`.
+pub fn abs2_in_x(p: &Poly) -> Poly {
+    s2_to_omega2(&(p * &p.adjoint()).even_in_x())
+}
+
+/// `Q(s²)` on the axis is `Q(−ω²)`: flip the sign of odd powers of x.
+pub fn s2_to_omega2(q: &Poly) -> Poly {
+    Poly::new(
+        q.coeffs()
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| if k % 2 == 1 { -c } else { c })
+            .collect(),
+    )
+}
+
+/// Where a supremum on the axis is attained.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxisSup {
+    /// The supremum of `N(x)/D(x)` over x ≥ 0.
+    pub value: f64,
+    /// The frequency where it is attained, rad/s (infinite: the limit ω → ∞).
+    pub omega: f64,
+}
+
+/// The exact supremum over `x = ω² ≥ 0` of `N(x)/D(x)` for polynomials in x
+/// with `D > 0` on x ≥ 0: the largest value among x = 0, the limit x → ∞ and
+/// every stationary point (real root of `N′D − ND′`). Evaluating at the real
+/// part of a non-real root is a valid point too, so no root is misjudged.
+pub fn sup_ratio_in_x(num: &Poly, den: &Poly) -> AxisSup {
+    let ratio = |x: f64| num.eval(x) / den.eval(x);
+    let mut best = AxisSup {
+        value: ratio(0.0),
+        omega: 0.0,
+    };
+    let at_infinity = if num.degree() > den.degree() && !num.is_zero() {
+        f64::INFINITY
+    } else if num.degree() == den.degree() && !num.is_zero() {
+        num.leading() / den.leading()
+    } else {
+        0.0
+    };
+    if at_infinity > best.value {
+        best = AxisSup {
+            value: at_infinity,
+            omega: f64::INFINITY,
+        };
+    }
+    let stationary = &(&num.derivative() * den) - &(num * &den.derivative());
+    for r in stationary.roots() {
+        let x = r.re.max(0.0);
+        let v = ratio(x);
+        if v > best.value {
+            best = AxisSup {
+                value: v,
+                omega: x.sqrt(),
+            };
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn factor_reproduces_a_known_stable_polynomial() {
+        let d = Poly::from_desc(&[2.0, 3.0, 5.0, 1.0]);
+        let e = &d * &d.adjoint();
+        let got = spectral_factor(&e).unwrap();
+        for (g, w) in got.coeffs().iter().zip(d.coeffs()) {
+            assert!((g - w).abs() < 1e-12 * d.norm_inf(), "{got} vs {d}");
+        }
+        assert!(got.is_hurwitz());
+    }
+
+    #[test]
+    fn axis_root_is_reported() {
+        // (s² + 4)(s² + 4)* = (s² + 4)²: roots ±2j, no strict factor.
+        let p = Poly::from_desc(&[1.0, 0.0, 4.0]);
+        let e = &p * &p.adjoint();
+        assert!(matches!(
+            spectral_factor(&e),
+            Err(SpectralError::OnAxis { .. })
+        ));
+    }
+
+    #[test]
+    fn negative_spectrum_is_rejected() {
+        assert_eq!(
+            spectral_factor(&Poly::constant(-1.0)),
+            Err(SpectralError::NotPositive)
+        );
+    }
+
+    #[test]
+    fn sup_at_zero_infinity_and_interior() {
+        // 1/(1+x): sup 1 at x = 0.
+        let s = sup_ratio_in_x(&Poly::one(), &Poly::from_desc(&[1.0, 1.0]));
+        assert_eq!((s.value, s.omega), (1.0, 0.0));
+        // (2x+1)/(x+1): sup 2 at ∞.
+        let s = sup_ratio_in_x(&Poly::from_desc(&[2.0, 1.0]), &Poly::from_desc(&[1.0, 1.0]));
+        assert_eq!(s.value, 2.0);
+        assert!(s.omega.is_infinite());
+        // x/(x²+1): sup 1/2 at x = 1.
+        let s = sup_ratio_in_x(
+            &Poly::from_desc(&[1.0, 0.0]),
+            &Poly::from_desc(&[1.0, 0.0, 1.0]),
+        );
+        assert!((s.value - 0.5).abs() < 1e-15 && (s.omega - 1.0).abs() < 1e-7);
+    }
+}
