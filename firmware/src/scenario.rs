@@ -1,0 +1,118 @@
+//! The fixed run shared by the firmware and the host test (which includes this
+//! file with `#[path]`): the inputs and the steps, so both run the same code on
+//! the same inputs. `no_std`, no allocation.
+
+use controller_core::CoefficientSet;
+use controller_core::q31::{self, Q31Section, Q31State};
+
+/// Samples in the run (50 s at ts = 0.05 s).
+pub const STEPS: usize = 1000;
+
+/// Reference steps: (first sample, value).
+const REFERENCE_STEPS: [(usize, f32); 3] = [(0, 0.0), (20, 1.0), (600, -0.5)];
+/// The fake measurement follows the reference this many samples later (the 3 s plant delay).
+const MEASUREMENT_LAG: usize = 60;
+/// Its first-order response per sample: ts/τ with ts = 0.05 s, τ = 1.25 s.
+const RESPONSE_PER_SAMPLE: f32 = 0.04;
+/// Half-width of the uniform measurement noise, in the measurement's unit.
+const NOISE_AMPLITUDE: f32 = 0.02;
+/// A load upset that pins y far below r long enough to saturate u: (first, last, y).
+const UPSET: (usize, usize, f32) = (300, 380, -3.5);
+/// Bad samples: (index, r, y); NaN and infinities must be rejected (f32) or saturate (Q31).
+const BAD_SAMPLES: [(usize, f32, f32); 4] = [
+    (450, 1.0, f32::NAN),
+    (451, 1.0, f32::INFINITY),
+    (452, f32::NAN, 1.0),
+    (453, 1.0, f32::NEG_INFINITY),
+];
+
+/// A 32-bit LCG (Numerical Recipes constants): the same noise on every platform.
+struct Lcg(u32);
+
+impl Lcg {
+    /// Uniform in [−1, 1).
+    fn next(&mut self) -> f32 {
+        self.0 = self.0.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        // The top 24 bits are exact in f32.
+        (self.0 >> 8) as f32 / (1u32 << 23) as f32 - 1.0
+    }
+}
+
+/// The physical inputs r and y, in the measurement's unit: reference steps, a
+/// delayed first-order response with noise, a saturating upset and bad samples.
+pub fn inputs_f32(r: &mut [f32; STEPS], y: &mut [f32; STEPS]) {
+    let mut value = 0.0;
+    for (k, rk) in r.iter_mut().enumerate() {
+        for &(start, v) in &REFERENCE_STEPS {
+            if k == start {
+                value = v;
+            }
+        }
+        *rk = value;
+    }
+    let mut noise = Lcg(0x2545_F491);
+    let mut lag = 0.0f32;
+    for k in 0..STEPS {
+        let target = if k >= MEASUREMENT_LAG {
+            r[k - MEASUREMENT_LAG]
+        } else {
+            0.0
+        };
+        lag += RESPONSE_PER_SAMPLE * (target - lag);
+        y[k] = lag + NOISE_AMPLITUDE * noise.next();
+    }
+    let (first, last, upset) = UPSET;
+    for yk in &mut y[first..=last] {
+        *yk = upset;
+    }
+    for &(k, rk, yk) in &BAD_SAMPLES {
+        r[k] = rk;
+        y[k] = yk;
+    }
+}
+
+/// The same inputs in Q31 for `set`'s input full scale (controller-core's rounding
+/// and saturation; a NaN maps to 0, an infinity to full scale).
+pub fn inputs_q31(set: &CoefficientSet, r: &mut [i32; STEPS], y: &mut [i32; STEPS]) {
+    let full_scale = set.q31.as_ref().map_or(1.0, |q| q.input_full_scale);
+    let scale = (f64::from(1u32 << 31) / full_scale) as f32;
+    let (mut rf, mut yf) = ([0.0; STEPS], [0.0; STEPS]);
+    inputs_f32(&mut rf, &mut yf);
+    for k in 0..STEPS {
+        r[k] = q31::from_phys(rf[k], scale);
+        y[k] = q31::from_phys(yf[k], scale);
+    }
+}
+
+/// One Q31 section alone, fed with r − y: the cost of a section.
+pub struct SectionRun {
+    /// The section: the set's first controller section.
+    pub section: Q31Section,
+    /// Its history.
+    pub state: Q31State,
+}
+
+impl SectionRun {
+    /// The first Q31 controller section of `set` (identity if it has none).
+    pub fn new(set: &CoefficientSet) -> Self {
+        let section = set
+            .q31
+            .as_ref()
+            .and_then(|q| {
+                q.controller
+                    .first()
+                    .map(|s| Q31Section::new(s, u32::from(q.coeff_frac_bits)))
+            })
+            .unwrap_or(Q31Section::identity(30));
+        SectionRun {
+            section,
+            state: Q31State::default(),
+        }
+    }
+
+    /// One sample.
+    #[inline(always)]
+    pub fn step(&mut self, r: i32, y: i32) -> i32 {
+        self.section.update(&mut self.state, r.saturating_sub(y))
+    }
+}

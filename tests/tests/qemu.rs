@@ -1,0 +1,278 @@
+//! The Smith design on a Cortex-M7: the firmware in `firmware/` runs under QEMU
+//! (mps2-an500, `-icount shift=0`), and its outputs must equal, bit for bit, a host
+//! run of the same controller-core code on the same coefficient blob and inputs;
+//! the instructions per Q31 Smith step must stay within the budget.
+//!
+//! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target (`.ci/run`
+//! installs both); without them the test fails and says what is missing.
+
+#[path = "../../firmware/src/scenario.rs"]
+mod scenario;
+
+#[path = "../../firmware/src/design.rs"]
+mod design;
+
+use std::collections::BTreeMap;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+use std::time::Duration;
+
+use controller_core::CoefficientSet;
+use controller_core::blob::{BLOB_CRC, MAX_BLOB_LEN};
+use wait_timeout::ChildExt;
+
+/// The budget for one full Q31 Smith step (three sections, delay line,
+/// saturation) on the M7, in instructions.
+const Q31_SMITH_BUDGET_INSTRUCTIONS: f64 = 100.0;
+
+/// The firmware's known kernel is exactly this many `nop`s (see `firmware/src/main.rs`).
+const KNOWN_KERNEL_INSTRUCTIONS: f64 = 20.0;
+
+/// Tolerance on the known kernel's measured cost: each of the two runs it is the
+/// difference of is read to ±1 tick, spread over the run's steps.
+const KNOWN_KERNEL_TOLERANCE_INSTRUCTIONS: f64 = 0.2;
+
+/// Upper bound on the QEMU run (it takes well under a second); a hang fails the test.
+const QEMU_TIMEOUT: Duration = Duration::from_secs(120);
+
+/// The embedded target the firmware is built for.
+const TARGET: &str = "thumbv7em-none-eabihf";
+
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ sits in the workspace root")
+        .to_path_buf()
+}
+
+/// Fails with a clear message when a tool the test needs is missing.
+fn require_tools() {
+    let qemu = Command::new("qemu-system-arm").arg("--version").output();
+    assert!(
+        qemu.is_ok_and(|o| o.status.success()),
+        "qemu-system-arm is not installed: `apt-get install -y qemu-system-arm` (.ci/run does this)"
+    );
+    let libdir = Command::new("rustc")
+        .args(["--print", "target-libdir", "--target", TARGET])
+        .output()
+        .expect("rustc runs");
+    let libdir = PathBuf::from(String::from_utf8_lossy(&libdir.stdout).trim());
+    assert!(
+        libdir.join("").is_dir()
+            && std::fs::read_dir(&libdir).is_ok_and(|mut d| d.next().is_some()),
+        "the {TARGET} target is not installed: `rustup target add {TARGET}` (.ci/run does this)"
+    );
+}
+
+/// Builds the firmware in its own workspace and target dir (no lock shared with the
+/// outer build) with `blob` embedded, and returns the ELF's path.
+fn build_firmware(blob: &Path) -> PathBuf {
+    let dir = workspace_root().join("firmware");
+    let target_dir = dir.join("target");
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    // The firmware's .cargo/config.toml is read from its working directory; flags
+    // meant for the host build must not leak into it.
+    let out = Command::new(cargo)
+        .current_dir(&dir)
+        .args(["build", "--release", "--locked"])
+        .env("CARGO_TARGET_DIR", &target_dir)
+        .env("HINF_FIRMWARE_BLOB", blob)
+        .env_remove("RUSTFLAGS")
+        .env_remove("CARGO_ENCODED_RUSTFLAGS")
+        .env_remove("CARGO_BUILD_TARGET")
+        .output()
+        .expect("cargo runs");
+    assert!(
+        out.status.success(),
+        "the firmware did not build:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let elf = target_dir.join(TARGET).join("release").join("firmware");
+    assert!(elf.is_file(), "{} missing after the build", elf.display());
+    elf
+}
+
+/// Boots the firmware on QEMU and returns what it printed through semihosting.
+fn run_qemu(elf: &Path) -> String {
+    let mut child = Command::new("qemu-system-arm")
+        .args(["-machine", "mps2-an500", "-cpu", "cortex-m7", "-nographic"])
+        .args(["-semihosting-config", "enable=on,target=native"])
+        .args(["-icount", "shift=0", "-kernel"])
+        .arg(elf)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("qemu-system-arm starts");
+    // Drain stdout on a thread so a full pipe cannot stall QEMU.
+    let mut stdout = child.stdout.take().expect("stdout is piped");
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        stdout.read_to_string(&mut s).map(|_| s)
+    });
+    let status = match child.wait_timeout(QEMU_TIMEOUT).expect("waiting for QEMU") {
+        Some(status) => status,
+        None => {
+            child.kill().expect("killing the hung QEMU");
+            child.wait().expect("reaping QEMU");
+            panic!("QEMU did not finish within {QEMU_TIMEOUT:?}");
+        }
+    };
+    let out = reader
+        .join()
+        .expect("reader thread")
+        .expect("QEMU's output is UTF-8");
+    let mut err = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        e.read_to_string(&mut err).ok();
+    }
+    assert!(
+        status.success(),
+        "the firmware failed ({status}):\n{out}\n{err}"
+    );
+    out
+}
+
+/// One `cost` line: ticks of a kernel over the run and of the empty step.
+#[derive(Clone, Copy, Debug)]
+struct Cost {
+    ticks: u64,
+    empty_ticks: u64,
+    steps: u64,
+}
+
+/// What the firmware printed, parsed.
+#[derive(Debug, Default)]
+struct Report {
+    /// Known instructions and the ticks they took.
+    calibration: (u64, u64),
+    /// Output sequences by name, as raw 32-bit patterns.
+    outputs: BTreeMap<String, Vec<u32>>,
+    costs: BTreeMap<String, Cost>,
+    /// Other `key value…` lines (blob identity, status counters), verbatim.
+    lines: BTreeMap<String, String>,
+}
+
+impl Report {
+    fn parse(text: &str) -> Report {
+        let mut r = Report::default();
+        let mut done = false;
+        for line in text.lines().map(str::trim).filter(|l| !l.is_empty()) {
+            let fields: Vec<&str> = line.split_whitespace().collect();
+            let kv = |key: &str| -> u64 {
+                let prefix = format!("{key}=");
+                fields
+                    .iter()
+                    .find_map(|f| f.strip_prefix(prefix.as_str()))
+                    .unwrap_or_else(|| panic!("no {key}= in `{line}`"))
+                    .parse()
+                    .unwrap_or_else(|e| panic!("bad {key}= in `{line}`: {e}"))
+            };
+            match fields[0] {
+                "calibration" => r.calibration = (kv("instructions"), kv("ticks")),
+                "out" => {
+                    let (name, k, bits) = (fields[1], fields[2], fields[3]);
+                    let seq = r.outputs.entry(name.to_string()).or_default();
+                    let k: usize = k.parse().expect("sample index");
+                    assert_eq!(k, seq.len(), "out-of-order sample in `{line}`");
+                    seq.push(u32::from_str_radix(bits, 16).expect("hex bits"));
+                }
+                "cost" => {
+                    let cost = Cost {
+                        ticks: kv("ticks"),
+                        empty_ticks: kv("empty_ticks"),
+                        steps: kv("steps"),
+                    };
+                    r.costs.insert(fields[1].to_string(), cost);
+                }
+                "done" => done = true,
+                key => {
+                    r.lines.insert(key.to_string(), fields[1..].join(" "));
+                }
+            }
+        }
+        assert!(done, "the firmware did not finish its report:\n{text}");
+        r
+    }
+
+    /// Instructions per step of a kernel beyond the empty step (the harness loop,
+    /// the call and the return cancel).
+    fn instructions_per_step(&self, name: &str) -> f64 {
+        let (instructions, ticks) = self.calibration;
+        assert!(
+            ticks > 0,
+            "SysTick did not advance: is QEMU run with -icount shift=0?"
+        );
+        let c = self
+            .costs
+            .get(name)
+            .unwrap_or_else(|| panic!("no cost line for {name}"));
+        let net = c.ticks.saturating_sub(c.empty_ticks) as f64;
+        net * instructions as f64 / ticks as f64 / c.steps as f64
+    }
+}
+
+/// The coefficient blob the firmware and the host run both use.
+fn blob() -> Vec<u8> {
+    let mut buf = vec![0; MAX_BLOB_LEN];
+    design::coefficient_set()
+        .to_blob(&mut buf)
+        .expect("the design's set is valid")
+        .to_vec()
+}
+
+/// Builds and runs the firmware once for all tests in this file.
+fn report() -> &'static Report {
+    static REPORT: OnceLock<Report> = OnceLock::new();
+    REPORT.get_or_init(|| {
+        require_tools();
+        let blob_path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("firmware-coefficients.blob");
+        std::fs::write(&blob_path, blob()).expect("writing the blob");
+        let elf = build_firmware(&blob_path);
+        let report = Report::parse(&run_qemu(&elf));
+        for name in report.costs.keys() {
+            eprintln!(
+                "{name}: {:.2} instructions a step",
+                report.instructions_per_step(name)
+            );
+        }
+        report
+    })
+}
+
+#[test]
+fn known_kernel_measures_its_instruction_count() {
+    let measured = report().instructions_per_step("known");
+    assert!(
+        (measured - KNOWN_KERNEL_INSTRUCTIONS).abs() <= KNOWN_KERNEL_TOLERANCE_INSTRUCTIONS,
+        "a {KNOWN_KERNEL_INSTRUCTIONS}-instruction kernel measured {measured:.3}"
+    );
+}
+
+/// The blob handed to the firmware, decoded as the host runtime sees it.
+fn host_set() -> CoefficientSet {
+    CoefficientSet::from_blob(&blob()).expect("the test's own blob decodes")
+}
+
+#[test]
+fn firmware_embeds_the_test_blob() {
+    let blob = blob();
+    let expected = format!("len={} crc={:08x}", blob.len(), BLOB_CRC.checksum(&blob));
+    assert_eq!(report().lines.get("blob"), Some(&expected));
+}
+
+#[test]
+fn one_q31_section_matches_host_bit_for_bit() {
+    let set = host_set();
+    let (mut r, mut y) = ([0; scenario::STEPS], [0; scenario::STEPS]);
+    scenario::inputs_q31(&set, &mut r, &mut y);
+    let mut run = scenario::SectionRun::new(&set);
+    let host: Vec<u32> = r
+        .iter()
+        .zip(&y)
+        .map(|(&r, &y)| run.step(r, y) as u32)
+        .collect();
+    assert_eq!(report().outputs["section_q31"], host);
+}
