@@ -1,0 +1,597 @@
+//! The control laws: a plain feedback [`Controller`] and the [`SmithPredictor`].
+//!
+//! Configuration is split from state, as in idsp: [`Controller`] and [`SmithPredictor`] hold
+//! only coefficients and limits (plain `Copy` data, shareable across channels, swappable);
+//! [`ControllerState`] and [`SmithState`] hold the section histories, the delay line and the
+//! [`Status`] counters. Every type is generic over the number format [`Kernel`]
+//! ([`F32`](crate::kernel::F32), [`F64`](crate::kernel::F64), [`Q31`](crate::kernel::Q31))
+//! and over the number of sections (`NC` controller, `NM` model, `ND` delayed model); a set
+//! with fewer sections is padded with pass-through sections, more is an error.
+//!
+//! # The law and its anti-windup
+//!
+//! The controller C0(z) has (at most) one pole at z = 1. It is run in the "feedback of the
+//! saturated output" form (Åström & Wittenmark's anti-windup for a general linear controller,
+//! with the observer polynomial equal to C0's denominator with its integrator pole moved to a
+//! tracking pole ρ):
+//!
+//! ```text
+//! v[k] = C0'(z)·e[k] + w[k],    C0'(z) = C0(z)·(1 − z⁻¹)/(1 − ρz⁻¹)   (stable: no pole at 1)
+//! u[k] = clamp(v[k], u_min, u_max)
+//! w[k+1] = ρ·w[k] + (1 − ρ)·u[k]                                       (anti-windup on)
+//! w[k+1] = ρ·w[k] + (1 − ρ)·v[k]                                       (anti-windup off)
+//! ```
+//!
+//! Unsaturated, both give v = C0'e/(1 − (1 − ρ)z⁻¹/(1 − ρz⁻¹)) = C0(z)·e exactly: the
+//! integrator is the positive feedback loop around the lag. Saturated, the loop is opened at
+//! the limit, so with anti-windup every state stays bounded (C0' and the lag are stable) and
+//! the law leaves the limit as soon as the error asks for it. With anti-windup off, the loop
+//! keeps integrating v: the classic windup. In Q31, ρ and 1 − ρ are quantised to sum to exactly
+//! 2^f, so the integrator stays exact. ρ = 0 is the velocity form
+//! u[k] = clamp(u[k−1] + C0(z)(1 − z⁻¹)e[k]).
+//!
+//! # The Smith predictor (paper, Figure 3)
+//!
+//! `u = C0(r − y − (ŷ − ŷ_delayed))`, with ŷ = G0(z)·u (the saturated u the actuator gets) and
+//! ŷ_delayed as documented on [`SmithModel`](crate::coefficients::SmithModel). Per sample, in
+//! this order: ŷ[k] (computed one step ahead), ŷ_delayed[k] from the delay line (integer delay)
+//! or from the delayed model fed with the delay line (fractional), `e = (r − y) − (ŷ − ŷ_d)`,
+//! the law above, then the model is advanced with u[k] to give ŷ[k+1].
+//!
+//! # Bad samples
+//!
+//! A NaN or infinite r or y is rejected: the previous u is returned again, the controller and
+//! tracking states are not touched, the Smith model and delay line advance with the held u (the
+//! actuator really holds it), and [`Status::rejected`] counts it. No input panics.
+//!
+//! # Bumpless coefficient change
+//!
+//! [`SmithPredictor::swap`] / [`Controller::swap`] install a new configuration (built from a
+//! validated [`CoefficientSet`], e.g. from a blob) into a running state. DF1 keeps only past
+//! inputs and outputs, so the section histories stay meaningful; the tracking state w is offset
+//! so that the new law's response to the history equals the old one's. The first output after
+//! the swap then differs from what the old law would have given by exactly
+//! `(D_new − D_old)·e[k]`, D = C0(∞) the direct feedthrough (up to rounding), and by nothing
+//! else. Between Smith models of different kinds (integer ↔ fractional) the delay line is
+//! refilled with the current value.
+//!
+//! # Example
+//!
+//! ```
+//! use controller_core::coefficients::*;
+//! use controller_core::controller::{Controller, ControllerState, Options};
+//! use controller_core::kernel::F64;
+//! // C0(z) = 0.1 / (1 − z⁻¹): a pure integrator.
+//! let set = CoefficientSet {
+//!     version: FORMAT_VERSION, design_hash: 0, ts: 0.1, format: NumberFormat::F64,
+//!     controller: Cascade::from_array(0.1, [Section::new(1.0, 0.0, 0.0, -1.0, 0.0)]),
+//!     smith: None, u_min: -1.0, u_max: 1.0, q31: None,
+//! };
+//! let c = Controller::<F64, 1>::new(&set, Options::default()).unwrap();
+//! let mut s = ControllerState::new(&c);
+//! assert!((c.step(&mut s, 1.0, 0.0) - 0.1).abs() < 1e-15);
+//! assert!((c.step(&mut s, 1.0, 0.0) - 0.2).abs() < 1e-15);
+//! assert_eq!(c.step(&mut s, f64::NAN, 0.0), c.step(&mut s, 1.0, 1.0)); // held, then e = 0
+//! assert_eq!(s.status().rejected, 1);
+//! ```
+
+use core::fmt;
+
+use crate::coefficients::{CoefficientSet, MAX_DELAY_SAMPLES, SetError};
+use crate::delay::DelayLine;
+use crate::kernel::{Kernel, Tables};
+
+/// Default tracking pole ρ of the anti-windup loop (0.5: the lag forgets half its state per
+/// sample; faster than any pole of the paper's law, slow enough to smooth the release).
+pub const DEFAULT_TRACKING_POLE: f64 = 0.5;
+
+/// Runtime options not carried by the coefficient set.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Options {
+    /// Feed the saturated u (true) or the unsaturated v (false: windup) to the tracking loop.
+    pub anti_windup: bool,
+    /// The tracking pole ρ, `0 ≤ ρ < 1`.
+    pub tracking_pole: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            anti_windup: true,
+            tracking_pole: DEFAULT_TRACKING_POLE,
+        }
+    }
+}
+
+/// Why a runtime configuration or state could not be built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConfigError {
+    /// The coefficient set violates a condition.
+    Set(SetError),
+    /// The set has more sections than the type holds.
+    TooManySections {
+        /// Sections in the set.
+        needed: usize,
+        /// Sections the type holds.
+        capacity: usize,
+    },
+    /// The set has no Smith model but a [`SmithPredictor`] was asked for (or vice versa for
+    /// a swap).
+    NoSmithModel,
+    /// The delay line the model needs is longer than the state's.
+    DelayExceedsCapacity {
+        /// Entries needed.
+        needed: u32,
+        /// Entries the state holds.
+        capacity: usize,
+    },
+    /// The tracking pole is not in `[0, 1)`.
+    InvalidTrackingPole,
+    /// A swap between Q31 laws with different full-scale values (the state would be
+    /// reinterpreted).
+    ScaleMismatch,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ConfigError::Set(e) => write!(f, "invalid coefficient set: {e}"),
+            ConfigError::TooManySections { needed, capacity } => {
+                write!(
+                    f,
+                    "{needed} sections do not fit the runtime type's {capacity}"
+                )
+            }
+            ConfigError::NoSmithModel => f.write_str("the set has no Smith model"),
+            ConfigError::DelayExceedsCapacity { needed, capacity } => write!(
+                f,
+                "the model needs {needed} delay-line entries, the state holds {capacity}"
+            ),
+            ConfigError::InvalidTrackingPole => f.write_str("the tracking pole must be in [0, 1)"),
+            ConfigError::ScaleMismatch => {
+                f.write_str("a Q31 swap needs the same full-scale values")
+            }
+        }
+    }
+}
+
+impl core::error::Error for ConfigError {}
+
+impl From<SetError> for ConfigError {
+    fn from(e: SetError) -> Self {
+        ConfigError::Set(e)
+    }
+}
+
+/// Counters for the loop, readable without allocation.
+///
+/// The counters wrap at 2^32 (about 50 days at 1 kHz).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Status {
+    /// Steps taken (including rejected ones).
+    pub steps: u32,
+    /// Steps whose u was clamped to u_min or u_max.
+    pub saturated: u32,
+    /// Steps with a NaN or infinite r or y (u held).
+    pub rejected: u32,
+}
+
+/// The controller part shared by both laws: C0' sections, the tracking lag and limits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Law<K: Kernel, const NC: usize> {
+    sections: [K::Section; NC],
+    tracking: K::Section,
+    u_min: K::Signal,
+    u_max: K::Signal,
+    anti_windup: bool,
+    feedthrough: f64,
+}
+
+/// The state of [`Law`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct LawState<K: Kernel, const NC: usize> {
+    sections: [K::State; NC],
+    /// The tracking lag's history; its last output is w[k].
+    tracking: K::State,
+    /// w[k]: the lag output computed at the end of the previous step.
+    w: K::Signal,
+}
+
+impl<K: Kernel, const NC: usize> LawState<K, NC> {
+    fn new() -> Self {
+        LawState {
+            sections: [K::State::default(); NC],
+            tracking: K::State::default(),
+            w: K::Signal::default(),
+        }
+    }
+}
+
+fn fill<K: Kernel, const N: usize>(
+    list: &[K::Section],
+    frac_bits: u32,
+) -> Result<[K::Section; N], ConfigError> {
+    if list.len() > N {
+        return Err(ConfigError::TooManySections {
+            needed: list.len(),
+            capacity: N,
+        });
+    }
+    let mut out = [K::identity(frac_bits); N];
+    for (o, s) in out.iter_mut().zip(list) {
+        *o = *s;
+    }
+    Ok(out)
+}
+
+fn check_options(o: &Options) -> Result<(), ConfigError> {
+    if o.tracking_pole.is_finite() && (0.0..1.0).contains(&o.tracking_pole) {
+        Ok(())
+    } else {
+        Err(ConfigError::InvalidTrackingPole)
+    }
+}
+
+#[inline]
+fn cascade<K: Kernel, const N: usize>(
+    c: &[K::Section; N],
+    s: &mut [K::State; N],
+    x: K::Signal,
+) -> K::Signal {
+    let mut x = x;
+    for (c, s) in c.iter().zip(s.iter_mut()) {
+        x = K::section(c, s, x);
+    }
+    x
+}
+
+impl<K: Kernel, const NC: usize> Law<K, NC> {
+    fn new(t: &Tables<K>, o: &Options) -> Result<Self, ConfigError> {
+        Ok(Law {
+            sections: fill::<K, NC>(&t.controller, K::frac_bits(t))?,
+            tracking: t.tracking,
+            u_min: t.u_min,
+            u_max: t.u_max,
+            anti_windup: o.anti_windup,
+            feedthrough: t.feedthrough,
+        })
+    }
+
+    /// v = C0'e + w, u = clamp(v), advance the tracking lag.
+    #[inline]
+    fn step(&self, s: &mut LawState<K, NC>, e: K::Signal) -> (K::Signal, bool) {
+        let x = cascade::<K, NC>(&self.sections, &mut s.sections, e);
+        let v = K::add(x, s.w);
+        let (u, saturated) = K::clamp(v, self.u_min, self.u_max);
+        let fed_back = if self.anti_windup { u } else { v };
+        s.w = K::section(&self.tracking, &mut s.tracking, fed_back);
+        (u, saturated)
+    }
+
+    /// The part of the next output that does not depend on the next error: C0'(0) + w.
+    fn free_response(&self, s: &LawState<K, NC>) -> K::Signal {
+        let mut sections = s.sections;
+        let x = cascade::<K, NC>(&self.sections, &mut sections, K::Signal::default());
+        K::add(x, s.w)
+    }
+
+    /// Installs `new` and offsets w (and the lag's last output) so that the free response
+    /// is unchanged.
+    fn swap(&mut self, s: &mut LawState<K, NC>, new: &Self) {
+        let before = self.free_response(s);
+        *self = *new;
+        let after = self.free_response(s);
+        let delta = K::sub(before, after);
+        s.w = K::add(s.w, delta);
+        K::offset_output(&mut s.tracking, delta);
+    }
+}
+
+/// A plain feedback controller u = C0(r − y), saturated, with anti-windup.
+///
+/// Configuration only (plain `Copy` data); the history is in [`ControllerState`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Controller<K: Kernel, const NC: usize> {
+    law: Law<K, NC>,
+    scale: K::Scale,
+}
+
+/// The history of a [`Controller`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControllerState<K: Kernel, const NC: usize> {
+    law: LawState<K, NC>,
+    u_prev: K::Signal,
+    status: Status,
+}
+
+impl<K: Kernel, const NC: usize> ControllerState<K, NC> {
+    /// A zero state (all histories 0, u = 0) for `c`.
+    pub fn new(_c: &Controller<K, NC>) -> Self {
+        ControllerState {
+            law: LawState::new(),
+            u_prev: K::Signal::default(),
+            status: Status::default(),
+        }
+    }
+
+    /// The counters.
+    pub fn status(&self) -> &Status {
+        &self.status
+    }
+
+    /// The last output u, in signal units.
+    pub fn last_output(&self) -> K::Signal {
+        self.u_prev
+    }
+}
+
+impl<K: Kernel, const NC: usize> Controller<K, NC> {
+    /// Validates `set` and builds the configuration (a Smith model in the set is ignored).
+    pub fn new(set: &CoefficientSet, options: Options) -> Result<Self, ConfigError> {
+        check_options(&options)?;
+        let t = K::tables(set, MAX_DELAY_SAMPLES, options.tracking_pole)?;
+        Ok(Controller {
+            law: Law::new(&t, &options)?,
+            scale: t.scale,
+        })
+    }
+
+    /// One step in physical units: r and y in, u out.
+    #[inline]
+    pub fn step(&self, s: &mut ControllerState<K, NC>, r: K::Phys, y: K::Phys) -> K::Phys {
+        let u = match (K::input(&self.scale, r), K::input(&self.scale, y)) {
+            (Some(r), Some(y)) => self.step_valid(s, r, y),
+            _ => self.reject(s),
+        };
+        K::output(&self.scale, u)
+    }
+
+    /// One step in signal units (Q31 integers for [`Q31`](crate::kernel::Q31)); non-finite
+    /// float signals are rejected as in [`Controller::step`].
+    #[inline]
+    pub fn step_signal(
+        &self,
+        s: &mut ControllerState<K, NC>,
+        r: K::Signal,
+        y: K::Signal,
+    ) -> K::Signal {
+        if K::valid(r) && K::valid(y) {
+            self.step_valid(s, r, y)
+        } else {
+            self.reject(s)
+        }
+    }
+
+    #[inline]
+    fn step_valid(&self, s: &mut ControllerState<K, NC>, r: K::Signal, y: K::Signal) -> K::Signal {
+        let e = K::smith_error(r, y, K::Signal::default(), K::Signal::default());
+        let (u, saturated) = self.law.step(&mut s.law, e);
+        s.status.steps = s.status.steps.wrapping_add(1);
+        s.status.saturated = s.status.saturated.wrapping_add(u32::from(saturated));
+        s.u_prev = u;
+        u
+    }
+
+    #[cold]
+    fn reject(&self, s: &mut ControllerState<K, NC>) -> K::Signal {
+        s.status.steps = s.status.steps.wrapping_add(1);
+        s.status.rejected = s.status.rejected.wrapping_add(1);
+        s.u_prev
+    }
+
+    /// The direct feedthrough D = C0(∞) in physical units: the bound on the first-sample jump
+    /// of a swap is `|D_new − D_old|·|e|`.
+    pub fn feedthrough(&self) -> f64 {
+        self.law.feedthrough
+    }
+
+    /// Installs `new` into the running state `s`, bumplessly (see the module docs).
+    pub fn swap(&mut self, s: &mut ControllerState<K, NC>, new: &Self) -> Result<(), ConfigError> {
+        if self.scale != new.scale {
+            return Err(ConfigError::ScaleMismatch);
+        }
+        self.law.swap(&mut s.law, &new.law);
+        Ok(())
+    }
+}
+
+/// The Smith predictor per the paper's Figure 3: u = C0(r − y − (ŷ − ŷ_delayed)).
+///
+/// `NC` controller sections, `NM` model sections, `ND` delayed-model sections (0 unless the
+/// model delay is fractional). Configuration only; the history is in [`SmithState`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SmithPredictor<K: Kernel, const NC: usize, const NM: usize, const ND: usize = 0> {
+    law: Law<K, NC>,
+    model: [K::Section; NM],
+    delayed_model: [K::Section; ND],
+    fractional: bool,
+    delay_len: u32,
+    delay_lag: usize,
+    scale: K::Scale,
+}
+
+/// The history of a [`SmithPredictor`] with a delay line of `D` entries.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SmithState<K: Kernel, const NC: usize, const NM: usize, const ND: usize, const D: usize>
+{
+    law: LawState<K, NC>,
+    model: [K::State; NM],
+    delayed_model: [K::State; ND],
+    /// ŷ[k], computed at the end of the previous step.
+    yhat: K::Signal,
+    u_prev: K::Signal,
+    status: Status,
+    /// ŷ history (integer delay) or u history (fractional delay).
+    line: DelayLine<K::Signal, D>,
+}
+
+impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize, const D: usize>
+    SmithState<K, NC, NM, ND, D>
+{
+    /// A zero state for `c`; fails if `c`'s model needs more than `D` delay-line entries.
+    pub fn new(c: &SmithPredictor<K, NC, NM, ND>) -> Result<Self, ConfigError> {
+        if c.delay_len as usize > D {
+            return Err(ConfigError::DelayExceedsCapacity {
+                needed: c.delay_len,
+                capacity: D,
+            });
+        }
+        Ok(SmithState {
+            law: LawState::new(),
+            model: [K::State::default(); NM],
+            delayed_model: [K::State::default(); ND],
+            yhat: K::Signal::default(),
+            u_prev: K::Signal::default(),
+            status: Status::default(),
+            line: DelayLine::new(K::Signal::default()),
+        })
+    }
+
+    /// The counters.
+    pub fn status(&self) -> &Status {
+        &self.status
+    }
+
+    /// The last output u, in signal units.
+    pub fn last_output(&self) -> K::Signal {
+        self.u_prev
+    }
+
+    /// The model prediction ŷ for the next step, in signal units.
+    pub fn prediction(&self) -> K::Signal {
+        self.yhat
+    }
+}
+
+impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredictor<K, NC, NM, ND> {
+    /// Validates `set` (with [`MAX_DELAY_SAMPLES`]) and builds the configuration.
+    pub fn new(set: &CoefficientSet, options: Options) -> Result<Self, ConfigError> {
+        check_options(&options)?;
+        if set.smith.is_none() {
+            return Err(ConfigError::NoSmithModel);
+        }
+        let t = K::tables(set, MAX_DELAY_SAMPLES, options.tracking_pole)?;
+        let fb = K::frac_bits(&t);
+        let (fractional, delayed_model) = match &t.delayed_model {
+            Some(d) => (true, fill::<K, ND>(d, fb)?),
+            None => (false, [K::identity(fb); ND]),
+        };
+        Ok(SmithPredictor {
+            law: Law::new(&t, &options)?,
+            model: fill::<K, NM>(&t.model, fb)?,
+            delayed_model,
+            fractional,
+            delay_len: t.delay_len,
+            delay_lag: t.delay_lag,
+            scale: t.scale,
+        })
+    }
+
+    /// Delay-line entries this configuration needs (a [`SmithState`] needs `D` at least this).
+    pub fn delay_len(&self) -> u32 {
+        self.delay_len
+    }
+
+    /// The direct feedthrough D = C0(∞) in physical units (see [`Controller::feedthrough`]).
+    pub fn feedthrough(&self) -> f64 {
+        self.law.feedthrough
+    }
+
+    /// One step in physical units: r and y in, u out.
+    #[inline]
+    pub fn step<const D: usize>(
+        &self,
+        s: &mut SmithState<K, NC, NM, ND, D>,
+        r: K::Phys,
+        y: K::Phys,
+    ) -> K::Phys {
+        let r = K::input(&self.scale, r);
+        let y = K::input(&self.scale, y);
+        let u = self.step_inner(s, r.zip(y));
+        K::output(&self.scale, u)
+    }
+
+    /// One step in signal units (Q31 integers for [`Q31`](crate::kernel::Q31)); non-finite
+    /// float signals are rejected as in [`SmithPredictor::step`].
+    #[inline]
+    pub fn step_signal<const D: usize>(
+        &self,
+        s: &mut SmithState<K, NC, NM, ND, D>,
+        r: K::Signal,
+        y: K::Signal,
+    ) -> K::Signal {
+        let ry = if K::valid(r) && K::valid(y) {
+            Some((r, y))
+        } else {
+            None
+        };
+        self.step_inner(s, ry)
+    }
+
+    #[inline]
+    fn step_inner<const D: usize>(
+        &self,
+        s: &mut SmithState<K, NC, NM, ND, D>,
+        ry: Option<(K::Signal, K::Signal)>,
+    ) -> K::Signal {
+        let yhat = s.yhat;
+        let yhat_delayed = if self.fractional {
+            let u_old = s.line.at(self.delay_lag).unwrap_or_default();
+            cascade::<K, ND>(&self.delayed_model, &mut s.delayed_model, u_old)
+        } else {
+            let old = if self.delay_len == 0 {
+                yhat
+            } else {
+                s.line.at(self.delay_lag).unwrap_or(yhat)
+            };
+            s.line.push(yhat);
+            old
+        };
+        s.status.steps = s.status.steps.wrapping_add(1);
+        let u = match ry {
+            Some((r, y)) => {
+                let e = K::smith_error(r, y, yhat, yhat_delayed);
+                let (u, saturated) = self.law.step(&mut s.law, e);
+                s.status.saturated = s.status.saturated.wrapping_add(u32::from(saturated));
+                u
+            }
+            None => {
+                s.status.rejected = s.status.rejected.wrapping_add(1);
+                s.u_prev
+            }
+        };
+        s.u_prev = u;
+        s.yhat = cascade::<K, NM>(&self.model, &mut s.model, u);
+        if self.fractional {
+            s.line.push(u);
+        }
+        u
+    }
+
+    /// Installs `new` into the running state `s`, bumplessly (see the module docs).
+    pub fn swap<const D: usize>(
+        &mut self,
+        s: &mut SmithState<K, NC, NM, ND, D>,
+        new: &Self,
+    ) -> Result<(), ConfigError> {
+        if self.scale != new.scale {
+            return Err(ConfigError::ScaleMismatch);
+        }
+        if new.delay_len as usize > D {
+            return Err(ConfigError::DelayExceedsCapacity {
+                needed: new.delay_len,
+                capacity: D,
+            });
+        }
+        let refill = self.fractional != new.fractional;
+        let law = new.law;
+        let mut next = *new;
+        next.law = self.law;
+        next.law.swap(&mut s.law, &law);
+        *self = next;
+        if refill {
+            s.line.fill(if self.fractional { s.u_prev } else { s.yhat });
+        }
+        Ok(())
+    }
+}
