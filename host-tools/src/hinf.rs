@@ -397,10 +397,103 @@ impl Synthesis {
         cost.at(omega)
     }
 
+    /// Re-run every certificate on the stored result (closed loop Hurwitz,
+    /// cost flat to [`EQUALIZING_TOL`], λ within its bounds, Aq in the
+    /// controller denominator). `synthesize` runs the same checks.
+    pub fn verify(&self) -> Result<(), SynthError> {
+        let (poles, eq) = measure(&self.g0, &self.c, &self.design.weights, &self.controller)?;
+        check(
+            &poles,
+            eq,
+            self.lambda,
+            self.lambda_lo,
+            self.lambda_hi,
+            self.generic,
+        )
+    }
+
     /// The closed-loop polynomial A·Cod + B·Con on the synthesis model.
     pub fn closed_loop_polynomial(&self) -> Poly {
         &(&self.g0.den * &self.controller.den) + &(&self.g0.num * &self.controller.num)
     }
+}
+
+/// Scale to a monic denominator (leading coefficient exactly 1) and turn
+/// −0.0 coefficients (products with the exact zeros of Aq = s) into 0.0.
+fn normalise(num: &Poly, den: &Poly) -> (Poly, Poly) {
+    let lead = den.leading();
+    let clean = |p: &Poly| Poly::new(p.coeffs().iter().map(|&c| c / lead + 0.0).collect());
+    let mut d = clean(den).coeffs().to_vec();
+    if let Some(last) = d.last_mut() {
+        *last = 1.0;
+    }
+    (clean(num), Poly::new(d))
+}
+
+/// The closed-loop poles and the range of sqrt(X(ω)) on the check grid of
+/// `controller` on the model `g0` with noise numerator `c`; fails when the
+/// controller denominator does not contain Aq.
+fn measure(
+    g0: &Rational,
+    c: &Poly,
+    w: &crate::design::Weights,
+    controller: &Rational,
+) -> Result<(Vec<Complex64>, Equalizing), SynthError> {
+    let (num, den) = (&controller.num, &controller.den);
+    let cl = &(&g0.den * den) + &(&g0.num * num);
+    let poles = cl.roots();
+    let (den_q, residual) = exact_quotient(den, &w.s_den);
+    if residual.is_nan() || residual > EXACT_DIVISION_TOL {
+        return Err(SynthError::NoAqInController { residual });
+    }
+    let cost = Cost {
+        bq: &w.s_num,
+        br: &w.m_num,
+        ar: &w.m_den,
+        c,
+        num,
+        den_q,
+        cl,
+    };
+    let (min, max) = check_grid()
+        .map(|wv| cost.at(wv))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    Ok((poles, Equalizing { min, max }))
+}
+
+/// The certificates on measured figures: Hurwitz closed loop, flat cost
+/// (generic case) or cost below λ (non-generic case), λ_lo ≤ λ ≤ λ_hi.
+fn check(
+    poles: &[Complex64],
+    eq: Equalizing,
+    lambda: f64,
+    lambda_lo: f64,
+    lambda_hi: f64,
+    generic: bool,
+) -> Result<(), SynthError> {
+    if let Some(&pole) = poles.iter().find(|p| p.re.is_nan() || p.re >= 0.0) {
+        return Err(SynthError::ClosedLoopUnstable { pole });
+    }
+    let spread = eq.max - eq.min;
+    let flat = spread <= EQUALIZING_TOL * eq.max;
+    let below = eq.max <= lambda * (1.0 + EQUALIZING_TOL);
+    if !(if generic { flat } else { below }) {
+        return Err(SynthError::NotEqualizing {
+            min: eq.min,
+            max: eq.max,
+        });
+    }
+    let slack = LAMBDA_REL_TOL * lambda_hi;
+    if !(lambda_lo <= lambda + slack && lambda <= lambda_hi + slack) {
+        return Err(SynthError::OutOfBounds {
+            lambda,
+            lo: lambda_lo,
+            hi: lambda_hi,
+        });
+    }
+    Ok(())
 }
 
 /// Check the method's assumptions on the data polynomials.
@@ -538,48 +631,19 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
         num = divide_exact(&num, &common, "controller numerator by common roots")?;
         den = divide_exact(&den, &common, "controller denominator by common roots")?;
     }
-    let lead = den.leading();
-    let (num, den) = (num.scale(1.0 / lead), den.scale(1.0 / lead));
+    let (num, den) = normalise(&num, &den);
 
     // Certificates.
-    let cl = &(a * &den) + &(b * &num);
-    let closed_loop_poles = cl.roots();
-    if let Some(&pole) = closed_loop_poles
-        .iter()
-        .find(|p| p.re.is_nan() || p.re >= 0.0)
-    {
-        return Err(SynthError::ClosedLoopUnstable { pole });
-    }
-    let (den_q, residual) = exact_quotient(&den, aq);
-    if residual.is_nan() || residual > EXACT_DIVISION_TOL {
-        return Err(SynthError::NoAqInController { residual });
-    }
-    let cost = Cost {
-        bq,
-        br,
-        ar,
-        c: &c,
-        num: &num,
-        den_q,
-        cl,
-    };
-    let (min, max) = check_grid()
-        .map(|wv| cost.at(wv))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-    let spread = max - min;
-    if generic && (spread.is_nan() || spread > EQUALIZING_TOL * max) {
-        return Err(SynthError::NotEqualizing { min, max });
-    }
-    let bound_slack = LAMBDA_REL_TOL * lambda_hi;
-    if !(lambda_lo <= lambda + bound_slack && lambda <= lambda_hi + bound_slack) {
-        return Err(SynthError::OutOfBounds {
-            lambda,
-            lo: lambda_lo,
-            hi: lambda_hi,
-        });
-    }
+    let controller = Rational::new(num, den);
+    let (closed_loop_poles, equalizing) = measure(&g0, &c, w, &controller)?;
+    check(
+        &closed_loop_poles,
+        equalizing,
+        lambda,
+        lambda_lo,
+        lambda_hi,
+        generic,
+    )?;
 
     let parts = Parts {
         b: b.clone(),
@@ -606,10 +670,10 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
         lambda_lo,
         lambda_hi,
         generic,
-        controller: Rational::new(num, den),
+        controller,
         cancelled_roots,
         closed_loop_poles,
-        equalizing: Equalizing { min, max },
+        equalizing,
         parts,
     })
 }
