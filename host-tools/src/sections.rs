@@ -344,6 +344,15 @@ pub fn to_ztf(sections: &[Section], gain: f64) -> ZTf {
             poles.extend(crate::poly::Poly::new(vec![s.a2, s.a1, 1.0]).roots());
         }
     }
+    // First-order sections (b2 = a2 = 0) give a zero and a pole at exactly 0: cancel them.
+    let origin = Complex64::new(0.0, 0.0);
+    while let (Some(i), Some(j)) = (
+        zeros.iter().position(|&z| z == origin),
+        poles.iter().position(|&p| p == origin),
+    ) {
+        zeros.swap_remove(i);
+        poles.swap_remove(j);
+    }
     ZTf {
         zeros,
         poles,
