@@ -126,6 +126,15 @@ pub struct Hello {
     pub ts: f64,
 }
 
+/// Relative difference of two sample periods that is still the same period
+/// (both come from one design's f64, written to text and parsed back at most).
+pub const PERIOD_REL_TOL: f64 = 1e-9;
+
+/// Whether two sample periods are the same (false for NaN).
+pub fn same_period(a: f64, b: f64) -> bool {
+    (a - b).abs() <= PERIOD_REL_TOL * a.abs().max(b.abs())
+}
+
 /// Check a peer's protocol version.
 pub fn check_version(peer: &'static str, version: u32) -> Result<(), transport::TransportError> {
     if version == PROTOCOL_VERSION {

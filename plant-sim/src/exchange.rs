@@ -1,0 +1,325 @@
+//! The plant's side of the per-period exchange: handshake, pacing, waiting for
+//! u\[k\], the safe actuation, losing and re-admitting a controller.
+
+use std::time::Duration;
+
+use serde_json::json;
+use wire::clock::Monotonic;
+use wire::report::emit;
+use wire::transport::{self, PlantPorts, SeqCounter, SeqVerdict, TransportError, Waiter, WakeMode};
+use wire::{Actuation, Hello, Measurement, PROTOCOL_VERSION, hello_flags, plant_status};
+
+use crate::records::{Record, RecordWriter};
+use crate::{LoopPlant, Mode, PlantConfig, PlantSimError, PlantSummary, SafeActuation};
+
+/// How often the plant looks for a first controller's [`Hello`] while it has none
+/// (a poll interval for an event that has no iceoryx2 notification, not a synchronisation).
+const HELLO_POLL: Duration = Duration::from_millis(1);
+
+/// Nanoseconds in a second.
+const NANOS_PER_SEC: f64 = 1e9;
+
+/// The controller the plant currently serves.
+#[derive(Clone, Copy, Debug)]
+struct Link {
+    session: u64,
+    events: bool,
+}
+
+/// Look at the pending hellos; admit the first acceptable one. Hellos of
+/// sessions already lost are leftovers and ignored.
+fn admit(
+    ports: &PlantPorts,
+    ts: f64,
+    lost_sessions: &[u64],
+    summary: &mut PlantSummary,
+) -> Result<Option<Hello>, PlantSimError> {
+    while let Some(h) = transport::take(&ports.hellos)? {
+        if h.session == 0 || lost_sessions.contains(&h.session) {
+            continue;
+        }
+        let refusal = if h.version != PROTOCOL_VERSION {
+            Some(TransportError::IncompatibleVersion {
+                peer: "controller",
+                theirs: h.version,
+                ours: PROTOCOL_VERSION,
+            })
+        } else if !wire::same_period(h.ts, ts) {
+            Some(TransportError::PeriodMismatch {
+                peer: "controller",
+                theirs: h.ts,
+                ours: ts,
+            })
+        } else {
+            None
+        };
+        if let Some(e) = refusal {
+            // Tell the controller why, in a measurement addressed to its session.
+            let reject = Measurement {
+                version: PROTOCOL_VERSION,
+                status: plant_status::REJECTED,
+                session: h.session,
+                ts,
+                ..Default::default()
+            };
+            transport::publish(&ports.measurements, reject)?;
+            transport::notify(&ports.y_ready, h.flags & hello_flags::EVENT_WAKE != 0)?;
+            summary.foreign += 1;
+            emit(
+                "rejected",
+                json!({ "session": h.session, "pid": h.pid, "reason": e.to_string() }),
+            );
+            return Err(e.into());
+        }
+        return Ok(Some(h));
+    }
+    Ok(None)
+}
+
+/// Take the pending actuations; the answer to sample `k` of `session` if it is there.
+fn answer_for(
+    ports: &PlantPorts,
+    k: u64,
+    session: u64,
+    seq: &mut SeqCounter,
+    summary: &mut PlantSummary,
+) -> Result<Option<Actuation>, TransportError> {
+    while let Some(a) = transport::take(&ports.actuations)? {
+        if a.version != PROTOCOL_VERSION || a.session != session || a.seq > k {
+            summary.foreign += 1;
+            continue;
+        }
+        match seq.accept(a.seq) {
+            SeqVerdict::Duplicate => continue,
+            SeqVerdict::InOrder | SeqVerdict::Gap(_) if a.seq < k => {
+                summary.late += 1;
+                continue;
+            }
+            _ => return Ok(Some(a)),
+        }
+    }
+    Ok(None)
+}
+
+fn joined(h: &Hello, k: u64, resume: bool, u_hold: f64) {
+    emit(
+        "joined",
+        json!({ "k": k, "session": h.session, "pid": h.pid, "resume": resume, "u_hold": u_hold,
+                "wake": if h.flags & hello_flags::EVENT_WAKE != 0 { "event" } else { "poll" } }),
+    );
+}
+
+/// Run the plant: wait for a controller, then `cfg.steps` periods.
+pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary, PlantSimError> {
+    let ts = plant.ts();
+    let mut summary = PlantSummary::default();
+    transport::quiet_iceoryx2_log();
+    summary.stale_nodes_cleaned = transport::remove_stale_nodes()? as u64;
+    if summary.stale_nodes_cleaned > 0 {
+        emit(
+            "stale_cleaned",
+            json!({ "nodes": summary.stale_nodes_cleaned }),
+        );
+    }
+    let ports = PlantPorts::open(&cfg.run)?;
+    let waiter = Waiter::new(cfg.wake, &ports.u_ready);
+    let mut records = cfg
+        .records
+        .as_deref()
+        .map(RecordWriter::create)
+        .transpose()?;
+    emit(
+        "ready",
+        json!({ "run": cfg.run.as_str(), "pid": std::process::id(), "mode": cfg.mode, "wake": cfg.wake.name(),
+                "ts": ts, "steps": cfg.steps }),
+    );
+
+    let mut lost_sessions: Vec<u64> = Vec::new();
+    let give_up = Monotonic::now().after(cfg.hello_timeout);
+    let first = loop {
+        if let Some(h) = admit(&ports, ts, &lost_sessions, &mut summary)? {
+            break h;
+        }
+        if give_up.has_passed() {
+            return Err(PlantSimError::NoController(cfg.hello_timeout));
+        }
+        std::thread::sleep(HELLO_POLL);
+    };
+    joined(&first, 0, false, 0.0);
+    summary.joins = 1;
+    let mut link = Some(Link {
+        session: first.session,
+        events: first.flags & hello_flags::EVENT_WAKE != 0,
+    });
+
+    let base_status = match cfg.mode {
+        Mode::Lockstep => plant_status::LOCKSTEP,
+        Mode::Realtime => 0,
+    } | match cfg.wake {
+        WakeMode::Event => plant_status::EVENT_WAKE,
+        WakeMode::Poll => 0,
+    };
+    let period_ns = (ts * NANOS_PER_SEC).round() as u64;
+    // Realtime pacing starts after the first exchange: sample 0 is answered like
+    // a lockstep sample, so connection set-up (mapping the peer's segments) is
+    // not counted as a deadline miss. Then deadline(k) = t0 + k·ts, k ≥ 1.
+    let mut t0 = Monotonic::now();
+    let deadline = |t0: Monotonic, k: u64| Monotonic(t0.0 + k * period_ns);
+    let mut seq = SeqCounter::default();
+    let mut u_applied = 0.0;
+    let mut flags_prev = 0;
+    let mut resume = false;
+    let mut misses_in_row = 0u32;
+    let mut last_answered: Option<u64> = None;
+
+    for k in 0..cfg.steps {
+        if cfg.mode == Mode::Realtime && k > 0 {
+            deadline(t0, k).sleep_until();
+            if deadline(t0, k + 1).has_passed() {
+                summary.overruns += 1;
+            }
+            match link {
+                None => {
+                    if let Some(h) = admit(&ports, ts, &lost_sessions, &mut summary)? {
+                        link = Some(Link {
+                            session: h.session,
+                            events: h.flags & hello_flags::EVENT_WAKE != 0,
+                        });
+                        seq.restart();
+                        waiter.drain()?;
+                        resume = true;
+                        summary.joins += 1;
+                        joined(&h, k, true, u_applied);
+                    }
+                }
+                // Repeated hellos of the current controller, or a second controller: not admitted.
+                Some(l) => {
+                    while let Some(h) = transport::take(&ports.hellos)? {
+                        if h.session != l.session {
+                            summary.foreign += 1;
+                        }
+                    }
+                }
+            }
+        }
+        let s = plant.sample();
+        let mut status = base_status | flags_prev;
+        if resume {
+            status |= plant_status::RESUME;
+        }
+        if link.is_none() {
+            status |= plant_status::CONTROLLER_LOST;
+        }
+        let m = Measurement {
+            version: PROTOCOL_VERSION,
+            status,
+            seq: k,
+            session: link.map_or(0, |l| l.session),
+            t: s.t,
+            ts,
+            y: s.y,
+            r: s.r,
+            u_applied,
+        };
+        transport::publish(&ports.measurements, m)?;
+        summary.samples += 1;
+
+        let answer = match link {
+            Some(l) => {
+                transport::notify(&ports.y_ready, l.events)?;
+                let until = match cfg.mode {
+                    Mode::Realtime if k > 0 => deadline(t0, k + 1),
+                    _ => Monotonic::now().after(cfg.lockstep_timeout),
+                };
+                waiter.wait_for(Some(until), || {
+                    answer_for(&ports, k, l.session, &mut seq, &mut summary)
+                })?
+            }
+            None => None,
+        };
+        flags_prev = 0;
+        let u = match answer {
+            Some(a) => {
+                if k == 0 {
+                    t0 = Monotonic(Monotonic::now().0.saturating_sub(period_ns));
+                }
+                summary.answered += 1;
+                misses_in_row = 0;
+                resume = false;
+                last_answered = Some(k);
+                a.u
+            }
+            None => {
+                if let Some(l) = link {
+                    if cfg.mode == Mode::Lockstep || k == 0 {
+                        return Err(PlantSimError::ControllerLost {
+                            k,
+                            timeout: cfg.lockstep_timeout,
+                        });
+                    }
+                    summary.deadline_misses += 1;
+                    misses_in_row += 1;
+                    if misses_in_row >= cfg.controller_timeout_periods {
+                        summary.controller_losses += 1;
+                        lost_sessions.push(l.session);
+                        link = None;
+                        let held = safe_value(cfg.safe, u_applied);
+                        emit(
+                            "controller_lost",
+                            json!({ "k": k, "last_answered": last_answered, "periods": misses_in_row,
+                                    "session": l.session, "safe_u": held }),
+                        );
+                        eprintln!(
+                            "plant-sim: controller lost at k = {k} (no answer for {misses_in_row} periods); applying u = {held} until a controller joins"
+                        );
+                    }
+                }
+                summary.safe_periods += 1;
+                flags_prev = plant_status::SAFE_ACTUATION;
+                safe_value(cfg.safe, u_applied)
+            }
+        };
+        if let Some(w) = records.as_mut() {
+            w.write(&Record {
+                k,
+                t: s.t,
+                r: s.r,
+                y: s.y,
+                u,
+                status,
+            })?;
+        }
+        plant.apply(u);
+        u_applied = u;
+    }
+
+    if let Some(l) = link {
+        let last = Measurement {
+            version: PROTOCOL_VERSION,
+            status: base_status | plant_status::FINAL,
+            seq: cfg.steps,
+            session: l.session,
+            ts,
+            ..Default::default()
+        };
+        transport::publish(&ports.measurements, last)?;
+        transport::notify(&ports.y_ready, l.events)?;
+    }
+    if let Some(w) = records {
+        w.finish()?;
+    }
+    summary.lost = seq.lost;
+    summary.duplicated = seq.duplicated;
+    summary.contiguous = summary.answered == summary.samples
+        && summary.lost == 0
+        && summary.duplicated == 0
+        && summary.late == 0;
+    Ok(summary)
+}
+
+fn safe_value(safe: SafeActuation, u_applied: f64) -> f64 {
+    match safe {
+        SafeActuation::Hold => u_applied,
+        SafeActuation::Value(v) => v,
+    }
+}
