@@ -16,6 +16,7 @@ pub mod diophantine;
 pub mod hinf;
 pub mod spectral;
 
+pub mod analysis;
 pub mod certificate;
 pub mod nyquist;
 pub mod pade;
@@ -30,6 +31,7 @@ pub mod quantise;
 pub mod sections;
 
 pub mod latency;
+pub mod figures;
 pub mod paper;
 pub mod plot;
 

@@ -1,14 +1,25 @@
-//! `hinf figures`.
+//! `hinf figures --out DIR`.
+
+use std::path::PathBuf;
 
 use clap::Args;
 
-use super::CmdResult;
+use super::{CmdResult, Failure};
+use crate::figures::write_all;
 
 /// Arguments of `hinf figures`.
 #[derive(Debug, Args)]
-pub struct FiguresArgs {}
+pub struct FiguresArgs {
+    /// The directory to write the SVG and CSV files into (created if missing).
+    #[arg(long, default_value = "figures")]
+    pub out: PathBuf,
+}
 
 /// Run `hinf figures`.
-pub fn run(_args: FiguresArgs) -> CmdResult {
-    super::not_yet("figures")
+pub fn run(args: FiguresArgs) -> CmdResult {
+    let paths = write_all(&args.out).map_err(|e| Failure::Other(anyhow::anyhow!("{e}")))?;
+    for p in paths {
+        println!("{}", p.display());
+    }
+    Ok(())
 }
