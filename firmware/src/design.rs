@@ -30,8 +30,8 @@ const PLANT_POLES: (f64, f64) = (1.0, 2.0);
 const CONTROLLER_POLE: f64 = 3.0;
 /// Actuator limits, in the actuator's unit (the design file's).
 const U_LIMIT: f64 = 10.0;
-/// Physical value of r, y, ŷ at Q31 full scale.
-const INPUT_FULL_SCALE: f64 = 4.0;
+/// Physical value of r, y, ŷ at Q31 full scale (ŷ follows u: the same range).
+const INPUT_FULL_SCALE: f64 = 16.0;
 /// Physical value of u at Q31 full scale (above the limits, so saturation is the law's own).
 const OUTPUT_FULL_SCALE: f64 = 16.0;
 /// Q2.29 coefficients: range [−4, 4), enough for a1 ≈ −2.

@@ -142,6 +142,48 @@ extern "C" fn section_q31(run: &mut scenario::SectionRun, r: i32, y: i32) -> i32
     run.step(r, y)
 }
 
+extern "C" fn delay_q31(run: &mut scenario::DelayRun, r: i32, y: i32) -> i32 {
+    run.step(r, y)
+}
+
+extern "C" fn clamp_q31(run: &mut scenario::ClampRun, r: i32, y: i32) -> i32 {
+    run.step(r, y)
+}
+
+extern "C" fn smith_q31(run: &mut scenario::SmithRunQ31, r: i32, y: i32) -> i32 {
+    run.step_signal(r, y)
+}
+
+extern "C" fn smith_q31_phys(run: &mut scenario::SmithRunQ31, r: f32, y: f32) -> f32 {
+    run.step(r, y)
+}
+
+extern "C" fn smith_f32(run: &mut scenario::SmithRunF32, r: f32, y: f32) -> f32 {
+    run.step(r, y)
+}
+
+/// Builds a run or ends the firmware with the reason.
+fn or_exit<T, E: core::fmt::Display>(what: &str, r: Result<T, E>) -> T {
+    match r {
+        Ok(v) => v,
+        Err(e) => {
+            hprintln!("error {}: {}", what, e);
+            finish(debug::EXIT_FAILURE)
+        }
+    }
+}
+
+/// Prints a run's counters.
+fn report_status(name: &str, s: controller_core::controller::Status) {
+    hprintln!(
+        "status {} steps={} saturated={} rejected={}",
+        name,
+        s.steps,
+        s.saturated,
+        s.rejected
+    );
+}
+
 /// Prints a cost line: ticks of a kernel and of the empty step over `STEPS`, and
 /// the instructions per step they mean (the host test recomputes it from the ticks).
 fn report_cost(name: &str, ticks: u32, empty_ticks: u32, cal: counter::Calibration) {
@@ -166,6 +208,23 @@ fn report_outputs(name: &str, bits: impl Iterator<Item = u32>) {
     }
 }
 
+/// Prints the blob the firmware runs, byte for byte (hex), so the host can check it.
+fn report_blob() {
+    let mut hex = [0u8; 2 * controller_core::blob::MAX_BLOB_LEN];
+    let n = BLOB.len().min(controller_core::blob::MAX_BLOB_LEN);
+    for (pair, b) in hex.chunks_exact_mut(2).zip(&BLOB[..n]) {
+        pair[0] = HEX_DIGITS[usize::from(b >> 4)];
+        pair[1] = HEX_DIGITS[usize::from(b & 0xf)];
+    }
+    hprintln!(
+        "blob {}",
+        core::str::from_utf8(&hex[..2 * n]).unwrap_or("?")
+    );
+}
+
+/// Lower-case hex digits.
+const HEX_DIGITS: &[u8; 16] = b"0123456789abcdef";
+
 /// The coefficient blob `build.rs` placed in `OUT_DIR`.
 static BLOB: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/coefficients.blob"));
 
@@ -180,24 +239,18 @@ fn main() -> ! {
         cal.ticks
     );
 
-    hprintln!(
-        "blob len={} crc={:08x}",
-        BLOB.len(),
-        controller_core::blob::BLOB_CRC.checksum(BLOB)
-    );
-    let set = match CoefficientSet::from_blob(BLOB) {
-        Ok(set) => set,
-        Err(e) => {
-            hprintln!("error blob rejected: {}", e);
-            finish(debug::EXIT_FAILURE)
-        }
-    };
+    report_blob();
+    let set = or_exit("blob rejected", CoefficientSet::from_blob(BLOB));
 
     let (mut rq, mut yq) = ([0i32; STEPS], [0i32; STEPS]);
     scenario::inputs_q31(&set, &mut rq, &mut yq);
+    let (mut rf, mut yf) = ([0f32; STEPS], [0f32; STEPS]);
+    scenario::inputs_f32(&mut rf, &mut yf);
     let mut out = [0i32; STEPS];
+    let mut out_f = [0f32; STEPS];
 
     let empty = timed_run_i32(&mut (), empty_step_i32, &rq, &yq, &mut out);
+    let empty_f = timed_run_f32(&mut (), empty_step_f32, &rf, &yf, &mut out_f);
     let known = timed_run_i32(&mut (), known_step, &rq, &yq, &mut out);
     report_cost("known", known, empty, cal);
 
@@ -205,6 +258,32 @@ fn main() -> ! {
     let t = timed_run_i32(&mut run, section_q31, &rq, &yq, &mut out);
     report_outputs("section_q31", out.iter().map(|&u| u as u32));
     report_cost("section_q31", t, empty, cal);
+
+    let mut run = scenario::DelayRun::new(&set);
+    let t = timed_run_i32(&mut run, delay_q31, &rq, &yq, &mut out);
+    report_cost("delay_line_q31", t, empty, cal);
+
+    let mut run = scenario::ClampRun::new(&set);
+    let t = timed_run_i32(&mut run, clamp_q31, &rq, &yq, &mut out);
+    report_cost("clamp_q31", t, empty, cal);
+
+    let mut run = or_exit("q31 smith", scenario::SmithRunQ31::new(&set));
+    let t = timed_run_i32(&mut run, smith_q31, &rq, &yq, &mut out);
+    report_outputs("smith_q31", out.iter().map(|&u| u as u32));
+    report_status("smith_q31", run.status());
+    report_cost("smith_q31", t, empty, cal);
+
+    let mut run = or_exit("q31 smith", scenario::SmithRunQ31::new(&set));
+    let t = timed_run_f32(&mut run, smith_q31_phys, &rf, &yf, &mut out_f);
+    report_outputs("smith_q31_phys", out_f.iter().map(|u| u.to_bits()));
+    report_status("smith_q31_phys", run.status());
+    report_cost("smith_q31_phys", t, empty_f, cal);
+
+    let mut run = or_exit("f32 smith", scenario::SmithRunF32::new(&set));
+    let t = timed_run_f32(&mut run, smith_f32, &rf, &yf, &mut out_f);
+    report_outputs("smith_f32", out_f.iter().map(|u| u.to_bits()));
+    report_status("smith_f32", run.status());
+    report_cost("smith_f32", t, empty_f, cal);
 
     hprintln!("done");
     finish(debug::EXIT_SUCCESS)

@@ -3,10 +3,25 @@
 //! the same inputs. `no_std`, no allocation.
 
 use controller_core::CoefficientSet;
+use controller_core::controller::{ConfigError, Options, SmithPredictor, SmithState, Status};
+use controller_core::delay::DelayLine;
+use controller_core::kernel::{F32, Kernel, Q31};
 use controller_core::q31::{self, Q31Section, Q31State};
 
 /// Samples in the run (50 s at ts = 0.05 s).
 pub const STEPS: usize = 1000;
+
+/// Controller sections the runtime holds (the paper's law: an integrator section and one more).
+pub const CONTROLLER_SECTIONS: usize = 2;
+/// Model sections (G0 of the second-order plant).
+pub const MODEL_SECTIONS: usize = 1;
+/// Delay-line capacity, samples (the design needs 70; room for T2 up to 6.4 s).
+pub const DELAY_CAPACITY: usize = 128;
+
+/// The Smith predictor configuration for kernel `K`.
+pub type Smith<K> = SmithPredictor<K, CONTROLLER_SECTIONS, MODEL_SECTIONS>;
+/// Its state.
+pub type SmithHistory<K> = SmithState<K, CONTROLLER_SECTIONS, MODEL_SECTIONS, 0, DELAY_CAPACITY>;
 
 /// Reference steps: (first sample, value).
 const REFERENCE_STEPS: [(usize, f32); 3] = [(0, 0.0), (20, 1.0), (600, -0.5)];
@@ -17,9 +32,9 @@ const RESPONSE_PER_SAMPLE: f32 = 0.04;
 /// Half-width of the uniform measurement noise, in the measurement's unit.
 const NOISE_AMPLITUDE: f32 = 0.02;
 /// A load upset that pins y far below r long enough to saturate u: (first, last, y).
-const UPSET: (usize, usize, f32) = (300, 380, -3.5);
+const UPSET: (usize, usize, f32) = (300, 380, -8.0);
 /// Bad samples: (index, r, y); NaN and infinities must be rejected (f32) or saturate (Q31).
-const BAD_SAMPLES: [(usize, f32, f32); 4] = [
+pub const BAD_SAMPLES: [(usize, f32, f32); 4] = [
     (450, 1.0, f32::NAN),
     (451, 1.0, f32::INFINITY),
     (452, f32::NAN, 1.0),
@@ -114,5 +129,103 @@ impl SectionRun {
     #[inline(always)]
     pub fn step(&mut self, r: i32, y: i32) -> i32 {
         self.section.update(&mut self.state, r.saturating_sub(y))
+    }
+}
+
+/// A Smith predictor and its state: one run of the design.
+pub struct SmithRun<K: Kernel> {
+    /// The configuration, from the coefficient set.
+    pub law: Smith<K>,
+    /// Its history.
+    pub state: SmithHistory<K>,
+}
+
+impl<K: Kernel> SmithRun<K> {
+    /// The design's predictor with the default options (anti-windup on), zero state.
+    pub fn new(set: &CoefficientSet) -> Result<Self, ConfigError> {
+        let law = Smith::<K>::new(set, Options::default())?;
+        let state = SmithHistory::<K>::new(&law)?;
+        Ok(SmithRun { law, state })
+    }
+
+    /// One step in physical units.
+    #[inline(always)]
+    pub fn step(&mut self, r: K::Phys, y: K::Phys) -> K::Phys {
+        self.law.step(&mut self.state, r, y)
+    }
+
+    /// One step in signal units (Q31 integers for [`Q31`]).
+    #[inline(always)]
+    pub fn step_signal(&mut self, r: K::Signal, y: K::Signal) -> K::Signal {
+        self.law.step_signal(&mut self.state, r, y)
+    }
+
+    /// The counters after the run.
+    pub fn status(&self) -> Status {
+        *self.state.status()
+    }
+}
+
+/// The Q31 predictor.
+pub type SmithRunQ31 = SmithRun<Q31>;
+/// The f32 predictor.
+pub type SmithRunF32 = SmithRun<F32>;
+
+/// The delay line alone, as the integer-delay Smith step uses it: read the
+/// oldest entry, push the newest.
+pub struct DelayRun {
+    /// The line.
+    pub line: DelayLine<i32, DELAY_CAPACITY>,
+    /// The lag read (the design's delay less one).
+    pub lag: usize,
+}
+
+impl DelayRun {
+    /// A line of the design's length.
+    pub fn new(set: &CoefficientSet) -> Self {
+        let delay = set.smith.as_ref().map_or(1, |s| s.delay_samples as usize);
+        DelayRun {
+            line: DelayLine::new(0),
+            lag: delay.saturating_sub(1),
+        }
+    }
+
+    /// One sample: the value `lag` pushes back, then push `r` (y is unused).
+    #[inline(always)]
+    pub fn step(&mut self, r: i32, _y: i32) -> i32 {
+        let old = self.line.at(self.lag).unwrap_or(r);
+        self.line.push(r);
+        old
+    }
+}
+
+/// The output saturation alone: clamp to the design's limits in Q31.
+pub struct ClampRun {
+    /// Lower limit, Q31.
+    pub lo: i32,
+    /// Upper limit, Q31.
+    pub hi: i32,
+    /// Steps that were clamped.
+    pub saturated: u32,
+}
+
+impl ClampRun {
+    /// The limits of `set` in its output full scale.
+    pub fn new(set: &CoefficientSet) -> Self {
+        let full_scale = set.q31.as_ref().map_or(1.0, |q| q.output_full_scale);
+        let scale = (f64::from(1u32 << 31) / full_scale) as f32;
+        ClampRun {
+            lo: q31::from_phys(set.u_min as f32, scale),
+            hi: q31::from_phys(set.u_max as f32, scale),
+            saturated: 0,
+        }
+    }
+
+    /// One sample: clamp r·2 (y is unused), count saturation.
+    #[inline(always)]
+    pub fn step(&mut self, r: i32, _y: i32) -> i32 {
+        let (u, sat) = Q31::clamp(r.saturating_mul(2), self.lo, self.hi);
+        self.saturated += u32::from(sat);
+        u
     }
 }

@@ -20,7 +20,9 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use controller_core::CoefficientSet;
-use controller_core::blob::{BLOB_CRC, MAX_BLOB_LEN};
+use controller_core::blob::MAX_BLOB_LEN;
+use controller_core::controller::Status;
+use scenario::{STEPS, SmithRunF32, SmithRunQ31};
 use wait_timeout::ChildExt;
 
 /// The issue's budget for one full Q31 Smith step (three sections, delay line,
@@ -151,7 +153,9 @@ struct Report {
     /// Output sequences by name, as raw 32-bit patterns.
     outputs: BTreeMap<String, Vec<u32>>,
     costs: BTreeMap<String, Cost>,
-    /// Other `key value…` lines (blob identity, status counters), verbatim.
+    /// Status counters by run: (steps, saturated, rejected).
+    status: BTreeMap<String, (u64, u64, u64)>,
+    /// Other `key value…` lines (the blob), verbatim.
     lines: BTreeMap<String, String>,
 }
 
@@ -187,6 +191,11 @@ impl Report {
                     };
                     r.costs.insert(fields[1].to_string(), cost);
                 }
+                "status" => {
+                    let counters = (kv("steps"), kv("saturated"), kv("rejected"));
+                    r.status.insert(fields[1].to_string(), counters);
+                }
+                "error" => panic!("the firmware reported: {line}"),
                 "done" => done = true,
                 key => {
                     r.lines.insert(key.to_string(), fields[1..].join(" "));
@@ -257,22 +266,129 @@ fn host_set() -> CoefficientSet {
 }
 
 #[test]
-fn firmware_embeds_the_test_blob() {
-    let blob = blob();
-    let expected = format!("len={} crc={:08x}", blob.len(), BLOB_CRC.checksum(&blob));
-    assert_eq!(report().lines.get("blob"), Some(&expected));
+fn firmware_runs_the_test_blob() {
+    let hex: String = blob().iter().map(|b| format!("{b:02x}")).collect();
+    assert_eq!(report().lines.get("blob"), Some(&hex));
+}
+
+/// Runs `step` over the inputs on the host.
+fn host_run<T: Copy, U>(r: &[T], y: &[T], mut step: impl FnMut(T, T) -> U) -> Vec<U> {
+    r.iter().zip(y).map(|(&r, &y)| step(r, y)).collect()
+}
+
+/// The firmware's output sequence `name` must equal the host's bit for bit.
+fn assert_same_bits(name: &str, host: &[u32]) {
+    let target = report()
+        .outputs
+        .get(name)
+        .unwrap_or_else(|| panic!("the firmware printed no {name} outputs"));
+    assert_eq!(target.len(), host.len(), "{name}: sample count");
+    if let Some(k) = (0..host.len()).find(|&k| target[k] != host[k]) {
+        panic!(
+            "{name}: first difference at sample {k}: firmware {:08x}, host {:08x}",
+            target[k], host[k]
+        );
+    }
+}
+
+/// The firmware's counters for run `name` must equal the host's.
+fn assert_same_status(name: &str, host: Status) {
+    let expected = (
+        u64::from(host.steps),
+        u64::from(host.saturated),
+        u64::from(host.rejected),
+    );
+    assert_eq!(
+        report().status.get(name),
+        Some(&expected),
+        "{name}: steps, saturated, rejected"
+    );
+}
+
+fn q31_inputs(set: &CoefficientSet) -> ([i32; STEPS], [i32; STEPS]) {
+    let (mut r, mut y) = ([0; STEPS], [0; STEPS]);
+    scenario::inputs_q31(set, &mut r, &mut y);
+    (r, y)
+}
+
+fn f32_inputs() -> ([f32; STEPS], [f32; STEPS]) {
+    let (mut r, mut y) = ([0.0; STEPS], [0.0; STEPS]);
+    scenario::inputs_f32(&mut r, &mut y);
+    (r, y)
 }
 
 #[test]
 fn one_q31_section_matches_host_bit_for_bit() {
     let set = host_set();
-    let (mut r, mut y) = ([0; scenario::STEPS], [0; scenario::STEPS]);
-    scenario::inputs_q31(&set, &mut r, &mut y);
+    let (r, y) = q31_inputs(&set);
     let mut run = scenario::SectionRun::new(&set);
-    let host: Vec<u32> = r
+    let host = host_run(&r, &y, |r, y| run.step(r, y) as u32);
+    assert_same_bits("section_q31", &host);
+}
+
+#[test]
+fn q31_smith_matches_host_bit_for_bit() {
+    let set = host_set();
+    let (r, y) = q31_inputs(&set);
+    let mut run = SmithRunQ31::new(&set).expect("the design fits the scenario's predictor");
+    let host = host_run(&r, &y, |r, y| run.step_signal(r, y) as u32);
+    assert_same_bits("smith_q31", &host);
+    assert_same_status("smith_q31", run.status());
+}
+
+#[test]
+fn q31_smith_in_physical_units_matches_host_bit_for_bit() {
+    let set = host_set();
+    let (r, y) = f32_inputs();
+    let mut run = SmithRunQ31::new(&set).expect("the design fits the scenario's predictor");
+    let host = host_run(&r, &y, |r, y| run.step(r, y).to_bits());
+    assert_same_bits("smith_q31_phys", &host);
+    assert_same_status("smith_q31_phys", run.status());
+}
+
+#[test]
+fn f32_smith_matches_host_bit_for_bit() {
+    let set = host_set();
+    let (r, y) = f32_inputs();
+    let mut run = SmithRunF32::new(&set).expect("the design fits the scenario's predictor");
+    let host = host_run(&r, &y, |r, y| run.step(r, y).to_bits());
+    assert_same_bits("smith_f32", &host);
+    assert_same_status("smith_f32", run.status());
+}
+
+/// The comparison is only worth something if the run goes through the law's
+/// special cases: saturation and rejected samples.
+#[test]
+fn the_run_saturates_and_rejects_samples() {
+    let set = host_set();
+    let (r, y) = f32_inputs();
+    let mut run = SmithRunF32::new(&set).expect("the design fits the scenario's predictor");
+    host_run(&r, &y, |r, y| run.step(r, y));
+    let status = run.status();
+    assert!(
+        status.saturated > 0,
+        "the upset should saturate u: {status:?}"
+    );
+    assert_eq!(
+        status.rejected as usize,
+        scenario::BAD_SAMPLES.len(),
+        "{status:?}"
+    );
+}
+
+#[test]
+fn q31_smith_step_within_the_instruction_budget() {
+    let report = report();
+    let step = report.instructions_per_step("smith_q31");
+    let parts: Vec<String> = ["section_q31", "delay_line_q31", "clamp_q31"]
         .iter()
-        .zip(&y)
-        .map(|(&r, &y)| run.step(r, y) as u32)
+        .map(|n| format!("{n} {:.1}", report.instructions_per_step(n)))
         .collect();
-    assert_eq!(report().outputs["section_q31"], host);
+    assert!(
+        step <= Q31_SMITH_BUDGET_INSTRUCTIONS,
+        "the Q31 Smith step takes {step:.1} instructions, over the budget of \
+         {Q31_SMITH_BUDGET_INSTRUCTIONS} by {:.1} (parts, each with its own call: {})",
+        step - Q31_SMITH_BUDGET_INSTRUCTIONS,
+        parts.join(", ")
+    );
 }
