@@ -142,6 +142,10 @@ extern "C" fn section_q31(run: &mut scenario::SectionRun, r: i32, y: i32) -> i32
     run.step(r, y)
 }
 
+extern "C" fn section_f32(run: &mut scenario::SectionRunF32, r: f32, y: f32) -> f32 {
+    run.step(r, y)
+}
+
 extern "C" fn delay_q31(run: &mut scenario::DelayRun, r: i32, y: i32) -> i32 {
     run.step(r, y)
 }
@@ -258,6 +262,13 @@ fn main() -> ! {
     let t = timed_run_i32(&mut run, section_q31, &rq, &yq, &mut out);
     report_outputs("section_q31", out.iter().map(|&u| u as u32));
     report_cost("section_q31", t, empty, cal);
+
+    let (mut rs, mut ys) = ([0f32; STEPS], [0f32; STEPS]);
+    scenario::finite_inputs_f32(&mut rs, &mut ys);
+    let mut run = scenario::SectionRunF32::new(&set);
+    let t = timed_run_f32(&mut run, section_f32, &rs, &ys, &mut out_f);
+    report_outputs("section_f32", out_f.iter().map(|u| u.to_bits()));
+    report_cost("section_f32", t, empty_f, cal);
 
     let mut run = scenario::DelayRun::new(&set);
     let t = timed_run_i32(&mut run, delay_q31, &rq, &yq, &mut out);

@@ -5,6 +5,7 @@
 use controller_core::CoefficientSet;
 use controller_core::controller::{ConfigError, Options, SmithPredictor, SmithState, Status};
 use controller_core::delay::DelayLine;
+use controller_core::float::{Biquad, Df1};
 use controller_core::kernel::{F32, Kernel, Q31};
 use controller_core::q31::{self, Q31Section, Q31State};
 
@@ -83,6 +84,18 @@ pub fn inputs_f32(r: &mut [f32; STEPS], y: &mut [f32; STEPS]) {
     for &(k, rk, yk) in &BAD_SAMPLES {
         r[k] = rk;
         y[k] = yk;
+    }
+}
+
+/// The inputs with the bad samples replaced by 0, for kernels without the law's
+/// rejection: x86 and Arm make different NaNs from inf − inf (sign bit), so only
+/// finite arithmetic is the same bit for bit everywhere.
+pub fn finite_inputs_f32(r: &mut [f32; STEPS], y: &mut [f32; STEPS]) {
+    inputs_f32(r, y);
+    for x in r.iter_mut().chain(y.iter_mut()) {
+        if !x.is_finite() {
+            *x = 0.0;
+        }
     }
 }
 
@@ -170,6 +183,35 @@ impl<K: Kernel> SmithRun<K> {
 pub type SmithRunQ31 = SmithRun<Q31>;
 /// The f32 predictor.
 pub type SmithRunF32 = SmithRun<F32>;
+
+/// One f32 DF1 section alone, fed with r − y: the cost of a float section.
+pub struct SectionRunF32 {
+    /// The set's first controller section, with the cascade gain.
+    pub section: Biquad<f32>,
+    /// Its history.
+    pub state: Df1<f32>,
+}
+
+impl SectionRunF32 {
+    /// The first float controller section of `set` (identity if it has none).
+    pub fn new(set: &CoefficientSet) -> Self {
+        let c = &set.controller;
+        let section = c
+            .sections
+            .first()
+            .map_or(Biquad::identity(), |s| Biquad::from_section(s, c.gain));
+        SectionRunF32 {
+            section,
+            state: Df1::default(),
+        }
+    }
+
+    /// One sample.
+    #[inline(always)]
+    pub fn step(&mut self, r: f32, y: f32) -> f32 {
+        self.section.update(&mut self.state, r - y)
+    }
+}
 
 /// The delay line alone, as the integer-delay Smith step uses it: read the
 /// oldest entry, push the newest.

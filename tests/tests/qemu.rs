@@ -78,7 +78,9 @@ fn build_firmware(blob: &Path) -> PathBuf {
     // meant for the host build must not leak into it.
     let out = Command::new(cargo)
         .current_dir(&dir)
-        .args(["build", "--release", "--locked"])
+        // Not --locked: the firmware's lock also pins controller-core's dependencies,
+        // which may grow; cargo then adds them to firmware/Cargo.lock.
+        .args(["build", "--release"])
         .env("CARGO_TARGET_DIR", &target_dir)
         .env("HINF_FIRMWARE_BLOB", blob)
         .env_remove("RUSTFLAGS")
@@ -324,6 +326,16 @@ fn one_q31_section_matches_host_bit_for_bit() {
     let mut run = scenario::SectionRun::new(&set);
     let host = host_run(&r, &y, |r, y| run.step(r, y) as u32);
     assert_same_bits("section_q31", &host);
+}
+
+#[test]
+fn one_f32_section_matches_host_bit_for_bit() {
+    let set = host_set();
+    let (mut r, mut y) = ([0.0; STEPS], [0.0; STEPS]);
+    scenario::finite_inputs_f32(&mut r, &mut y);
+    let mut run = scenario::SectionRunF32::new(&set);
+    let host = host_run(&r, &y, |r, y| run.step(r, y).to_bits());
+    assert_same_bits("section_f32", &host);
 }
 
 #[test]
