@@ -46,14 +46,14 @@
 //!
 //! # Bumpless coefficient change
 //!
-//! [`SmithPredictor::swap`] / [`Controller::swap`] install a new configuration (built from a
-//! validated [`CoefficientSet`], e.g. from a blob) into a running state. DF1 keeps only past
-//! inputs and outputs, so the section histories stay meaningful; the tracking state w is offset
-//! so that the new law's response to the history equals the old one's. The first output after
-//! the swap then differs from what the old law would have given by exactly
-//! `(D_new − D_old)·e[k]`, D = C0(∞) the direct feedthrough (up to rounding), and by nothing
-//! else. Between Smith models of different kinds (integer ↔ fractional) the delay line is
-//! refilled with the current value.
+//! [`SmithPredictor::step_swap`] / [`Controller::step_swap`] are a step that installs a new
+//! configuration (built from a validated [`CoefficientSet`], e.g. from a blob) into the running
+//! state. DF1 keeps only past inputs and outputs, so the section histories stay meaningful under
+//! the new coefficients. In the swap step the error e is fed to both laws; the tracking state w
+//! (the integrator) is offset by the difference of their outputs, so u equals what the old law
+//! would have given, exactly in f64/f32 up to one rounding and within 1 LSB in Q31 (tested), and
+//! the new law continues from there without a jump. Between Smith models of different kinds
+//! (integer ↔ fractional delay) the delay line is refilled with the current value.
 //!
 //! # Example
 //!
@@ -261,29 +261,35 @@ impl<K: Kernel, const NC: usize> Law<K, NC> {
     #[inline]
     fn step(&self, s: &mut LawState<K, NC>, e: K::Signal) -> (K::Signal, bool) {
         let x = cascade::<K, NC>(&self.sections, &mut s.sections, e);
-        let v = K::add(x, s.w);
+        self.finish(s, K::add(x, s.w))
+    }
+
+    /// Clamps v and advances the tracking lag with u (anti-windup) or v.
+    #[inline]
+    fn finish(&self, s: &mut LawState<K, NC>, v: K::Signal) -> (K::Signal, bool) {
         let (u, saturated) = K::clamp(v, self.u_min, self.u_max);
         let fed_back = if self.anti_windup { u } else { v };
         s.w = K::section(&self.tracking, &mut s.tracking, fed_back);
         (u, saturated)
     }
 
-    /// The part of the next output that does not depend on the next error: C0'(0) + w.
-    fn free_response(&self, s: &LawState<K, NC>) -> K::Signal {
-        let mut sections = s.sections;
-        let x = cascade::<K, NC>(&self.sections, &mut sections, K::Signal::default());
-        K::add(x, s.w)
-    }
-
-    /// Installs `new` and offsets w (and the lag's last output) so that the free response
-    /// is unchanged.
-    fn swap(&mut self, s: &mut LawState<K, NC>, new: &Self) {
-        let before = self.free_response(s);
+    /// One step that installs `new`: v is what the old law gives for this e, the new law's
+    /// sections take e into their history, and w (with the lag's last output) is offset by the
+    /// difference, so u is continuous and the new law continues from there.
+    fn step_swap(
+        &mut self,
+        s: &mut LawState<K, NC>,
+        new: &Self,
+        e: K::Signal,
+    ) -> (K::Signal, bool) {
+        let mut probe = s.sections;
+        let v_old = K::add(cascade::<K, NC>(&self.sections, &mut probe, e), s.w);
         *self = *new;
-        let after = self.free_response(s);
-        let delta = K::sub(before, after);
+        let v_new = K::add(cascade::<K, NC>(&self.sections, &mut s.sections, e), s.w);
+        let delta = K::sub(v_old, v_new);
         s.w = K::add(s.w, delta);
         K::offset_output(&mut s.tracking, delta);
+        self.finish(s, K::add(v_new, delta))
     }
 }
 
@@ -385,13 +391,33 @@ impl<K: Kernel, const NC: usize> Controller<K, NC> {
         self.law.feedthrough
     }
 
-    /// Installs `new` into the running state `s`, bumplessly (see the module docs).
-    pub fn swap(&mut self, s: &mut ControllerState<K, NC>, new: &Self) -> Result<(), ConfigError> {
+    /// One step in physical units that installs `new` bumplessly (see the module docs); on a
+    /// rejected sample the swap still happens and u is held.
+    pub fn step_swap(
+        &mut self,
+        s: &mut ControllerState<K, NC>,
+        new: &Self,
+        r: K::Phys,
+        y: K::Phys,
+    ) -> Result<K::Phys, ConfigError> {
         if self.scale != new.scale {
             return Err(ConfigError::ScaleMismatch);
         }
-        self.law.swap(&mut s.law, &new.law);
-        Ok(())
+        let u = match (K::input(&self.scale, r), K::input(&self.scale, y)) {
+            (Some(r), Some(y)) => {
+                let e = K::smith_error(r, y, K::Signal::default(), K::Signal::default());
+                let (u, saturated) = self.law.step_swap(&mut s.law, &new.law, e);
+                s.status.steps = s.status.steps.wrapping_add(1);
+                s.status.saturated = s.status.saturated.wrapping_add(u32::from(saturated));
+                s.u_prev = u;
+                u
+            }
+            _ => {
+                *self = *new;
+                self.reject(s)
+            }
+        };
+        Ok(K::output(&self.scale, u))
     }
 }
 
@@ -534,6 +560,30 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         s: &mut SmithState<K, NC, NM, ND, D>,
         ry: Option<(K::Signal, K::Signal)>,
     ) -> K::Signal {
+        let ryhat = self.predict(s, ry);
+        let u = match ryhat {
+            Some(e) => {
+                let (u, saturated) = self.law.step(&mut s.law, e);
+                s.status.saturated = s.status.saturated.wrapping_add(u32::from(saturated));
+                u
+            }
+            None => {
+                s.status.rejected = s.status.rejected.wrapping_add(1);
+                s.u_prev
+            }
+        };
+        self.advance(s, u);
+        u
+    }
+
+    /// The first half of a step: ŷ, ŷ_delayed, the delay line, and the Smith error (`None`
+    /// for a rejected sample).
+    #[inline]
+    fn predict<const D: usize>(
+        &self,
+        s: &mut SmithState<K, NC, NM, ND, D>,
+        ry: Option<(K::Signal, K::Signal)>,
+    ) -> Option<K::Signal> {
         let yhat = s.yhat;
         let yhat_delayed = if self.fractional {
             let u_old = s.line.at(self.delay_lag).unwrap_or_default();
@@ -548,32 +598,30 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
             old
         };
         s.status.steps = s.status.steps.wrapping_add(1);
-        let u = match ry {
-            Some((r, y)) => {
-                let e = K::smith_error(r, y, yhat, yhat_delayed);
-                let (u, saturated) = self.law.step(&mut s.law, e);
-                s.status.saturated = s.status.saturated.wrapping_add(u32::from(saturated));
-                u
-            }
-            None => {
-                s.status.rejected = s.status.rejected.wrapping_add(1);
-                s.u_prev
-            }
-        };
+        ry.map(|(r, y)| K::smith_error(r, y, yhat, yhat_delayed))
+    }
+
+    /// The second half of a step: remember u, advance the model (and the u delay line).
+    #[inline]
+    fn advance<const D: usize>(&self, s: &mut SmithState<K, NC, NM, ND, D>, u: K::Signal) {
         s.u_prev = u;
         s.yhat = cascade::<K, NM>(&self.model, &mut s.model, u);
         if self.fractional {
             s.line.push(u);
         }
-        u
     }
 
-    /// Installs `new` into the running state `s`, bumplessly (see the module docs).
-    pub fn swap<const D: usize>(
+    /// One step in physical units that installs `new` bumplessly (see the module docs): this
+    /// step's ŷ and ŷ_delayed come from the old model, u equals what the old law gives, the new
+    /// law and model continue from there. On a rejected sample the swap still happens and u is
+    /// held.
+    pub fn step_swap<const D: usize>(
         &mut self,
         s: &mut SmithState<K, NC, NM, ND, D>,
         new: &Self,
-    ) -> Result<(), ConfigError> {
+        r: K::Phys,
+        y: K::Phys,
+    ) -> Result<K::Phys, ConfigError> {
         if self.scale != new.scale {
             return Err(ConfigError::ScaleMismatch);
         }
@@ -583,15 +631,27 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
                 capacity: D,
             });
         }
+        let ry = K::input(&self.scale, r).zip(K::input(&self.scale, y));
+        let e = self.predict(s, ry);
         let refill = self.fractional != new.fractional;
-        let law = new.law;
-        let mut next = *new;
-        next.law = self.law;
-        next.law.swap(&mut s.law, &law);
-        *self = next;
+        let old_law = self.law;
+        *self = *new;
+        let u = match e {
+            Some(e) => {
+                let mut law = old_law;
+                let (u, saturated) = law.step_swap(&mut s.law, &new.law, e);
+                s.status.saturated = s.status.saturated.wrapping_add(u32::from(saturated));
+                u
+            }
+            None => {
+                s.status.rejected = s.status.rejected.wrapping_add(1);
+                s.u_prev
+            }
+        };
         if refill {
-            s.line.fill(if self.fractional { s.u_prev } else { s.yhat });
+            s.line.fill(if self.fractional { u } else { s.yhat });
         }
-        Ok(())
+        self.advance(s, u);
+        Ok(K::output(&self.scale, u))
     }
 }
