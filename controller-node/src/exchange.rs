@@ -247,14 +247,18 @@ pub fn run(
         let session = fresh_session();
         let mut m = handshake(&ports, &waiter, session, ts, cfg)?;
         let resume = m.status & plant_status::RESUME != 0;
-        if resume {
-            law.preset(m.r, m.y, m.u_applied);
+        let preset = resume && law.preset(m.r, m.y, m.u_applied);
+        if resume && !preset {
+            eprintln!(
+                "controller-node: could not preset the law to u = {}; starting from rest",
+                m.u_applied
+            );
         }
         summary.joins += 1;
         seq.restart();
         emit(
             "joined",
-            json!({ "k": m.seq, "session": session, "resume": resume, "u_hold": m.u_applied }),
+            json!({ "k": m.seq, "session": session, "resume": resume, "preset": preset, "u_hold": m.u_applied }),
         );
         let mut first = true;
         loop {

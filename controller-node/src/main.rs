@@ -10,11 +10,12 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
+use controller_core::CoefficientSet;
 use controller_node::exchange::{
     self, ControllerConfig, DEFAULT_HELLO_TIMEOUT, DEFAULT_LOCKSTEP_TIMEOUT,
     DEFAULT_PLANT_TIMEOUT_PERIODS, OnPlantLost,
 };
-use controller_node::law::Law;
+use controller_node::law::{self, Law, LawError};
 use serde_json::json;
 use wire::report::emit;
 use wire::transport::{RunId, WakeMode};
@@ -64,16 +65,18 @@ fn fail(code: u8, message: String) -> ExitCode {
 fn main() -> ExitCode {
     let args = Args::parse();
     if args.list {
-        for name in controller_node::law::builtin_names() {
+        for name in builtin_names() {
             println!("{name}");
         }
         return ExitCode::SUCCESS;
     }
     let law = match (&args.design, &args.blob) {
-        (Some(name), _) => controller_node::law::from_design(name),
+        (Some(name), _) => builtin(name)
+            .and_then(law::from_set)
+            .map_err(|e| e.to_string()),
         (None, Some(path)) => std::fs::read(path)
             .map_err(|e| format!("reading blob {}: {e}", path.display()))
-            .and_then(|bytes| controller_node::law::from_blob(&bytes)),
+            .and_then(|bytes| law::from_blob(&bytes).map_err(|e| e.to_string())),
         (None, None) => Err("give --design NAME or --blob FILE".to_string()),
     };
     let mut law: Box<dyn Law> = match law {
@@ -107,4 +110,20 @@ fn main() -> ExitCode {
         }
         Err(e) => fail(e.exit_code(), e.to_string()),
     }
+}
+
+/// The names of the built-in coefficient sets.
+fn builtin_names() -> Vec<String> {
+    controller_node::designs::names()
+        .iter()
+        .map(|n| n.to_string())
+        .collect()
+}
+
+/// A built-in coefficient set by design name.
+fn builtin(name: &str) -> Result<CoefficientSet, LawError> {
+    controller_node::designs::find(name).ok_or_else(|| LawError::UnknownDesign {
+        name: name.to_string(),
+        known: builtin_names().join(", "),
+    })
 }

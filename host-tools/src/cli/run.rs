@@ -1,14 +1,475 @@
-//! `hinf run`.
+//! `hinf run`: the loop across two processes over iceoryx2.
+//!
+//! It starts the workspace's already-built `plant-sim` and `controller-node`
+//! (found next to this executable; `hinf` never links iceoryx2), waits for
+//! them, and writes `DIR/run.csv` (the plant's records), `DIR/run.json` and
+//! `DIR/run.svg`. The controller gets a coefficient blob generated here from
+//! the design (with `--model-delay`, for that predictor delay), so any design
+//! file runs, not only the built-in ones.
 
-use clap::Args;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
 
-use super::CmdResult;
+use anyhow::{Context, anyhow};
+use clap::{Args, ValueEnum};
+use serde_json::{Value, json};
+
+use super::{CmdResult, Failure};
+use crate::design::{Design, Scenario};
+use crate::plot::{LinePlot, Series};
+use crate::simulate::StepMetrics;
+
+/// How the loop is paced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RunMode {
+    /// Simulated time, as fast as the processes exchange; deterministic.
+    Lockstep,
+    /// Paced at ts on absolute monotonic deadlines.
+    Realtime,
+}
+
+/// How each process waits for its peer's sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum WaitMode {
+    /// Busy polling (needs a core per process).
+    Poll,
+    /// iceoryx2 events.
+    Event,
+}
 
 /// Arguments of `hinf run`.
 #[derive(Debug, Args)]
-pub struct RunArgs {}
+pub struct RunArgs {
+    /// The design file.
+    pub file: PathBuf,
+    /// lockstep or realtime.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    pub mode: RunMode,
+    /// Samples to run (default: the design's sim.t_end / ts).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// How the processes wait for each other's samples.
+    #[arg(long = "wait", value_enum, default_value = "event")]
+    pub wait: WaitMode,
+    /// Output directory.
+    #[arg(long, default_value = "out/run")]
+    pub out: PathBuf,
+    /// Print run.json on stdout instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+    /// The Smith predictor's model delay T2, s (default: the design's).
+    #[arg(long)]
+    pub model_delay: Option<f64>,
+    /// The plant's true delay T1, s (default: the design's plant.delay).
+    #[arg(long)]
+    pub true_delay: Option<f64>,
+    /// The run id for the iceoryx2 service names (default: a fresh one).
+    #[arg(long)]
+    pub run_id: Option<String>,
+    /// Soak: no records, no plot; report whether the sequence numbers were contiguous.
+    #[arg(long)]
+    pub soak: bool,
+}
+
+/// Grace given to the surviving process after its peer failed, before it is
+/// stopped (it notices the loss itself within a few periods or its own timeout).
+const PEER_FAILURE_GRACE: Duration = Duration::from_secs(5);
+
+/// Interval at which the two children are checked for exit.
+const EXIT_POLL: Duration = Duration::from_millis(5);
+
+/// The 2 % settling band of the step metrics (as in `hinf simulate`).
+const SETTLING_BAND: f64 = 0.02;
+
+/// A started child with its stdout event lines.
+struct Child2 {
+    name: &'static str,
+    child: Child,
+    lines: Receiver<String>,
+    status: Option<ExitStatus>,
+}
+
+fn spawn(name: &'static str, path: &Path, args: &[String]) -> anyhow::Result<Child2> {
+    let mut child = Command::new(path)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .with_context(|| format!("starting {}", path.display()))?;
+    let out = child
+        .stdout
+        .take()
+        .ok_or_else(|| anyhow!("{name}: no stdout"))?;
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(out).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    Ok(Child2 {
+        name,
+        child,
+        lines: rx,
+        status: None,
+    })
+}
+
+/// The events an exited child printed: (name, object). Blocks until its
+/// stdout reader has seen end-of-file.
+fn events(c: &Child2) -> Vec<(String, Value)> {
+    c.lines
+        .iter()
+        .filter_map(|l| {
+            let v: Value = serde_json::from_str(&l).ok()?;
+            Some((v.get("event")?.as_str()?.to_string(), v))
+        })
+        .collect()
+}
+
+fn exit_json(s: Option<ExitStatus>) -> Value {
+    match s {
+        Some(s) => match s.code() {
+            Some(c) => json!(c),
+            None => json!(format!("killed by signal ({s})")),
+        },
+        None => Value::Null,
+    }
+}
+
+/// Wait for both children; a child whose peer failed gets a grace period, then is stopped.
+fn wait_both(children: &mut [Child2; 2]) -> anyhow::Result<()> {
+    let mut failed_at: Option<Instant> = None;
+    loop {
+        for c in children.iter_mut() {
+            if c.status.is_none() {
+                if let Some(s) = c.child.try_wait()? {
+                    c.status = Some(s);
+                    if !s.success() && failed_at.is_none() {
+                        failed_at = Some(Instant::now());
+                    }
+                }
+            }
+        }
+        if children.iter().all(|c| c.status.is_some()) {
+            return Ok(());
+        }
+        if failed_at.is_some_and(|t| t.elapsed() > PEER_FAILURE_GRACE) {
+            for c in children.iter_mut().filter(|c| c.status.is_none()) {
+                eprintln!("hinf run: stopping {} (its peer failed)", c.name);
+                let _ = c.child.kill();
+                c.status = Some(c.child.wait()?);
+            }
+            return Ok(());
+        }
+        std::thread::sleep(EXIT_POLL);
+    }
+}
+
+/// The records the plant wrote: (t, r, y, u) columns.
+struct Records {
+    t: Vec<f64>,
+    r: Vec<f64>,
+    y: Vec<f64>,
+    u: Vec<f64>,
+}
+
+fn read_records(path: &Path) -> anyhow::Result<Records> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut rec = Records {
+        t: vec![],
+        r: vec![],
+        y: vec![],
+        u: vec![],
+    };
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let num = |j: usize| -> anyhow::Result<f64> {
+            f.get(j).and_then(|s| s.parse().ok()).ok_or_else(|| {
+                anyhow!(
+                    "{} line {}: expected k,t,r,y,u,status",
+                    path.display(),
+                    i + 1
+                )
+            })
+        };
+        rec.t.push(num(1)?);
+        rec.r.push(num(2)?);
+        rec.y.push(num(3)?);
+        rec.u.push(num(4)?);
+    }
+    Ok(rec)
+}
+
+/// The step metrics of a sampled run, defined as `hinf simulate`'s
+/// ([`StepMetrics`]): overshoot and 2 % settling before any load step, IAE
+/// (trapezoidal), final error, peak |u|; "diverged" here is a non-finite sample.
+fn step_metrics(rec: &Records, design: &Design) -> Option<StepMetrics> {
+    let n = rec.y.len();
+    if n == 0 {
+        return None;
+    }
+    let r = design.sim.reference;
+    let ref_end = if design.sim.load_step != 0.0 {
+        design.sim.load_time
+    } else {
+        f64::INFINITY
+    };
+    let phase: Vec<usize> = (0..n).filter(|&i| rec.t[i] < ref_end).collect();
+    let overshoot_pct = if r != 0.0 {
+        phase
+            .iter()
+            .map(|&i| (rec.y[i] - r) / r.abs() * 100.0 * r.signum())
+            .fold(0.0, f64::max)
+    } else {
+        0.0
+    };
+    let band = SETTLING_BAND * r.abs();
+    let settling_time_2pct = match phase.iter().rev().find(|&&i| (rec.y[i] - r).abs() > band) {
+        None => Some(0.0),
+        Some(&i) if i + 1 < phase.len() => Some(rec.t[i + 1]),
+        Some(_) => None,
+    };
+    let iae = (1..n)
+        .map(|i| {
+            0.5 * ((r - rec.y[i]).abs() + (r - rec.y[i - 1]).abs()) * (rec.t[i] - rec.t[i - 1])
+        })
+        .sum();
+    Some(StepMetrics {
+        overshoot_pct,
+        settling_time_2pct,
+        iae,
+        steady_state_error: r - rec.y[n - 1],
+        peak_control: rec.u.iter().map(|v| v.abs()).fold(0.0, f64::max),
+        diverged: rec.y.iter().chain(&rec.u).any(|v| !v.is_finite()),
+    })
+}
+
+fn plot(rec: &Records, title: &str, path: &Path) -> anyhow::Result<()> {
+    LinePlot::new(title, "time t (s)", "r, y, u")
+        .with_series(Series::new("r", rec.t.clone(), rec.r.clone()).dashed())
+        .with_series(Series::new("y", rec.t.clone(), rec.y.clone()))
+        .with_series(Series::new("u", rec.t.clone(), rec.u.clone()))
+        .write_svg(path)
+        .map_err(|e| anyhow!("{e}"))
+}
+
+/// The controller's coefficient blob for this design (with the model delay
+/// already applied), written to `DIR/controller.bin`.
+fn controller_blob(design: &Design, out: &Path) -> Result<PathBuf, Failure> {
+    let generated =
+        crate::codegen::generate_design(design).map_err(|e| Failure::Invalid(e.to_string()))?;
+    let path = out.join("controller.bin");
+    std::fs::write(&path, &generated.blob)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(path)
+}
+
+fn sum(a: &Value, b: &Value, key: &str) -> u64 {
+    a.get(key).and_then(Value::as_u64).unwrap_or(0)
+        + b.get(key).and_then(Value::as_u64).unwrap_or(0)
+}
 
 /// Run `hinf run`.
-pub fn run(_args: RunArgs) -> CmdResult {
-    super::not_yet("run")
+pub fn run(args: RunArgs) -> CmdResult {
+    let mut design = Design::load(&args.file)
+        .map_err(|e| Failure::Invalid(format!("{}: {e}", args.file.display())))?;
+    if let Some(t2) = args.model_delay {
+        match &mut design.scenario {
+            Scenario::Smith { model_delay, .. } if t2.is_finite() && t2 >= 0.0 => *model_delay = t2,
+            Scenario::Smith { .. } => {
+                return Err(Failure::Invalid(format!(
+                    "--model-delay must be a finite delay ≥ 0 s, not {t2}"
+                )));
+            }
+            _ => {
+                return Err(Failure::Invalid(
+                    "--model-delay needs a design with scenario = \"smith\"".into(),
+                ));
+            }
+        }
+    }
+    if let Some(t1) = args.true_delay {
+        if !(t1.is_finite() && t1 >= 0.0) {
+            return Err(Failure::Invalid(format!(
+                "--true-delay must be a finite delay ≥ 0 s, not {t1}"
+            )));
+        }
+    }
+    let run_id = args.run_id.clone().unwrap_or_else(|| {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
+        format!("run-{}-{nanos:x}", std::process::id())
+    });
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let bins = std::env::current_exe()
+        .context("locating the hinf executable")?
+        .parent()
+        .map(Path::to_path_buf)
+        .ok_or_else(|| anyhow!("the hinf executable has no directory"))?;
+    let plant_bin = bins.join("plant-sim");
+    let ctl_bin = bins.join("controller-node");
+    for b in [&plant_bin, &ctl_bin] {
+        if !b.exists() {
+            return Err(Failure::Other(anyhow!(
+                "{} not found: build the processes first (cargo build --release --workspace --bins)",
+                b.display()
+            )));
+        }
+    }
+    let blob = controller_blob(&design, &args.out)?;
+    let steps = args
+        .steps
+        .unwrap_or_else(|| (design.sim.t_end / design.discrete.ts).round() as u64);
+    let wait = match args.wait {
+        WaitMode::Poll => "poll",
+        WaitMode::Event => "event",
+    };
+    let mode = match args.mode {
+        RunMode::Lockstep => "lockstep",
+        RunMode::Realtime => "realtime",
+    };
+    let records = args.out.join("run.csv");
+    let mut plant_args: Vec<String> = vec![
+        "--design".into(),
+        args.file.display().to_string(),
+        "--run-id".into(),
+        run_id.clone(),
+        "--mode".into(),
+        mode.into(),
+        "--steps".into(),
+        steps.to_string(),
+        "--wait".into(),
+        wait.into(),
+    ];
+    if !args.soak {
+        plant_args.extend(["--records".into(), records.display().to_string()]);
+    }
+    if let Some(t1) = args.true_delay {
+        plant_args.extend(["--delay".into(), t1.to_string()]);
+    }
+    let ctl_args: Vec<String> = vec![
+        "--blob".into(),
+        blob.display().to_string(),
+        "--run-id".into(),
+        run_id.clone(),
+        "--wait".into(),
+        wait.into(),
+    ];
+    let started = Instant::now();
+    let plant = spawn("plant-sim", &plant_bin, &plant_args)?;
+    let ctl = spawn("controller-node", &ctl_bin, &ctl_args)?;
+    let mut children = [plant, ctl];
+    wait_both(&mut children)?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let [plant, ctl] = children;
+    let plant_events = events(&plant);
+    let ctl_events = events(&ctl);
+    let find = |ev: &[(String, Value)], name: &str| {
+        ev.iter()
+            .rev()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.clone())
+            .unwrap_or(Value::Null)
+    };
+    let ps = find(&plant_events, "summary");
+    let cs = find(&ctl_events, "summary");
+    let errors: Vec<Value> = plant_events
+        .iter()
+        .chain(&ctl_events)
+        .filter(|(n, _)| n == "error" || n == "controller_lost" || n == "plant_lost")
+        .map(|(_, v)| v.clone())
+        .collect();
+
+    let recs = if args.soak {
+        None
+    } else {
+        read_records(&records).ok()
+    };
+    let metrics = recs.as_ref().and_then(|r| step_metrics(r, &design));
+    if let Some(r) = &recs {
+        let title = format!("{} across processes ({mode}, {wait})", design.name);
+        plot(r, &title, &args.out.join("run.svg"))?;
+    }
+    let contiguous = ps
+        .get("contiguous")
+        .and_then(Value::as_bool)
+        .unwrap_or(false)
+        && cs
+            .get("contiguous")
+            .and_then(Value::as_bool)
+            .unwrap_or(false);
+    let report = json!({
+        "design": design.name,
+        "run_id": run_id,
+        "mode": mode,
+        "wait": wait,
+        "steps": steps,
+        "samples": ps.get("samples").cloned().unwrap_or(Value::Null),
+        "lost": sum(&ps, &cs, "lost"),
+        "duplicated": sum(&ps, &cs, "duplicated"),
+        "late": ps.get("late").cloned().unwrap_or(Value::Null),
+        "deadline_misses": ps.get("deadline_misses").cloned().unwrap_or(Value::Null),
+        "contiguous": contiguous,
+        "step": metrics,
+        "wall_time_s": wall_s,
+        "exit_status": { "plant": exit_json(plant.status), "controller": exit_json(ctl.status) },
+        "plant": ps,
+        "controller": cs,
+        "faults": errors,
+    });
+    let json_path = args.out.join("run.json");
+    std::fs::write(
+        &json_path,
+        serde_json::to_string_pretty(&report).context("run.json")? + "\n",
+    )
+    .with_context(|| format!("writing {}", json_path.display()))?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).context("run.json")?
+        );
+    } else {
+        println!(
+            "hinf run: {} {mode}/{wait}: {} samples in {wall_s:.2} s, lost {}, duplicated {}, late {}, deadline misses {}, contiguous {contiguous}",
+            design.name,
+            report["samples"],
+            report["lost"],
+            report["duplicated"],
+            report["late"],
+            report["deadline_misses"],
+        );
+        if let Some(m) = metrics {
+            println!(
+                "  step: overshoot {:.1} %, settling (2 %) {}, IAE {:.3}, final error {:.2e}, peak |u| {:.3}",
+                m.overshoot_pct,
+                m.settling_time_2pct
+                    .map_or("never".to_string(), |t| format!("{t:.2} s")),
+                m.iae,
+                m.steady_state_error,
+                m.peak_control
+            );
+        }
+        println!("  wrote {}", args.out.display());
+    }
+    let ok = plant.status.is_some_and(|s| s.success()) && ctl.status.is_some_and(|s| s.success());
+    if ok {
+        Ok(())
+    } else {
+        Err(Failure::Other(anyhow!(
+            "the loop did not complete: plant exit {}, controller exit {} (see {})",
+            exit_json(plant.status),
+            exit_json(ctl.status),
+            json_path.display()
+        )))
+    }
 }
