@@ -1,7 +1,28 @@
 //! Runs the paper's Smith design from `controller-core` on a Cortex-M7 under
 //! QEMU (mps2-an500, `-icount shift=0`), prints every output as an exact bit
 //! pattern and the instructions per step through semihosting, then exits.
-//! `tests/tests/qemu.rs` at the workspace root runs it and checks the lines.
+//! `tests/tests/qemu.rs` at the workspace root builds and runs it and checks the
+//! lines against a host run of the same code. By hand, from this directory:
+//!
+//! ```text
+//! HINF_FIRMWARE_BLOB=/path/to/smith-k0.5.bin cargo run --release
+//! ```
+//!
+//! (the blob from `hinf codegen`, see `build.rs`). What it prints, one item a line:
+//!
+//! - `calibration instructions=I ticks=T`: I known instructions took T SysTick ticks;
+//! - `blob HEX`: the coefficient blob it runs;
+//! - `out NAME K BITS`: output K of run NAME as 8 hex digits (i32 or f32 bits);
+//! - `status NAME steps=.. saturated=.. rejected=..`: the law's counters after a run;
+//! - `cost NAME ticks=.. empty_ticks=.. steps=.. instructions_per_step=..`: the ticks
+//!   of a run of NAME and of the same run with an empty step; their difference over
+//!   the steps, in calibrated instructions, is the step's cost beyond a bare call;
+//! - `done`, then a semihosting exit (status 0), or `error ...` and exit status 1.
+//!
+//! Runs: `known` (a 20-`nop` step, checking the method), `section_q31` and
+//! `section_f32` (one section), `delay_line_q31` (read + push), `clamp_q31`, and
+//! the Smith predictor: `smith_q31` (Q31 in, Q31 out), `smith_q31_phys` (f32
+//! physical units in and out of the Q31 law) and `smith_f32`.
 #![no_std]
 #![no_main]
 

@@ -16,7 +16,7 @@ pub const STEPS: usize = 1000;
 pub const CONTROLLER_SECTIONS: usize = 2;
 /// Model sections (G0 of the second-order plant).
 pub const MODEL_SECTIONS: usize = 1;
-/// Delay-line capacity, samples (the design needs 70; room for T2 up to 6.4 s).
+/// Delay-line capacity, samples (T2 = 3.5 s is 70; room for T2 up to 6.4 s).
 pub const DELAY_CAPACITY: usize = 128;
 
 /// The Smith predictor configuration for kernel `K`.

@@ -1,16 +1,15 @@
-//! The Smith design on a Cortex-M7: the firmware in `firmware/` runs under QEMU
-//! (mps2-an500, `-icount shift=0`), and its outputs must equal, bit for bit, a host
-//! run of the same controller-core code on the same coefficient blob and inputs;
-//! the instructions per Q31 Smith step must stay within the budget.
+//! The paper's Smith design on a Cortex-M7: host-tools generates the coefficient
+//! blob of `designs/smith-k0.5.toml`, the firmware in `firmware/` embeds it and runs
+//! under QEMU (mps2-an500, `-icount shift=0`), and its outputs must equal, bit for
+//! bit, a host run of the same controller-core code (the shared
+//! `firmware/src/scenario.rs`) on the same blob and inputs; the instructions per
+//! Q31 Smith step must stay within the budget.
 //!
 //! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target (`.ci/run`
 //! installs both); without them the test fails and says what is missing.
 
 #[path = "../../firmware/src/scenario.rs"]
 mod scenario;
-
-#[path = "../../firmware/src/design.rs"]
-mod design;
 
 use std::collections::BTreeMap;
 use std::io::Read;
@@ -20,7 +19,6 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use controller_core::CoefficientSet;
-use controller_core::blob::MAX_BLOB_LEN;
 use controller_core::controller::Status;
 use scenario::{STEPS, SmithRunF32, SmithRunQ31};
 use wait_timeout::ChildExt;
@@ -38,6 +36,9 @@ const KNOWN_KERNEL_TOLERANCE_INSTRUCTIONS: f64 = 0.2;
 
 /// Upper bound on the QEMU run (it takes well under a second); a hang fails the test.
 const QEMU_TIMEOUT: Duration = Duration::from_secs(120);
+
+/// The paper's Smith design (Figure 7), whose blob the firmware runs.
+const DESIGN_FILE: &str = "smith-k0.5.toml";
 
 /// The embedded target the firmware is built for.
 const TARGET: &str = "thumbv7em-none-eabihf";
@@ -226,12 +227,14 @@ impl Report {
 }
 
 /// The coefficient blob the firmware and the host run both use.
-fn blob() -> Vec<u8> {
-    let mut buf = vec![0; MAX_BLOB_LEN];
-    design::coefficient_set()
-        .to_blob(&mut buf)
-        .expect("the design's set is valid")
-        .to_vec()
+fn blob() -> &'static [u8] {
+    static BLOB: OnceLock<Vec<u8>> = OnceLock::new();
+    BLOB.get_or_init(|| {
+        let design = workspace_root().join("designs").join(DESIGN_FILE);
+        host_tools::codegen::generate(&design)
+            .unwrap_or_else(|e| panic!("generating {}: {e}", design.display()))
+            .blob
+    })
 }
 
 /// Builds and runs the firmware once for all tests in this file.
@@ -264,7 +267,7 @@ fn known_kernel_measures_its_instruction_count() {
 
 /// The blob handed to the firmware, decoded as the host runtime sees it.
 fn host_set() -> CoefficientSet {
-    CoefficientSet::from_blob(&blob()).expect("the test's own blob decodes")
+    CoefficientSet::from_blob(blob()).expect("the test's own blob decodes")
 }
 
 #[test]
