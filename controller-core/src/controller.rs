@@ -172,7 +172,8 @@ pub struct Status {
     pub steps: u32,
     /// Steps whose u was clamped to u_min or u_max.
     pub saturated: u32,
-    /// Steps with a NaN or infinite r or y (u held).
+    /// Steps with a NaN or infinite r or y, or (floats only) an internal overflow from huge
+    /// finite inputs; u was held.
     pub rejected: u32,
 }
 
@@ -191,10 +192,8 @@ struct Law<K: Kernel, const NC: usize> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct LawState<K: Kernel, const NC: usize> {
     sections: [K::State; NC],
-    /// The tracking lag's history; its last output is w[k].
+    /// The tracking lag's history; its last output is w[k] (computed one step ahead).
     tracking: K::State,
-    /// w[k]: the lag output computed at the end of the previous step.
-    w: K::Signal,
 }
 
 impl<K: Kernel, const NC: usize> LawState<K, NC> {
@@ -202,7 +201,6 @@ impl<K: Kernel, const NC: usize> LawState<K, NC> {
         LawState {
             sections: [K::State::default(); NC],
             tracking: K::State::default(),
-            w: K::Signal::default(),
         }
     }
 }
@@ -259,37 +257,70 @@ impl<K: Kernel, const NC: usize> Law<K, NC> {
 
     /// v = C0'e + w, u = clamp(v), advance the tracking lag.
     #[inline]
-    fn step(&self, s: &mut LawState<K, NC>, e: K::Signal) -> (K::Signal, bool) {
+    fn step(&self, s: &mut LawState<K, NC>, e: K::Signal, u_prev: K::Signal) -> Outcome<K> {
         let x = cascade::<K, NC>(&self.sections, &mut s.sections, e);
-        self.finish(s, K::add(x, s.w))
+        self.finish(s, K::add(x, K::last_output(&s.tracking)), u_prev)
     }
 
-    /// Clamps v and advances the tracking lag with u (anti-windup) or v.
+    /// Clamps v and advances the tracking lag with u (anti-windup) or v. A non-finite v (a
+    /// float overflow from huge but finite inputs) restarts the law from u_prev: the
+    /// sections are cleared and w set to u_prev, so the next u continues from the held value.
     #[inline]
-    fn finish(&self, s: &mut LawState<K, NC>, v: K::Signal) -> (K::Signal, bool) {
+    fn finish(&self, s: &mut LawState<K, NC>, v: K::Signal, u_prev: K::Signal) -> Outcome<K> {
+        if !K::valid(v) {
+            *s = LawState::new();
+            K::offset_output(&mut s.tracking, u_prev);
+            return Outcome {
+                u: u_prev,
+                saturated: false,
+                fault: true,
+            };
+        }
         let (u, saturated) = K::clamp(v, self.u_min, self.u_max);
         let fed_back = if self.anti_windup { u } else { v };
-        s.w = K::section(&self.tracking, &mut s.tracking, fed_back);
-        (u, saturated)
+        K::section(&self.tracking, &mut s.tracking, fed_back);
+        Outcome {
+            u,
+            saturated,
+            fault: false,
+        }
     }
 
     /// One step that installs `new`: v is what the old law gives for this e, the new law's
-    /// sections take e into their history, and w (with the lag's last output) is offset by the
+    /// sections take e into their history, and w (the lag's last output) is offset by the
     /// difference, so u is continuous and the new law continues from there.
     fn step_swap(
         &mut self,
         s: &mut LawState<K, NC>,
         new: &Self,
         e: K::Signal,
-    ) -> (K::Signal, bool) {
+        u_prev: K::Signal,
+    ) -> Outcome<K> {
+        let w = K::last_output(&s.tracking);
         let mut probe = s.sections;
-        let v_old = K::add(cascade::<K, NC>(&self.sections, &mut probe, e), s.w);
+        let v_old = K::add(cascade::<K, NC>(&self.sections, &mut probe, e), w);
         *self = *new;
-        let v_new = K::add(cascade::<K, NC>(&self.sections, &mut s.sections, e), s.w);
+        let v_new = K::add(cascade::<K, NC>(&self.sections, &mut s.sections, e), w);
         let delta = K::sub(v_old, v_new);
-        s.w = K::add(s.w, delta);
         K::offset_output(&mut s.tracking, delta);
-        self.finish(s, K::add(v_new, delta))
+        self.finish(s, K::add(v_new, delta), u_prev)
+    }
+}
+
+/// What one step of the law gave.
+struct Outcome<K: Kernel> {
+    u: K::Signal,
+    saturated: bool,
+    /// The sample was unusable (non-finite input or internal float overflow); u is held.
+    fault: bool,
+}
+
+impl Status {
+    #[inline]
+    fn count<K: Kernel>(&mut self, o: &Outcome<K>) {
+        self.steps = self.steps.wrapping_add(1);
+        self.saturated = self.saturated.wrapping_add(u32::from(o.saturated));
+        self.rejected = self.rejected.wrapping_add(u32::from(o.fault));
     }
 }
 
@@ -371,11 +402,10 @@ impl<K: Kernel, const NC: usize> Controller<K, NC> {
     #[inline]
     fn step_valid(&self, s: &mut ControllerState<K, NC>, r: K::Signal, y: K::Signal) -> K::Signal {
         let e = K::smith_error(r, y, K::Signal::default(), K::Signal::default());
-        let (u, saturated) = self.law.step(&mut s.law, e);
-        s.status.steps = s.status.steps.wrapping_add(1);
-        s.status.saturated = s.status.saturated.wrapping_add(u32::from(saturated));
-        s.u_prev = u;
-        u
+        let o = self.law.step(&mut s.law, e, s.u_prev);
+        s.status.count(&o);
+        s.u_prev = o.u;
+        o.u
     }
 
     #[cold]
@@ -406,11 +436,10 @@ impl<K: Kernel, const NC: usize> Controller<K, NC> {
         let u = match (K::input(&self.scale, r), K::input(&self.scale, y)) {
             (Some(r), Some(y)) => {
                 let e = K::smith_error(r, y, K::Signal::default(), K::Signal::default());
-                let (u, saturated) = self.law.step_swap(&mut s.law, &new.law, e);
-                s.status.steps = s.status.steps.wrapping_add(1);
-                s.status.saturated = s.status.saturated.wrapping_add(u32::from(saturated));
-                s.u_prev = u;
-                u
+                let o = self.law.step_swap(&mut s.law, &new.law, e, s.u_prev);
+                s.status.count(&o);
+                s.u_prev = o.u;
+                o.u
             }
             _ => {
                 *self = *new;
@@ -560,20 +589,17 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         s: &mut SmithState<K, NC, NM, ND, D>,
         ry: Option<(K::Signal, K::Signal)>,
     ) -> K::Signal {
-        let ryhat = self.predict(s, ry);
-        let u = match ryhat {
-            Some(e) => {
-                let (u, saturated) = self.law.step(&mut s.law, e);
-                s.status.saturated = s.status.saturated.wrapping_add(u32::from(saturated));
-                u
-            }
-            None => {
-                s.status.rejected = s.status.rejected.wrapping_add(1);
-                s.u_prev
-            }
+        let o = match self.predict(s, ry) {
+            Some(e) => self.law.step(&mut s.law, e, s.u_prev),
+            None => Outcome {
+                u: s.u_prev,
+                saturated: false,
+                fault: true,
+            },
         };
-        self.advance(s, u);
-        u
+        s.status.count(&o);
+        self.advance(s, o.u);
+        o.u
     }
 
     /// The first half of a step: ŷ, ŷ_delayed, the delay line, and the Smith error (`None`
@@ -597,7 +623,6 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
             s.line.push(yhat);
             old
         };
-        s.status.steps = s.status.steps.wrapping_add(1);
         ry.map(|(r, y)| K::smith_error(r, y, yhat, yhat_delayed))
     }
 
@@ -606,6 +631,11 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
     fn advance<const D: usize>(&self, s: &mut SmithState<K, NC, NM, ND, D>, u: K::Signal) {
         s.u_prev = u;
         s.yhat = cascade::<K, NM>(&self.model, &mut s.model, u);
+        if !K::valid(s.yhat) {
+            // Only reachable with absurd limits (|u| near f32::MAX): restart the model.
+            s.model = [K::State::default(); NM];
+            s.yhat = K::Signal::default();
+        }
         if self.fractional {
             s.line.push(u);
         }
@@ -636,18 +666,19 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         let refill = self.fractional != new.fractional;
         let old_law = self.law;
         *self = *new;
-        let u = match e {
+        let o = match e {
             Some(e) => {
                 let mut law = old_law;
-                let (u, saturated) = law.step_swap(&mut s.law, &new.law, e);
-                s.status.saturated = s.status.saturated.wrapping_add(u32::from(saturated));
-                u
+                law.step_swap(&mut s.law, &new.law, e, s.u_prev)
             }
-            None => {
-                s.status.rejected = s.status.rejected.wrapping_add(1);
-                s.u_prev
-            }
+            None => Outcome {
+                u: s.u_prev,
+                saturated: false,
+                fault: true,
+            },
         };
+        s.status.count(&o);
+        let u = o.u;
         if refill {
             s.line.fill(if self.fractional { u } else { s.yhat });
         }

@@ -73,6 +73,8 @@ pub trait Kernel: sealed::Sealed + Copy + Debug + 'static {
     fn sub(a: Self::Signal, b: Self::Signal) -> Self::Signal;
     /// The signal is a valid sample (finite for floats; every Q31 value is).
     fn valid(x: Self::Signal) -> bool;
+    /// The section's last output y[k−1].
+    fn last_output(s: &Self::State) -> Self::Signal;
     /// Adds `delta` to the section's last output y[k−1] (used by the bumpless swap).
     fn offset_output(s: &mut Self::State, delta: Self::Signal);
     /// (r − y) − (ŷ − ŷ_delayed), saturated once in Q31.
@@ -282,6 +284,10 @@ macro_rules! float_kernel {
             fn valid(x: $t) -> bool {
                 x.is_finite()
             }
+            #[inline]
+            fn last_output(s: &Df1<$t>) -> $t {
+                s.y[0]
+            }
             fn offset_output(s: &mut Df1<$t>, delta: $t) {
                 s.y[0] += delta;
             }
@@ -367,6 +373,10 @@ impl Kernel for Q31 {
     #[inline]
     fn valid(_: i32) -> bool {
         true
+    }
+    #[inline]
+    fn last_output(s: &Q31State) -> i32 {
+        s.y[0]
     }
     fn offset_output(s: &mut Q31State, delta: i32) {
         s.y[0] = s.y[0].saturating_add(delta);
