@@ -6,7 +6,7 @@ use std::time::Duration;
 use serde::Serialize;
 use serde_json::json;
 use wire::clock::Monotonic;
-use wire::report::emit;
+use wire::report::{AnomalyLog, emit};
 use wire::transport::{
     self, ControllerPorts, SeqCounter, SeqVerdict, TransportError, Waiter, WakeMode,
 };
@@ -237,6 +237,7 @@ pub fn run(
         json!({ "run": cfg.run.as_str(), "pid": std::process::id(), "wake": cfg.wake.name(), "ts": ts }),
     );
     let mut seq = SeqCounter::default();
+    let mut anomalies = AnomalyLog::default();
     let wake_bit = if cfg.wake == WakeMode::Event {
         controller_status::EVENT_WAKE
     } else {
@@ -270,6 +271,15 @@ pub fn run(
                 return Ok(summary);
             }
             let verdict = seq.accept(m.seq);
+            match verdict {
+                SeqVerdict::Gap(n) => {
+                    anomalies.report("gap", m.seq, json!({ "missing": n, "side": "controller" }))
+                }
+                SeqVerdict::Duplicate => {
+                    anomalies.report("duplicate", m.seq, json!({ "side": "controller" }))
+                }
+                SeqVerdict::InOrder => {}
+            }
             if verdict != SeqVerdict::Duplicate {
                 let u = law.step(m.r, m.y);
                 let mut status = wake_bit;

@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use serde_json::json;
 use wire::clock::Monotonic;
-use wire::report::emit;
+use wire::report::{AnomalyLog, emit};
 use wire::transport::{self, PlantPorts, SeqCounter, SeqVerdict, TransportError, Waiter, WakeMode};
 use wire::{Actuation, Hello, Measurement, PROTOCOL_VERSION, hello_flags, plant_status};
 
@@ -83,16 +83,25 @@ fn answer_for(
     session: u64,
     seq: &mut SeqCounter,
     summary: &mut PlantSummary,
+    anomalies: &mut AnomalyLog,
 ) -> Result<Option<Actuation>, TransportError> {
     while let Some(a) = transport::take(&ports.actuations)? {
         if a.version != PROTOCOL_VERSION || a.session != session || a.seq > k {
             summary.foreign += 1;
             continue;
         }
-        match seq.accept(a.seq) {
-            SeqVerdict::Duplicate => continue,
+        let verdict = seq.accept(a.seq);
+        if let SeqVerdict::Gap(n) = verdict {
+            anomalies.report("gap", a.seq, json!({ "missing": n, "side": "plant" }));
+        }
+        match verdict {
+            SeqVerdict::Duplicate => {
+                anomalies.report("duplicate", a.seq, json!({ "side": "plant" }));
+                continue;
+            }
             SeqVerdict::InOrder | SeqVerdict::Gap(_) if a.seq < k => {
                 summary.late += 1;
+                anomalies.report("late", a.seq, json!({ "k": k, "side": "plant" }));
                 continue;
             }
             _ => return Ok(Some(a)),
@@ -166,6 +175,7 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
     let mut t0 = Monotonic::now();
     let deadline = |t0: Monotonic, k: u64| Monotonic(t0.0 + k * period_ns);
     let mut seq = SeqCounter::default();
+    let mut anomalies = AnomalyLog::default();
     let mut u_applied = 0.0;
     let mut flags_prev = 0;
     let mut resume = false;
@@ -232,7 +242,7 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
                     _ => Monotonic::now().after(cfg.lockstep_timeout),
                 };
                 waiter.wait_for(Some(until), || {
-                    answer_for(&ports, k, l.session, &mut seq, &mut summary)
+                    answer_for(&ports, k, l.session, &mut seq, &mut summary, &mut anomalies)
                 })?
             }
             None => None,
@@ -291,6 +301,12 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         }
         plant.apply(u);
         u_applied = u;
+        if cfg.progress_every.is_some_and(|n| n > 0 && k % n == 0) {
+            emit(
+                "progress",
+                json!({ "k": k, "u": u, "y": s.y, "linked": link.is_some() }),
+            );
+        }
     }
 
     if let Some(l) = link {

@@ -90,6 +90,8 @@ pub struct PlantConfig {
     pub hello_timeout: Duration,
     /// Where to write the records (k, t, r, y, u, status); none: not written.
     pub records: Option<PathBuf>,
+    /// Emit a `progress` event every this many samples (none: never).
+    pub progress_every: Option<u64>,
 }
 
 /// Default for [`PlantConfig::controller_timeout_periods`]: two missed answers in a row.

@@ -63,6 +63,9 @@ struct Args {
     /// Noise standard deviation (default: the design's sim.noise_std).
     #[arg(long)]
     noise_std: Option<f64>,
+    /// Emit a `progress` event line every N samples.
+    #[arg(long)]
+    progress_every: Option<u64>,
     /// Noise seed (default: the design's sim.seed).
     #[arg(long)]
     seed: Option<u64>,
@@ -119,6 +122,7 @@ fn main() -> ExitCode {
         lockstep_timeout: Duration::from_millis(args.lockstep_timeout_ms),
         hello_timeout: Duration::from_millis(args.hello_timeout_ms),
         records: args.records,
+        progress_every: args.progress_every,
     };
     match plant_sim::run(&cfg, &mut plant) {
         Ok(summary) => {

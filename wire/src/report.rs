@@ -24,6 +24,35 @@ pub fn emit(event: &str, fields: Value) {
     let _ = out.flush();
 }
 
+/// Sequence anomalies (gaps, duplicates, late samples) reported one event
+/// line each, up to this many per process; later ones are only counted (the
+/// counters are in the summary), so a storm cannot flood the parent.
+pub const MAX_ANOMALY_EVENTS: u32 = 100;
+
+/// Reports sequence anomalies as `anomaly` events (see [`MAX_ANOMALY_EVENTS`]).
+#[derive(Debug, Default)]
+pub struct AnomalyLog {
+    emitted: u32,
+}
+
+impl AnomalyLog {
+    /// Report one anomaly of `kind` ("gap", "duplicate", "late") at `seq`.
+    pub fn report(&mut self, kind: &str, seq: u64, detail: Value) {
+        if self.emitted < MAX_ANOMALY_EVENTS {
+            let mut fields = match detail {
+                Value::Object(m) => m,
+                _ => Map::new(),
+            };
+            fields.insert("kind".into(), Value::from(kind));
+            fields.insert("seq".into(), Value::from(seq));
+            emit("anomaly", Value::Object(fields));
+        } else if self.emitted == MAX_ANOMALY_EVENTS {
+            emit("anomalies_suppressed", Value::from(MAX_ANOMALY_EVENTS));
+        }
+        self.emitted = self.emitted.saturating_add(1);
+    }
+}
+
 /// Parse an event line: its name and the whole object. `None` for anything
 /// that is not an event line.
 pub fn parse(line: &str) -> Option<(String, Value)> {
