@@ -146,13 +146,11 @@ fn exit_json(s: Option<ExitStatus>) -> Value {
 fn wait_both(children: &mut [Child2; 2]) -> anyhow::Result<()> {
     let mut failed_at: Option<Instant> = None;
     loop {
-        for c in children.iter_mut() {
-            if c.status.is_none() {
-                if let Some(s) = c.child.try_wait()? {
-                    c.status = Some(s);
-                    if !s.success() && failed_at.is_none() {
-                        failed_at = Some(Instant::now());
-                    }
+        for c in children.iter_mut().filter(|c| c.status.is_none()) {
+            if let Some(s) = c.child.try_wait()? {
+                c.status = Some(s);
+                if !s.success() && failed_at.is_none() {
+                    failed_at = Some(Instant::now());
                 }
             }
         }
@@ -295,12 +293,12 @@ pub fn run(args: RunArgs) -> CmdResult {
             }
         }
     }
-    if let Some(t1) = args.true_delay {
-        if !(t1.is_finite() && t1 >= 0.0) {
-            return Err(Failure::Invalid(format!(
-                "--true-delay must be a finite delay ≥ 0 s, not {t1}"
-            )));
-        }
+    if let Some(t1) = args.true_delay
+        && !(t1.is_finite() && t1 >= 0.0)
+    {
+        return Err(Failure::Invalid(format!(
+            "--true-delay must be a finite delay ≥ 0 s, not {t1}"
+        )));
     }
     let run_id = args.run_id.clone().unwrap_or_else(|| {
         let nanos = std::time::SystemTime::now()
