@@ -168,12 +168,12 @@ fn run_synth(a: SynthArgs) -> CmdResult {
     let mut rows = Vec::new();
     for d in &designs {
         // One untimed run to fail early (and warm caches).
-        synth_once(d).map_err(|e| Failure::Invalid(format!("{}: {e}", d.name)))?;
+        crate::hinf::synthesize(d).map_err(|e| Failure::Invalid(format!("{}: {e}", d.name)))?;
         let mut times_us = Vec::new();
         let t_start = Instant::now();
         while times_us.len() < MIN_SYNTH_RUNS || t_start.elapsed().as_secs_f64() < a.seconds {
             let t0 = Instant::now();
-            let s = synth_once(d);
+            let s = crate::hinf::synthesize(d);
             let dt = t0.elapsed();
             std::hint::black_box(&s);
             times_us.push(dt.as_secs_f64() * 1e6);
@@ -203,7 +203,3 @@ fn run_synth(a: SynthArgs) -> CmdResult {
     Ok(())
 }
 
-// TODO(lead): call crate::hinf::synthesize once it lands.
-fn synth_once(_d: &Design) -> Result<(), String> {
-    Err("the synthesis is not available yet".into())
-}

@@ -100,7 +100,3 @@ pub fn main() -> ExitCode {
     }
 }
 
-/// The error of a command that a later issue fills in.
-pub(crate) fn not_yet(what: &str) -> CmdResult {
-    Err(Failure::Other(anyhow::anyhow!("`hinf {what}` is not implemented yet")))
-}
