@@ -290,13 +290,19 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
             }
         };
         if let Some(w) = records.as_mut() {
+            // In the records, SAFE_ACTUATION marks this period's u (in the
+            // measurement it marks the previous period's).
+            let mut row_status = status & !plant_status::SAFE_ACTUATION;
+            if answer.is_none() {
+                row_status |= plant_status::SAFE_ACTUATION;
+            }
             w.write(&Record {
                 k,
                 t: s.t,
                 r: s.r,
                 y: s.y,
                 u,
-                status,
+                status: row_status,
             })?;
         }
         plant.apply(u);
