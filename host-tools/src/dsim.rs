@@ -1,1 +1,382 @@
 //! The discrete loop stepper shared by the in-process simulation and the plant process.
+//!
+//! [`run`] steps a [`DiscretePlant`] and a [`DiscreteLaw`] one sample at a
+//! time, in exactly the order two processes exchanging samples do:
+//!
+//! 1. the plant's `y[k]` is read ([`DiscretePlant::output`]) — the plant
+//!    process publishes it;
+//! 2. the law computes `u[k] = law.step(r[k], y[k])` — the controller process
+//!    answers with it;
+//! 3. the plant applies `u[k]` over `[k·ts, (k+1)·ts)` and advances to `y[k+1]`.
+//!
+//! The law is controller-core's runtime ([`RuntimeLaw`]), built exactly as the
+//! controller process builds it: capacities `MAX_SECTIONS` sections and
+//! `MAX_DELAY_SAMPLES` delay-line entries, default [`Options`], and f64
+//! samples converted to the kernel's physical type with `as` (f32 for the f32
+//! and Q31 kernels). So an in-process run and a lockstep run across
+//! processes give the same `u[k]` bit for bit.
+//!
+//! [`HostLaw`] is an independent f64 implementation of the exact discrete law
+//! (direct polynomial form of C0(z), G0(z) and the delayed model), the
+//! reference the runtime is tested against.
+
+use std::collections::VecDeque;
+
+use controller_core::coefficients::{MAX_DELAY_SAMPLES, MAX_SECTIONS};
+use controller_core::controller::{
+    ConfigError, Controller, ControllerState, Options, SmithPredictor, SmithState, Status,
+};
+use controller_core::kernel::{F32, F64, Kernel, Q31};
+use controller_core::{CoefficientSet, NumberFormat};
+use serde::Serialize;
+
+use crate::discretise::Discrete;
+use crate::plant::DiscretePlant;
+use crate::simulate::StepMetrics;
+
+/// Controller sections the runtime holds (controller-core's maximum, as the controller process).
+pub const NC: usize = MAX_SECTIONS;
+/// Smith model sections held.
+pub const NM: usize = MAX_SECTIONS;
+/// Fractional-delay model sections held.
+pub const ND: usize = MAX_SECTIONS;
+/// Delay-line entries held.
+pub const D: usize = MAX_DELAY_SAMPLES as usize;
+
+/// The settling band of the step metrics, fraction of the reference step.
+const SETTLING_BAND: f64 = 0.02;
+
+/// |y| beyond this many times max(1, |r|) counts as diverged.
+const DIVERGENCE_FACTOR: f64 = 1e6;
+
+/// A discrete control law stepped once per sample.
+pub trait DiscreteLaw {
+    /// `u[k]` from `r[k]` and `y[k]`.
+    fn step(&mut self, r: f64, y: f64) -> f64;
+    /// The runtime's counters (zero for laws without them).
+    fn status(&self) -> Status {
+        Status::default()
+    }
+}
+
+/// Conversion between f64 samples and a kernel's physical type.
+pub trait Phys: Copy {
+    /// From an f64 sample (`as`).
+    fn from_f64(x: f64) -> Self;
+    /// To f64 (exact).
+    fn to_f64(self) -> f64;
+}
+
+impl Phys for f64 {
+    fn from_f64(x: f64) -> Self {
+        x
+    }
+    fn to_f64(self) -> f64 {
+        self
+    }
+}
+
+impl Phys for f32 {
+    fn from_f64(x: f64) -> Self {
+        x as f32
+    }
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+}
+
+/// A plain controller-core controller.
+pub struct PlainRuntime<K: Kernel> {
+    law: Controller<K, NC>,
+    state: ControllerState<K, NC>,
+}
+
+impl<K: Kernel> DiscreteLaw for PlainRuntime<K>
+where
+    K::Phys: Phys,
+{
+    fn step(&mut self, r: f64, y: f64) -> f64 {
+        self.law
+            .step(&mut self.state, K::Phys::from_f64(r), K::Phys::from_f64(y))
+            .to_f64()
+    }
+    fn status(&self) -> Status {
+        *self.state.status()
+    }
+}
+
+/// A controller-core Smith predictor (the state is boxed: the delay line is large).
+pub struct SmithRuntime<K: Kernel> {
+    law: SmithPredictor<K, NC, NM, ND>,
+    state: Box<SmithState<K, NC, NM, ND, D>>,
+}
+
+impl<K: Kernel> DiscreteLaw for SmithRuntime<K>
+where
+    K::Phys: Phys,
+{
+    fn step(&mut self, r: f64, y: f64) -> f64 {
+        self.law
+            .step(&mut self.state, K::Phys::from_f64(r), K::Phys::from_f64(y))
+            .to_f64()
+    }
+    fn status(&self) -> Status {
+        *self.state.status()
+    }
+}
+
+/// controller-core's runtime for a set, in a chosen number format.
+pub struct RuntimeLaw(Box<dyn DiscreteLaw>);
+
+impl RuntimeLaw {
+    /// The runtime in the set's own format.
+    pub fn new(set: &CoefficientSet) -> Result<Self, ConfigError> {
+        Self::with_format(set, set.format)
+    }
+
+    /// The runtime in `format` (the set must hold the tables it needs).
+    pub fn with_format(set: &CoefficientSet, format: NumberFormat) -> Result<Self, ConfigError> {
+        let o = Options::default();
+        fn plain<K: Kernel>(
+            set: &CoefficientSet,
+            o: Options,
+        ) -> Result<Box<dyn DiscreteLaw>, ConfigError>
+        where
+            K::Phys: Phys,
+        {
+            let law = Controller::<K, NC>::new(set, o)?;
+            let state = ControllerState::new(&law);
+            Ok(Box::new(PlainRuntime { law, state }))
+        }
+        fn smith<K: Kernel>(
+            set: &CoefficientSet,
+            o: Options,
+        ) -> Result<Box<dyn DiscreteLaw>, ConfigError>
+        where
+            K::Phys: Phys,
+        {
+            let law = SmithPredictor::<K, NC, NM, ND>::new(set, o)?;
+            let state = Box::new(SmithState::new(&law)?);
+            Ok(Box::new(SmithRuntime { law, state }))
+        }
+        Ok(RuntimeLaw(match (format, set.smith.is_some()) {
+            (NumberFormat::F64, false) => plain::<F64>(set, o)?,
+            (NumberFormat::F32, false) => plain::<F32>(set, o)?,
+            (NumberFormat::Q31, false) => plain::<Q31>(set, o)?,
+            (NumberFormat::F64, true) => smith::<F64>(set, o)?,
+            (NumberFormat::F32, true) => smith::<F32>(set, o)?,
+            (NumberFormat::Q31, true) => smith::<Q31>(set, o)?,
+        }))
+    }
+}
+
+impl DiscreteLaw for RuntimeLaw {
+    fn step(&mut self, r: f64, y: f64) -> f64 {
+        self.0.step(r, y)
+    }
+    fn status(&self) -> Status {
+        self.0.status()
+    }
+}
+
+/// A direct-form difference equation `H = B(z⁻¹)/A(z⁻¹)`, `a[0] = 1`.
+#[derive(Clone, Debug)]
+struct DirectForm {
+    b: Vec<f64>,
+    a: Vec<f64>,
+    x: VecDeque<f64>,
+    y: VecDeque<f64>,
+}
+
+impl DirectForm {
+    fn new((b, a): (Vec<f64>, Vec<f64>)) -> Self {
+        let n = a.len();
+        DirectForm {
+            b,
+            a,
+            x: VecDeque::from(vec![0.0; n]),
+            y: VecDeque::from(vec![0.0; n]),
+        }
+    }
+
+    /// Output for input `x` (after pushing it).
+    fn step(&mut self, x: f64) -> f64 {
+        self.x.pop_back();
+        self.x.push_front(x);
+        let mut acc = 0.0;
+        for (bi, xi) in self.b.iter().zip(&self.x) {
+            acc += bi * xi;
+        }
+        // y holds y[k−1], y[k−2], …: paired with a[1], a[2], …
+        for i in 1..self.a.len() {
+            acc -= self.a[i] * self.y[i - 1];
+        }
+        self.y.pop_back();
+        self.y.push_front(acc);
+        acc
+    }
+}
+
+/// The exact discrete law in f64, direct polynomial form, without saturation:
+/// `u = C0(z)·e`, `e = r − y` or, for Smith, `e = r − y − ŷ + ŷ_d` with
+/// `ŷ = G0(z)·u` and `ŷ_d = z^(−(d+1))·H_f(z)·u`.
+#[derive(Clone, Debug)]
+pub struct HostLaw {
+    c: DirectForm,
+    smith: Option<HostSmith>,
+}
+
+#[derive(Clone, Debug)]
+struct HostSmith {
+    /// z·G0 (biproper), fed with u[k] → ŷ[k+1].
+    g0_ahead: DirectForm,
+    /// H_f fed with u[k−d−1] → ŷ_d[k].
+    delayed: DirectForm,
+    /// u[k−1], u[k−2], … (front newest).
+    u_hist: VecDeque<f64>,
+    lag: usize,
+    yhat: f64,
+}
+
+impl HostLaw {
+    /// The law of a discretisation.
+    pub fn new(law: &Discrete) -> Self {
+        let smith = law.smith.as_ref().map(|m| {
+            let mut ahead = m.g0.clone();
+            // z·G0: one pole fewer at the origin, i.e. one zero more there.
+            ahead.zeros.push(num_complex::Complex64::new(0.0, 0.0));
+            HostSmith {
+                g0_ahead: DirectForm::new(ahead.difference_equation()),
+                delayed: DirectForm::new(m.delayed.difference_equation()),
+                u_hist: VecDeque::from(vec![0.0; m.delay_samples + 2]),
+                lag: m.delay_samples + 1,
+                yhat: 0.0,
+            }
+        });
+        HostLaw {
+            c: DirectForm::new(law.controller.difference_equation()),
+            smith,
+        }
+    }
+}
+
+impl DiscreteLaw for HostLaw {
+    fn step(&mut self, r: f64, y: f64) -> f64 {
+        match &mut self.smith {
+            None => self.c.step(r - y),
+            Some(s) => {
+                // u_hist front = u[k−1]; u[k−d−1] is at index d.
+                let ud = s.u_hist[s.lag - 1];
+                let yd = s.delayed.step(ud);
+                let e = (r - y) - (s.yhat - yd);
+                let u = self.c.step(e);
+                s.yhat = s.g0_ahead.step(u);
+                s.u_hist.pop_back();
+                s.u_hist.push_front(u);
+                u
+            }
+        }
+    }
+}
+
+/// One sample of a run.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Record {
+    /// Sample index.
+    pub k: u64,
+    /// Time `k·ts`, s.
+    pub t: f64,
+    /// Reference.
+    pub r: f64,
+    /// Measured output y[k].
+    pub y: f64,
+    /// Actuation u[k].
+    pub u: f64,
+    /// u[k] was clamped to the actuator limits.
+    pub saturated: bool,
+    /// The sample was rejected (non-finite r or y; u held).
+    pub rejected: bool,
+}
+
+/// A discrete run: the records and the step metrics.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DsimResult {
+    /// One record per sample.
+    pub records: Vec<Record>,
+    /// Step metrics of the reference step.
+    pub metrics: StepMetrics,
+}
+
+/// Step the loop for `steps` samples with reference `r(k)` (see the module
+/// docs for the order of operations).
+pub fn run(
+    plant: &mut DiscretePlant,
+    law: &mut dyn DiscreteLaw,
+    reference: impl Fn(u64) -> f64,
+    steps: usize,
+) -> Vec<Record> {
+    let mut out = Vec::with_capacity(steps);
+    for _ in 0..steps {
+        let k = plant.k();
+        let y = plant.output();
+        let r = reference(k);
+        let before = law.status();
+        let u = law.step(r, y);
+        let after = law.status();
+        out.push(Record {
+            k,
+            t: plant.time(),
+            r,
+            y,
+            u,
+            saturated: after.saturated != before.saturated,
+            rejected: after.rejected != before.rejected,
+        });
+        plant.step(u);
+    }
+    out
+}
+
+/// A reference step of `amplitude` at t = 0, run for `t_end` seconds, with
+/// the metrics (`load_time`: settling is judged before it).
+pub fn step_response(
+    plant: &mut DiscretePlant,
+    law: &mut dyn DiscreteLaw,
+    amplitude: f64,
+    t_end: f64,
+    load_time: f64,
+) -> DsimResult {
+    let steps = (t_end / plant.ts()).round().max(0.0) as usize + 1;
+    let records = run(plant, law, |_| amplitude, steps);
+    let metrics = metrics(&records, amplitude, plant.ts(), load_time);
+    DsimResult { records, metrics }
+}
+
+/// Step metrics of records of a reference step `r`.
+pub fn metrics(rec: &[Record], r: f64, ts: f64, load_time: f64) -> StepMetrics {
+    let scale = r.abs().max(f64::MIN_POSITIVE);
+    let y_max = rec
+        .iter()
+        .map(|x| x.y * r.signum())
+        .fold(f64::NEG_INFINITY, f64::max);
+    let overshoot_pct = ((y_max - r.abs()) / scale * 100.0).max(0.0);
+    let before_load: Vec<&Record> = rec.iter().filter(|x| x.t < load_time).collect();
+    let band = SETTLING_BAND * scale;
+    let settling_time_2pct = match before_load.iter().rposition(|x| (x.y - r).abs() > band) {
+        None => before_load.first().map(|x| x.t),
+        Some(i) if i + 1 < before_load.len() => Some(before_load[i + 1].t),
+        Some(_) => None,
+    };
+    let iae = rec.iter().map(|x| (x.r - x.y).abs() * ts).sum();
+    let diverged = rec.iter().any(|x| {
+        !x.y.is_finite() || !x.u.is_finite() || x.y.abs() > DIVERGENCE_FACTOR * r.abs().max(1.0)
+    });
+    StepMetrics {
+        overshoot_pct,
+        settling_time_2pct,
+        iae,
+        steady_state_error: rec.last().map_or(0.0, |x| x.r - x.y),
+        peak_control: rec.iter().map(|x| x.u.abs()).fold(0.0, f64::max),
+        diverged,
+    }
+}
