@@ -63,8 +63,7 @@ fn require_tools() {
         .expect("rustc runs");
     let libdir = PathBuf::from(String::from_utf8_lossy(&libdir.stdout).trim());
     assert!(
-        libdir.join("").is_dir()
-            && std::fs::read_dir(&libdir).is_ok_and(|mut d| d.next().is_some()),
+        std::fs::read_dir(&libdir).is_ok_and(|mut d| d.next().is_some()),
         "the {TARGET} target is not installed: `rustup target add {TARGET}` (.ci/run does this)"
     );
 }
