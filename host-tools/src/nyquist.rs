@@ -20,36 +20,36 @@ use crate::rational::Rational;
 
 /// Poles with |Re| below this (relative to max(1, |pole|)) count as on the
 /// axis: the integrator of `Aq = s` is computed to about 1e-14.
-const AXIS_POLE_TOL: f64 = 1e-9;
+pub const AXIS_POLE_TOL: f64 = 1e-9;
 /// Radius of the indentation around an axis pole, relative to max(1, |pole|):
 /// small against every other pole and zero of the paper's loops.
-const INDENT_RADIUS: f64 = 1e-7;
+pub const INDENT_RADIUS: f64 = 1e-7;
 /// Largest phase step of `1 + L` between neighbouring contour points, rad;
 /// steps above it are subdivided, so no turn around the origin is missed.
-const MAX_ARG_STEP: f64 = 0.3;
+pub const MAX_ARG_STEP: f64 = 0.3;
 /// Deepest subdivision of one contour step.
-const MAX_SUBDIVISION_DEPTH: u32 = 40;
+pub const MAX_SUBDIVISION_DEPTH: u32 = 40;
 /// Phase that the fastest delay term may turn between base grid points, rad.
-const DELAY_PHASE_STEP: f64 = 0.05;
+pub const DELAY_PHASE_STEP: f64 = 0.05;
 /// Base log grid density, points per decade.
-const LOG_POINTS_PER_DECADE: f64 = 100.0;
+pub const LOG_POINTS_PER_DECADE: f64 = 100.0;
 /// Lowest frequency of the base log grid, rad/s.
-const OMEGA_LOW: f64 = 1e-6;
+pub const OMEGA_LOW: f64 = 1e-6;
 /// The contour ends where `Σ|cₖ|·|R(jω)|` is below this: beyond it
 /// `Re(1 + L) > 0`, so `1 + L` cannot wind around the origin any more.
-const TAIL_LOOP_GAIN: f64 = 0.5;
+pub const TAIL_LOOP_GAIN: f64 = 0.5;
 /// A winding number must be this close to an integer, else the grid failed.
-const WINDING_INTEGER_TOL: f64 = 1e-3;
+pub const WINDING_INTEGER_TOL: f64 = 1e-3;
 /// Highest frequency the contour is allowed to reach, rad/s.
-const OMEGA_CEILING: f64 = 1e9;
+pub const OMEGA_CEILING: f64 = 1e9;
 /// Relative precision of a gain crossing (bisection on log|L|).
-const CROSSING_REL_TOL: f64 = 1e-13;
+pub const CROSSING_REL_TOL: f64 = 1e-13;
 /// Step of the outward scan for the model-delay range, s.
-const MODEL_DELAY_SCAN_STEP: f64 = 0.02;
+pub const MODEL_DELAY_SCAN_STEP: f64 = 0.02;
 /// The model-delay scan stops this far above the design's T2, s (relative to max(1, T1)).
-const MODEL_DELAY_SCAN_SPAN: f64 = 3.0;
+pub const MODEL_DELAY_SCAN_SPAN: f64 = 3.0;
 /// Precision of the bisection on the edges of the model-delay range, s.
-const MODEL_DELAY_TOL: f64 = 1e-6;
+pub const MODEL_DELAY_TOL: f64 = 1e-6;
 
 /// What can go wrong in an exact test.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

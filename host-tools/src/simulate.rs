@@ -187,9 +187,7 @@ impl Canonical {
         if n == 0 {
             return;
         }
-        for i in 0..n - 1 {
-            dx[i] = x[i + 1];
-        }
+        dx[..n - 1].copy_from_slice(&x[1..n]);
         dx[n - 1] = u - self.a.iter().zip(x).map(|(a, x)| a * x).sum::<f64>();
     }
 }

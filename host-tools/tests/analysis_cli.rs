@@ -1,0 +1,161 @@
+//! `hinf analyze`, `tune`, `simulate` and `figures` through the binary.
+
+use std::process::Command;
+
+fn hinf(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_hinf"))
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .output()
+        .unwrap()
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = hinf(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn analyze_json_has_the_issue_keys() {
+    let v = json(&["analyze", "designs/fig5-k50.toml", "--json"]);
+    let c = &v["certificate"];
+    assert_eq!(c["kind"], "neglect");
+    for k in ["holds", "margin", "worst_omega", "k1", "k2"] {
+        assert!(c.get(k).is_some(), "certificate.{k}");
+    }
+    for k in ["holds", "margin", "worst_omega"] {
+        assert!(
+            v["tight_certificate"].get(k).is_some(),
+            "tight_certificate.{k}"
+        );
+    }
+    assert_eq!(v["stable_with_true_delay"], true);
+    assert!(v["delay_margin"].as_f64().unwrap() > 3.0);
+    assert!(v["model_delay_range"].is_null());
+    for k in [
+        "overshoot_pct",
+        "settling_time_2pct",
+        "iae",
+        "steady_state_error",
+        "diverged",
+    ] {
+        assert!(v["step"].get(k).is_some(), "step.{k}");
+    }
+    let s = json(&["analyze", "designs/smith-k0.5.toml", "--json"]);
+    let r = &s["model_delay_range"];
+    assert!(r["lo"].as_f64().unwrap() < 3.5 && r["hi"].as_f64().unwrap() > 3.5);
+    assert!(
+        r["hi"].as_f64().unwrap() < 4.5,
+        "T2 = 4.5 s is unstable for 0.5·s"
+    );
+    let p = json(&["analyze", "designs/fig6-k10.toml", "--json"]);
+    assert!(p["certificate"]["k1"].is_f64() && p["certificate"]["k2"].is_f64());
+}
+
+#[test]
+fn invalid_designs_exit_2() {
+    let dir = std::env::temp_dir().join(format!("hinf-analysis-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    // A complete design whose only fault is a negative delay.
+    let good = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../designs/fig5-k50.toml"
+    ))
+    .unwrap();
+    std::fs::write(&bad, good.replace("delay = 3.0", "delay = -1.0")).unwrap();
+    for cmd in ["analyze", "tune", "simulate"] {
+        let out = hinf(&[cmd, bad.to_str().unwrap()]);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{cmd}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn tune_json_keys() {
+    let v = json(&["tune", "designs/smith-k0.5.toml", "--json"]);
+    for k in ["k", "lambda", "margin", "delay_margin"] {
+        assert!(v[k].is_f64(), "{k}: {v}");
+    }
+    assert!(v["margin"].as_f64().unwrap() < 1.0);
+}
+
+#[test]
+fn simulate_json_and_csv() {
+    let dir = std::env::temp_dir().join(format!("hinf-sim-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("run.csv");
+    let v = json(&[
+        "simulate",
+        "designs/fig5-k50.toml",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(v["metrics"]["diverged"], false);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with("t,r,y,u\n"));
+    // 60 s at 1 ms: 60001 samples and the header.
+    assert_eq!(text.lines().count(), 60_002);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn figures_write_svg_and_csv() {
+    let dir = std::env::temp_dir().join(format!("hinf-figures-cli-{}", std::process::id()));
+    let out = hinf(&["figures", "--out", dir.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for stem in [
+        "fig5",
+        "fig6",
+        "fig7",
+        "fig8",
+        "bound-neglect",
+        "bound-pade",
+        "bound-smith",
+    ] {
+        let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap();
+        assert!(
+            svg.contains("<svg") && svg.contains("Fig") | svg.contains("|T"),
+            "{stem}"
+        );
+        assert!(dir.join(format!("{stem}.csv")).exists(), "{stem}.csv");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The deployed discrete law (Tustin at 50 ms, quantised, controller-core's
+/// runtime) tracks the continuous loop: same stability, overshoot within a
+/// couple of percentage points (the sampling adds a 25 ms lag).
+#[test]
+fn discrete_simulation_tracks_the_continuous_one() {
+    /// Overshoot difference allowed, percentage points: the sampled law lags
+    /// by about half a sample (25 ms), a few tenths of a degree at the
+    /// crossovers (0.13 and 1.4 rad/s); the gaps seen are 0.2 to 0.6 points.
+    const OVERSHOOT_GAP_PCT: f64 = 2.0;
+    for f in ["designs/fig5-k50.toml", "designs/smith-k0.5.toml"] {
+        let c = json(&["simulate", f, "--json"]);
+        let d = json(&["simulate", f, "--json", "--discrete"]);
+        assert_eq!(d["controller"], "discrete");
+        assert_eq!(c["metrics"]["diverged"], d["metrics"]["diverged"]);
+        let (oc, od) = (
+            c["metrics"]["overshoot_pct"].as_f64().unwrap(),
+            d["metrics"]["overshoot_pct"].as_f64().unwrap(),
+        );
+        assert!((oc - od).abs() < OVERSHOOT_GAP_PCT, "{f}: {oc} vs {od}");
+    }
+}
