@@ -199,12 +199,12 @@ impl Cascade {
 ///
 /// `model` is G0(z), the exact ZOH discretisation of the delay-free process B/A; it must be
 /// strictly proper (one section with `b0 = 0`, as ZOH gives) and strictly stable. The runtime
-/// evaluates it one sample ahead (z·G0) so that ŷ[k] is known before u[k] is computed.
+/// evaluates it one sample ahead (z·G0) so that ŷ\[k\] is known before u\[k\] is computed.
 ///
 /// The delayed model output is
-/// * `delayed_model == None` (T2/ts is an integer): ŷ_delayed[k] = ŷ[k − delay_samples]; the
+/// * `delayed_model == None` (T2/ts is an integer): ŷ_delayed\[k\] = ŷ\[k − delay_samples\]; the
 ///   delay line holds ŷ and needs `delay_samples` entries.
-/// * `delayed_model == Some(D)` (fractional T2/ts): ŷ_delayed[k] = (D·u)[k − delay_samples],
+/// * `delayed_model == Some(D)` (fractional T2/ts): ŷ_delayed\[k\] = (D·u)[k − delay_samples],
 ///   i.e. D is fed with u delayed by `delay_samples` samples; D is the modified z-transform of
 ///   the fractional part (same poles as G0, one more numerator term). The delay line holds u.
 ///   If D is strictly proper it needs `delay_samples + 1` entries, otherwise `delay_samples`

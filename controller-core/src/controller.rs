@@ -28,15 +28,15 @@
 //! the law leaves the limit as soon as the error asks for it. With anti-windup off, the loop
 //! keeps integrating v: the classic windup. In Q31, ρ and 1 − ρ are quantised to sum to exactly
 //! 2^f, so the integrator stays exact. ρ = 0 is the velocity form
-//! u[k] = clamp(u[k−1] + C0(z)(1 − z⁻¹)e[k]).
+//! u\[k\] = clamp(u\[k−1\] + C0(z)(1 − z⁻¹)e\[k\]).
 //!
 //! # The Smith predictor (paper, Figure 3)
 //!
 //! `u = C0(r − y − (ŷ − ŷ_delayed))`, with ŷ = G0(z)·u (the saturated u the actuator gets) and
 //! ŷ_delayed as documented on [`SmithModel`](crate::coefficients::SmithModel). Per sample, in
-//! this order: ŷ[k] (computed one step ahead), ŷ_delayed[k] from the delay line (integer delay)
+//! this order: ŷ\[k\] (computed one step ahead), ŷ_delayed\[k\] from the delay line (integer delay)
 //! or from the delayed model fed with the delay line (fractional), `e = (r − y) − (ŷ − ŷ_d)`,
-//! the law above, then the model is advanced with u[k] to give ŷ[k+1].
+//! the law above, then the model is advanced with u\[k\] to give ŷ\[k+1\].
 //!
 //! # Bad samples
 //!
@@ -192,7 +192,7 @@ struct Law<K: Kernel, const NC: usize> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct LawState<K: Kernel, const NC: usize> {
     sections: [K::State; NC],
-    /// The tracking lag's history; its last output is w[k] (computed one step ahead).
+    /// The tracking lag's history; its last output is w\[k\] (computed one step ahead).
     tracking: K::State,
 }
 
@@ -472,7 +472,7 @@ pub struct SmithState<K: Kernel, const NC: usize, const NM: usize, const ND: usi
     law: LawState<K, NC>,
     model: [K::State; NM],
     delayed_model: [K::State; ND],
-    /// ŷ[k], computed at the end of the previous step.
+    /// ŷ\[k\], computed at the end of the previous step.
     yhat: K::Signal,
     u_prev: K::Signal,
     status: Status,

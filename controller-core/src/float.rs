@@ -76,12 +76,12 @@ pub struct Biquad<T> {
     pub ba: [T; 5],
 }
 
-/// DF1 history: x[k−1], x[k−2] and y[k−1], y[k−2].
+/// DF1 history: x\[k−1\], x\[k−2\] and y\[k−1\], y\[k−2\].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Df1<T> {
-    /// x[k−1], x[k−2].
+    /// x\[k−1\], x\[k−2\].
     pub x: [T; 2],
-    /// y[k−1], y[k−2].
+    /// y\[k−1\], y\[k−2\].
     pub y: [T; 2],
 }
 

@@ -73,9 +73,9 @@ pub trait Kernel: sealed::Sealed + Copy + Debug + 'static {
     fn sub(a: Self::Signal, b: Self::Signal) -> Self::Signal;
     /// The signal is a valid sample (finite for floats; every Q31 value is).
     fn valid(x: Self::Signal) -> bool;
-    /// The section's last output y[k−1].
+    /// The section's last output y\[k−1\].
     fn last_output(s: &Self::State) -> Self::Signal;
-    /// Adds `delta` to the section's last output y[k−1] (used by the bumpless swap).
+    /// Adds `delta` to the section's last output y\[k−1\] (used by the bumpless swap).
     fn offset_output(s: &mut Self::State, delta: Self::Signal);
     /// (r − y) − (ŷ − ŷ_delayed), saturated once in Q31.
     fn smith_error(

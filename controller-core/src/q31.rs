@@ -19,9 +19,9 @@ pub struct Q31Section {
 /// The history of one Q31 section: inputs, outputs, and the fed-back low bits.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Q31State {
-    /// x[k−1], x[k−2].
+    /// x\[k−1\], x\[k−2\].
     pub x: [i32; 2],
-    /// y[k−1], y[k−2].
+    /// y\[k−1\], y\[k−2\].
     pub y: [i32; 2],
     /// The low `f` bits of the last accumulator (`0 ≤ err < 2^f`), added back next sample.
     pub err: u32,

@@ -5,6 +5,9 @@ use std::collections::VecDeque;
 use controller_core::delay::DelayLine;
 use proptest::prelude::*;
 
+mod common;
+use common::proptest_cases;
+
 #[derive(Clone, Debug)]
 enum Op {
     Push(i32),
@@ -45,7 +48,7 @@ fn check<const N: usize>(ops: &[Op]) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: proptest_cases(256), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn matches_vecdeque_model(ops in ops()) {

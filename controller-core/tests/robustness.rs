@@ -85,7 +85,7 @@ fn f32_bits() -> impl Strategy<Value = f32> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: proptest_cases(64), failure_persistence: None, ..ProptestConfig::default() })]
 
     /// Any sequence of f32 bit patterns: no panic, u always finite and inside the limits (or
     /// the held previous u, which is inside too).

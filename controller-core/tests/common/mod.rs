@@ -259,3 +259,12 @@ pub fn fractional_model(theta: f64, ts: f64) -> Cascade {
         ],
     )
 }
+
+/// The proptest case count: `PROPTEST_CASES` if set (e.g. a million for a long run), else the
+/// modest CI default.
+pub fn proptest_cases(ci_default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(ci_default)
+}
