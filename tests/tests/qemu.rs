@@ -391,11 +391,11 @@ fn the_run_saturates_and_rejects_samples() {
 }
 
 /// The budget. Ignored while it is missed (controller-core's Q31 step measured
-/// about 315 instructions on 2026-12-13, see the firmware helper's report), so that the
+/// 318 instructions on 2026-12-13, see the firmware helper's report), so that the
 /// README test command stays green; run it with `cargo test --release -p
 /// integration-tests --test qemu -- --ignored`, and drop the `ignore` once it passes.
 #[test]
-#[ignore = "the Q31 Smith step misses the 100-instruction budget (about 315 measured)"]
+#[ignore = "the Q31 Smith step misses the 100-instruction budget (318 measured)"]
 fn q31_smith_step_within_the_instruction_budget() {
     let report = report();
     let step = report.instructions_per_step("smith_q31");
