@@ -95,6 +95,18 @@ pub enum QuantiseError {
         /// Fractional bits.
         frac: u8,
     },
+    /// A rounded controller numerator vanishes at z = 1 and cancels the integrator.
+    #[error(
+        "quantised controller section {index} (Q{int}.{frac}) has a zero at z = 1: integral action is lost"
+    )]
+    LostIntegralAction {
+        /// Section index.
+        index: usize,
+        /// Integer bits.
+        int: u8,
+        /// Fractional bits.
+        frac: u8,
+    },
     /// The quantised loop with the true delay is unstable.
     #[error(
         "the quantised loop (Q{int}.{frac}) with the true delay is unstable: {unstable} closed-loop pole(s) outside the unit circle"
@@ -275,6 +287,13 @@ pub fn full_scales(design: &Design, plant_l1: f64) -> Result<(f64, f64), Quantis
     Ok((inp, out))
 }
 
+/// ‖g‖₁ of the sampled delay-free plant B/A: the impulse-response ℓ1 norm
+/// the input full scale is sized with.
+pub fn plant_l1(design: &Design) -> Result<f64, QuantiseError> {
+    let plant = crate::discretise::plant_term(design, 0.0)?;
+    l1_of(&plant.tf)
+}
+
 /// The ℓ1 norm of a stable ZTf's impulse response (via its sections).
 fn l1_of(tf: &ZTf) -> Result<f64, QuantiseError> {
     let s = sections::build(tf, 1.0)?;
@@ -415,9 +434,7 @@ pub fn realise(
     {
         return Err(QuantiseError::FracBits(f));
     }
-    let plant = crate::discretise::plant_term(design, 0.0)?;
-    let plant_l1 = l1_of(&plant.tf)?;
-    let (inp, out) = full_scales(design, plant_l1)?;
+    let (inp, out) = full_scales(design, plant_l1(design)?)?;
     let build = |tf: &ZTf, gain_in: f64, physical: f64| -> Result<ScaledCascade, QuantiseError> {
         let s = sections::build(tf, gain_in)?;
         Ok(ScaledCascade {
@@ -505,6 +522,27 @@ pub fn realise(
             int,
             frac: f,
             unstable: loop_check.closed_loop_unstable,
+        });
+    }
+
+    // Integral action must survive: no rounded numerator may vanish at z = 1
+    // (it would cancel the integrator) unless the exact law has a zero there.
+    let exact_zero_at_one = law
+        .controller
+        .zeros
+        .iter()
+        .any(|z| *z == Complex64::new(1.0, 0.0));
+    if !exact_zero_at_one
+        && controller.q31.iter().any(|s| s.is_integrator(f))
+        && let Some(index) = controller
+            .q31
+            .iter()
+            .position(|s| i64::from(s.b0) + i64::from(s.b1) + i64::from(s.b2) == 0)
+    {
+        return Err(QuantiseError::LostIntegralAction {
+            index,
+            int,
+            frac: f,
         });
     }
 
