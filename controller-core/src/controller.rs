@@ -278,7 +278,7 @@ impl<K: Kernel, const NC: usize> Law<K, NC> {
         }
         let (u, saturated) = K::clamp(v, self.u_min, self.u_max);
         let fed_back = if self.anti_windup { u } else { v };
-        K::section(&self.tracking, &mut s.tracking, fed_back);
+        K::lag(&self.tracking, &mut s.tracking, fed_back);
         Outcome {
             u,
             saturated,

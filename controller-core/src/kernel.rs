@@ -67,6 +67,10 @@ pub trait Kernel: sealed::Sealed + Copy + Debug + 'static {
 
     /// One section sample.
     fn section(c: &Self::Section, s: &mut Self::State, x: Self::Signal) -> Self::Signal;
+    /// One sample of a first-order lag y = b0·x − a1·y1 held in a section (only `b0`, `a1`,
+    /// `y[0]` and the error feedback are used): the tracking loop, at less than half the cost
+    /// of a section.
+    fn lag(c: &Self::Section, s: &mut Self::State, x: Self::Signal) -> Self::Signal;
     /// a + b (saturating in Q31).
     fn add(a: Self::Signal, b: Self::Signal) -> Self::Signal;
     /// a − b (saturating in Q31).
@@ -273,6 +277,12 @@ macro_rules! float_kernel {
                 c.update(s, x)
             }
             #[inline]
+            fn lag(c: &Self::Section, s: &mut Self::State, x: $t) -> $t {
+                let y = c.ba[0] * x + c.ba[3] * s.y[0];
+                s.y[0] = y;
+                y
+            }
+            #[inline]
             fn add(a: $t, b: $t) -> $t {
                 a + b
             }
@@ -361,6 +371,10 @@ impl Kernel for Q31 {
     #[inline]
     fn section(c: &Q31Section, s: &mut Q31State, x: i32) -> i32 {
         c.update(s, x)
+    }
+    #[inline]
+    fn lag(c: &Q31Section, s: &mut Q31State, x: i32) -> i32 {
+        c.update_first_order_lag(s, x)
     }
     #[inline]
     fn add(a: i32, b: i32) -> i32 {

@@ -75,6 +75,22 @@ impl Q31Section {
     }
 }
 
+impl Q31Section {
+    /// y = sat((err + b0·x − a1·y1) >> f): [`Q31Section::update`] for a first-order lag whose
+    /// `b1 = b2 = a2 = 0`; only `y[0]` and `err` of the state are kept.
+    #[inline]
+    pub fn update_first_order_lag(&self, s: &mut Q31State, x: i32) -> i32 {
+        let acc = i64::from(s.err)
+            .wrapping_add(i64::from(self.ba[0]) * i64::from(x))
+            .wrapping_add(i64::from(self.ba[3]) * i64::from(s.y[0]));
+        let wide = acc.wrapping_shr(self.shift);
+        let y = saturate_i32(wide);
+        s.err = (acc.wrapping_sub(wide.wrapping_shl(self.shift))) as u32;
+        s.y[0] = y;
+        y
+    }
+}
+
 /// Saturates an `i64` to the `i32` range.
 #[inline]
 pub fn saturate_i32(x: i64) -> i32 {
@@ -89,10 +105,28 @@ pub fn saturate_i32(x: i64) -> i32 {
 
 /// Physical value → Q31 with full scale `scale = 2^31 / full_scale`: round half away from
 /// zero, saturate (NaN maps to 0; callers reject non-finite samples before).
+///
+/// ```
+/// use controller_core::q31::from_phys;
+/// assert_eq!(from_phys(2.5, 1.0), 3);
+/// assert_eq!(from_phys(-2.5, 1.0), -3);
+/// assert_eq!(from_phys(0.49999997, 1.0), 0);
+/// assert_eq!(from_phys(1e10, 1.0), i32::MAX);
+/// assert_eq!(from_phys(-1.0, 2_147_483_648.0), i32::MIN);
+/// ```
 #[inline]
 pub fn from_phys(x: f32, scale: f32) -> i32 {
-    // `as` from float saturates and maps NaN to 0: no UB, no panic.
-    libm::roundf(x * scale) as i32
+    let v = x * scale;
+    // `as` truncates toward zero, saturates, and maps NaN to 0; v − trunc(v) is exact.
+    let t = v as i32;
+    let frac = v - t as f32;
+    if frac >= 0.5 {
+        t.saturating_add(1)
+    } else if frac <= -0.5 {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
 }
 
 /// Q31 → physical value with `inv_scale = full_scale / 2^31`.
