@@ -156,6 +156,10 @@ pub struct Certificate {
     pub worst_omega: f64,
     /// K, s (neglect, smith), or the Padé model's T.
     pub delay_bound: f64,
+    /// True when the certified set contains the real loop: K ≥ delay for
+    /// neglect, K ≥ |delay − model_delay| for smith, always for pade. A
+    /// certificate that holds says nothing about a real loop outside it.
+    pub covers_true_delay: bool,
     /// k1 of the line used (pade, paper form).
     pub k1: Option<f64>,
     /// k2 of the line used (pade, paper form), s.
@@ -339,6 +343,14 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
         Scenario::Smith { delay_bound, .. } => (Kind::Smith, delay_bound),
         Scenario::Pade { .. } => (Kind::Pade, d.plant.delay),
     };
+    let covers_true_delay = match d.scenario {
+        Scenario::Neglect { delay_bound } => delay_bound >= d.plant.delay,
+        Scenario::Smith {
+            model_delay,
+            delay_bound,
+        } => delay_bound >= (d.plant.delay - model_delay).abs(),
+        Scenario::Pade { .. } => true,
+    };
     let finish = |bound: Bound, margin: f64, worst_omega: f64, lines: Option<PadeLines>| {
         let (k1, k2) = match bound {
             Bound::Line { k1, k2 } => (Some(k1), Some(k2)),
@@ -351,6 +363,7 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
             margin,
             worst_omega,
             delay_bound,
+            covers_true_delay,
             k1,
             k2,
             pade_lines: lines,

@@ -31,6 +31,10 @@ pub const MAX_ARG_STEP: f64 = 0.3;
 pub const MAX_SUBDIVISION_DEPTH: u32 = 40;
 /// Phase that the fastest delay term may turn between base grid points, rad.
 pub const DELAY_PHASE_STEP: f64 = 0.05;
+/// Around a lightly damped root r, the grid covers Im r ± this many |Re r|.
+pub const RESONANCE_HALF_WIDTHS: f64 = 20.0;
+/// Grid points on each side of a lightly damped root.
+pub const RESONANCE_POINTS_PER_SIDE: usize = 40;
 /// Base log grid density, points per decade.
 pub const LOG_POINTS_PER_DECADE: f64 = 100.0;
 /// Lowest frequency of the base log grid, rad/s.
@@ -294,6 +298,22 @@ impl DelayLoop {
             let n = (w_tail / step).ceil() as usize;
             g.extend((1..=n).map(|i| i as f64 * step));
         }
+        // Lightly damped roots turn the phase by π within a few |Re r| of
+        // Im r: resolve them, so neither a turn nor a pair of crossings hides
+        // between two log points.
+        let num_roots = if self.rational.num.degree() > 0 {
+            self.rational.num.roots()
+        } else {
+            Vec::new()
+        };
+        for r in self.rational.poles().iter().chain(&num_roots) {
+            if r.im > 0.0 && r.re.abs() < r.im {
+                let half = RESONANCE_HALF_WIDTHS * r.re.abs();
+                let n = 2 * RESONANCE_POINTS_PER_SIDE;
+                g.extend((0..=n).map(|i| r.im - half + 2.0 * half * i as f64 / n as f64));
+            }
+        }
+        g.retain(|w| *w > 0.0 && *w <= w_tail);
         g.sort_by(f64::total_cmp);
         g.dedup();
         g

@@ -29,10 +29,18 @@ pub(crate) fn load_and_analyze(file: &std::path::Path) -> Result<Analysis, Failu
 
 fn cert_line(label: &str, c: &Certificate) -> String {
     let verdict = if c.holds { "holds" } else { "fails" };
+    let k = if c.kind == crate::certificate::Kind::Pade {
+        "T"
+    } else {
+        "K"
+    };
     let mut s = format!(
-        "{label:<18} {verdict}: margin {:.4} at ω = {:.4} rad/s (K = {} s)",
+        "{label:<18} {verdict}: margin {:.4} at ω = {:.4} rad/s ({k} = {} s)",
         c.margin, c.worst_omega, c.delay_bound
     );
+    if !c.covers_true_delay {
+        s += " [K does not cover the real delay error]";
+    }
     if let (Some(k1), Some(k2)) = (c.k1, c.k2) {
         s += &format!(", line k1 = {k1:.4}, k2 = {k2:.4} s");
     }
