@@ -1,19 +1,74 @@
 //! `controller-core`: the embedded half of the project.
 //!
-//! `#![no_std]`, no allocation, no panics on any input. It runs the discretised
-//! H∞ law from a [`CoefficientSet`] as a plain feedback controller or inside
-//! a Smith predictor with a static delay buffer.
+//! `#![no_std]`, no allocation, no panics on any input (`unsafe` is forbidden). It runs the
+//! discretised H∞ law from a [`CoefficientSet`] as a plain feedback controller or inside a
+//! Smith predictor with a static delay buffer, bit-identically on the host and on a Cortex-M
+//! (no fused multiply-add, fixed summation order, integer Q31).
 //!
 //! * [`coefficients`]: the [`CoefficientSet`] data type, the section sign convention and the
-//!   Q31 number format (documented once, there).
-//! * [`blob`]: the postcard blob with magic, version and CRC32.
+//!   Q31 number format, rounding and overflow behaviour (documented once, there).
+//! * [`blob`]: the postcard blob with magic, version and CRC32, validated on decoding.
 //! * [`q31`], [`float`]: the Q31 and float section kernels.
-//! * [`kernel`]: the number formats ([`F32`](kernel::F32), [`F64`](kernel::F64),
-//!   [`Q31`](kernel::Q31)) the runtime is generic over.
+//! * [`kernel`]: the number formats [`F32`](kernel::F32), [`F64`](kernel::F64),
+//!   [`Q31`](kernel::Q31) the runtime is generic over, and where Q31 converts to physical units.
 //! * [`delay`]: the [`DelayLine`](delay::DelayLine).
-//! * [`controller`]: [`Controller`](controller::Controller) and
-//!   [`SmithPredictor`](controller::SmithPredictor) with their states and [`Status`](controller::Status).
+//! * [`controller`]: [`Controller`](controller::Controller) (u = C0(r − y)) and
+//!   [`SmithPredictor`](controller::SmithPredictor) (paper, Figure 3) with their states, the
+//!   anti-windup, the bumpless swap and the [`Status`](controller::Status) counters.
 //! * [`state_space`]: the alternative float form on nalgebra's `SMatrix`.
+//!
+//! # Use
+//!
+//! ```
+//! use controller_core::coefficients::*;
+//! use controller_core::controller::{Options, SmithPredictor, SmithState};
+//! use controller_core::kernel::F64;
+//! // C0 = 0.1/(1 − z⁻¹); G0 = 0.5 z⁻¹/(1 − 0.5 z⁻¹); 3 samples of delay.
+//! let set = CoefficientSet {
+//!     version: FORMAT_VERSION, design_hash: 1, ts: 0.01, format: NumberFormat::F64,
+//!     controller: Cascade::from_array(0.1, [Section::new(1.0, 0.0, 0.0, -1.0, 0.0)]),
+//!     smith: Some(SmithModel {
+//!         model: Cascade::from_array(1.0, [Section::new(0.0, 0.5, 0.0, -0.5, 0.0)]),
+//!         delay_samples: 3,
+//!         delayed_model: None,
+//!     }),
+//!     u_min: -1.0, u_max: 1.0, q31: None,
+//! };
+//! // Configuration: 1 controller section, 1 model section; state: a delay line of 8.
+//! let c = SmithPredictor::<F64, 1, 1>::new(&set, Options::default()).unwrap();
+//! let mut s = SmithState::<F64, 1, 1, 0, 8>::new(&c).unwrap();
+//! let u = c.step(&mut s, 1.0, 0.0);
+//! assert!((u - 0.1).abs() < 1e-15);
+//! assert_eq!(s.status().steps, 1);
+//! ```
+//!
+//! # Which float form, and why
+//!
+//! The float runtime uses DF1 sections. In the criterion benchmark (`cargo bench -p
+//! controller-core --bench step`) DF1 and DF2T cost the same within noise, both at or below
+//! idsp's DF1 cascade, and faster than the state-space form; DF1 keeps only past inputs and
+//! outputs, which makes the coefficient swap bumpless. The state-space form
+//! ([`state_space`]) is kept for analysis and as an independent accuracy check.
+//!
+//! # Sizes
+//!
+//! `size_of` on x86_64 (from `cargo test -p controller-core --test sizes -- --nocapture`; on
+//! the 32-bit Cortex-M a `usize` is 4 bytes, so the delay line and the Smith configuration are
+//! 4 bytes smaller, the states otherwise the same):
+//!
+//! | type | bytes |
+//! |---|---|
+//! | `CoefficientSet` (all capacities) | 1600 |
+//! | `Status` | 12 |
+//! | `SmithPredictor<F32, 3, 1>` / `<F64, 3, 1>` / `<Q31, 3, 1>` | 144 / 248 / 176 |
+//! | `SmithState<F32, 3, 1, 0, 60>` / `<F64, …>` / `<Q31, …>` | 352 / 680 / 368 |
+//! | `DelayLine<i32, 60>` | 248 |
+//! | `Controller<F32, 3>` / `<Q31, 3>` | 104 / 136 |
+//! | `ControllerState<F32, 3>` / `<F64, 3>` / `<Q31, 3>` | 80 / 152 / 96 |
+//!
+//! The Q31 Smith state without its delay line is 120 bytes (3 + 1 sections of 20 bytes, the
+//! tracking lag 20, ŷ and u 8, the counters 12); a compile-time assertion below holds it to
+//! the 128-byte budget on every target.
 #![no_std]
 #![deny(missing_docs)]
 
@@ -28,3 +83,12 @@ pub mod state_space;
 
 pub use blob::BlobError;
 pub use coefficients::{CoefficientSet, NumberFormat, SetError};
+
+/// The Q31 Smith state of the paper's design (3 controller + 1 model sections) without its
+/// delay line fits in 128 bytes, on the target being compiled for.
+const _: () = {
+    use core::mem::size_of;
+    let with_empty_line = size_of::<controller::SmithState<kernel::Q31, 3, 1, 0, 0>>();
+    let empty_line = size_of::<delay::DelayLine<i32, 0>>();
+    assert!(with_empty_line - empty_line <= 128);
+};
