@@ -29,7 +29,7 @@ pub const BOUND_POINTS_PER_DECADE: f64 = 1000.0;
 /// Magnitude range of the bound plots.
 pub const BOUND_MAGNITUDE: (f64, f64) = (1e-3, 1e2);
 /// Output range of the step plots (a diverging run is drawn up to its edge).
-pub const STEP_RANGE: (f64, f64) = (-0.5, 2.5);
+pub const STEP_RANGE: (f64, f64) = (-0.2, 2.0);
 /// The robust Smith design (Fig 8).
 pub const SMITH_ROBUST_TOML: &str = include_str!("../../designs/smith-robust.toml");
 

@@ -10,6 +10,19 @@ use host_tools::nyquist::{DelayLoop, nyquist};
 use host_tools::paper;
 use host_tools::simulate::{LoopSpec, SimOptions, simulate_loop};
 
+/// Relative slack between two margins computed on the same grid with the
+/// same refinement (round-off of the products |T|·b, ~1e-15, and the
+/// golden-section end point; 1e-9 is far above both).
+const MARGIN_REL_SLACK: f64 = 1e-9;
+/// Agreement of two closed forms of the same quantity evaluated in f64
+/// (a few hundred ulp of numbers of order 1..100).
+const CLOSED_FORM_TOL: f64 = 1e-9;
+/// The refined sup may exceed a dense grid's maximum by round-off only.
+const ROUND_OFF: f64 = 1e-12;
+/// Below the dense grid maximum by at most its resolution: the peak is
+/// quadratic, |f''| ≈ 10 here, (2e-5)²·10/8 ≈ 5e-10.
+const DENSE_GRID_GAP: f64 = 1e-8;
+
 /// Delays at which each certified design is checked, as fractions of K:
 /// the certificates cover every delay (error) in [0, K].
 const COVERED_FRACTIONS: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
@@ -139,7 +152,7 @@ fn tight_margin_never_exceeds_paper_margin() {
         let p = certificate(&syn, Form::Paper).unwrap();
         let t = certificate(&syn, Form::Tight).unwrap();
         assert!(
-            t.margin <= p.margin * (1.0 + 1e-9),
+            t.margin <= p.margin * (1.0 + MARGIN_REL_SLACK),
             "{}: tight {} paper {}",
             d.name,
             t.margin,
@@ -160,9 +173,9 @@ fn margin_matches_dense_grid_maximum() {
     let dense = (1..=100_000)
         .map(|i| f(i as f64 * DENSE_STEP))
         .fold(0.0, f64::max);
-    assert!(c.margin >= dense - 1e-12, "{} < {dense}", c.margin);
-    assert!(c.margin - dense < 1e-8, "{} vs {dense}", c.margin);
-    assert!((f(c.worst_omega) - c.margin).abs() < 1e-12);
+    assert!(c.margin >= dense - ROUND_OFF, "{} < {dense}", c.margin);
+    assert!(c.margin - dense < DENSE_GRID_GAP, "{} vs {dense}", c.margin);
+    assert!((f(c.worst_omega) - c.margin).abs() < ROUND_OFF);
 }
 
 /// The Padé residual |e^(−jωT)P(jω)/P(−jω) − 1| (complex arithmetic) equals
@@ -181,11 +194,14 @@ fn pade_residual_and_lines_are_consistent() {
         for &x in &w {
             let phi = pade_phase_error(order, big_t, x);
             let chord = 2.0 * (phi / 2.0).sin().abs();
-            assert!((res.eval(x) - chord).abs() < 1e-9, "n = {order}, ω = {x}");
+            assert!(
+                (res.eval(x) - chord).abs() < CLOSED_FORM_TOL,
+                "n = {order}, ω = {x}"
+            );
             if order == 1 {
                 let paper = x * big_t - 2.0 * (x * big_t / 2.0).atan();
                 assert!(
-                    (phi.abs() - paper).abs() < 1e-9,
+                    (phi.abs() - paper).abs() < CLOSED_FORM_TOL,
                     "ω = {x}: {phi} vs {paper}"
                 );
             }
@@ -201,20 +217,20 @@ fn pade_residual_and_lines_are_consistent() {
         for &x in &w {
             let phi = pade_phase_error(1, big_t, x).abs();
             assert!(
-                l.phase.k1 + l.phase.k2 * x >= phi - 1e-9,
+                l.phase.k1 + l.phase.k2 * x >= phi - CLOSED_FORM_TOL,
                 "phase line below |φ| at {x}"
             );
             let chord = 2.0 * (phi / 2.0).sin().abs();
             assert!(
-                l.chord.k1 + l.chord.k2 * x >= chord - 1e-9,
+                l.chord.k1 + l.chord.k2 * x >= chord - CLOSED_FORM_TOL,
                 "chord line below the chord at {x}"
             );
         }
         // A line above |φ| for all ω needs k2 ≥ T (φ grows like ωT − π).
-        assert!(l.phase.k2 >= big_t - 1e-12);
+        assert!(l.phase.k2 >= big_t - ROUND_OFF);
         // The residual is below the chord line pointwise, so the tight margin is smaller.
         let tight = certificate(&syn, Form::Tight).unwrap();
-        assert!(tight.margin <= l.chord.margin * (1.0 + 1e-9));
+        assert!(tight.margin <= l.chord.margin * (1.0 + MARGIN_REL_SLACK));
         assert_eq!(
             l.certifying, "chord",
             "{}: the paper's phase line certifies nothing here",
@@ -233,7 +249,7 @@ fn pade_phase_error_shrinks_with_order() {
             .map(|n| pade_phase_error(n, big_t, x).abs())
             .collect();
         for e in errs.windows(2) {
-            assert!(e[1] < e[0] || e[0] < 1e-15, "ω = {x}: {errs:?}");
+            assert!(e[1] < e[0] || e[0] < ROUND_OFF, "ω = {x}: {errs:?}");
         }
     }
 }

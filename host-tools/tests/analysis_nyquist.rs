@@ -8,6 +8,18 @@ fn tf(num: &[f64], den: &[f64]) -> Rational {
     Rational::new(Poly::from_desc(num), Poly::from_desc(den))
 }
 
+/// Gain crossings are bisected to 1e-13 relative; a closed-form delay margin
+/// agrees to round-off of atan and sqrt on top of that.
+const CROSSING_AGREEMENT: f64 = 1e-9;
+/// The brute-force search bisects the extra delay to this, s.
+const BRUTE_FORCE_RESOLUTION: f64 = 1e-7;
+/// Crossing and brute force agree to the brute force's resolution plus the
+/// Nyquist test's own decision near the edge (a root within ~1e-6 of the axis).
+const BRUTE_FORCE_AGREEMENT: f64 = 1e-5;
+/// Distance from an edge of the model-delay range at which the exact test
+/// must already give the other answer, s (the range is bisected to 1e-6 s).
+const EDGE_PROBE: f64 = 1e-4;
+
 /// Design (i), k = 50 (hinf-algorithm.md): 0.156899·(s+1)(s+2)/(s·(s²+3.152733s+2.461738)).
 fn design_i_loop() -> Rational {
     let g0 = tf(&[2.0], &[1.0, 3.0, 2.0]);
@@ -37,7 +49,7 @@ fn first_order_plus_delay_matches_closed_form() {
         let dm = delay_margin(&DelayLoop::plain(r.clone(), 0.0)).unwrap();
         if k > 1.0 {
             assert!(
-                (dm - t_crit).abs() < 1e-9 * t_crit,
+                (dm - t_crit).abs() < CROSSING_AGREEMENT * t_crit,
                 "k = {k}: {dm} vs {t_crit}"
             );
         } else {
@@ -45,7 +57,6 @@ fn first_order_plus_delay_matches_closed_form() {
         }
     }
 }
-
 
 /// k·e^(−sT)/s: the closed loop is stable iff k·T < π/2 (crossing at ω = k,
 /// phase −π/2 − kT).
@@ -59,7 +70,7 @@ fn integrator_plus_delay_matches_closed_form() {
         assert_eq!(rep.stable, t < t_crit, "T = {t}: {rep:?}");
     }
     let dm = delay_margin(&DelayLoop::plain(r, 0.5)).unwrap();
-    assert!((dm - (t_crit - 0.5)).abs() < 1e-9, "{dm}");
+    assert!((dm - (t_crit - 0.5)).abs() < CROSSING_AGREEMENT, "{dm}");
 }
 
 /// An unstable open loop: k·e^(−sT)/(s − 1). Without delay the closed-loop
@@ -111,7 +122,7 @@ fn brute_force_delay_margin(l: &DelayLoop, limit: f64, step: f64) -> f64 {
         }
         good = next;
     };
-    while bad - good > 1e-7 {
+    while bad - good > BRUTE_FORCE_RESOLUTION {
         let m = 0.5 * (good + bad);
         if stable(m) {
             good = m;
@@ -143,7 +154,10 @@ fn delay_margin_takes_every_crossing() {
     let dm = delay_margin(&l).unwrap();
     assert!(dm < smallest_pm.delay_margin * 0.5, "{dm} vs {cs:?}");
     let brute = brute_force_delay_margin(&l, 10.0, 0.005);
-    assert!((dm - brute).abs() < 1e-5, "crossings {dm}, brute force {brute}");
+    assert!(
+        (dm - brute).abs() < BRUTE_FORCE_AGREEMENT,
+        "crossings {dm}, brute force {brute}"
+    );
 }
 
 /// Design (i) with k = 50 is conservative, as the paper says: stable with
@@ -157,7 +171,10 @@ fn design_i_is_stable_with_the_true_delay() {
     let dm = delay_margin(&l).unwrap();
     assert!(dm > 3.0, "{dm}");
     let brute = brute_force_delay_margin(&l, 20.0, 0.05);
-    assert!((dm - brute).abs() < 1e-4, "crossings {dm}, brute force {brute}");
+    assert!(
+        (dm - brute).abs() < BRUTE_FORCE_AGREEMENT,
+        "crossings {dm}, brute force {brute}"
+    );
 }
 
 /// The model-delay range of a Smith loop ends where the exact test flips.
@@ -166,11 +183,21 @@ fn model_delay_range_edges_flip_the_exact_test() {
     let l0 = design_i_loop();
     let r = model_delay_range(&l0, 3.0, 3.0).unwrap().unwrap();
     assert!(r.lo < 3.0 && r.hi > 3.0, "{r:?}");
-    let stable = |t2: f64| nyquist(&DelayLoop::smith(l0.clone(), 3.0, t2)).unwrap().stable;
+    let stable = |t2: f64| {
+        nyquist(&DelayLoop::smith(l0.clone(), 3.0, t2))
+            .unwrap()
+            .stable
+    };
     if !r.lo_at_zero {
-        assert!(stable(r.lo + 1e-4) && !stable(r.lo - 1e-4), "{r:?}");
+        assert!(
+            stable(r.lo + EDGE_PROBE) && !stable(r.lo - EDGE_PROBE),
+            "{r:?}"
+        );
     }
     if !r.hi_at_scan_end {
-        assert!(stable(r.hi - 1e-4) && !stable(r.hi + 1e-4), "{r:?}");
+        assert!(
+            stable(r.hi - EDGE_PROBE) && !stable(r.hi + EDGE_PROBE),
+            "{r:?}"
+        );
     }
 }

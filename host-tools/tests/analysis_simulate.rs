@@ -12,6 +12,14 @@ fn tf(num: &[f64], den: &[f64]) -> Rational {
 /// interpolated delay exact on the grid; 1e-9 leaves room for round-off.
 const CLOSED_FORM_TOL: f64 = 1e-9;
 
+/// RK4 with a 1 ms step against the closed-loop pole at −4 s⁻¹: the global
+/// error is O((4·1e-3)⁴) ≈ 3e-10 relative; 1e-6 is a safe ceiling.
+const RK4_TOL: f64 = 1e-6;
+/// Integral action removes the offset: what is left after 60 s is the tail
+/// of the slowest closed-loop mode still decaying (4e-5 of the step for
+/// design (i)); the claim checked is "below 0.1 % of the step".
+const OFFSET_TOL: f64 = 1e-3;
+
 fn opts(t_end: f64) -> SimOptions {
     SimOptions {
         t_end,
@@ -60,10 +68,10 @@ fn delay_free_loop_matches_closed_form() {
     let run = simulate_loop(&spec, &opts(5.0)).unwrap();
     for (t, y) in run.t.iter().zip(&run.y) {
         let exact = k / (1.0 + k) * (1.0 - (-(1.0 + k) * t).exp());
-        assert!((y - exact).abs() < 1e-6, "t = {t}: {y} vs {exact}");
+        assert!((y - exact).abs() < RK4_TOL, "t = {t}: {y} vs {exact}");
     }
     let ss = 1.0 - k / (1.0 + k);
-    assert!((run.metrics.steady_state_error - ss).abs() < 1e-6);
+    assert!((run.metrics.steady_state_error - ss).abs() < RK4_TOL);
 }
 
 /// Design (i), k = 50: integral action removes the offset; the loop is stable.
@@ -81,5 +89,5 @@ fn design_i_settles() {
     let run = simulate_loop(&spec, &opts(60.0)).unwrap();
     eprintln!("{:?}", run.metrics);
     assert!(!run.metrics.diverged);
-    assert!(run.metrics.steady_state_error.abs() < 1e-3);
+    assert!(run.metrics.steady_state_error.abs() < OFFSET_TOL);
 }

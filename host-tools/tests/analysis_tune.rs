@@ -31,7 +31,7 @@ fn check_edge(d: &Design, form: Form, threshold: f64) {
         BELOW * r.k
     );
     assert!(r.monotone, "{}: {:?}", d.name, r.samples);
-    assert!((r.margin - pass).abs() < 1e-12);
+    assert_eq!(r.margin, pass, "the same design gives the same margin");
     // The reported delay margin is that of the tuned design.
     let syn = synthesize(&r.design).unwrap();
     let dm = delay_margin(&DelayLoop::from_synthesis(&syn)).unwrap();
