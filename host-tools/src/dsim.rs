@@ -43,6 +43,9 @@ pub const ND: usize = MAX_SECTIONS;
 /// Delay-line entries held.
 pub const D: usize = MAX_DELAY_SAMPLES as usize;
 
+/// Stack of the thread that builds a Smith state (a few copies of the delay line).
+const SMITH_BUILD_STACK: usize = 16 * 1024 * 1024;
+
 /// The settling band of the step metrics, fraction of the reference step.
 const SETTLING_BAND: f64 = 0.02;
 
@@ -154,9 +157,24 @@ impl RuntimeLaw {
         ) -> Result<Box<dyn DiscreteLaw>, ConfigError>
         where
             K::Phys: Phys,
+            SmithPredictor<K, NC, NM, ND>: Sync,
+            SmithState<K, NC, NM, ND, D>: Send,
         {
             let law = SmithPredictor::<K, NC, NM, ND>::new(set, o)?;
-            let state = Box::new(SmithState::new(&law)?);
+            // The state holds a MAX_DELAY_SAMPLES delay line (~0.5 MB in f64),
+            // returned by value: build it on a thread with room for the
+            // temporaries, so callers on small stacks (test threads) are safe.
+            let state = std::thread::scope(|s| {
+                std::thread::Builder::new()
+                    .stack_size(SMITH_BUILD_STACK)
+                    .spawn_scoped(s, || SmithState::new(&law).map(Box::new))
+                    .map(|h| h.join())
+            });
+            let state = match state {
+                Ok(Ok(st)) => st?,
+                // Spawning or the builder thread failed: build on this stack.
+                _ => Box::new(SmithState::new(&law)?),
+            };
             Ok(Box::new(SmithRuntime { law, state }))
         }
         Ok(RuntimeLaw(match (format, set.smith.is_some()) {
@@ -220,9 +238,15 @@ impl DirectForm {
 /// The exact discrete law in f64, direct polynomial form, without saturation:
 /// `u = C0(z)·e`, `e = r − y` or, for Smith, `e = r − y − ŷ + ŷ_d` with
 /// `ŷ = G0(z)·u` and `ŷ_d = z^(−(d+1))·H_f(z)·u`.
+///
+/// A pole of C0 at exactly z = 1 is run as an exact accumulator after the
+/// direct form of the rest, `u[k] = u[k−1] + (C0·(1 − z⁻¹))·e`: in a single
+/// direct form the rounded coefficients would move the integrator off z = 1
+/// by ~1e−13 and the output would drift from the exact law.
 #[derive(Clone, Debug)]
 pub struct HostLaw {
     c: DirectForm,
+    integrator: Option<f64>,
     smith: Option<HostSmith>,
 }
 
@@ -253,9 +277,30 @@ impl HostLaw {
                 yhat: 0.0,
             }
         });
+        let mut c = law.controller.clone();
+        let one = num_complex::Complex64::new(1.0, 0.0);
+        let integrator = c.poles.iter().position(|p| *p == one).map(|i| {
+            c.poles.swap_remove(i);
+            // (1 − z⁻¹)·C0 keeps the order: the removed pole becomes one at 0.
+            c.poles.push(num_complex::Complex64::new(0.0, 0.0));
+            0.0
+        });
         HostLaw {
-            c: DirectForm::new(law.controller.difference_equation()),
+            c: DirectForm::new(c.difference_equation()),
+            integrator,
             smith,
+        }
+    }
+}
+
+impl HostLaw {
+    fn integrate(&mut self, v: f64) -> f64 {
+        match &mut self.integrator {
+            Some(acc) => {
+                *acc += v;
+                *acc
+            }
+            None => v,
         }
     }
 }
@@ -263,13 +308,23 @@ impl HostLaw {
 impl DiscreteLaw for HostLaw {
     fn step(&mut self, r: f64, y: f64) -> f64 {
         match &mut self.smith {
-            None => self.c.step(r - y),
+            None => {
+                let v = self.c.step(r - y);
+                self.integrate(v)
+            }
             Some(s) => {
                 // u_hist front = u[k−1]; u[k−d−1] is at index d.
                 let ud = s.u_hist[s.lag - 1];
                 let yd = s.delayed.step(ud);
                 let e = (r - y) - (s.yhat - yd);
-                let u = self.c.step(e);
+                let v = self.c.step(e);
+                let u = match &mut self.integrator {
+                    Some(acc) => {
+                        *acc += v;
+                        *acc
+                    }
+                    None => v,
+                };
                 s.yhat = s.g0_ahead.step(u);
                 s.u_hist.pop_back();
                 s.u_hist.push_front(u);
