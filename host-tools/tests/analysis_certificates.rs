@@ -279,3 +279,37 @@ fn smith_non_robust_fails_at_4_5_and_tuned_is_stable() {
         }
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+
+    /// Random stable second-order plants, delays and weight scales: whenever
+    /// the neglect certificate holds (paper or tight), the real loop is stable
+    /// for every sampled delay in [0, K].
+    #[test]
+    fn random_designs_certificate_implies_exact(
+        p1 in 0.2f64..5.0,
+        p2 in 0.2f64..5.0,
+        gain in 0.2f64..10.0,
+        delay in 0.1f64..6.0,
+        log_scale in -9.0f64..0.5,
+    ) {
+        // M weight 50·e^(log_scale)·s: from 6e-3·s (aggressive) to 80·s.
+        let mut d = with_delay(&paper::design_i().with_m_scale(log_scale.exp()), delay);
+        d.plant.num = host_tools::poly::Poly::from_desc(&[gain]);
+        d.plant.den = host_tools::poly::Poly::from_desc(&[1.0, p1 + p2, p1 * p2]);
+        let Ok(syn) = synthesize(&d) else {
+            // A numerically degenerate draw is not what this property is about.
+            return Ok(());
+        };
+        for form in [Form::Paper, Form::Tight] {
+            if certificate(&syn, form).unwrap().holds {
+                for f in COVERED_FRACTIONS {
+                    let mut l = DelayLoop::from_synthesis(&syn);
+                    l.terms[0].delay = f * delay;
+                    proptest::prop_assert!(nyquist(&l).unwrap().stable, "{form:?}, τ = {}", f * delay);
+                }
+            }
+        }
+    }
+}
