@@ -4,7 +4,9 @@
 //! `smith`, the predictor `G0·(1 − e^(−sT2))` with the continuous model, are
 //! integrated together by classical fourth-order Runge–Kutta on a fixed step.
 //! The delayed signals come from the recorded history by linear interpolation
-//! (exact when the delay is a multiple of the step).
+//! (exact when the delay is a multiple of the step). The run is
+//! deterministic: `[sim] noise_std` is not applied here (the discrete plant
+//! of `hinf run` and `hinf simulate --discrete` carries the noise).
 
 use serde::Serialize;
 
