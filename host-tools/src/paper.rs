@@ -13,6 +13,7 @@ pub const DESIGN_FILES: &[(&str, &str)] = &[
     ("fig6-k10.toml", include_str!("../../designs/fig6-k10.toml")),
     ("fig6-k20.toml", include_str!("../../designs/fig6-k20.toml")),
     ("smith-k0.5.toml", include_str!("../../designs/smith-k0.5.toml")),
+    ("smith-robust.toml", include_str!("../../designs/smith-robust.toml")),
 ];
 
 /// The built-in design whose `name` is `name`.
@@ -47,5 +48,19 @@ mod tests {
             let d = Design::from_toml_str(text).unwrap_or_else(|e| panic!("{file}: {e}"));
             assert_eq!(format!("{}.toml", d.name), *file);
         }
+    }
+
+    #[test]
+    fn every_design_file_is_built_in() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../designs");
+        let mut on_disk: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .filter_map(|e| e.ok()?.file_name().into_string().ok())
+            .filter(|n| n.ends_with(".toml"))
+            .collect();
+        on_disk.sort();
+        let mut built_in: Vec<String> = DESIGN_FILES.iter().map(|(f, _)| f.to_string()).collect();
+        built_in.sort();
+        assert_eq!(on_disk, built_in, "designs/ and paper::DESIGN_FILES differ");
     }
 }
