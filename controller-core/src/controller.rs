@@ -81,9 +81,11 @@ use crate::coefficients::{CoefficientSet, MAX_DELAY_SAMPLES, SetError};
 use crate::delay::DelayLine;
 use crate::kernel::{Kernel, Tables};
 
-/// Default tracking pole ρ of the anti-windup loop (0.5: the lag forgets half its state per
-/// sample; faster than any pole of the paper's law, slow enough to smooth the release).
-pub const DEFAULT_TRACKING_POLE: f64 = 0.5;
+/// Default tracking pole ρ of the anti-windup loop: 0, the velocity form
+/// u[k] = clamp(u[k−1] + C0(z)(1 − z⁻¹)e[k]). It released fastest in the windup test
+/// (tests/windup.rs; ρ = 0.5 and 0.9 were within a few per cent, ρ → 1 approaches windup) and
+/// the tracking loop then costs no arithmetic.
+pub const DEFAULT_TRACKING_POLE: f64 = 0.0;
 
 /// Runtime options not carried by the coefficient set.
 #[derive(Clone, Copy, Debug, PartialEq)]

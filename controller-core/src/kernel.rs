@@ -81,7 +81,7 @@ pub trait Kernel: sealed::Sealed + Copy + Debug + 'static {
     fn last_output(s: &Self::State) -> Self::Signal;
     /// Adds `delta` to the section's last output y\[k−1\] (used by the bumpless swap).
     fn offset_output(s: &mut Self::State, delta: Self::Signal);
-    /// (r − y) − (ŷ − ŷ_delayed), saturated once in Q31.
+    /// (r − y) − (ŷ − ŷ_delayed) (each difference saturated in Q31).
     fn smith_error(
         r: Self::Signal,
         y: Self::Signal,
@@ -278,7 +278,12 @@ macro_rules! float_kernel {
             }
             #[inline]
             fn lag(c: &Self::Section, s: &mut Self::State, x: $t) -> $t {
-                let y = c.ba[0] * x + c.ba[3] * s.y[0];
+                // ρ = 0 (the default) is a pure one-sample delay: no arithmetic.
+                let y = if c.ba[3] == 0.0 {
+                    c.ba[0] * x
+                } else {
+                    c.ba[0] * x + c.ba[3] * s.y[0]
+                };
                 s.y[0] = y;
                 y
             }
@@ -374,6 +379,13 @@ impl Kernel for Q31 {
     }
     #[inline]
     fn lag(c: &Q31Section, s: &mut Q31State, x: i32) -> i32 {
+        // ρ = 0 (the default, b0 = 2^f, a1 = 0) is a pure one-sample delay: exact, no
+        // arithmetic. A plain controller without integrator has b0 = 0: w stays 0.
+        if c.ba[3] == 0 {
+            let y = if c.ba[0] == 0 { 0 } else { x };
+            s.y[0] = y;
+            return y;
+        }
         c.update_first_order_lag(s, x)
     }
     #[inline]
@@ -397,8 +409,10 @@ impl Kernel for Q31 {
     }
     #[inline]
     fn smith_error(r: i32, y: i32, yhat: i32, yhat_delayed: i32) -> i32 {
-        // Exact in i64 (four i32 terms), saturated once.
-        q31::saturate_i32(i64::from(r) - i64::from(y) - i64::from(yhat) + i64::from(yhat_delayed))
+        // Saturating i32 steps (one instruction each on the Cortex-M7):
+        // (r − y) − (ŷ − ŷ_delayed), each difference saturated.
+        r.saturating_sub(y)
+            .saturating_sub(yhat.saturating_sub(yhat_delayed))
     }
     #[inline]
     fn clamp(v: i32, lo: i32, hi: i32) -> (i32, bool) {

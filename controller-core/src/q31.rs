@@ -55,7 +55,8 @@ impl Q31Section {
     ///
     /// Every i32·i32 product fits an i64; the sums wrap only for sections violating the
     /// validated bound [`Q31_COEFF_ABS_SUM_LIMIT`](crate::coefficients::Q31_COEFF_ABS_SUM_LIMIT)
-    /// (never a panic, whatever the coefficients).
+    /// (never a panic, whatever the coefficients). The shift is taken modulo 32 (validated sets
+    /// have 1 ≤ f ≤ 30), which keeps it a 32-bit funnel shift on the Cortex-M.
     #[inline]
     pub fn update(&self, s: &mut Q31State, x: i32) -> i32 {
         let [b0, b1, b2, a1, a2] = self.ba;
@@ -65,17 +66,13 @@ impl Q31Section {
             .wrapping_add(i64::from(b2) * i64::from(s.x[1]))
             .wrapping_add(i64::from(a1) * i64::from(s.y[0]))
             .wrapping_add(i64::from(a2) * i64::from(s.y[1]));
-        let wide = acc.wrapping_shr(self.shift);
-        let y = saturate_i32(wide);
-        // The bits shifted out: acc − (wide << f), always in [0, 2^f).
-        s.err = (acc.wrapping_sub(wide.wrapping_shl(self.shift))) as u32;
+        let (y, err) = self.quantise(acc);
+        s.err = err;
         s.x = [x, s.x[0]];
         s.y = [y, s.y[0]];
         y
     }
-}
 
-impl Q31Section {
     /// y = sat((err + b0·x − a1·y1) >> f): [`Q31Section::update`] for a first-order lag whose
     /// `b1 = b2 = a2 = 0`; only `y[0]` and `err` of the state are kept.
     #[inline]
@@ -83,11 +80,28 @@ impl Q31Section {
         let acc = i64::from(s.err)
             .wrapping_add(i64::from(self.ba[0]) * i64::from(x))
             .wrapping_add(i64::from(self.ba[3]) * i64::from(s.y[0]));
-        let wide = acc.wrapping_shr(self.shift);
-        let y = saturate_i32(wide);
-        s.err = (acc.wrapping_sub(wide.wrapping_shl(self.shift))) as u32;
+        let (y, err) = self.quantise(acc);
+        s.err = err;
         s.y[0] = y;
         y
+    }
+
+    /// The accumulator's output (floor of acc / 2^f, saturated to i32) and the bits shifted
+    /// out, `acc mod 2^f`.
+    #[inline]
+    fn quantise(&self, acc: i64) -> (i32, u32) {
+        let shift = self.shift & 31;
+        let wide = acc >> shift;
+        let y = wide as i32;
+        // In range iff the wide value equals its low word sign-extended; otherwise the rail of
+        // the wide value's sign: −1 ^ MAX = MIN, 0 ^ MAX = MAX.
+        let y = if i64::from(y) == wide {
+            y
+        } else {
+            ((wide >> 63) as i32) ^ i32::MAX
+        };
+        let err = (acc as u32) & !(u32::MAX << shift);
+        (y, err)
     }
 }
 

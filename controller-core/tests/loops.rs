@@ -33,28 +33,38 @@ const STEPS: usize = 4000;
 /// hundred rounding errors of 1e-16 relative on signals of order 1.
 const F64_TOLERANCE: f64 = 1e-12;
 
+/// For every tracking pole, the anti-windup form is exactly C0 while unsaturated.
 #[test]
 fn f64_controller_is_exactly_c0_when_unsaturated() {
-    let set = plain_set();
-    let c = Controller::<F64, 2>::new(&set, Options::default()).unwrap();
-    let mut s = ControllerState::new(&c);
-    let mut reference_law = RefCascade::new(&set.controller);
-    // The loop is closed through the reference law; the runtime sees the same r and y.
-    let mut plant = Plant::new(0, 0.0, TS);
-    let mut rng = Rng(1);
-    let mut worst = 0.0f64;
-    for k in 0..STEPS {
-        let r = reference(k, &mut rng);
-        let y = plant.output() + 0.01 * rng.next();
-        let u = c.step(&mut s, r, y);
-        let u_ref = reference_law.step(r - y);
-        plant.apply(u_ref);
-        assert!(u_ref.abs() < set.u_max, "the test must stay unsaturated");
-        worst = worst.max((u - u_ref).abs());
+    for tracking_pole in [0.0, 0.5, 0.9] {
+        let set = plain_set();
+        let o = Options {
+            tracking_pole,
+            ..Options::default()
+        };
+        let c = Controller::<F64, 2>::new(&set, o).unwrap();
+        let mut s = ControllerState::new(&c);
+        let mut reference_law = RefCascade::new(&set.controller);
+        // The loop is closed through the reference law; the runtime sees the same r and y.
+        let mut plant = Plant::new(0, 0.0, TS);
+        let mut rng = Rng(1);
+        let mut worst = 0.0f64;
+        for k in 0..STEPS {
+            let r = reference(k, &mut rng);
+            let y = plant.output() + 0.01 * rng.next();
+            let u = c.step(&mut s, r, y);
+            let u_ref = reference_law.step(r - y);
+            plant.apply(u_ref);
+            assert!(u_ref.abs() < set.u_max, "the test must stay unsaturated");
+            worst = worst.max((u - u_ref).abs());
+        }
+        eprintln!("ρ = {tracking_pole}: plain vs reference cascade: worst {worst:e}");
+        assert!(
+            worst < F64_TOLERANCE,
+            "ρ = {tracking_pole}: max |u − u_ref| = {worst:e}"
+        );
+        assert_eq!(s.status().saturated, 0);
     }
-    eprintln!("plain vs reference cascade: worst {worst:e}");
-    assert!(worst < F64_TOLERANCE, "max |u − u_ref| = {worst:e}");
-    assert_eq!(s.status().saturated, 0);
 }
 
 /// Runs the Smith predictor against a plant with delay (d + θ)·ts and the plain controller
