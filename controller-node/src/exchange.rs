@@ -67,6 +67,11 @@ pub const DEFAULT_HELLO_TIMEOUT: Duration = Duration::from_secs(20);
 /// hello sent before the plant's subscriber exists is lost).
 const HELLO_INTERVAL: Duration = Duration::from_millis(5);
 
+/// Realtime busy polling: the fraction of a period before the next expected
+/// sample at which the controller stops sleeping and starts to spin (covers
+/// the plant's wake-up jitter, which is far below a quarter period).
+const POLL_LEAD: f64 = 0.25;
+
 /// The counters of a controller run (also its `summary` event).
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct ControllerSummary {
@@ -308,6 +313,13 @@ pub fn run(
             let until = if m.status & plant_status::LOCKSTEP != 0 {
                 Monotonic::now().after(cfg.lockstep_timeout)
             } else {
+                if cfg.wake == WakeMode::Poll {
+                    // The plant paces on absolute deadlines, so y[k+1] comes no
+                    // earlier than about ts after y[k]: sleep through most of the
+                    // period and spin only near its end (a spinner that never
+                    // sleeps starves the plant on a loaded machine).
+                    arrived.after_secs((1.0 - POLL_LEAD) * ts).sleep_until();
+                }
                 arrived.after_secs(cfg.plant_timeout_periods * ts)
             };
             match waiter.wait_for(Some(until), || inbox(&ports, session))? {

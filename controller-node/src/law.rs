@@ -360,7 +360,7 @@ where
 
 /// The law of a coefficient blob (decoded and validated by controller-core).
 pub fn from_blob(bytes: &[u8]) -> Result<Box<dyn Law>, LawError> {
-    let set = CoefficientSet::from_blob(bytes).map_err(|e| LawError::Blob(format!("{e:?}")))?;
+    let set = CoefficientSet::from_blob(bytes).map_err(|e| LawError::Blob(e.to_string()))?;
     from_set(set)
 }
 

@@ -51,6 +51,9 @@ struct Args {
     /// Lockstep: ms of silence that mean the plant is gone.
     #[arg(long, default_value_t = DEFAULT_LOCKSTEP_TIMEOUT.as_millis() as u64)]
     lockstep_timeout_ms: u64,
+    /// Run under SCHED_FIFO at this priority (1–99; needs CAP_SYS_NICE).
+    #[arg(long)]
+    rt_priority: Option<i32>,
     /// ms to look for a plant before giving up.
     #[arg(long, default_value_t = DEFAULT_HELLO_TIMEOUT.as_millis() as u64)]
     hello_timeout_ms: u64,
@@ -100,6 +103,14 @@ fn main() -> ExitCode {
         lockstep_timeout: Duration::from_millis(args.lockstep_timeout_ms),
         hello_timeout: Duration::from_millis(args.hello_timeout_ms),
     };
+    if let Some(prio) = args.rt_priority {
+        match wire::sched::set_realtime(prio) {
+            Ok(()) => emit("realtime_scheduling", json!({ "priority": prio })),
+            Err(e) => {
+                eprintln!("controller-node: warning: {e}; running without real-time scheduling")
+            }
+        }
+    }
     match exchange::run(&cfg, law.as_mut()) {
         Ok(summary) => {
             emit(

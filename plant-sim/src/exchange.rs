@@ -171,7 +171,8 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
     let period_ns = (ts * NANOS_PER_SEC).round() as u64;
     // Realtime pacing starts after the first exchange: sample 0 is answered like
     // a lockstep sample, so connection set-up (mapping the peer's segments) is
-    // not counted as a deadline miss. Then deadline(k) = t0 + k·ts, k ≥ 1.
+    // not counted as a deadline miss. Then deadline(k) = t0 + k·ts, k ≥ 1,
+    // with t0 the arrival of u[0].
     let mut t0 = Monotonic::now();
     let deadline = |t0: Monotonic, k: u64| Monotonic(t0.0 + k * period_ns);
     let mut seq = SeqCounter::default();
@@ -198,6 +199,7 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
                         seq.restart();
                         waiter.drain()?;
                         resume = true;
+                        misses_in_row = 0;
                         summary.joins += 1;
                         joined(&h, k, true, u_applied);
                     }
@@ -251,7 +253,7 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         let u = match answer {
             Some(a) => {
                 if k == 0 {
-                    t0 = Monotonic(Monotonic::now().0.saturating_sub(period_ns));
+                    t0 = Monotonic::now();
                 }
                 summary.answered += 1;
                 misses_in_row = 0;

@@ -63,6 +63,9 @@ struct Args {
     /// Noise standard deviation (default: the design's sim.noise_std).
     #[arg(long)]
     noise_std: Option<f64>,
+    /// Realtime: run under SCHED_FIFO at this priority (1–99; needs CAP_SYS_NICE).
+    #[arg(long)]
+    rt_priority: Option<i32>,
     /// Emit a `progress` event line every N samples.
     #[arg(long)]
     progress_every: Option<u64>,
@@ -124,6 +127,12 @@ fn main() -> ExitCode {
         records: args.records,
         progress_every: args.progress_every,
     };
+    if let Some(prio) = args.rt_priority {
+        match wire::sched::set_realtime(prio) {
+            Ok(()) => emit("realtime_scheduling", json!({ "priority": prio })),
+            Err(e) => eprintln!("plant-sim: warning: {e}; running without real-time scheduling"),
+        }
+    }
     match plant_sim::run(&cfg, &mut plant) {
         Ok(summary) => {
             emit(

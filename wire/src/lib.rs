@@ -15,6 +15,7 @@
 
 pub mod clock;
 pub mod report;
+pub mod sched;
 pub mod transport;
 
 pub use iceoryx2;

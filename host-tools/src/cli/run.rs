@@ -19,6 +19,7 @@ use serde_json::{Value, json};
 
 use super::{CmdResult, Failure};
 use crate::design::{Design, Scenario};
+use crate::dsim;
 use crate::plot::{LinePlot, Series};
 use crate::simulate::StepMetrics;
 
@@ -69,6 +70,19 @@ pub struct RunArgs {
     /// The run id for the iceoryx2 service names (default: a fresh one).
     #[arg(long)]
     pub run_id: Option<String>,
+    /// Realtime: run both processes under SCHED_FIFO at this priority (1–99;
+    /// needs CAP_SYS_NICE, else they warn and run normally). Ignored in lockstep,
+    /// where busy-polling FIFO processes would starve the machine.
+    #[arg(long)]
+    pub rt_priority: Option<i32>,
+    /// Realtime: missed answers in a row after which the plant declares the
+    /// controller lost (plant-sim's default if absent).
+    #[arg(long)]
+    pub controller_timeout_periods: Option<u32>,
+    /// Realtime: periods of silence after which the controller declares the
+    /// plant lost (controller-node's default if absent).
+    #[arg(long)]
+    pub plant_timeout_periods: Option<f64>,
     /// Soak: no records, no plot; report whether the sequence numbers were contiguous.
     #[arg(long)]
     pub soak: bool,
@@ -80,9 +94,6 @@ const PEER_FAILURE_GRACE: Duration = Duration::from_secs(5);
 
 /// Interval at which the two children are checked for exit.
 const EXIT_POLL: Duration = Duration::from_millis(5);
-
-/// The 2 % settling band of the step metrics (as in `hinf simulate`).
-const SETTLING_BAND: f64 = 0.02;
 
 /// A started child with its stdout event lines.
 struct Child2 {
@@ -205,48 +216,34 @@ fn read_records(path: &Path) -> anyhow::Result<Records> {
     Ok(rec)
 }
 
-/// The step metrics of a sampled run, defined as `hinf simulate`'s
-/// ([`StepMetrics`]): overshoot and 2 % settling before any load step, IAE
-/// (trapezoidal), final error, peak |u|; "diverged" here is a non-finite sample.
+/// The step metrics of the run (`host_tools::dsim::metrics`, as `hinf simulate
+/// --discrete`): settling is judged before the load step, if there is one.
 fn step_metrics(rec: &Records, design: &Design) -> Option<StepMetrics> {
-    let n = rec.y.len();
-    if n == 0 {
+    if rec.y.is_empty() {
         return None;
     }
-    let r = design.sim.reference;
-    let ref_end = if design.sim.load_step != 0.0 {
+    let rows: Vec<dsim::Record> = (0..rec.y.len())
+        .map(|i| dsim::Record {
+            k: i as u64,
+            t: rec.t[i],
+            r: rec.r[i],
+            y: rec.y[i],
+            u: rec.u[i],
+            saturated: false,
+            rejected: false,
+        })
+        .collect();
+    let load_time = if design.sim.load_step != 0.0 {
         design.sim.load_time
     } else {
         f64::INFINITY
     };
-    let phase: Vec<usize> = (0..n).filter(|&i| rec.t[i] < ref_end).collect();
-    let overshoot_pct = if r != 0.0 {
-        phase
-            .iter()
-            .map(|&i| (rec.y[i] - r) / r.abs() * 100.0 * r.signum())
-            .fold(0.0, f64::max)
-    } else {
-        0.0
-    };
-    let band = SETTLING_BAND * r.abs();
-    let settling_time_2pct = match phase.iter().rev().find(|&&i| (rec.y[i] - r).abs() > band) {
-        None => Some(0.0),
-        Some(&i) if i + 1 < phase.len() => Some(rec.t[i + 1]),
-        Some(_) => None,
-    };
-    let iae = (1..n)
-        .map(|i| {
-            0.5 * ((r - rec.y[i]).abs() + (r - rec.y[i - 1]).abs()) * (rec.t[i] - rec.t[i - 1])
-        })
-        .sum();
-    Some(StepMetrics {
-        overshoot_pct,
-        settling_time_2pct,
-        iae,
-        steady_state_error: r - rec.y[n - 1],
-        peak_control: rec.u.iter().map(|v| v.abs()).fold(0.0, f64::max),
-        diverged: rec.y.iter().chain(&rec.u).any(|v| !v.is_finite()),
-    })
+    Some(dsim::metrics(
+        &rows,
+        design.sim.reference,
+        design.discrete.ts,
+        load_time,
+    ))
 }
 
 fn plot(rec: &Records, title: &str, path: &Path) -> anyhow::Result<()> {
@@ -355,7 +352,7 @@ pub fn run(args: RunArgs) -> CmdResult {
     if let Some(t1) = args.true_delay {
         plant_args.extend(["--delay".into(), t1.to_string()]);
     }
-    let ctl_args: Vec<String> = vec![
+    let mut ctl_args: Vec<String> = vec![
         "--blob".into(),
         blob.display().to_string(),
         "--run-id".into(),
@@ -363,6 +360,17 @@ pub fn run(args: RunArgs) -> CmdResult {
         "--wait".into(),
         wait.into(),
     ];
+    if let Some(n) = args.controller_timeout_periods {
+        plant_args.extend(["--controller-timeout".into(), n.to_string()]);
+    }
+    if let Some(x) = args.plant_timeout_periods {
+        ctl_args.extend(["--plant-timeout-periods".into(), x.to_string()]);
+    }
+    if let (Some(prio), RunMode::Realtime) = (args.rt_priority, args.mode) {
+        for a in [&mut plant_args, &mut ctl_args] {
+            a.extend(["--rt-priority".into(), prio.to_string()]);
+        }
+    }
     let started = Instant::now();
     let plant = spawn("plant-sim", &plant_bin, &plant_args)?;
     let ctl = spawn("controller-node", &ctl_bin, &ctl_args)?;

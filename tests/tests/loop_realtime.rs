@@ -1,0 +1,92 @@
+//! The loop across two processes in real time: 2 s at 100 Hz on absolute
+//! monotonic deadlines, with events and with busy polling, loses no sample.
+
+use std::process::Command;
+use std::sync::Mutex;
+
+use integration_tests::{bin, scratch_dir, unique_run_id, workspace_root};
+use serde_json::Value;
+
+/// The design (its ts is replaced by 10 ms).
+const DESIGN: &str = "smith-k0.5";
+
+/// 100 Hz.
+const TS: &str = "0.01";
+
+/// 2 s at 100 Hz.
+const STEPS: u64 = 200;
+
+/// SCHED_FIFO priority of both processes (low: above every normal task).
+const RT_PRIORITY: &str = "10";
+
+/// Periods of silence before either side declares its peer lost: generous, so
+/// that a stalled machine (FIFO wake-ups of 20–30 ms were measured on a loaded
+/// 2-core VM) counts as late answers rather than aborting the run; the fault
+/// tests check the default bounds.
+const LOSS_TIMEOUT_PERIODS: &str = "50";
+
+/// The two runs take turns: a busy-polling pair wants both cores.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn realtime_run(wait: &str) -> Value {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let run_id = unique_run_id(&format!("realtime-{wait}"));
+    let dir = scratch_dir(&run_id);
+    let text = std::fs::read_to_string(
+        workspace_root()
+            .join("designs")
+            .join(format!("{DESIGN}.toml")),
+    )
+    .unwrap();
+    let patched = text.replace("ts = 0.05 ", &format!("ts = {TS} "));
+    assert_ne!(patched, text, "the design's ts line moved");
+    let file = dir.join("design.toml");
+    std::fs::write(&file, patched).unwrap();
+    let out = dir.join("out");
+    let file = file.display().to_string();
+    let out_dir = out.display().to_string();
+    let steps = STEPS.to_string();
+    #[rustfmt::skip]
+    let args = [
+        "run", &file, "--mode", "realtime", "--wait", wait, "--steps", &steps,
+        "--out", &out_dir, "--run-id", &run_id,
+        // SCHED_FIFO where permitted (else the processes warn and run normally);
+        // a stall of the machine then shows as late answers, not as a lost peer.
+        "--rt-priority", RT_PRIORITY,
+        "--controller-timeout-periods", LOSS_TIMEOUT_PERIODS,
+        "--plant-timeout-periods", LOSS_TIMEOUT_PERIODS,
+    ];
+    let status = Command::new(bin("hinf"))
+        .args(args)
+        .status()
+        .expect("run hinf");
+    assert!(status.success(), "hinf run failed: {status}");
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    report
+}
+
+fn no_sample_lost(report: &Value) {
+    assert_eq!(report["exit_status"]["plant"], 0, "{report}");
+    assert_eq!(report["exit_status"]["controller"], 0, "{report}");
+    assert_eq!(report["samples"], STEPS, "{report}");
+    assert_eq!(report["lost"], 0, "{report}");
+    assert_eq!(report["duplicated"], 0, "{report}");
+    // Every sample was answered: in time, or late (counted) but never lost.
+    let plant = &report["plant"];
+    let answered = plant["answered"].as_u64().unwrap() + plant["late"].as_u64().unwrap();
+    assert_eq!(answered, STEPS, "{report}");
+    assert_eq!(plant["controller_losses"], 0, "{report}");
+    assert_eq!(report["controller"]["samples"], STEPS, "{report}");
+}
+
+#[test]
+fn two_seconds_at_100_hz_with_events_lose_no_sample() {
+    no_sample_lost(&realtime_run("event"));
+}
+
+#[test]
+fn two_seconds_at_100_hz_busy_polling_lose_no_sample() {
+    no_sample_lost(&realtime_run("poll"));
+}
