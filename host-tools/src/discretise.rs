@@ -363,7 +363,9 @@ pub struct SmithModel {
     pub delay_samples: usize,
     /// f: the fraction of a sample, `0 ≤ f < 1`.
     pub delay_fraction: f64,
-    /// Capacity the runtime's delay line needs (the longest lag it reads, plus one).
+    /// Entries the runtime's delay line needs: `d` for a whole-sample delay
+    /// (it holds ŷ), `d + 1` for a fractional one (it holds u for the
+    /// strictly proper `z⁻¹·H_f`), as controller-core's `delay_line_len`.
     pub capacity: usize,
 }
 
@@ -400,7 +402,11 @@ impl SmithModel {
             delayed,
             delay_samples: dm.delay.whole,
             delay_fraction: dm.delay.frac,
-            capacity: dm.delay.whole + 2,
+            capacity: if dm.delay.is_integer() {
+                dm.delay.whole
+            } else {
+                dm.delay.whole + 1
+            },
         })
     }
 
@@ -478,7 +484,7 @@ fn count_outside(roots: impl IntoIterator<Item = Complex64>, rho: f64) -> usize 
 /// The discrete Nyquist test of `1 + C(z)·Σ terms` on `|z| = ρ` (see
 /// [`NYQUIST_RADIUS`]): the argument of `1 + L` is tracked over `θ ∈ [0, π]`
 /// (conjugate symmetry gives the rest), bisecting wherever it turns by more
-/// than [`MAX_ARG_STEP`], so thousands of samples of delay are resolved.
+/// than `MAX_ARG_STEP` (0.5 rad), so thousands of samples of delay are resolved.
 /// Poles shared by several terms (one plant denominator) are counted once.
 pub fn nyquist(controller: &ZTf, terms: &[Lagged]) -> Result<LoopCheck, DiscretiseError> {
     let rho = NYQUIST_RADIUS;

@@ -343,11 +343,11 @@ pub struct Record {
     pub t: f64,
     /// Reference.
     pub r: f64,
-    /// Measured output y[k].
+    /// Measured output `y[k]`.
     pub y: f64,
-    /// Actuation u[k].
+    /// Actuation `u[k]`.
     pub u: f64,
-    /// u[k] was clamped to the actuator limits.
+    /// `u[k]` was clamped to the actuator limits.
     pub saturated: bool,
     /// The sample was rejected (non-finite r or y; u held).
     pub rejected: bool,

@@ -75,7 +75,7 @@ pub enum PlantError {
         /// [`MAX_DELAY_SAMPLES`].
         max: usize,
     },
-    /// The transfer function is not strictly proper (y[k] would depend on u[k]).
+    /// The transfer function is not strictly proper (`y[k]` would depend on `u[k]`).
     #[error("{what} must be strictly proper: deg num = {num} is not < deg den = {den}")]
     NotStrictlyProper {
         /// Which transfer function.
@@ -347,7 +347,7 @@ pub struct PlantSpec {
     pub ts: f64,
     /// The noise colouring C/A (proper); `None` is white measurement noise.
     pub noise_filter: Option<Rational>,
-    /// Standard deviation of e[k].
+    /// Standard deviation of `e[k]`.
     pub noise_std: f64,
     /// Noise seed.
     pub seed: u64,

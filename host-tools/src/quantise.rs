@@ -220,13 +220,13 @@ pub struct CascadeReport {
     pub node_l1: Vec<f64>,
 }
 
-/// A bound on |u_q31[k] − u_exact[k]| for `k < horizon`, valid while nothing
+/// A bound on `|u_q31[k] − u_exact[k]|` for `k < horizon`, valid while nothing
 /// saturates: `coefficient_gain·e_max + input_gain·input_error + rounding`.
 ///
-/// - `coefficient_gain`: Σ_{k<horizon} |h_q[k] − h[k]|, the ℓ1 norm of the
+/// - `coefficient_gain`: `Σ_{k<horizon} |h_q[k] − h[k]|`, the ℓ1 norm of the
 ///   difference of the impulse responses (r − y → u, physical units) of the
 ///   rounded and the exact law;
-/// - `input_gain`: Σ_{k<horizon} |h_q[k]|, what an error on the input sample
+/// - `input_gain`: `Σ_{k<horizon} |h_q[k]|`, what an error on the input sample
 ///   (its Q31 rounding, or an f32 conversion) can do;
 /// - `rounding`: Σ over every rounding node of the ℓ1 norm of the response to
 ///   `(1 − z⁻¹)·δ` (first-order error feedback injects `ε[k−1] − ε[k]`,

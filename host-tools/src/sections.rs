@@ -118,11 +118,10 @@ pub fn pair(tf: &ZTf) -> Result<Vec<Group>, SectionsError> {
         }
     }
     let pole_units = units(&tf.poles);
-    let (mut complex, mut real): (Vec<_>, Vec<_>) =
-        pole_units.into_iter().partition(|u| u.len() == 2);
+    let (complex, mut real): (Vec<_>, Vec<_>) = pole_units.into_iter().partition(|u| u.len() == 2);
     // Reals closest to the circle first (the integrator first of all).
     real.sort_by(|a, b| dist_to_circle(a).total_cmp(&dist_to_circle(b)));
-    let mut groups: Vec<Vec<Complex64>> = complex.drain(..).collect();
+    let mut groups: Vec<Vec<Complex64>> = complex;
     let mut it = real.into_iter();
     while let Some(a) = it.next() {
         match it.next() {

@@ -44,6 +44,11 @@ fn codegen_writes_the_three_files_and_inspect_reads_the_blob() {
     let decoded = CoefficientSet::from_blob(&blob).unwrap();
     let lib = codegen::generate(&design).unwrap();
     assert_eq!(decoded, lib.set, "the CLI's blob is the library's set");
+    let capacity = lib.law.smith.as_ref().unwrap().capacity as u32;
+    assert_eq!(
+        decoded.smith.as_ref().unwrap().delay_line_len(),
+        Some(capacity)
+    );
     let src = std::fs::read_to_string(out.join("smith-k0.5.rs")).unwrap();
     assert_eq!(src, lib.rust_source);
     assert!(src.contains("pub const SET: CoefficientSet"));

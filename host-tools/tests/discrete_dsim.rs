@@ -26,10 +26,7 @@ fn run(d: &Design, law: &mut dyn dsim::DiscreteLaw) -> Vec<Record> {
 fn runs_repeat_bit_for_bit() {
     for name in ["fig5-k50", "smith-k0.5"] {
         let d = design(name);
-        let g = codegen::generate(
-            &format!("{}/../designs/{name}.toml", env!("CARGO_MANIFEST_DIR")).as_ref(),
-        )
-        .unwrap();
+        let g = codegen::generate_design(&d).unwrap();
         let a = run(&d, &mut RuntimeLaw::new(&g.set).unwrap());
         let b = run(&d, &mut RuntimeLaw::new(&g.set).unwrap());
         let bits = |r: &[Record]| {
@@ -45,10 +42,7 @@ fn runs_repeat_bit_for_bit() {
 fn the_runtime_closed_loop_equals_the_host_law_and_settles() {
     for name in ["fig5-k50", "smith-k0.5"] {
         let d = design(name);
-        let g = codegen::generate(
-            &format!("{}/../designs/{name}.toml", env!("CARGO_MANIFEST_DIR")).as_ref(),
-        )
-        .unwrap();
+        let g = codegen::generate_design(&d).unwrap();
         let host = run(&d, &mut HostLaw::new(&g.law));
         let rt = run(
             &d,

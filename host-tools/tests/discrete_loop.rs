@@ -219,7 +219,11 @@ fn fractional_model_delay_is_exact() {
             (m.delay_fraction - samples.fract()).abs() < 1e-9,
             "{t2}: fraction kept"
         );
-        assert_eq!(m.capacity, m.delay_samples + 2);
+        assert_eq!(
+            m.capacity,
+            m.delay_samples + 1,
+            "fractional: u line of d + 1"
+        );
         let (b, a) = m.delayed.difference_equation();
         let lag = m.delay_samples + 1;
         let u: Vec<f64> = (0..400)
@@ -257,6 +261,7 @@ fn whole_sample_model_delay_is_recognised() {
     let d = design("smith-k0.5");
     let m = SmithModel::new(&plant_of(&d), 3.5 + 1e-12, d.discrete.ts).unwrap();
     assert_eq!((m.delay_samples, m.delay_fraction), (70, 0.0));
+    assert_eq!(m.capacity, 70, "whole samples: ŷ line of d");
     // H_f = z·G0 on the unit circle.
     for th in [0.01, 0.5, 2.0] {
         let z = num_complex::Complex64::from_polar(1.0, th);

@@ -83,6 +83,7 @@ fn the_q31_response_stays_inside_the_reported_bound() {
     }
     // The input was rounded to the nearest Q31 step: half an LSB of input full scale.
     let bound = r.report.error_bound.bound(E, 0.5 * Q31_LSB * inp);
+    eprintln!("Q31 kernel vs exact law: worst {worst:e}, bound {bound:e}, max |u| {u_peak}");
     assert!(
         worst <= bound,
         "error {worst:e} exceeds the bound {bound:e}"
