@@ -97,6 +97,14 @@ pub enum CodegenError {
         /// The problem.
         source: BlobError,
     },
+    /// A design of a directory failed (the path names the file).
+    #[error("{path}: {source}")]
+    File {
+        /// The design file.
+        path: String,
+        /// What went wrong with it.
+        source: Box<CodegenError>,
+    },
     /// Writing or listing files failed.
     #[error("{path}: {source}")]
     Io {
@@ -377,12 +385,9 @@ pub fn generate_dir(
     for path in design_files(designs_dir)? {
         let generated = generate(&path).map_err(|e| match e {
             e @ CodegenError::Design { .. } => e,
-            other => CodegenError::Design {
+            other => CodegenError::File {
                 path: path.display().to_string(),
-                source: DesignError::Value {
-                    field: "design",
-                    reason: other.to_string(),
-                },
+                source: Box::new(other),
             },
         })?;
         write(&generated, out_dir)?;

@@ -768,3 +768,29 @@ pub fn error_bound(r: &Realisation, horizon: usize) -> ErrorBound {
         rounding,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn guard_bits_follow_the_largest_coefficient() {
+        // a1 ≈ −1.95 needs two integer bits with a guard bit: Q2.29.
+        let near_two = [Section::new(0.1, 0.0, 0.0, -1.95, 0.951)];
+        assert_eq!(choose_frac_bits(&[&near_two]).unwrap(), 29);
+        // Everything below 1 in magnitude: Q1.30.
+        let small = [Section::new(0.1, 0.2, 0.0, -0.9, 0.2)];
+        assert_eq!(choose_frac_bits(&[&small]).unwrap(), 30);
+    }
+
+    #[test]
+    fn rounding_keeps_the_integrator_and_the_zero_at_minus_one() {
+        let p = 0.9371234567;
+        let a1 = -(1.0 + p);
+        let s = Section::new(0.3, 0.3 + 0.1234567, 0.1234567, a1, -(1.0 + a1));
+        assert!(s.is_integrator());
+        let q = round_section(&s, 29);
+        assert!(q.is_integrator(29));
+        assert_eq!(q.b0 - q.b1 + q.b2, 0);
+    }
+}
