@@ -670,6 +670,39 @@ mod tests {
     }
 
     #[test]
+    fn prewarping_matches_the_response_at_the_prewarp_frequency() {
+        let c = design_i_controller();
+        let (ts, w0) = (0.05, 0.3);
+        let tf = tustin(&c, ts, Some(w0)).unwrap();
+        let d = tf.freq(w0 * ts);
+        let s = c.eval_jw(w0);
+        assert!((d - s).norm() <= 1e-12 * s.norm());
+    }
+
+    #[test]
+    fn matched_keeps_the_low_frequency_gain() {
+        // 1/(s+1): DC gain 1 must survive.
+        let lag = Rational::new(Poly::from_desc(&[1.0]), Poly::from_desc(&[1.0, 1.0]));
+        let tf = matched(&lag, 0.1).unwrap();
+        assert!((tf.dc_gain().re - 1.0).abs() < 1e-14);
+        assert!((tf.poles[0].re - (-0.1f64).exp()).abs() < 1e-16);
+        // With the integrator: lim s·C0(s) = lim (z−1)/ts·C0(z) at z → 1.
+        let c = design_i_controller();
+        let ts = 0.05;
+        let tf = matched(&c, ts).unwrap();
+        // Both limits evaluated 1e-7 (1e-9) away from the pole: the neglected
+        // first-order terms are ~1e-6 relative at most.
+        let z = Complex64::new(1.0 + 1e-7, 0.0);
+        let disc = tf.eval(z) * (z - 1.0) / ts;
+        let s = Complex64::new(1e-9, 0.0);
+        let cont = c.eval_c(s) * s;
+        assert!(
+            (disc - cont).norm() < 1e-5 * cont.norm(),
+            "{disc} vs {cont}"
+        );
+    }
+
+    #[test]
     fn zoh_matches_the_sampled_step_response() {
         // ZOH is exact for a step: compare with the continuous step response of
         // (s+1)/(s²+3s+2) = 1/(s+2): y(t) = (1 − e^(−2t))/2.
