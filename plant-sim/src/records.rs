@@ -15,11 +15,11 @@ pub struct Record {
     pub k: u64,
     /// Sample time, s.
     pub t: f64,
-    /// Reference r[k].
+    /// Reference r\[k\].
     pub r: f64,
-    /// Measured output y[k].
+    /// Measured output y\[k\].
     pub y: f64,
-    /// The actuation applied over [k, k+1).
+    /// The actuation applied over \[k, k+1).
     pub u: f64,
     /// The plant status bits of the period's measurement ([`wire::plant_status`]),
     /// except that `SAFE_ACTUATION` marks that this period's `u` is the safe actuation.

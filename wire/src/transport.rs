@@ -127,7 +127,7 @@ fn ipc_err(what: impl Into<String>, e: impl Debug) -> TransportError {
     }
 }
 
-/// Keep iceoryx2's own logging to errors (no "[W] No config file was loaded"
+/// Keep iceoryx2's own logging to errors (no "\[W\] No config file was loaded"
 /// at every start), unless `IOX2_LOG_LEVEL` asks for more. Call before
 /// anything else of iceoryx2.
 pub fn quiet_iceoryx2_log() {
