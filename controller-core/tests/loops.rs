@@ -175,28 +175,35 @@ const Q31_RELATIVE_TOLERANCE: f64 = 2e-6;
 
 #[test]
 fn q31_smith_loop_tracks_f64() {
-    let set = with_q31(smith_set());
-    let mut plant64 = Plant::new(DELAY as usize, 0.0, TS);
-    let mut plantq = Plant::new(DELAY as usize, 0.0, TS);
-    let c64 = SmithPredictor::<F64, 2, 1>::new(&set, Options::default()).unwrap();
-    let mut s64 = SmithState::<F64, 2, 1, 0, 60>::new(&c64).unwrap();
-    let cq = SmithPredictor::<Q31, 2, 1>::new(&set, Options::default()).unwrap();
-    let mut sq = SmithState::<Q31, 2, 1, 0, 60>::new(&cq).unwrap();
-    let mut rng = Rng(5);
-    let (mut worst, mut peak) = (0.0f64, 0.0f64);
-    for k in 0..STEPS {
-        let r = reference(k, &mut rng);
-        let u64 = c64.step(&mut s64, r, plant64.output());
-        let uq = f64::from(cq.step(&mut sq, r as f32, plantq.output() as f32));
-        plant64.apply(u64);
-        plantq.apply(uq);
-        worst = worst.max((u64 - uq).abs());
-        peak = peak.max(u64.abs());
+    // Integer delay, and a fractional one (θ = 0.4) through the delayed model.
+    for theta in [0.0, 0.4] {
+        let set = with_q31(if theta == 0.0 {
+            smith_set()
+        } else {
+            fractional_set(theta)
+        });
+        let mut plant64 = Plant::new(DELAY as usize, theta, TS);
+        let mut plantq = Plant::new(DELAY as usize, theta, TS);
+        let c64 = SmithPredictor::<F64, 2, 1, 2>::new(&set, Options::default()).unwrap();
+        let mut s64 = SmithState::<F64, 2, 1, 2, 61>::new(&c64).unwrap();
+        let cq = SmithPredictor::<Q31, 2, 1, 2>::new(&set, Options::default()).unwrap();
+        let mut sq = SmithState::<Q31, 2, 1, 2, 61>::new(&cq).unwrap();
+        let mut rng = Rng(5);
+        let (mut worst, mut peak) = (0.0f64, 0.0f64);
+        for k in 0..STEPS {
+            let r = reference(k, &mut rng);
+            let u64 = c64.step(&mut s64, r, plant64.output());
+            let uq = f64::from(cq.step(&mut sq, r as f32, plantq.output() as f32));
+            plant64.apply(u64);
+            plantq.apply(uq);
+            worst = worst.max((u64 - uq).abs());
+            peak = peak.max(u64.abs());
+        }
+        eprintln!("θ = {theta}: q31 vs f64: worst {worst:e}, peak {peak}");
+        assert!(
+            worst / peak < Q31_RELATIVE_TOLERANCE,
+            "θ = {theta}: relative {:e}",
+            worst / peak
+        );
     }
-    eprintln!("q31 vs f64: worst {worst:e}, peak {peak}");
-    assert!(
-        worst / peak < Q31_RELATIVE_TOLERANCE,
-        "relative {:e}",
-        worst / peak
-    );
 }
