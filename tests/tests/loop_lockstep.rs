@@ -39,14 +39,22 @@ fn design_in(format: &str, dir: &Path) -> PathBuf {
     path
 }
 
-fn lockstep_equals_dsim(format: &str, wait: &str) {
+fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
     let run_id = unique_run_id(&format!("lockstep-{format}"));
     let dir = scratch_dir(&run_id);
     let file = design_in(format, &dir);
-    let design = Design::load(&file).unwrap();
+    let mut design = Design::load(&file).unwrap();
     assert!(
         matches!(design.scenario, Scenario::Smith { model_delay, .. } if model_delay == MODEL_DELAY)
     );
+    let mut extra = Vec::new();
+    if let Some(t2) = model_delay {
+        // hinf run generates the controller's blob for this T2.
+        extra = vec!["--model-delay".to_string(), t2.to_string()];
+        if let Scenario::Smith { model_delay, .. } = &mut design.scenario {
+            *model_delay = t2;
+        }
+    }
     let out = dir.join("out");
     let status = Command::new(bin("hinf"))
         .args([
@@ -58,6 +66,7 @@ fn lockstep_equals_dsim(format: &str, wait: &str) {
             wait,
         ])
         .args(["--out", &out.display().to_string(), "--run-id", &run_id])
+        .args(&extra)
         .status()
         .expect("run hinf");
     assert!(status.success(), "hinf run failed: {status}");
@@ -77,6 +86,13 @@ fn lockstep_equals_dsim(format: &str, wait: &str) {
         NumberFormat::Q31
     };
     assert_eq!(set.format, expected_format);
+    let t2 = model_delay.unwrap_or(MODEL_DELAY);
+    let delay = set.smith.as_ref().expect("a Smith model").delay_samples;
+    assert_eq!(
+        delay as f64,
+        (t2 / design.discrete.ts).round(),
+        "the predictor's delay is T2"
+    );
     let steps = (design.sim.t_end / design.discrete.ts).round() as usize;
     let reference = design.sim.reference;
     let in_process = design.clone();
@@ -126,10 +142,16 @@ fn lockstep_equals_dsim(format: &str, wait: &str) {
 
 #[test]
 fn lockstep_across_processes_equals_the_in_process_loop_in_f64() {
-    lockstep_equals_dsim("f64", "poll");
+    lockstep_equals_dsim("f64", "poll", None);
 }
 
 #[test]
 fn lockstep_across_processes_equals_the_in_process_loop_in_q31() {
-    lockstep_equals_dsim("q31", "event");
+    lockstep_equals_dsim("q31", "event", None);
+}
+
+/// The demo sweeps T2; `hinf run --model-delay` must run the law for that T2.
+#[test]
+fn lockstep_with_another_model_delay_equals_the_in_process_loop() {
+    lockstep_equals_dsim("q31", "event", Some(4.0));
 }

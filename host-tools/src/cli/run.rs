@@ -257,9 +257,36 @@ fn plot(rec: &Records, title: &str, path: &Path) -> anyhow::Result<()> {
 
 /// The controller's coefficient blob for this design (with the model delay
 /// already applied), written to `DIR/controller.bin`.
-fn controller_blob(design: &Design, out: &Path) -> Result<PathBuf, Failure> {
-    let generated =
-        crate::codegen::generate_design(design).map_err(|e| Failure::Invalid(e.to_string()))?;
+///
+/// Code generation refuses a law whose sampled loop with the true delay is
+/// unstable. A Smith predictor whose model delay is off (the paper's T2 sweep)
+/// can be exactly that, and the run is there to show it: the law does not
+/// depend on the true delay, so it is then generated for the nominal loop
+/// (T1 = T2), with a warning, and the plant still runs the true delay.
+fn controller_blob(
+    design: &Design,
+    out: &Path,
+    model_delay_override: bool,
+) -> Result<PathBuf, Failure> {
+    let generated = match crate::codegen::generate_design(design) {
+        Err(crate::codegen::CodegenError::Discretise {
+            source: source @ crate::discretise::DiscretiseError::Unstable { .. },
+            ..
+        }) if model_delay_override => {
+            let Scenario::Smith { model_delay, .. } = design.scenario else {
+                return Err(Failure::Invalid(source.to_string()));
+            };
+            eprintln!(
+                "hinf run: warning: {source}; generating the law for the nominal loop (T1 = T2 = {model_delay} s), the plant keeps T1 = {} s",
+                design.plant.delay
+            );
+            let mut nominal = design.clone();
+            nominal.plant.delay = model_delay;
+            crate::codegen::generate_design(&nominal)
+        }
+        other => other,
+    }
+    .map_err(|e| Failure::Invalid(e.to_string()))?;
     let path = out.join("controller.bin");
     std::fs::write(&path, &generated.blob)
         .with_context(|| format!("writing {}", path.display()))?;
@@ -321,7 +348,7 @@ pub fn run(args: RunArgs) -> CmdResult {
             )));
         }
     }
-    let blob = controller_blob(&design, &args.out)?;
+    let blob = controller_blob(&design, &args.out, args.model_delay.is_some())?;
     let steps = args
         .steps
         .unwrap_or_else(|| (design.sim.t_end / design.discrete.ts).round() as u64);
