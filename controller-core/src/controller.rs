@@ -617,13 +617,7 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
             let u_old = s.line.at(self.delay_lag).unwrap_or_default();
             cascade::<K, ND>(&self.delayed_model, &mut s.delayed_model, u_old)
         } else {
-            let old = if self.delay_len == 0 {
-                yhat
-            } else {
-                s.line.at(self.delay_lag).unwrap_or(yhat)
-            };
-            s.line.push(yhat);
-            old
+            s.line.delay(yhat, self.delay_len as usize).unwrap_or(yhat)
         };
         ry.map(|(r, y)| K::smith_error(r, y, yhat, yhat_delayed))
     }

@@ -16,8 +16,8 @@
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DelayLine<T, const N: usize> {
     buf: [T; N],
-    /// Index of the newest sample (0 when `N == 0`).
-    head: usize,
+    /// Index the next push writes to: the oldest sample (0 when `N == 0`).
+    next: usize,
 }
 
 impl<T: Copy, const N: usize> DelayLine<T, N> {
@@ -26,20 +26,17 @@ impl<T: Copy, const N: usize> DelayLine<T, N> {
 
     /// A line holding `N` copies of `fill`.
     pub const fn new(fill: T) -> Self {
-        DelayLine {
-            buf: [fill; N],
-            head: 0,
-        }
+        DelayLine { buf: [fill; N], next: 0 }
     }
 
     /// Stores `x` as the newest sample, dropping the oldest.
     #[inline]
     pub fn push(&mut self, x: T) {
-        let next = self.head + 1;
-        self.head = if next >= N { 0 } else { next };
-        if let Some(slot) = self.buf.get_mut(self.head) {
+        if let Some(slot) = self.buf.get_mut(self.next) {
             *slot = x;
         }
+        let next = self.next + 1;
+        self.next = if next >= N { 0 } else { next };
     }
 
     /// The sample pushed `lag` pushes before the newest (`lag = 0` is the newest); `None` if
@@ -49,13 +46,35 @@ impl<T: Copy, const N: usize> DelayLine<T, N> {
         if lag >= N {
             return None;
         }
-        // head < N and lag < N, so neither branch can overflow.
-        let idx = if self.head >= lag {
-            self.head - lag
-        } else {
-            self.head + N - lag
-        };
+        // next < N and lag < N, so neither branch can overflow.
+        let idx = if self.next > lag { self.next - 1 - lag } else { self.next + N - 1 - lag };
         self.buf.get(idx).copied()
+    }
+
+    /// `x` delayed by `delay` samples: returns the sample pushed `delay` pushes ago (`x` itself
+    /// for `delay = 0`, `None` for `delay > N`), then pushes `x`.
+    ///
+    /// ```
+    /// use controller_core::delay::DelayLine;
+    /// let mut d = DelayLine::<i32, 2>::new(0);
+    /// assert_eq!(d.delay(1, 2), Some(0));
+    /// assert_eq!(d.delay(2, 2), Some(0));
+    /// assert_eq!(d.delay(3, 2), Some(1));
+    /// assert_eq!(d.delay(4, 0), Some(4));
+    /// ```
+    #[inline]
+    pub fn delay(&mut self, x: T, delay: usize) -> Option<T> {
+        let old = if delay == 0 {
+            Some(x)
+        } else if delay > N {
+            None
+        } else {
+            // The slot `delay` pushes back; for delay = N the one about to be overwritten.
+            let idx = if self.next >= delay { self.next - delay } else { self.next + N - delay };
+            self.buf.get(idx).copied()
+        };
+        self.push(x);
+        old
     }
 
     /// Sets every held sample to `x`.

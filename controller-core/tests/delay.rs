@@ -12,6 +12,7 @@ use common::proptest_cases;
 enum Op {
     Push(i32),
     At(usize),
+    Delay(i32, usize),
     Fill(i32),
 }
 
@@ -20,6 +21,7 @@ fn ops() -> impl Strategy<Value = Vec<Op>> {
         prop_oneof![
             4 => any::<i32>().prop_map(Op::Push),
             4 => (0usize..80).prop_map(Op::At),
+            4 => (any::<i32>(), 0usize..80).prop_map(|(x, d)| Op::Delay(x, d)),
             1 => any::<i32>().prop_map(Op::Fill),
         ],
         0..400,
@@ -38,6 +40,13 @@ fn check<const N: usize>(ops: &[Op]) -> Result<(), TestCaseError> {
                 model.truncate(N);
             }
             Op::At(lag) => prop_assert_eq!(line.at(lag), model.get(lag).copied(), "lag {}", lag),
+            Op::Delay(x, d) => {
+                // x delayed by d: x itself for d = 0, else the sample pushed d pushes ago.
+                let expected = if d == 0 { Some(x) } else { model.get(d - 1).copied() };
+                prop_assert_eq!(line.delay(x, d), expected, "delay {}", d);
+                model.push_front(x);
+                model.truncate(N);
+            }
             Op::Fill(x) => {
                 line.fill(x);
                 model.iter_mut().for_each(|m| *m = x);
