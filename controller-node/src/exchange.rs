@@ -41,7 +41,7 @@ impl std::str::FromStr for OnPlantLost {
 pub struct ControllerConfig {
     /// The run id (service names).
     pub run: wire::transport::RunId,
-    /// How to wait for y[k].
+    /// How to wait for y\[k\].
     pub wake: WakeMode,
     /// What to do when the plant goes silent.
     pub on_plant_lost: OnPlantLost,
@@ -66,6 +66,11 @@ pub const DEFAULT_HELLO_TIMEOUT: Duration = Duration::from_secs(20);
 /// How often a controller repeats its [`Hello`] until the plant answers (a
 /// hello sent before the plant's subscriber exists is lost).
 const HELLO_INTERVAL: Duration = Duration::from_millis(5);
+
+/// Realtime: the longest the controller waits for the sample after a plant's
+/// handshake sample, s (the plant starts its clock then; start-up stalls of a
+/// fresh process are not a dead plant).
+const STARTUP_GRACE_S: f64 = 0.5;
 
 /// Realtime busy polling: the fraction of a period before the next expected
 /// sample at which the controller stops sleeping and starts to spin (covers
@@ -267,6 +272,7 @@ pub fn run(
             json!({ "k": m.seq, "session": session, "resume": resume, "preset": preset, "u_hold": m.u_applied }),
         );
         let mut first = true;
+        let mut answered_here: u64 = 0;
         loop {
             let arrived = Monotonic::now();
             if m.status & plant_status::FINAL != 0 {
@@ -309,6 +315,7 @@ pub fn run(
                 transport::publish(&ports.actuations, a)?;
                 transport::notify(&ports.u_ready, m.status & plant_status::EVENT_WAKE != 0)?;
                 summary.samples += 1;
+                answered_here += 1;
             }
             let until = if m.status & plant_status::LOCKSTEP != 0 {
                 Monotonic::now().after(cfg.lockstep_timeout)
@@ -320,7 +327,15 @@ pub fn run(
                     // sleeps starves the plant on a loaded machine).
                     arrived.after_secs((1.0 - POLL_LEAD) * ts).sleep_until();
                 }
-                arrived.after_secs(cfg.plant_timeout_periods * ts)
+                // After the handshake sample the plant starts its clock; its
+                // first periods may see start-up stalls: a grace period.
+                let timeout = cfg.plant_timeout_periods * ts;
+                let timeout = if answered_here <= 1 {
+                    timeout.max(STARTUP_GRACE_S)
+                } else {
+                    timeout
+                };
+                arrived.after_secs(timeout)
             };
             match waiter.wait_for(Some(until), || inbox(&ports, session))? {
                 Some(Inbox::Mine(next)) => m = next,

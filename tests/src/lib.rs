@@ -66,6 +66,7 @@ pub struct Proc {
     lines: Receiver<String>,
     seen: Vec<String>,
     stderr: Arc<Mutex<String>>,
+    stderr_reader: Option<std::thread::JoinHandle<()>>,
 }
 
 impl Proc {
@@ -90,7 +91,7 @@ impl Proc {
         let stderr = Arc::new(Mutex::new(String::new()));
         let err = child.stderr.take().expect("stderr is piped");
         let sink = Arc::clone(&stderr);
-        std::thread::spawn(move || {
+        let stderr_reader = std::thread::spawn(move || {
             for line in BufReader::new(err).lines().map_while(Result::ok) {
                 let mut s = sink.lock().expect("stderr buffer");
                 s.push_str(&line);
@@ -103,6 +104,7 @@ impl Proc {
             lines: rx,
             seen: Vec::new(),
             stderr,
+            stderr_reader: Some(stderr_reader),
         }
     }
 
@@ -167,6 +169,10 @@ impl Proc {
                 // The reader thread ends at EOF; collect what is left.
                 while let Ok(line) = self.lines.recv_timeout(Duration::from_secs(5)) {
                     self.seen.push(line);
+                }
+                // All of stderr is read once its reader sees end-of-file.
+                if let Some(reader) = self.stderr_reader.take() {
+                    let _ = reader.join();
                 }
                 return status;
             }
