@@ -188,6 +188,8 @@ struct Law<K: Kernel, const NC: usize> {
     u_max: K::Signal,
     anti_windup: bool,
     feedthrough: f64,
+    /// The Q31 coefficient shift (0 for floats): selects a step compiled for it.
+    shift: u32,
 }
 
 /// The state of [`Law`].
@@ -233,14 +235,14 @@ fn check_options(o: &Options) -> Result<(), ConfigError> {
 }
 
 #[inline]
-fn cascade<K: Kernel, const N: usize>(
+fn cascade<K: Kernel, const N: usize, const F: u32>(
     c: &[K::Section; N],
     s: &mut [K::State; N],
     x: K::Signal,
 ) -> K::Signal {
     let mut x = x;
     for (c, s) in c.iter().zip(s.iter_mut()) {
-        x = K::section(c, s, x);
+        x = K::section_fixed::<F>(c, s, x);
     }
     x
 }
@@ -254,13 +256,19 @@ impl<K: Kernel, const NC: usize> Law<K, NC> {
             u_max: t.u_max,
             anti_windup: o.anti_windup,
             feedthrough: t.feedthrough,
+            shift: K::frac_bits(t),
         })
     }
 
     /// v = C0'e + w, u = clamp(v), advance the tracking lag.
     #[inline]
-    fn step(&self, s: &mut LawState<K, NC>, e: K::Signal, u_prev: K::Signal) -> Outcome<K> {
-        let x = cascade::<K, NC>(&self.sections, &mut s.sections, e);
+    fn step<const F: u32>(
+        &self,
+        s: &mut LawState<K, NC>,
+        e: K::Signal,
+        u_prev: K::Signal,
+    ) -> Outcome<K> {
+        let x = cascade::<K, NC, F>(&self.sections, &mut s.sections, e);
         self.finish(s, K::add(x, K::last_output(&s.tracking)), u_prev)
     }
 
@@ -300,9 +308,9 @@ impl<K: Kernel, const NC: usize> Law<K, NC> {
     ) -> Outcome<K> {
         let w = K::last_output(&s.tracking);
         let mut probe = s.sections;
-        let v_old = K::add(cascade::<K, NC>(&self.sections, &mut probe, e), w);
+        let v_old = K::add(cascade::<K, NC, 0>(&self.sections, &mut probe, e), w);
         *self = *new;
-        let v_new = K::add(cascade::<K, NC>(&self.sections, &mut s.sections, e), w);
+        let v_new = K::add(cascade::<K, NC, 0>(&self.sections, &mut s.sections, e), w);
         let delta = K::sub(v_old, v_new);
         K::offset_output(&mut s.tracking, delta);
         self.finish(s, K::add(v_new, delta), u_prev)
@@ -403,8 +411,27 @@ impl<K: Kernel, const NC: usize> Controller<K, NC> {
 
     #[inline]
     fn step_valid(&self, s: &mut ControllerState<K, NC>, r: K::Signal, y: K::Signal) -> K::Signal {
+        if !K::SHIFTED {
+            return self.step_fixed::<0>(s, r, y);
+        }
+        match self.law.shift {
+            28 => self.step_fixed::<28>(s, r, y),
+            29 => self.step_fixed::<29>(s, r, y),
+            30 => self.step_fixed::<30>(s, r, y),
+            _ => self.step_fixed::<0>(s, r, y),
+        }
+    }
+
+    /// A step compiled for coefficient shift `F` (0: the sections' own shift).
+    #[inline]
+    fn step_fixed<const F: u32>(
+        &self,
+        s: &mut ControllerState<K, NC>,
+        r: K::Signal,
+        y: K::Signal,
+    ) -> K::Signal {
         let e = K::smith_error(r, y, K::Signal::default(), K::Signal::default());
-        let o = self.law.step(&mut s.law, e, s.u_prev);
+        let o = self.law.step::<F>(&mut s.law, e, s.u_prev);
         s.status.count(&o);
         s.u_prev = o.u;
         o.u
@@ -585,14 +612,33 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         self.step_inner(s, ry)
     }
 
+    /// Dispatches to a step compiled for the Q31 coefficient shift (the common Q1.30, Q2.29,
+    /// Q3.28 formats; anything else and floats use the sections' own shift).
     #[inline]
     fn step_inner<const D: usize>(
         &self,
         s: &mut SmithState<K, NC, NM, ND, D>,
         ry: Option<(K::Signal, K::Signal)>,
     ) -> K::Signal {
-        let o = match self.predict(s, ry) {
-            Some(e) => self.law.step(&mut s.law, e, s.u_prev),
+        if !K::SHIFTED {
+            return self.step_fixed::<D, 0>(s, ry);
+        }
+        match self.law.shift {
+            28 => self.step_fixed::<D, 28>(s, ry),
+            29 => self.step_fixed::<D, 29>(s, ry),
+            30 => self.step_fixed::<D, 30>(s, ry),
+            _ => self.step_fixed::<D, 0>(s, ry),
+        }
+    }
+
+    #[inline]
+    fn step_fixed<const D: usize, const F: u32>(
+        &self,
+        s: &mut SmithState<K, NC, NM, ND, D>,
+        ry: Option<(K::Signal, K::Signal)>,
+    ) -> K::Signal {
+        let o = match self.predict::<D, F>(s, ry) {
+            Some(e) => self.law.step::<F>(&mut s.law, e, s.u_prev),
             None => Outcome {
                 u: s.u_prev,
                 saturated: false,
@@ -600,14 +646,14 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
             },
         };
         s.status.count(&o);
-        self.advance(s, o.u);
+        self.advance::<D, F>(s, o.u);
         o.u
     }
 
     /// The first half of a step: ŷ, ŷ_delayed, the delay line, and the Smith error (`None`
     /// for a rejected sample).
     #[inline]
-    fn predict<const D: usize>(
+    fn predict<const D: usize, const F: u32>(
         &self,
         s: &mut SmithState<K, NC, NM, ND, D>,
         ry: Option<(K::Signal, K::Signal)>,
@@ -615,7 +661,7 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         let yhat = s.yhat;
         let yhat_delayed = if self.fractional {
             let u_old = s.line.at(self.delay_lag).unwrap_or_default();
-            cascade::<K, ND>(&self.delayed_model, &mut s.delayed_model, u_old)
+            cascade::<K, ND, F>(&self.delayed_model, &mut s.delayed_model, u_old)
         } else {
             s.line.delay(yhat, self.delay_len as usize).unwrap_or(yhat)
         };
@@ -624,9 +670,13 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
 
     /// The second half of a step: remember u, advance the model (and the u delay line).
     #[inline]
-    fn advance<const D: usize>(&self, s: &mut SmithState<K, NC, NM, ND, D>, u: K::Signal) {
+    fn advance<const D: usize, const F: u32>(
+        &self,
+        s: &mut SmithState<K, NC, NM, ND, D>,
+        u: K::Signal,
+    ) {
         s.u_prev = u;
-        s.yhat = cascade::<K, NM>(&self.model, &mut s.model, u);
+        s.yhat = cascade::<K, NM, F>(&self.model, &mut s.model, u);
         if !K::valid(s.yhat) {
             // Only reachable with absurd limits (|u| near f32::MAX): restart the model.
             s.model = [K::State::default(); NM];
@@ -658,7 +708,7 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
             });
         }
         let ry = K::input(&self.scale, r).zip(K::input(&self.scale, y));
-        let e = self.predict(s, ry);
+        let e = self.predict::<D, 0>(s, ry);
         let refill = self.fractional != new.fractional;
         let old_law = self.law;
         *self = *new;
@@ -678,7 +728,7 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         if refill {
             s.line.fill(if self.fractional { u } else { s.yhat });
         }
-        self.advance(s, u);
+        self.advance::<D, 0>(s, u);
         Ok(K::output(&self.scale, u))
     }
 }

@@ -26,7 +26,10 @@ impl<T: Copy, const N: usize> DelayLine<T, N> {
 
     /// A line holding `N` copies of `fill`.
     pub const fn new(fill: T) -> Self {
-        DelayLine { buf: [fill; N], next: 0 }
+        DelayLine {
+            buf: [fill; N],
+            next: 0,
+        }
     }
 
     /// Stores `x` as the newest sample, dropping the oldest.
@@ -47,7 +50,11 @@ impl<T: Copy, const N: usize> DelayLine<T, N> {
             return None;
         }
         // next < N and lag < N, so neither branch can overflow.
-        let idx = if self.next > lag { self.next - 1 - lag } else { self.next + N - 1 - lag };
+        let idx = if self.next > lag {
+            self.next - 1 - lag
+        } else {
+            self.next + N - 1 - lag
+        };
         self.buf.get(idx).copied()
     }
 
@@ -70,7 +77,11 @@ impl<T: Copy, const N: usize> DelayLine<T, N> {
             None
         } else {
             // The slot `delay` pushes back; for delay = N the one about to be overwritten.
-            let idx = if self.next >= delay { self.next - delay } else { self.next + N - delay };
+            let idx = if self.next >= delay {
+                self.next - delay
+            } else {
+                self.next + N - delay
+            };
             self.buf.get(idx).copied()
         };
         self.push(x);

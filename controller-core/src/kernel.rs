@@ -65,8 +65,21 @@ pub trait Kernel: sealed::Sealed + Copy + Debug + 'static {
     /// Physical ↔ signal conversion constants.
     type Scale: Copy + Debug + PartialEq;
 
+    /// The sections carry a coefficient shift (Q31), so a step compiled for a fixed shift pays.
+    const SHIFTED: bool;
     /// One section sample.
     fn section(c: &Self::Section, s: &mut Self::State, x: Self::Signal) -> Self::Signal;
+    /// One section sample with the coefficient shift `F` known at compile time (`F = 0`: the
+    /// section's own shift); the same result as [`Kernel::section`] when `F` is the section's
+    /// shift. Floats ignore `F`.
+    #[inline]
+    fn section_fixed<const F: u32>(
+        c: &Self::Section,
+        s: &mut Self::State,
+        x: Self::Signal,
+    ) -> Self::Signal {
+        Self::section(c, s, x)
+    }
     /// One sample of a first-order lag y = b0·x − a1·y1 held in a section (only `b0`, `a1`,
     /// `y[0]` and the error feedback are used): the tracking loop, at less than half the cost
     /// of a section.
@@ -271,6 +284,7 @@ macro_rules! float_kernel {
             type Section = Biquad<$t>;
             type State = Df1<$t>;
             type Scale = ();
+            const SHIFTED: bool = false;
 
             #[inline]
             fn section(c: &Self::Section, s: &mut Self::State, x: $t) -> $t {
@@ -372,10 +386,19 @@ impl Kernel for Q31 {
     type Section = Q31Section;
     type State = Q31State;
     type Scale = Q31Scale;
+    const SHIFTED: bool = true;
 
     #[inline]
     fn section(c: &Q31Section, s: &mut Q31State, x: i32) -> i32 {
         c.update(s, x)
+    }
+    #[inline]
+    fn section_fixed<const F: u32>(c: &Q31Section, s: &mut Q31State, x: i32) -> i32 {
+        if F == 0 {
+            c.update(s, x)
+        } else {
+            c.update_fixed::<F>(s, x)
+        }
     }
     #[inline]
     fn lag(c: &Q31Section, s: &mut Q31State, x: i32) -> i32 {

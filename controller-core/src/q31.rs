@@ -59,6 +59,18 @@ impl Q31Section {
     /// have 1 ≤ f ≤ 30), which keeps it a 32-bit funnel shift on the Cortex-M.
     #[inline]
     pub fn update(&self, s: &mut Q31State, x: i32) -> i32 {
+        self.update_with(s, x, self.shift)
+    }
+
+    /// [`Q31Section::update`] with the shift a compile-time constant `F` (which must equal
+    /// `self.shift` for the same result): the shift folds into the instructions.
+    #[inline]
+    pub fn update_fixed<const F: u32>(&self, s: &mut Q31State, x: i32) -> i32 {
+        self.update_with(s, x, F)
+    }
+
+    #[inline(always)]
+    fn update_with(&self, s: &mut Q31State, x: i32, shift: u32) -> i32 {
         let [b0, b1, b2, a1, a2] = self.ba;
         let acc = i64::from(s.err)
             .wrapping_add(i64::from(b0) * i64::from(x))
@@ -66,7 +78,7 @@ impl Q31Section {
             .wrapping_add(i64::from(b2) * i64::from(s.x[1]))
             .wrapping_add(i64::from(a1) * i64::from(s.y[0]))
             .wrapping_add(i64::from(a2) * i64::from(s.y[1]));
-        let (y, err) = self.quantise(acc);
+        let (y, err) = quantise(acc, shift);
         s.err = err;
         s.x = [x, s.x[0]];
         s.y = [y, s.y[0]];
@@ -80,29 +92,29 @@ impl Q31Section {
         let acc = i64::from(s.err)
             .wrapping_add(i64::from(self.ba[0]) * i64::from(x))
             .wrapping_add(i64::from(self.ba[3]) * i64::from(s.y[0]));
-        let (y, err) = self.quantise(acc);
+        let (y, err) = quantise(acc, self.shift);
         s.err = err;
         s.y[0] = y;
         y
     }
+}
 
-    /// The accumulator's output (floor of acc / 2^f, saturated to i32) and the bits shifted
-    /// out, `acc mod 2^f`.
-    #[inline]
-    fn quantise(&self, acc: i64) -> (i32, u32) {
-        let shift = self.shift & 31;
-        let wide = acc >> shift;
-        let y = wide as i32;
-        // In range iff the wide value equals its low word sign-extended; otherwise the rail of
-        // the wide value's sign: −1 ^ MAX = MIN, 0 ^ MAX = MAX.
-        let y = if i64::from(y) == wide {
-            y
-        } else {
-            ((wide >> 63) as i32) ^ i32::MAX
-        };
-        let err = (acc as u32) & !(u32::MAX << shift);
-        (y, err)
-    }
+/// The accumulator's output (floor of acc / 2^f, saturated to i32) and the bits shifted out,
+/// `acc mod 2^f`, for `f = shift mod 32`.
+#[inline(always)]
+fn quantise(acc: i64, shift: u32) -> (i32, u32) {
+    let shift = shift & 31;
+    let wide = acc >> shift;
+    let y = wide as i32;
+    // In range iff the wide value equals its low word sign-extended; otherwise the rail of the
+    // wide value's sign: −1 ^ MAX = MIN, 0 ^ MAX = MAX.
+    let y = if i64::from(y) == wide {
+        y
+    } else {
+        ((wide >> 63) as i32) ^ i32::MAX
+    };
+    let err = (acc as u32) & !(u32::MAX << shift);
+    (y, err)
 }
 
 /// Saturates an `i64` to the `i32` range.

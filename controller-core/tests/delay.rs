@@ -42,7 +42,11 @@ fn check<const N: usize>(ops: &[Op]) -> Result<(), TestCaseError> {
             Op::At(lag) => prop_assert_eq!(line.at(lag), model.get(lag).copied(), "lag {}", lag),
             Op::Delay(x, d) => {
                 // x delayed by d: x itself for d = 0, else the sample pushed d pushes ago.
-                let expected = if d == 0 { Some(x) } else { model.get(d - 1).copied() };
+                let expected = if d == 0 {
+                    Some(x)
+                } else {
+                    model.get(d - 1).copied()
+                };
                 prop_assert_eq!(line.delay(x, d), expected, "delay {}", d);
                 model.push_front(x);
                 model.truncate(N);
