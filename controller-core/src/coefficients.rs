@@ -26,6 +26,35 @@
 //! assert!(s.poles_inside_unit_circle());
 //! ```
 //!
+//! # Const construction
+//!
+//! Generated code builds sets as `const` items:
+//!
+//! ```
+//! use controller_core::coefficients::*;
+//! use controller_core::heapless::Vec;
+//! const SET: CoefficientSet = CoefficientSet {
+//!     version: FORMAT_VERSION,
+//!     design_hash: 0x0123_4567_89AB_CDEF,
+//!     ts: 0.05,
+//!     format: NumberFormat::Q31,
+//!     controller: Cascade::from_array(0.5, [Section::new(1.0, 0.0, 0.0, -1.0, 0.0)]),
+//!     smith: None,
+//!     u_min: -1.0,
+//!     u_max: 1.0,
+//!     q31: Some(Q31Tables {
+//!         coeff_frac_bits: 29,
+//!         input_full_scale: 2.0,
+//!         output_full_scale: 2.0,
+//!         // 0.5/(1 − z⁻¹) in Q2.29, the integrator exact: 2^29 + a1 + a2 = 0.
+//!         controller: Vec::from_array([SectionQ31 { b0: 1 << 28, b1: 0, b2: 0, a1: -(1 << 29), a2: 0 }]),
+//!         model: Vec::new(),
+//!         delayed_model: None,
+//!     }),
+//! };
+//! assert_eq!(SET.validate(), Ok(()));
+//! ```
+//!
 //! # Stability and the integrator
 //!
 //! A section's poles are the roots of `z² + a1 z + a2`. They lie strictly inside the unit

@@ -82,6 +82,8 @@ pub mod q31;
 pub mod state_space;
 
 pub use blob::BlobError;
+/// Re-exported so generated const tables can name `controller_core::heapless::Vec`.
+pub use heapless;
 pub use coefficients::{CoefficientSet, NumberFormat, SetError};
 
 /// The Q31 Smith state of the paper's design (3 controller + 1 model sections) without its
