@@ -71,20 +71,25 @@ impl<T: Copy, const N: usize> DelayLine<T, N> {
     /// ```
     #[inline]
     pub fn delay(&mut self, x: T, delay: usize) -> Option<T> {
-        let old = if delay == 0 {
-            Some(x)
-        } else if delay > N {
-            None
-        } else {
+        let next = self.next;
+        // One comparison on the common path 1 ≤ delay ≤ N (delay − 1 wraps for 0).
+        let old = if delay.wrapping_sub(1) < N {
             // The slot `delay` pushes back; for delay = N the one about to be overwritten.
-            let idx = if self.next >= delay {
-                self.next - delay
+            let idx = if next >= delay {
+                next - delay
             } else {
-                self.next + N - delay
+                next + N - delay
             };
             self.buf.get(idx).copied()
+        } else if delay == 0 {
+            Some(x)
+        } else {
+            None
         };
-        self.push(x);
+        if let Some(slot) = self.buf.get_mut(next) {
+            *slot = x;
+        }
+        self.next = if next + 1 >= N { 0 } else { next + 1 };
         old
     }
 

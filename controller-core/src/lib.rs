@@ -82,9 +82,9 @@ pub mod q31;
 pub mod state_space;
 
 pub use blob::BlobError;
+pub use coefficients::{CoefficientSet, NumberFormat, SetError};
 /// Re-exported so generated const tables can name `controller_core::heapless::Vec`.
 pub use heapless;
-pub use coefficients::{CoefficientSet, NumberFormat, SetError};
 
 /// The Q31 Smith state of the paper's design (3 controller + 1 model sections) without its
 /// delay line fits in 128 bytes, on the target being compiled for.
