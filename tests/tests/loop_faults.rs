@@ -414,3 +414,47 @@ fn sequence_gaps_and_duplicates_are_counted_and_reported() {
     );
     assert_eq!(s["contiguous"], false);
 }
+
+/// With a configured safe actuation the plant applies that value, not the last u.
+#[test]
+fn a_configured_safe_actuation_replaces_a_dead_controller() {
+    let run = unique_run_id("safe-value");
+    let dir = scratch_dir(&run);
+    let records = dir.join("records.csv");
+    let safe = 0.25;
+    let steps = 40;
+    let mut p = plant(
+        &run,
+        &[
+            "--mode",
+            "realtime",
+            "--steps",
+            &steps.to_string(),
+            "--progress-every",
+            "1",
+            "--safe",
+            &safe.to_string(),
+            "--records",
+            &records.display().to_string(),
+        ],
+    );
+    let mut c = controller(&run, &[]);
+    c.wait_event("joined", HANG_GUARD);
+    progressed(&mut p, 10);
+    c.kill9();
+    let lost = json(&p.wait_event("controller_lost", HANG_GUARD));
+    assert_eq!(lost["safe_u"].as_f64(), Some(safe));
+    assert!(p.wait_exit(HANG_GUARD).success(), "stderr: {}", p.stderr());
+    let rows = plant_sim::records::read(&records).unwrap();
+    let last = lost["last_answered"].as_u64().unwrap() as usize;
+    assert!(
+        rows[..=last]
+            .iter()
+            .all(|r| r.status & plant_status::SAFE_ACTUATION == 0 || r.u == safe)
+    );
+    for r in &rows[last + 1..] {
+        assert_eq!(r.u, safe, "k = {}", r.k);
+        assert_ne!(r.status & plant_status::SAFE_ACTUATION, 0, "k = {}", r.k);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
