@@ -72,6 +72,17 @@ pub const CANCEL_TOL: f64 = 1e-7;
 /// root of E splits by ~sqrt(ε) ≈ 1e-8 under rounding; 1e-7 flags it.
 pub const DC_AXIS_TOL: f64 = 1e-7;
 
+/// A leading coefficient of Con/Dc or Cod/Dc at most this (relative to the
+/// largest) is dropped in the frequency-scaled problem, where roots are of
+/// unit order: it stands for a root beyond 1e10·σ, the rounding residue of
+/// a coefficient that is zero in exact arithmetic.
+pub const DEGREE_TRIM_TOL: f64 = 1e-10;
+
+/// A leading coefficient of A·den + B·num at most this times the sum of the
+/// magnitudes of its two terms is an exact cancellation (the closed loop is
+/// C·u* times the cancelled factors, of lower degree) and is dropped.
+pub const CL_CANCEL_TOL: f64 = 1e-9;
+
 /// Two roots closer than this (relative to max(1, |r|)) are common (the
 /// hidden-mode and coprimality tests on data polynomials).
 pub const COMMON_ROOT_TOL: f64 = 1e-7;
@@ -86,7 +97,7 @@ pub const GRID_OMEGA_MAX: f64 = 1e4;
 /// Points per decade of the equalizing check grid.
 pub const GRID_POINTS_PER_DECADE: usize = 50;
 
-/// Bisection steps allowed: 1e-12 relative from any bracket in f64 needs < 200.
+/// λ-iteration steps allowed: bisection alone needs < 200 for 1e-12 relative.
 const MAX_LAMBDA_STEPS: usize = 200;
 
 /// Why a design could not be synthesised, or a result failed its certificate.
@@ -156,6 +167,18 @@ pub enum SynthError {
         /// The λ tried.
         lambda: f64,
     },
+    /// The optimal controller is improper: the equalized cost at ω → ∞
+    /// needs |C0| to grow, which happens when C/A rolls off faster than the
+    /// weights (e.g. strictly proper noise colouring with Wr = k·s).
+    #[error(
+        "the optimal controller is improper (numerator degree {num_degree} > denominator degree {den_degree}): C/A rolls off too fast for the weights"
+    )]
+    ImproperController {
+        /// Degree of the controller numerator.
+        num_degree: usize,
+        /// Degree of the controller denominator.
+        den_degree: usize,
+    },
     /// The closed loop of the result has a pole with Re s ≥ 0.
     #[error("certificate failed: closed-loop pole at s = {pole}")]
     ClosedLoopUnstable {
@@ -205,6 +228,7 @@ impl SynthError {
                 | SynthError::UnstableWeight { .. }
                 | SynthError::DcOnAxis { .. }
                 | SynthError::NotCoprime { .. }
+                | SynthError::ImproperController { .. }
         )
     }
 }
@@ -230,13 +254,14 @@ pub struct Parts {
     pub g: Poly,
     /// H of step 2.
     pub h: Poly,
-    /// Aσ at the returned λ.
+    /// Aσ at the returned λ (zero when the H2 controller is returned).
     pub a_sigma: Poly,
     /// N of step 4.
     pub n: Poly,
     /// u of step 4 (u* is Hurwitz).
     pub u: Poly,
-    /// The step-4 eigenvalue at the returned λ (equal to λ to the bisection width).
+    /// The step-4 eigenvalue at the returned λ (equal to λ to the bisection
+    /// width; NaN when the H2 controller is returned, λ_hi ≈ λ_lo).
     pub mu: f64,
     /// Con/Dc before cancellation.
     pub con: Poly,
@@ -244,7 +269,7 @@ pub struct Parts {
     pub cod: Poly,
 }
 
-/// Roots of `p` (monic roots, with multiplicity).
+/// The first root of `p` within `tol` (relative to max(1, |r|)) of a root of `q`.
 fn first_common_root(p: &[Complex64], q: &[Complex64], tol: f64) -> Option<Complex64> {
     p.iter()
         .find(|&&r| q.iter().any(|&z| (r - z).norm() <= tol * r.norm().max(1.0)))
@@ -350,6 +375,82 @@ impl Step4 {
     }
 }
 
+/// The optimality test of step 4 as a function with a sign change at λ_opt:
+/// `μ(λ)/λ − 1` (positive below λ_opt). Where Aσ cannot be formed (λ at or
+/// below λ_lo numerically) λ is below the optimum: a large positive value.
+fn optimality_gap(step4: &Step4, lambda: f64) -> Result<f64, SynthError> {
+    /// Stand-in for +∞ that keeps Brent's interpolation finite.
+    const BELOW_OPTIMUM: f64 = 1e6;
+    match step4.at(lambda) {
+        Ok(s) => Ok((s.mu.abs() / lambda - 1.0).min(BELOW_OPTIMUM)),
+        Err(SynthError::Spectral { .. }) => Ok(BELOW_OPTIMUM),
+        Err(e) => Err(e),
+    }
+}
+
+/// λ_opt in [lo, hi] (gap > 0 at lo, ≤ 0 at hi) to [`LAMBDA_REL_TOL`] by
+/// Brent's method: bisection safeguarded inverse-quadratic interpolation,
+/// so never slower than bisection and about ten evaluations in practice.
+fn solve_lambda(step4: &Step4, lo: f64, hi: f64) -> Result<f64, SynthError> {
+    let (mut a, mut b) = (lo, hi);
+    let (mut fa, mut fb) = (optimality_gap(step4, a)?, optimality_gap(step4, b)?);
+    if fb > 0.0 {
+        // λ_hi is the H2 controller's cost, an upper bound: only rounding lands here.
+        return Ok(hi);
+    }
+    let tol = LAMBDA_REL_TOL * hi;
+    let (mut c, mut fc) = (b, fb);
+    let (mut d, mut e) = (b - a, b - a);
+    for _ in 0..MAX_LAMBDA_STEPS {
+        if (fb > 0.0) == (fc > 0.0) && fb != 0.0 {
+            (c, fc) = (a, fa);
+            d = b - a;
+            e = d;
+        }
+        if fc.abs() < fb.abs() {
+            (a, b, c) = (b, c, b);
+            (fa, fb, fc) = (fb, fc, fb);
+        }
+        let tol1 = 2.0 * f64::EPSILON * b.abs() + 0.5 * tol;
+        let xm = 0.5 * (c - b);
+        if xm.abs() <= tol1 || fb == 0.0 {
+            return Ok(b);
+        }
+        if e.abs() >= tol1 && fa.abs() > fb.abs() {
+            let s = fb / fa;
+            let (mut p, mut q);
+            if a == c {
+                p = 2.0 * xm * s;
+                q = 1.0 - s;
+            } else {
+                let (qq, r) = (fa / fc, fb / fc);
+                p = s * (2.0 * xm * qq * (qq - r) - (b - a) * (r - 1.0));
+                q = (qq - 1.0) * (r - 1.0) * (s - 1.0);
+            }
+            if p > 0.0 {
+                q = -q;
+            }
+            p = p.abs();
+            let min1 = 3.0 * xm * q - (tol1 * q).abs();
+            let min2 = (e * q).abs();
+            if 2.0 * p < min1.min(min2) {
+                e = d;
+                d = p / q;
+            } else {
+                d = xm;
+                e = d;
+            }
+        } else {
+            d = xm;
+            e = d;
+        }
+        (a, fa) = (b, fb);
+        b += if d.abs() > tol1 { d } else { tol1.copysign(xm) };
+        fb = optimality_gap(step4, b)?;
+    }
+    Ok(b)
+}
+
 /// The log grid of the equalizing certificate.
 pub fn check_grid() -> impl Iterator<Item = f64> {
     let decades = (GRID_OMEGA_MAX / GRID_OMEGA_MIN).log10();
@@ -392,7 +493,7 @@ impl Synthesis {
             c: &self.c,
             num: &self.controller.num,
             den_q,
-            cl: &(&self.g0.den * &self.controller.den) + &(&self.g0.num * &self.controller.num),
+            cl: closed_loop(&self.g0, &self.controller),
         };
         cost.at(omega)
     }
@@ -414,7 +515,7 @@ impl Synthesis {
 
     /// The closed-loop polynomial A·Cod + B·Con on the synthesis model.
     pub fn closed_loop_polynomial(&self) -> Poly {
-        &(&self.g0.den * &self.controller.den) + &(&self.g0.num * &self.controller.num)
+        closed_loop(&self.g0, &self.controller)
     }
 }
 
@@ -430,6 +531,23 @@ fn normalise(num: &Poly, den: &Poly) -> (Poly, Poly) {
     (clean(num), Poly::new(d))
 }
 
+/// A·den + B·num with exactly cancelling leading terms dropped (see
+/// [`CL_CANCEL_TOL`]).
+fn closed_loop(g0: &Rational, controller: &Rational) -> Poly {
+    let ad = &g0.den * &controller.den;
+    let bn = &g0.num * &controller.num;
+    let mut cl = (&ad + &bn).coeffs().to_vec();
+    while let Some(&top) = cl.last() {
+        let k = cl.len() - 1;
+        if top.abs() <= CL_CANCEL_TOL * (ad.coeff(k).abs() + bn.coeff(k).abs()) && k > 0 {
+            cl.pop();
+        } else {
+            break;
+        }
+    }
+    Poly::new(cl)
+}
+
 /// The closed-loop poles and the range of sqrt(X(ω)) on the check grid of
 /// `controller` on the model `g0` with noise numerator `c`; fails when the
 /// controller denominator does not contain Aq.
@@ -440,7 +558,7 @@ fn measure(
     controller: &Rational,
 ) -> Result<(Vec<Complex64>, Equalizing), SynthError> {
     let (num, den) = (&controller.num, &controller.den);
-    let cl = &(&g0.den * den) + &(&g0.num * num);
+    let cl = closed_loop(g0, controller);
     let poles = cl.roots();
     let (den_q, residual) = exact_quotient(den, &w.s_den);
     if residual.is_nan() || residual > EXACT_DIVISION_TOL {
@@ -478,8 +596,10 @@ fn check(
     }
     let spread = eq.max - eq.min;
     let flat = spread <= EQUALIZING_TOL * eq.max;
+    let at_level = (eq.max - lambda).abs() <= EQUALIZING_TOL * lambda
+        && (eq.min - lambda).abs() <= EQUALIZING_TOL * lambda;
     let below = eq.max <= lambda * (1.0 + EQUALIZING_TOL);
-    if !(if generic { flat } else { below }) {
+    if !(if generic { flat && at_level } else { below }) {
         return Err(SynthError::NotEqualizing {
             min: eq.min,
             max: eq.max,
@@ -533,20 +653,164 @@ fn check_assumptions(
     Ok(())
 }
 
+/// The data polynomials of one synthesis (possibly frequency-scaled).
+struct Data {
+    b: Poly,
+    a: Poly,
+    c: Poly,
+    bq: Poly,
+    aq: Poly,
+    br: Poly,
+    ar: Poly,
+}
+
+/// What the algorithm proper returns, before the certificates.
+struct Core {
+    lambda: f64,
+    lambda_lo: f64,
+    lambda_hi: f64,
+    generic: bool,
+    num: Poly,
+    den: Poly,
+    cancelled_roots: Vec<Complex64>,
+    parts: Parts,
+}
+
+/// `p(σ·s)`: coefficient k times σᵏ.
+fn scale_s(p: &Poly, sigma: f64) -> Poly {
+    let mut f = 1.0;
+    Poly::new(
+        p.coeffs()
+            .iter()
+            .map(|&c| {
+                let v = c * f;
+                f *= sigma;
+                v
+            })
+            .collect(),
+    )
+}
+
+impl Parts {
+    /// The parts of a synthesis in s̃ = s/σ, back in s.
+    fn unscaled(&self, sigma: f64) -> Parts {
+        let u = |p: &Poly| scale_s(p, 1.0 / sigma);
+        Parts {
+            b: u(&self.b),
+            a: u(&self.a),
+            a2: u(&self.a2),
+            b2: u(&self.b2),
+            c2: u(&self.c2),
+            dc: u(&self.dc),
+            f: u(&self.f),
+            g: u(&self.g),
+            h: u(&self.h),
+            a_sigma: u(&self.a_sigma),
+            n: u(&self.n),
+            u: u(&self.u),
+            mu: self.mu,
+            con: u(&self.con),
+            cod: u(&self.cod),
+        }
+    }
+}
+
+/// The frequency scale σ that puts the geometric mean of |roots of Dc| at 1
+/// in s̃ = s/σ, so that coefficient-basis linear algebra sees roots of
+/// unit order: |Dc(0)/lead Dc|^(1/n) = (E(0)/|lead E|)^(1/2n).
+fn frequency_scale(d: &Data) -> f64 {
+    let a2 = &(&d.a * &d.br) * &d.aq;
+    let b2 = &(&d.b * &d.ar) * &d.bq;
+    let e = (&(&a2 * &a2.adjoint()) + &(&b2 * &b2.adjoint())).even_in_x();
+    let sigma = (e.coeff(0) / e.leading().abs()).powf(1.0 / (2.0 * e.degree().max(1) as f64));
+    if sigma.is_finite() && sigma > 0.0 {
+        sigma
+    } else {
+        1.0
+    }
+}
+
+/// Roots reported by the core are in s̃: map them back to s.
+fn unscale_error(e: SynthError, sigma: f64) -> SynthError {
+    match e {
+        SynthError::DcOnAxis { root } => SynthError::DcOnAxis { root: root * sigma },
+        SynthError::NotCoprime { root } => SynthError::NotCoprime { root: root * sigma },
+        e => e,
+    }
+}
+
 /// The optimal H∞ controller of a design, with every certificate checked.
+///
+/// The algorithm runs in the scaled frequency s̃ = s/σ of
+/// [`frequency_scale`] (the H∞ problem is invariant under it); the
+/// controller is scaled back and every certificate is checked in s.
 pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
     design.validate()?;
     let g0 = design.synthesis_model();
     let c = design.noise_numerator();
     let w = &design.weights;
-    let (b, a) = (&g0.num, &g0.den);
-    let (bq, aq, br, ar) = (&w.s_num, &w.s_den, &w.m_num, &w.m_den);
-    check_assumptions(b, a, &c, w)?;
+    check_assumptions(&g0.num, &g0.den, &c, w)?;
+    let data = Data {
+        b: g0.num.clone(),
+        a: g0.den.clone(),
+        c: c.clone(),
+        bq: w.s_num.clone(),
+        aq: w.s_den.clone(),
+        br: w.m_num.clone(),
+        ar: w.m_den.clone(),
+    };
+    let sigma = frequency_scale(&data);
+    let scaled = Data {
+        b: scale_s(&data.b, sigma),
+        a: scale_s(&data.a, sigma),
+        c: scale_s(&data.c, sigma),
+        bq: scale_s(&data.bq, sigma),
+        aq: scale_s(&data.aq, sigma),
+        br: scale_s(&data.br, sigma),
+        ar: scale_s(&data.ar, sigma),
+    };
+    let core = core(&scaled).map_err(|e| unscale_error(e, sigma))?;
+    let (num, den) = normalise(
+        &scale_s(&core.num, 1.0 / sigma),
+        &scale_s(&core.den, 1.0 / sigma),
+    );
+    let cancelled_roots = core.cancelled_roots.iter().map(|r| r * sigma).collect();
 
+    // Certificates, on the design as given.
+    let controller = Rational::new(num, den);
+    let (closed_loop_poles, equalizing) = measure(&g0, &c, w, &controller)?;
+    check(
+        &closed_loop_poles,
+        equalizing,
+        core.lambda,
+        core.lambda_lo,
+        core.lambda_hi,
+        core.generic,
+    )?;
+    Ok(Synthesis {
+        design: design.clone(),
+        g0,
+        c,
+        lambda: core.lambda,
+        lambda_lo: core.lambda_lo,
+        lambda_hi: core.lambda_hi,
+        generic: core.generic,
+        controller,
+        cancelled_roots,
+        closed_loop_poles,
+        equalizing,
+        parts: core.parts.unscaled(sigma),
+    })
+}
+
+/// Steps 1–5 on the data polynomials.
+fn core(d: &Data) -> Result<Core, SynthError> {
+    let (b, a, c) = (&d.b, &d.a, &d.c);
+    let (bq, aq, br, ar) = (&d.bq, &d.aq, &d.br, &d.ar);
     // Step 1: A2, B2, C2 and the spectral factor Dc.
     let a2 = &(a * br) * aq;
     let b2 = &(b * ar) * bq;
-    let c2 = &(&c * bq) * br;
+    let c2 = &(c * bq) * br;
     let e = &(&a2 * &a2.adjoint()) + &(&b2 * &b2.adjoint());
     let dc = spectral_factor(&e).map_err(|source| match source {
         SpectralError::OnAxis { root } => SynthError::DcOnAxis { root },
@@ -567,9 +831,9 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
     }
 
     // Step 2: Dc*·G + F·A·Aq = B2*·Bq·C, then H by exact division.
-    let (f, g) = solve_bezout(&dc_adj, &a_aq, &(&(&b2.adjoint() * bq) * &c))?;
+    let (f, g) = solve_bezout(&dc_adj, &a_aq, &(&(&b2.adjoint() * bq) * c))?;
     let h = divide_exact(
-        &(&(&(&a2.adjoint() * br) * &c) + &(&(&f * b) * ar)),
+        &(&(&(&a2.adjoint() * br) * c) + &(&(&f * b) * ar)),
         &dc_adj,
         "H",
     )?;
@@ -582,7 +846,7 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
         .value
         .sqrt();
 
-    // Step 4: bisection on the sign of μ(λ) − λ.
+    // Step 4: the root of μ(λ)/λ − 1 in (λ_lo, λ_hi].
     let step4 = Step4::new(&e, &c2, &dc, &f);
     let lo_test = lambda_lo * (1.0 + NONGENERIC_EPS);
     let generic = lambda_hi > lo_test
@@ -590,60 +854,77 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
             Ok(s) => s.mu.abs() > lo_test,
             Err(_) => true,
         };
-    let (lambda, at) = if generic {
-        let (mut lo, mut hi) = (lo_test, lambda_hi);
-        for _ in 0..MAX_LAMBDA_STEPS {
-            if hi - lo <= LAMBDA_REL_TOL * hi {
-                break;
-            }
-            let mid = 0.5 * (lo + hi);
-            let above = match step4.at(mid) {
-                Ok(s) => s.mu.abs() > mid,
-                Err(SynthError::Spectral { .. }) => true,
-                Err(e) => return Err(e),
-            };
-            if above { lo = mid } else { hi = mid }
-        }
-        (hi, step4.at(hi)?)
+    let (lambda, mu, a_sigma, n_poly, u) = if generic {
+        let lambda = solve_lambda(&step4, lo_test, lambda_hi)?;
+        let at = step4.at(lambda)?;
+        let (n_poly, u) = step4.vectors(&at);
+        (lambda, at.mu, at.a_sigma, n_poly, u)
+    } else if lambda_hi > lo_test {
+        let at = step4.at(lo_test)?;
+        let (n_poly, u) = step4.vectors(&at);
+        (lo_test, at.mu, at.a_sigma, n_poly, u)
     } else {
-        (lo_test, step4.at(lo_test)?)
+        // λ_hi within NONGENERIC_EPS of λ_lo: the H2 controller (T1 = 0,
+        // i.e. N = 0, u = 1) is optimal to that precision, at cost λ_hi.
+        (lambda_hi, f64::NAN, Poly::zero(), Poly::zero(), Poly::one())
     };
-    let (n_poly, u) = step4.vectors(&at);
     let u_adj = u.adjoint();
 
     // Step 5: the controller, Dc divided out of the inner factors exactly.
     let con_inner = &(&g * &u_adj) + &(&a_aq * &n_poly);
     let cod_inner = &(&h * &u_adj) - &(&(b * ar) * &n_poly);
-    let con = ar * &divide_exact(&con_inner, &dc, "Con by Dc")?;
-    let cod = aq * &divide_exact(&cod_inner, &dc, "Cod by Dc")?;
-    let (mut num, mut den) = (con.clone(), cod.clone());
+    // Dc divides both exactly only at μ = λ. In the non-generic case
+    // (μ < λ at λ_lo(1+ε)) the undivided pair is the controller of the same
+    // Youla parameter T1 = −N/u*: still stabilising, with closed loop C·Dc·u*.
+    let (con_inner, cod_inner) = match (
+        divide_exact(&con_inner, &dc, "Con by Dc"),
+        divide_exact(&cod_inner, &dc, "Cod by Dc"),
+    ) {
+        (Ok(con), Ok(cod)) => (con, cod),
+        (Err(e), _) | (_, Err(e)) if generic => return Err(e.into()),
+        _ => (con_inner, cod_inner),
+    };
+    // In s̃ the roots are of unit order: a leading coefficient this small is
+    // a root near infinity, i.e. the rounding residue of an exact zero.
+    let con_inner = con_inner.trim_relative(DEGREE_TRIM_TOL);
+    let cod_inner = cod_inner.trim_relative(DEGREE_TRIM_TOL);
+    let con = ar * &con_inner;
+    let cod = aq * &cod_inner;
+    // Further common roots of numerator and Cod/Aq; Aq itself is never
+    // cancelled, so the controller denominator keeps it exactly.
     let mut cancelled_roots = Vec::new();
-    let mut den_roots = den.roots();
-    for r in num.roots() {
-        let tol = CANCEL_TOL * r.norm().max(1.0);
-        if let Some(i) = den_roots.iter().position(|&z| (z - r).norm() <= tol) {
-            den_roots.swap_remove(i);
+    let mut den_roots = cod_inner.roots();
+    for r in con.roots().into_iter().filter(|r| r.im >= 0.0) {
+        let near = |z: &Complex64| (z - r).norm() <= CANCEL_TOL * r.norm().max(1.0);
+        let Some(i) = den_roots.iter().position(near) else {
+            continue;
+        };
+        let z = den_roots.swap_remove(i);
+        if r.im == 0.0 {
+            cancelled_roots.push(Complex64::new(r.re, 0.0));
+        } else if let Some(j) = den_roots.iter().position(|q| (q - z.conj()).norm() == 0.0) {
+            den_roots.swap_remove(j);
             cancelled_roots.push(r);
+            cancelled_roots.push(r.conj());
         }
     }
+    let (mut num, mut den_inner) = (con.clone(), cod_inner);
     if !cancelled_roots.is_empty() {
         let common = Poly::from_roots(&cancelled_roots);
         num = divide_exact(&num, &common, "controller numerator by common roots")?;
-        den = divide_exact(&den, &common, "controller denominator by common roots")?;
+        den_inner = divide_exact(
+            &den_inner,
+            &common,
+            "controller denominator by common roots",
+        )?;
     }
-    let (num, den) = normalise(&num, &den);
-
-    // Certificates.
-    let controller = Rational::new(num, den);
-    let (closed_loop_poles, equalizing) = measure(&g0, &c, w, &controller)?;
-    check(
-        &closed_loop_poles,
-        equalizing,
-        lambda,
-        lambda_lo,
-        lambda_hi,
-        generic,
-    )?;
+    let den = aq * &den_inner;
+    if num.degree() > den.degree() {
+        return Err(SynthError::ImproperController {
+            num_degree: num.degree(),
+            den_degree: den.degree(),
+        });
+    }
 
     let parts = Parts {
         b: b.clone(),
@@ -655,25 +936,21 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
         f,
         g,
         h,
-        a_sigma: at.a_sigma.clone(),
+        a_sigma,
         n: n_poly,
         u,
-        mu: at.mu,
+        mu,
         con,
         cod,
     };
-    Ok(Synthesis {
-        design: design.clone(),
-        g0: g0.clone(),
-        c,
+    Ok(Core {
         lambda,
         lambda_lo,
         lambda_hi,
         generic,
-        controller,
+        num,
+        den,
         cancelled_roots,
-        closed_loop_poles,
-        equalizing,
         parts,
     })
 }

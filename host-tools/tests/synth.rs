@@ -137,3 +137,41 @@ fn near_non_generic_pade_designs_converge() {
         assert_certified(&s);
     }
 }
+
+/// A design whose optimum is at the lower bound: the noise term dominates at
+/// ω = 0 (B has a slow zero, the M weight is light).
+const NON_GENERIC: &str = r#"name = "non-generic"
+[plant]
+num = [0.1, 0.001]
+den = [1.0, 4.955874681133052]
+delay = 0.1
+[weights]
+s_num = [1.0]
+s_den = [1.0, 0.0]
+m_num = [0.001, 0.01]
+m_den = [1.0]
+[design]
+scenario = "neglect"
+"#;
+
+#[test]
+fn non_generic_design_is_detected_and_reported() {
+    let s = synthesize(&Design::from_toml_str(NON_GENERIC).unwrap()).unwrap();
+    assert!(!s.generic);
+    assert!(
+        close(s.lambda, s.lambda_lo * (1.0 + 1e-8), 1e-14),
+        "λ = λ_lo(1 + ε)"
+    );
+    assert!(
+        s.closed_loop_polynomial()
+            .roots()
+            .iter()
+            .all(|r| r.re < 0.0)
+    );
+    // The returned controller achieves λ: its cost stays below it everywhere.
+    for i in 0..=300 {
+        let w = 10f64.powf(-5.0 + 10.0 * i as f64 / 300.0);
+        assert!(s.cost_at(w) <= s.lambda * (1.0 + 1e-8), "X({w})");
+    }
+    s.verify().unwrap();
+}

@@ -178,3 +178,31 @@ fn step_4_agrees_with_the_hankel_norm_on_the_papers_designs() {
         check_bounds(name, &s);
     }
 }
+
+/// The non-generic design of tests/synth.rs: the noise term dominates at ω = 0.
+const NON_GENERIC: &str = r#"name = "non-generic"
+[plant]
+num = [0.1, 0.001]
+den = [1.0, 4.955874681133052]
+delay = 0.1
+[weights]
+s_num = [1.0]
+s_den = [1.0, 0.0]
+m_num = [0.001, 0.01]
+m_den = [1.0]
+[design]
+scenario = "neglect"
+"#;
+
+#[test]
+fn the_non_generic_optimum_is_at_the_lower_bound() {
+    let s = synthesize(&Design::from_toml_str(NON_GENERIC).unwrap()).unwrap();
+    assert!(!s.generic);
+    // Just above λ_lo the Hankel norm is already below λ: no λ in between
+    // is optimal, so λ_opt = λ_lo.
+    for eps in [1e-6, 1e-4, 1e-2] {
+        let lambda = s.lambda_lo * (1.0 + eps);
+        let h = hankel_norm(&s.parts.f, &s.parts.dc, &a_sigma(&s, lambda));
+        assert!(h < lambda, "ε = {eps}: Hankel {h} ≥ λ {lambda}");
+    }
+}
