@@ -1,7 +1,8 @@
 //! Real-time scheduling for a paced loop: `SCHED_FIFO` at a given priority,
-//! with the process's memory locked, so a busy machine's other work cannot
-//! delay a period. Optional (it needs `CAP_SYS_NICE`); a process that cannot
-//! get it says so and runs on as a normal process.
+//! so a busy machine's other work cannot delay a period. Optional (it needs
+//! `CAP_SYS_NICE`); a process that cannot get it says so and runs on as a
+//! normal process. Memory is not locked: `mlockall(MCL_FUTURE)` would make
+//! iceoryx2's later shared-memory mappings fail under a small `RLIMIT_MEMLOCK`.
 
 /// The `SCHED_FIFO` priorities Linux accepts.
 pub const PRIORITY_RANGE: std::ops::RangeInclusive<i32> = 1..=99;
@@ -22,9 +23,7 @@ pub enum SchedError {
     },
 }
 
-/// Run the calling process under `SCHED_FIFO` at `priority` and lock its
-/// memory (a page fault in a period is a deadline miss). A failed `mlockall`
-/// is not an error: the scheduling class is what matters most.
+/// Run the calling process under `SCHED_FIFO` at `priority`.
 pub fn set_realtime(priority: i32) -> Result<(), SchedError> {
     if !PRIORITY_RANGE.contains(&priority) {
         return Err(SchedError::Priority(priority));
@@ -40,8 +39,6 @@ pub fn set_realtime(priority: i32) -> Result<(), SchedError> {
             source: std::io::Error::last_os_error(),
         });
     }
-    // SAFETY: plain flags; failure only leaves memory unlocked.
-    unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
     Ok(())
 }
 
