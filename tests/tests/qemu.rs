@@ -8,6 +8,8 @@
 //! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` target (`.ci/run`
 //! installs both); without them the test fails and says what is missing.
 
+// The sub-step kernels (delay line, clamp) are measured only on the firmware side.
+#[allow(dead_code)]
 #[path = "../../firmware/src/scenario.rs"]
 mod scenario;
 
