@@ -1,12 +1,15 @@
 //! Float section kernels, f32 and f64: DF1 (the one the runtime uses) and DF2T.
 //!
 //! Both evaluate the convention of [`crate::coefficients`]. DF1 sums in a fixed order,
-//! `(((b0·x + b1·x1) + b2·x2) − a1·y1) − a2·y2`, with no fused multiply-add, so the result is
+//! `(((b1·x1 + b2·x2) − a2·y2) − a1·y1) + b0·x`, with no fused multiply-add, so the result is
 //! the same bit for bit on every IEEE target (host and Cortex-M).
 //!
-//! The runtime uses DF1: it benchmarks as fast as DF2T here (see the crate docs), and its state
-//! holds only past inputs and outputs, so swapping coefficients keeps the state meaningful
-//! (the swap is bumpless, see [`crate::controller`]).
+//! The runtime uses DF1 although DF2T is somewhat faster on the host in the bare-cascade
+//! benchmark (`cascade_4_sections` in benches/step.rs, ~10–40 % on this loaded machine; both at
+//! or below idsp): DF1's state holds only past inputs and outputs, so the bumpless swap and the
+//! anti-windup's integrator-as-feedback form stay exact when coefficients change, and in Q31
+//! DF1 quantises only once per section. The float DF1 is summed with the current input last, so
+//! through a cascade its latency is one multiply-add a section, like DF2T.
 //!
 //! ```
 //! use controller_core::float::{Biquad, Df1};
@@ -123,7 +126,9 @@ impl<T: Float> Biquad<T> {
     #[inline]
     pub fn update(&self, s: &mut Df1<T>, x: T) -> T {
         let [b0, b1, b2, na1, na2] = self.ba;
-        let y = b0 * x + b1 * s.x[0] + b2 * s.x[1] + na1 * s.y[0] + na2 * s.y[1];
+        // The current input enters last: through a cascade the latency is one multiply-add a
+        // section, as in DF2T (the history terms are ready early).
+        let y = b1 * s.x[0] + b2 * s.x[1] + na2 * s.y[1] + na1 * s.y[0] + b0 * x;
         s.x = [x, s.x[0]];
         s.y = [y, s.y[0]];
         y

@@ -45,10 +45,12 @@
 //! # Which float form, and why
 //!
 //! The float runtime uses DF1 sections. In the criterion benchmark (`cargo bench -p
-//! controller-core --bench step`) DF1 and DF2T cost the same within noise, both at or below
-//! idsp's DF1 cascade, and faster than the state-space form; DF1 keeps only past inputs and
-//! outputs, which makes the coefficient swap bumpless. The state-space form
-//! ([`state_space`]) is kept for analysis and as an independent accuracy check.
+//! controller-core --bench step`) our f32 DF1 cascade runs at 0.9× idsp's DF1 cascade per
+//! section and the Q31 kernel (with saturation) at 1.0× idsp's Q32 with error feedback; DF2T is
+//! somewhat faster still on the host but loses DF1's property that the state is only past inputs
+//! and outputs, which the bumpless swap and the anti-windup form rely on (see [`float`]). The
+//! state-space form ([`state_space`]) costs about as much as the f32 cascade at 4 sections and
+//! grows as N²; it is kept for analysis and as an independent accuracy check.
 //!
 //! # Sizes
 //!
