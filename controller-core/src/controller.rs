@@ -82,7 +82,7 @@ use crate::delay::DelayLine;
 use crate::kernel::{Kernel, Tables};
 
 /// Default tracking pole ρ of the anti-windup loop: 0, the velocity form
-/// u[k] = clamp(u[k−1] + C0(z)(1 − z⁻¹)e[k]). It released fastest in the windup test
+/// `u[k] = clamp(u[k−1] + C0(z)(1 − z⁻¹)e[k])`. It released fastest in the windup test
 /// (tests/windup.rs; ρ = 0.5 and 0.9 were within a few per cent, ρ → 1 approaches windup) and
 /// the tracking loop then costs no arithmetic.
 pub const DEFAULT_TRACKING_POLE: f64 = 0.0;
