@@ -35,10 +35,6 @@ const CONTROLLER_LOSS_PERIODS: u64 = 2;
 /// preset's pin window, with margin. A restart from rest misses by O(0.1–1).
 const BUMP_TOL: f64 = 1e-6;
 
-/// SCHED_FIFO priority of the processes where permitted (else they warn and
-/// run normally): the detection bounds leave half a period for wake-up latency.
-const RT_PRIORITY: &str = "10";
-
 fn design_file() -> String {
     workspace_root()
         .join("designs")
@@ -52,27 +48,13 @@ fn args(list: &[&str]) -> Vec<String> {
 }
 
 fn plant(run: &str, extra: &[&str]) -> Proc {
-    let mut a = args(&[
-        "--design",
-        &design_file(),
-        "--run-id",
-        run,
-        "--rt-priority",
-        RT_PRIORITY,
-    ]);
+    let mut a = args(&["--design", &design_file(), "--run-id", run]);
     a.extend(args(extra));
     Proc::spawn("plant-sim", &a)
 }
 
 fn controller(run: &str, extra: &[&str]) -> Proc {
-    let mut a = args(&[
-        "--design",
-        DESIGN,
-        "--run-id",
-        run,
-        "--rt-priority",
-        RT_PRIORITY,
-    ]);
+    let mut a = args(&["--design", DESIGN, "--run-id", run]);
     a.extend(args(extra));
     Proc::spawn("controller-node", &a)
 }

@@ -16,9 +16,6 @@ const TS: &str = "0.01";
 /// 2 s at 100 Hz.
 const STEPS: u64 = 200;
 
-/// SCHED_FIFO priority of both processes (low: above every normal task).
-const RT_PRIORITY: &str = "10";
-
 /// Periods of silence before either side declares its peer lost: generous, so
 /// that a stalled machine (FIFO wake-ups of 20–30 ms were measured on a loaded
 /// 2-core VM) counts as late answers rather than aborting the run; the fault
@@ -50,9 +47,7 @@ fn realtime_run(wait: &str) -> Value {
     let args = [
         "run", &file, "--mode", "realtime", "--wait", wait, "--steps", &steps,
         "--out", &out_dir, "--run-id", &run_id,
-        // SCHED_FIFO where permitted (else the processes warn and run normally);
-        // a stall of the machine then shows as late answers, not as a lost peer.
-        "--rt-priority", RT_PRIORITY,
+        // A stall of the machine shows as late answers, not as a lost peer.
         "--controller-timeout-periods", LOSS_TIMEOUT_PERIODS,
         "--plant-timeout-periods", LOSS_TIMEOUT_PERIODS,
     ];
