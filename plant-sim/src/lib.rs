@@ -234,3 +234,46 @@ pub const EXIT_PEER_LOST: u8 = 3;
 pub const EXIT_INCOMPATIBLE: u8 = 4;
 
 pub use exchange::run;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flags_parse_and_bad_values_name_the_condition() {
+        assert_eq!("lockstep".parse::<Mode>(), Ok(Mode::Lockstep));
+        assert_eq!("realtime".parse::<Mode>(), Ok(Mode::Realtime));
+        assert!("fast".parse::<Mode>().unwrap_err().contains("lockstep"));
+        assert_eq!("hold".parse::<SafeActuation>(), Ok(SafeActuation::Hold));
+        assert_eq!(
+            "-0.5".parse::<SafeActuation>(),
+            Ok(SafeActuation::Value(-0.5))
+        );
+        assert!(
+            "NaN"
+                .parse::<SafeActuation>()
+                .unwrap_err()
+                .contains("finite")
+        );
+        assert!("x".parse::<SafeActuation>().is_err());
+    }
+
+    #[test]
+    fn the_design_plant_is_host_tools_discrete_plant_with_the_design_reference() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../designs/smith-k0.5.toml");
+        let design = Design::load(&path).unwrap();
+        let mut ours = DesignPlant::new(&design, &PlantOverrides::default()).unwrap();
+        let mut theirs = DiscretePlant::from_design(&design, &PlantOverrides::default()).unwrap();
+        for k in 0..200 {
+            let s = ours.sample();
+            assert_eq!(
+                (s.t, s.y, s.r),
+                (theirs.time(), theirs.output(), design.sim.reference)
+            );
+            let u = (k as f64 * 0.1).sin();
+            ours.apply(u);
+            theirs.step(u);
+        }
+    }
+}
