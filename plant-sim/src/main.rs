@@ -39,7 +39,7 @@ struct Args {
     /// Samples to run (default: the design's sim.t_end / ts).
     #[arg(long)]
     steps: Option<u64>,
-    /// How to wait for u\[k\]: poll (busy) or event.
+    /// How to wait for u[k]: poll (busy) or event.
     #[arg(long = "wait", default_value = "event")]
     wake: WakeMode,
     /// Write the records (k,t,r,y,u,status) to this CSV file.
