@@ -4,12 +4,12 @@
 //! `(((b1·x1 + b2·x2) − a2·y2) − a1·y1) + b0·x`, with no fused multiply-add, so the result is
 //! the same bit for bit on every IEEE target (host and Cortex-M).
 //!
-//! The runtime uses DF1 although DF2T is somewhat faster on the host in the bare-cascade
-//! benchmark (`cascade_4_sections` in benches/step.rs, ~10–40 % on this loaded machine; both at
-//! or below idsp): DF1's state holds only past inputs and outputs, so the bumpless swap and the
-//! anti-windup's integrator-as-feedback form stay exact when coefficients change, and in Q31
-//! DF1 quantises only once per section. The float DF1 is summed with the current input last, so
-//! through a cascade its latency is one multiply-add a section, like DF2T.
+//! The runtime uses DF1. With the current input summed last (so that through a cascade the
+//! latency is one multiply-add a section) DF1 and DF2T cost the same within noise in the
+//! bare-cascade benchmark (`cascade_4_sections` in benches/step.rs, both at about 0.9× idsp's
+//! f32 DF1 cascade); DF1's state holds only past inputs and outputs, so the bumpless swap and
+//! the anti-windup's integrator-as-feedback form stay exact when coefficients change, and in
+//! Q31 DF1 quantises only once per section.
 //!
 //! ```
 //! use controller_core::float::{Biquad, Df1};

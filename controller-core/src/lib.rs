@@ -45,12 +45,14 @@
 //! # Which float form, and why
 //!
 //! The float runtime uses DF1 sections. In the criterion benchmark (`cargo bench -p
-//! controller-core --bench step`) our f32 DF1 cascade runs at 0.9× idsp's DF1 cascade per
-//! section and the Q31 kernel (with saturation) at 1.0× idsp's Q32 with error feedback; DF2T is
-//! somewhat faster still on the host but loses DF1's property that the state is only past inputs
-//! and outputs, which the bumpless swap and the anti-windup form rely on (see [`float`]). The
-//! state-space form ([`state_space`]) costs about as much as the f32 cascade at 4 sections and
-//! grows as N²; it is kept for analysis and as an independent accuracy check.
+//! controller-core --bench step`, medians on a loaded 2-core machine, ±30 % run to run) our f32
+//! DF1 cascade runs at about 0.9× idsp's f32 DF1 cascade per section, DF2T the same within
+//! noise, and the Q31 kernel (with saturation) at 1.0–1.4× idsp's Q32 with error feedback
+//! (which wraps). DF1 is the default because its state is only past inputs and outputs, which
+//! the bumpless swap and the anti-windup form rely on (see [`float`]). The state-space form
+//! ([`state_space`]) costs about the same as the cascade at 4 sections (8 states) on the host
+//! but grows as N², and its state does not survive a coefficient swap; it is kept for analysis
+//! and as an independent accuracy check.
 //!
 //! # Sizes
 //!
