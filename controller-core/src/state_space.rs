@@ -7,9 +7,10 @@
 //!
 //! The sections ([`crate::float`], DF1) are the runtime's default: the state-space step costs
 //! an N×N matrix-vector product (N = 2 × sections) where the cascade costs 5 multiplies a
-//! section, it is slower in the benchmark (`cargo bench -p controller-core`), and its state
-//! does not survive a coefficient swap. This form is for analysis and as an independent check
-//! of the sections (tests/state_space.rs).
+//! section (on the host the two are within noise at 4 sections, `cargo bench -p
+//! controller-core --bench step`; the matrix form grows as N²), and its state does not survive
+//! a coefficient swap. This form is for analysis and as an independent check of the sections
+//! (tests/sections.rs).
 //!
 //! ```
 //! use controller_core::coefficients::{Cascade, Section};
