@@ -378,11 +378,23 @@ impl Step4 {
 /// The optimality test of step 4 as a function with a sign change at λ_opt:
 /// `μ(λ)/λ − 1` (positive below λ_opt). Where Aσ cannot be formed (λ at or
 /// below λ_lo numerically) λ is below the optimum: a large positive value.
-fn optimality_gap(step4: &Step4, lambda: f64) -> Result<f64, SynthError> {
+/// Every solution is kept in `seen` so that no λ is solved twice.
+fn optimality_gap(
+    step4: &Step4,
+    lambda: f64,
+    seen: &mut Vec<(f64, Step4At)>,
+) -> Result<f64, SynthError> {
     /// Stand-in for +∞ that keeps Brent's interpolation finite.
     const BELOW_OPTIMUM: f64 = 1e6;
+    if let Some((_, s)) = seen.iter().find(|(l, _)| *l == lambda) {
+        return Ok((s.mu.abs() / lambda - 1.0).min(BELOW_OPTIMUM));
+    }
     match step4.at(lambda) {
-        Ok(s) => Ok((s.mu.abs() / lambda - 1.0).min(BELOW_OPTIMUM)),
+        Ok(s) => {
+            let gap = (s.mu.abs() / lambda - 1.0).min(BELOW_OPTIMUM);
+            seen.push((lambda, s));
+            Ok(gap)
+        }
         Err(SynthError::Spectral { .. }) => Ok(BELOW_OPTIMUM),
         Err(e) => Err(e),
     }
@@ -391,9 +403,17 @@ fn optimality_gap(step4: &Step4, lambda: f64) -> Result<f64, SynthError> {
 /// λ_opt in [lo, hi] (gap > 0 at lo, ≤ 0 at hi) to [`LAMBDA_REL_TOL`] by
 /// Brent's method: bisection safeguarded inverse-quadratic interpolation,
 /// so never slower than bisection and about ten evaluations in practice.
-fn solve_lambda(step4: &Step4, lo: f64, hi: f64) -> Result<f64, SynthError> {
+fn solve_lambda(
+    step4: &Step4,
+    lo: f64,
+    hi: f64,
+    seen: &mut Vec<(f64, Step4At)>,
+) -> Result<f64, SynthError> {
     let (mut a, mut b) = (lo, hi);
-    let (mut fa, mut fb) = (optimality_gap(step4, a)?, optimality_gap(step4, b)?);
+    let (mut fa, mut fb) = (
+        optimality_gap(step4, a, seen)?,
+        optimality_gap(step4, b, seen)?,
+    );
     if fb > 0.0 {
         // λ_hi is the H2 controller's cost, an upper bound: only rounding lands here.
         return Ok(hi);
@@ -446,7 +466,7 @@ fn solve_lambda(step4: &Step4, lo: f64, hi: f64) -> Result<f64, SynthError> {
         }
         (a, fa) = (b, fb);
         b += if d.abs() > tol1 { d } else { tol1.copysign(xm) };
-        fb = optimality_gap(step4, b)?;
+        fb = optimality_gap(step4, b, seen)?;
     }
     Ok(b)
 }
@@ -455,29 +475,40 @@ fn solve_lambda(step4: &Step4, lo: f64, hi: f64) -> Result<f64, SynthError> {
 pub fn check_grid() -> impl Iterator<Item = f64> {
     let decades = (GRID_OMEGA_MAX / GRID_OMEGA_MIN).log10();
     let count = (decades * GRID_POINTS_PER_DECADE as f64).round() as usize;
-    (0..=count).map(move |i| GRID_OMEGA_MIN * 10f64.powf(decades * i as f64 / count as f64))
+    let step = 10f64.powf(decades / count as f64);
+    (0..=count).scan(GRID_OMEGA_MIN / step, move |w, _| {
+        *w *= step;
+        Some(*w)
+    })
 }
 
-/// The pieces of X(ω) for a controller num/den, with den = Aq·den_q.
-struct Cost<'a> {
-    bq: &'a Poly,
-    br: &'a Poly,
-    ar: &'a Poly,
-    c: &'a Poly,
-    num: &'a Poly,
-    den_q: Poly,
+/// X(ω) for a controller num/den with den = Aq·den_q, as four polynomials.
+struct Cost {
+    /// Bq·den_q·C.
+    s_part: Poly,
+    /// Br·num·C.
+    m_part: Poly,
+    /// Ar.
+    ar: Poly,
+    /// The closed loop A·den + B·num.
     cl: Poly,
 }
 
-impl Cost<'_> {
-    /// sqrt(X(ω)) = sqrt(|Bq·den_q·C/CL|² + |Br·num·C/(Ar·CL)|²).
+impl Cost {
+    fn new(w: &crate::design::Weights, c: &Poly, num: &Poly, den_q: &Poly, cl: Poly) -> Cost {
+        Cost {
+            s_part: &(&w.s_num * den_q) * c,
+            m_part: &(&w.m_num * num) * c,
+            ar: w.m_den.clone(),
+            cl,
+        }
+    }
+
+    /// sqrt(X(ω)) = sqrt(|Bq·den_q·C|² + |Br·num·C/Ar|²)/|CL|.
     fn at(&self, omega: f64) -> f64 {
-        let cl = self.cl.eval_jw(omega);
-        let c = self.c.eval_jw(omega);
-        let s_term = self.bq.eval_jw(omega) * self.den_q.eval_jw(omega) * c / cl;
-        let m_term =
-            self.br.eval_jw(omega) * self.num.eval_jw(omega) * c / (self.ar.eval_jw(omega) * cl);
-        (s_term.norm_sqr() + m_term.norm_sqr()).sqrt()
+        let s_term = self.s_part.eval_jw(omega);
+        let m_term = self.m_part.eval_jw(omega) / self.ar.eval_jw(omega);
+        (s_term.norm_sqr() + m_term.norm_sqr()).sqrt() / self.cl.eval_jw(omega).norm()
     }
 }
 
@@ -486,15 +517,13 @@ impl Synthesis {
     pub fn cost_at(&self, omega: f64) -> f64 {
         let w = &self.design.weights;
         let (den_q, _) = exact_quotient(&self.controller.den, &w.s_den);
-        let cost = Cost {
-            bq: &w.s_num,
-            br: &w.m_num,
-            ar: &w.m_den,
-            c: &self.c,
-            num: &self.controller.num,
-            den_q,
-            cl: closed_loop(&self.g0, &self.controller),
-        };
+        let cost = Cost::new(
+            w,
+            &self.c,
+            &self.controller.num,
+            &den_q,
+            closed_loop(&self.g0, &self.controller),
+        );
         cost.at(omega)
     }
 
@@ -564,15 +593,7 @@ fn measure(
     if residual.is_nan() || residual > EXACT_DIVISION_TOL {
         return Err(SynthError::NoAqInController { residual });
     }
-    let cost = Cost {
-        bq: &w.s_num,
-        br: &w.m_num,
-        ar: &w.m_den,
-        c,
-        num,
-        den_q,
-        cl,
-    };
+    let cost = Cost::new(w, c, num, &den_q, cl);
     let (min, max) = check_grid()
         .map(|wv| cost.at(wv))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
@@ -849,18 +870,37 @@ fn core(d: &Data) -> Result<Core, SynthError> {
     // Step 4: the root of μ(λ)/λ − 1 in (λ_lo, λ_hi].
     let step4 = Step4::new(&e, &c2, &dc, &f);
     let lo_test = lambda_lo * (1.0 + NONGENERIC_EPS);
-    let generic = lambda_hi > lo_test
-        && match step4.at(lo_test) {
-            Ok(s) => s.mu.abs() > lo_test,
-            Err(_) => true,
-        };
+    let mut seen = Vec::new();
+    // μ(λ) decreases with λ, so μ(λ_hi) ≤ λ_opt: a lower bound for free.
+    // When it clears λ_lo(1+ε) with a positive gap the design is generic
+    // and the bracket starts there; otherwise test at λ_lo(1+ε) itself (a
+    // failure there is taken as "below the optimum": generic).
+    let mut bracket_lo = lo_test;
+    let mut generic = false;
+    if lambda_hi > lo_test {
+        let from_hi = optimality_gap(&step4, lambda_hi, &mut seen)?;
+        let lower = lambda_hi * (1.0 + from_hi);
+        if lower > lo_test && lower < lambda_hi && optimality_gap(&step4, lower, &mut seen)? > 0.0 {
+            bracket_lo = lower;
+            generic = true;
+        } else {
+            generic = !matches!(optimality_gap(&step4, lo_test, &mut seen), Ok(g) if g <= 0.0);
+        }
+    }
+    let solved_at = |lambda: f64, seen: &mut Vec<(f64, Step4At)>| match seen
+        .iter()
+        .position(|(l, _)| *l == lambda)
+    {
+        Some(i) => Ok(seen.swap_remove(i).1),
+        None => step4.at(lambda),
+    };
     let (lambda, mu, a_sigma, n_poly, u) = if generic {
-        let lambda = solve_lambda(&step4, lo_test, lambda_hi)?;
-        let at = step4.at(lambda)?;
+        let lambda = solve_lambda(&step4, bracket_lo, lambda_hi, &mut seen)?;
+        let at = solved_at(lambda, &mut seen)?;
         let (n_poly, u) = step4.vectors(&at);
         (lambda, at.mu, at.a_sigma, n_poly, u)
     } else if lambda_hi > lo_test {
-        let at = step4.at(lo_test)?;
+        let at = solved_at(lo_test, &mut seen)?;
         let (n_poly, u) = step4.vectors(&at);
         (lo_test, at.mu, at.a_sigma, n_poly, u)
     } else {
