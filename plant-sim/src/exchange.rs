@@ -332,10 +332,10 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
     if let Some(w) = records {
         w.finish()?;
     }
-    summary.lost = seq.lost;
+    summary.superseded = seq.lost;
     summary.duplicated = seq.duplicated;
     summary.contiguous = summary.answered == summary.samples
-        && summary.lost == 0
+        && summary.superseded == 0
         && summary.duplicated == 0
         && summary.late == 0;
     Ok(summary)

@@ -165,8 +165,11 @@ pub struct PlantSummary {
     pub samples: u64,
     /// Actuations applied in time.
     pub answered: u64,
-    /// Actuation sequence numbers that never arrived while a controller was connected.
-    pub lost: u64,
+    /// Actuation sequence numbers never received while a controller was
+    /// connected: an answer replaced in the one-slot mailbox by the next one
+    /// (it came after its deadline), or never sent (the controller did not get
+    /// that measurement; it counts that as lost on its side).
+    pub superseded: u64,
     /// Actuations received twice.
     pub duplicated: u64,
     /// Actuations that arrived after their period's deadline (not applied).

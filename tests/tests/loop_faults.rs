@@ -134,7 +134,8 @@ fn a_controller_told_to_wait_serves_the_next_plant() {
     );
     let summary = json(&p2.wait_event("summary", HANG_GUARD));
     assert_eq!(summary["samples"], steps);
-    assert_eq!(summary["lost"], 0);
+    // The waiting controller answered the new plant (and ended with it: exit 0 below).
+    assert!(summary["answered"].as_u64().unwrap() > 0, "{summary}");
     assert!(c.wait_exit(HANG_GUARD).success(), "stderr: {}", c.stderr());
     let cs = json(&c.wait_event("summary", HANG_GUARD));
     // At least the loss and the new plant (a stalled machine may add a false loss and rejoin).

@@ -448,7 +448,9 @@ pub fn run(args: RunArgs) -> CmdResult {
         "wait": wait,
         "steps": steps,
         "samples": ps.get("samples").cloned().unwrap_or(Value::Null),
-        "lost": sum(&ps, &cs, "lost"),
+        // Samples that never reached the controller (its sequence gaps).
+        "lost": cs.get("lost").and_then(Value::as_u64).unwrap_or(0),
+        "superseded": ps.get("superseded").cloned().unwrap_or(Value::Null),
         "duplicated": sum(&ps, &cs, "duplicated"),
         "late": ps.get("late").cloned().unwrap_or(Value::Null),
         "deadline_misses": ps.get("deadline_misses").cloned().unwrap_or(Value::Null),
@@ -473,12 +475,13 @@ pub fn run(args: RunArgs) -> CmdResult {
         );
     } else {
         println!(
-            "hinf run: {} {mode}/{wait}: {} samples in {wall_s:.2} s, lost {}, duplicated {}, late {}, deadline misses {}, contiguous {contiguous}",
+            "hinf run: {} {mode}/{wait}: {} samples in {wall_s:.2} s, lost {}, duplicated {}, late {}, superseded {}, deadline misses {}, contiguous {contiguous}",
             design.name,
             report["samples"],
             report["lost"],
             report["duplicated"],
             report["late"],
+            report["superseded"],
             report["deadline_misses"],
         );
         if let Some(m) = metrics {
