@@ -1,5 +1,5 @@
-//! The controller process: it takes y[k] over iceoryx2, steps controller-core
-//! and publishes u[k].
+//! The controller process: it takes y\[k\] over iceoryx2, steps controller-core
+//! and publishes u\[k\].
 //!
 //! - [`law`]: the [`Law`](law::Law) trait the exchange steps, over controller-core's runtime;
 //! - [`exchange`]: the controller's side of the per-period exchange (handshake,
