@@ -97,6 +97,11 @@ pub const GRID_OMEGA_MAX: f64 = 1e4;
 /// Points per decade of the equalizing check grid.
 pub const GRID_POINTS_PER_DECADE: usize = 50;
 
+/// |1 − (λ/μ)²| below which λ is accepted without shrinking the bracket
+/// further: μ = λ to 5e-14 relative, and the gap has slope ~1 in log λ, so
+/// λ is within LAMBDA_REL_TOL of λ_opt.
+const GAP_TOL: f64 = 1e-13;
+
 /// λ-iteration steps allowed: bisection alone needs < 200 for 1e-12 relative.
 const MAX_LAMBDA_STEPS: usize = 200;
 
@@ -376,26 +381,27 @@ impl Step4 {
 }
 
 /// The optimality test of step 4 as a function with a sign change at λ_opt:
-/// `μ(λ)/λ − 1` (positive below λ_opt). Where Aσ cannot be formed (λ at or
-/// below λ_lo numerically) λ is below the optimum: a large positive value.
+/// `1 − (λ/μ(λ))²`, positive below λ_opt. Near λ_lo, μ grows like
+/// (λ − λ_lo)^(−1/2), so this form stays bounded (≤ 1) and nearly linear,
+/// which keeps the interpolation steps of [`solve_lambda`] effective. Where
+/// Aσ cannot be formed (λ at or below λ_lo numerically) μ is taken as ∞.
 /// Every solution is kept in `seen` so that no λ is solved twice.
 fn optimality_gap(
     step4: &Step4,
     lambda: f64,
     seen: &mut Vec<(f64, Step4At)>,
 ) -> Result<f64, SynthError> {
-    /// Stand-in for +∞ that keeps Brent's interpolation finite.
-    const BELOW_OPTIMUM: f64 = 1e6;
+    let gap = |mu: f64| 1.0 - (lambda / mu).powi(2);
     if let Some((_, s)) = seen.iter().find(|(l, _)| *l == lambda) {
-        return Ok((s.mu.abs() / lambda - 1.0).min(BELOW_OPTIMUM));
+        return Ok(gap(s.mu));
     }
     match step4.at(lambda) {
         Ok(s) => {
-            let gap = (s.mu.abs() / lambda - 1.0).min(BELOW_OPTIMUM);
+            let g = gap(s.mu);
             seen.push((lambda, s));
-            Ok(gap)
+            Ok(g)
         }
-        Err(SynthError::Spectral { .. }) => Ok(BELOW_OPTIMUM),
+        Err(SynthError::Spectral { .. }) => Ok(1.0),
         Err(e) => Err(e),
     }
 }
@@ -433,7 +439,7 @@ fn solve_lambda(
         }
         let tol1 = 2.0 * f64::EPSILON * b.abs() + 0.5 * tol;
         let xm = 0.5 * (c - b);
-        if xm.abs() <= tol1 || fb == 0.0 {
+        if xm.abs() <= tol1 || fb.abs() <= GAP_TOL {
             return Ok(b);
         }
         if e.abs() >= tol1 && fa.abs() > fb.abs() {
@@ -762,9 +768,10 @@ fn unscale_error(e: SynthError, sigma: f64) -> SynthError {
 
 /// The optimal H∞ controller of a design, with every certificate checked.
 ///
-/// The algorithm runs in the scaled frequency s̃ = s/σ of
-/// [`frequency_scale`] (the H∞ problem is invariant under it); the
-/// controller is scaled back and every certificate is checked in s.
+/// The algorithm runs in the scaled frequency s̃ = s/σ, with σ the
+/// geometric mean of the magnitudes of Dc's roots (the H∞ problem is
+/// invariant under it); the controller is scaled back and every
+/// certificate is checked in s.
 pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
     design.validate()?;
     let g0 = design.synthesis_model();
@@ -879,7 +886,7 @@ fn core(d: &Data) -> Result<Core, SynthError> {
     let mut generic = false;
     if lambda_hi > lo_test {
         let from_hi = optimality_gap(&step4, lambda_hi, &mut seen)?;
-        let lower = lambda_hi * (1.0 + from_hi);
+        let lower = lambda_hi / (1.0 - from_hi).sqrt();
         if lower > lo_test && lower < lambda_hi && optimality_gap(&step4, lower, &mut seen)? > 0.0 {
             bracket_lo = lower;
             generic = true;

@@ -38,7 +38,7 @@ struct Ranges {
 }
 
 /// Ranges around the paper's example: nearly every synthesis succeeds
-/// (0.6 % certificate failures in 20 000 cases when this was written).
+/// (0.8 % certificate failures in 20 000 cases when this was written).
 const PAPER_LIKE: Ranges = Ranges {
     root_min: 0.1,
     root_max: 5.0,
@@ -47,7 +47,7 @@ const PAPER_LIKE: Ranges = Ranges {
     delay_max: 5.0,
 };
 
-/// Wider ranges (Dc up to degree 12): about 9 % of these end in a typed
+/// Wider ranges (Dc up to degree 12): about 10 % of these end in a typed
 /// certificate failure (flatness lost to ~1e-7 in the coefficient basis).
 const WIDE: Ranges = Ranges {
     root_min: 0.01,
@@ -187,7 +187,7 @@ proptest! {
 /// Designs drawn from a fixed seed, so the count is reproducible.
 const SAMPLE: usize = 200;
 
-/// Least share of certified results on the paper-like sample; 0.6 % of
+/// Least share of certified results on the paper-like sample; 0.8 % of
 /// failures was measured on 20 000 cases, so 3 % leaves room.
 const MIN_CERTIFIED: f64 = 0.97;
 
