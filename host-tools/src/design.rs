@@ -711,3 +711,106 @@ impl Default for SimSpec {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PAPER: &str = r#"name = "x"
+[plant]
+num = [2.0]
+den = [1.0, 3.0, 2.0]
+delay = 3.0
+[weights]
+s_num = [1.0]
+s_den = [1.0, 0.0]
+m_num = [50.0, 0.0]
+m_den = [1.0]
+[design]
+scenario = "neglect"
+"#;
+
+    fn with_design(section: &str) -> Design {
+        let text = PAPER.replace("scenario = \"neglect\"\n", section);
+        Design::from_toml_str(&text).unwrap()
+    }
+
+    #[test]
+    fn delay_bound_defaults_follow_the_scenario() {
+        assert_eq!(with_design("scenario = \"neglect\"\n").delay_bound(), 3.0);
+        assert_eq!(with_design("scenario = \"pade\"\n").delay_bound(), 3.0);
+        let smith = with_design("scenario = \"smith\"\nmodel_delay = 3.5\n");
+        assert_eq!(smith.delay_bound(), 0.5);
+        assert_eq!(smith.smith_model_delay(), Some(3.5));
+        let given = with_design("scenario = \"smith\"\nmodel_delay = 3.5\ndelay_bound = 1.5\n");
+        assert_eq!(given.delay_bound(), 1.5);
+        assert_eq!(
+            with_design("scenario = \"neglect\"\n").smith_model_delay(),
+            None
+        );
+    }
+
+    #[test]
+    fn pade_model_and_default_noise() {
+        let d = with_design("scenario = \"pade\"\npade_order = 1\n");
+        let g0 = d.synthesis_model();
+        // B·P(−s) = 2(1 − 1.5 s), A·P(s) = (s² + 3s + 2)(1.5 s + 1).
+        assert_eq!(g0.num.to_desc(), vec![-3.0, 2.0]);
+        assert_eq!(g0.den.to_desc(), vec![1.5, 5.5, 6.0, 2.0]);
+        assert_eq!(d.noise_numerator(), g0.den);
+        let neglect = with_design("scenario = \"neglect\"\n");
+        assert_eq!(neglect.synthesis_model().den, neglect.plant.den);
+        assert_eq!(neglect.noise_numerator(), neglect.plant.den);
+    }
+
+    #[test]
+    fn m_scale_multiplies_the_m_numerator_only() {
+        let d = with_design("scenario = \"neglect\"\n").with_m_scale(2.0);
+        assert_eq!(d.weights.m_num.to_desc(), vec![100.0, 0.0]);
+        assert_eq!(d.weights.m_den.to_desc(), vec![1.0]);
+        assert_eq!(d.weights.s_num.to_desc(), vec![1.0]);
+    }
+
+    #[test]
+    fn optional_sections_default_and_validate() {
+        let d = with_design("scenario = \"neglect\"\n");
+        assert_eq!(d.discrete, DiscreteSpec::default());
+        assert_eq!(d.runtime, RuntimeSpec::default());
+        assert_eq!(d.sim, SimSpec::default());
+        let text = format!(
+            "{PAPER}[discrete]\nts = 0.01\nmethod = \"zoh\"\n[runtime]\nformat = \"q31\"\n"
+        );
+        let d = Design::from_toml_str(&text).unwrap();
+        assert_eq!((d.discrete.ts, d.discrete.method), (0.01, Method::Zoh));
+        assert_eq!(d.runtime.format, Format::Q31);
+        let bad = format!("{PAPER}[discrete]\nts = 0.0\n");
+        assert!(matches!(
+            Design::from_toml_str(&bad),
+            Err(DesignError::Value {
+                field: "discrete.ts",
+                ..
+            })
+        ));
+        let bad = format!("{PAPER}[runtime]\nu_min = 1.0\nu_max = -1.0\n");
+        assert!(matches!(
+            Design::from_toml_str(&bad),
+            Err(DesignError::Value { .. })
+        ));
+        let bad = format!("{PAPER}[discrete]\nmethod = \"zoh\"\nprewarp = 1.0\n");
+        assert!(matches!(
+            Design::from_toml_str(&bad),
+            Err(DesignError::Value { .. })
+        ));
+    }
+
+    #[test]
+    fn every_shipped_design_parses() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../designs");
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                Design::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            }
+        }
+    }
+}
