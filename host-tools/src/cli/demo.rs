@@ -433,7 +433,7 @@ fn ensure_loop_binaries() -> anyhow::Result<()> {
 fn metric(v: &Value, key: &str) -> String {
     match v["step"][key].as_f64() {
         Some(x) => format!("{x:.3}"),
-        None => "—".into(),
+        None => "never".into(),
     }
 }
 
@@ -454,7 +454,7 @@ fn run_loops(out: &Path, tuned: &Path) -> Result<String, Failure> {
             &dir,
         )?;
         println!(
-            "lockstep T2 = {t2:.1} s: {} samples, lost {}, overshoot {} %, settling {} s, IAE {}",
+            "lockstep T2 = {t2:.1} s: {} samples, lost {}, overshoot {} %, settling (2 %) {}, IAE {}",
             v["samples"], v["lost"], metric(&v, "overshoot_pct"), metric(&v, "settling_time_2pct"), metric(&v, "iae")
         );
         let _ = writeln!(
