@@ -10,7 +10,7 @@ use crate::diophantine::{
 use crate::poly::Poly;
 use crate::rational::Rational;
 use crate::spectral::{
-    SpectralError, abs2_in_x, spectral_factor, spectral_factor_x, sup_ratio_in_x,
+    SpectralError, abs2_in_x, spectral_factor, spectral_factor_x_warm, sup_ratio_in_x,
 };
 
 /// The min and max of `sqrt(X(ω))` over the check grid.
@@ -296,6 +296,8 @@ struct Step4 {
     conv_f_flip: DMatrix<f64>,
     /// Q2ᵀ·conv(F)·J (n × n).
     m1: DMatrix<f64>,
+    /// Roots in x of the last Aσ·Aσ* factored: Newton starts for the next λ.
+    last_roots: std::cell::RefCell<Vec<Complex64>>,
 }
 
 /// The step-4 solution at one λ.
@@ -327,6 +329,7 @@ impl Step4 {
             conv_dc_adj,
             conv_f_flip,
             m1,
+            last_roots: std::cell::RefCell::new(Vec::new()),
         }
     }
 
@@ -334,10 +337,13 @@ impl Step4 {
     /// `Q2ᵀ·(conv(F)·J + μ·conv(Aσ))·u = 0`.
     fn at(&self, lambda: f64) -> Result<Step4At, SynthError> {
         let q = &self.e_x - &self.c2_x.scale(lambda.powi(-2));
-        let a_sigma = spectral_factor_x(&q).map_err(|source| SynthError::Spectral {
-            which: "Aσ",
-            source,
-        })?;
+        let guess = self.last_roots.take();
+        let (a_sigma, xs) =
+            spectral_factor_x_warm(&q, Some(&guess)).map_err(|source| SynthError::Spectral {
+                which: "Aσ",
+                source,
+            })?;
+        self.last_roots.replace(xs);
         let m2 = &self.q2t * conv_matrix(&a_sigma, self.n, 2 * self.n);
         let lu = m2.clone().lu();
         let k = lu

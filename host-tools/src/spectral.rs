@@ -65,23 +65,99 @@ pub fn spectral_factor(e: &Poly) -> Result<Poly, SpectralError> {
 /// The stable spectral factor of `E(s) = Q(s²)`, given `Q`, without the
 /// residual check (the λ iteration calls this many times).
 pub fn spectral_factor_x(q: &Poly) -> Result<Poly, SpectralError> {
+    spectral_factor_x_warm(q, None).map(|(d, _)| d)
+}
+
+/// Newton steps allowed per root when warm-starting from nearby roots.
+const WARM_NEWTON_STEPS: usize = 12;
+
+/// Relative step size at which a warm-started Newton iteration has
+/// converged (a few ulps: quadratic convergence makes the last step tiny).
+const WARM_STEP_TOL: f64 = 1e-14;
+
+/// Warm-started roots closer than this (relative) are taken as two starts
+/// that fell into one root: the warm start is abandoned.
+const WARM_DISTINCT_TOL: f64 = 1e-6;
+
+/// The roots of `q` by Newton's method from `guess` (the roots of a nearby
+/// polynomial of the same degree), or `None` when any start fails to
+/// converge, two starts meet, or the result is not closed under conjugation.
+pub fn warm_roots(q: &Poly, guess: &[Complex64]) -> Option<Vec<Complex64>> {
+    if guess.len() != q.degree() || guess.is_empty() {
+        return None;
+    }
+    let dq = q.derivative();
+    let mut out = Vec::with_capacity(guess.len());
+    for &z0 in guess {
+        let real = z0.im == 0.0;
+        let mut z = z0;
+        let mut converged = false;
+        for _ in 0..WARM_NEWTON_STEPS {
+            let d = dq.eval_c(z);
+            if d.norm() == 0.0 {
+                return None;
+            }
+            let mut step = q.eval_c(z) / d;
+            if real {
+                step.im = 0.0;
+            }
+            z -= step;
+            if !(z.re.is_finite() && z.im.is_finite()) {
+                return None;
+            }
+            if step.norm() <= WARM_STEP_TOL * z.norm() {
+                converged = true;
+                break;
+            }
+        }
+        if !converged {
+            return None;
+        }
+        out.push(z);
+    }
+    for i in 0..out.len() {
+        for j in 0..i {
+            if (out[i] - out[j]).norm() <= WARM_DISTINCT_TOL * out[i].norm() {
+                return None;
+            }
+        }
+        // Complex roots come in exact conjugate pairs, as `roots()` returns them.
+        if out[i].im != 0.0 && !out.iter().any(|w| *w == out[i].conj()) {
+            let partner = out
+                .iter()
+                .position(|w| (*w - out[i].conj()).norm() <= WARM_DISTINCT_TOL * w.norm())?;
+            out[partner] = out[i].conj();
+        }
+    }
+    Some(out)
+}
+
+/// The stable spectral factor of `E(s) = Q(s²)` and the roots of `Q` it
+/// came from; `guess` (roots of a nearby `Q`) is tried first by Newton's
+/// method, the companion-matrix eigenvalues are the fallback.
+pub fn spectral_factor_x_warm(
+    q: &Poly,
+    guess: Option<&[Complex64]>,
+) -> Result<(Poly, Vec<Complex64>), SpectralError> {
     if q.is_zero() || !q.is_finite() {
         return Err(SpectralError::Zero);
     }
     let n = q.degree();
-    // Leading term of D·D* is (−1)ⁿ·dₙ²·s²ⁿ; E(0) = D(0)² must be ≥ 0.
     let lead = q.leading() * if n.is_multiple_of(2) { 1.0 } else { -1.0 };
     if lead <= 0.0 || q.coeff(0) < 0.0 {
         return Err(SpectralError::NotPositive);
     }
+    let xs = guess
+        .and_then(|g| warm_roots(q, g))
+        .unwrap_or_else(|| q.roots());
     let mut roots = Vec::with_capacity(n);
-    for x in q.roots() {
+    for &x in &xs {
         if x.re <= 0.0 && x.im.abs() <= AXIS_TOL * x.norm() || x == Complex64::new(0.0, 0.0) {
             return Err(SpectralError::OnAxis { root: x.sqrt() });
         }
         roots.push(-x.sqrt());
     }
-    Ok(Poly::from_roots(&roots).scale(lead.sqrt()))
+    Ok((Poly::from_roots(&roots).scale(lead.sqrt()), xs))
 }
 
 /// `|p(jω)|²` as a polynomial in `x = ω²`.
@@ -159,6 +235,31 @@ mod tests {
             assert!((g - w).abs() < 1e-12 * d.norm_inf(), "{got} vs {d}");
         }
         assert!(got.is_hurwitz());
+    }
+
+    #[test]
+    fn warm_start_finds_the_roots_or_declines() {
+        let want = [
+            Complex64::new(-1.0, 0.0),
+            Complex64::new(-0.5, 2.0),
+            Complex64::new(-0.5, -2.0),
+            Complex64::new(3.0, 0.0),
+        ];
+        let q = Poly::from_roots(&want);
+        let guess: Vec<Complex64> = want.iter().map(|z| z * 1.01).collect();
+        let got = warm_roots(&q, &guess).unwrap();
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).norm() < 1e-13, "{g} vs {w}");
+        }
+        // Two starts that fall into the same root: declined.
+        let bad = [want[0], want[0] * 1.001, want[1], want[2]];
+        assert!(warm_roots(&q, &bad).is_none());
+        // The factor from a warm start equals the cold one.
+        let e = &q * &q.adjoint();
+        let (cold, xs) = spectral_factor_x_warm(&e.even_in_x(), None).unwrap();
+        let shifted: Vec<Complex64> = xs.iter().map(|x| x * 1.001).collect();
+        let (warm, _) = spectral_factor_x_warm(&e.even_in_x(), Some(&shifted)).unwrap();
+        assert!((&warm - &cold).norm_inf() < 1e-12 * cold.norm_inf());
     }
 
     #[test]
