@@ -240,7 +240,7 @@ fn fmt_opt_s(x: Option<f64>) -> String {
 }
 
 fn cert_cell(holds: bool, margin: f64) -> String {
-    format!("{margin:.3} {}", if holds { "✓" } else { "✗" })
+    format!("{margin:.4} {}", if holds { "✓" } else { "✗" })
 }
 
 const TABLE_HEADER: [&str; 11] = [
