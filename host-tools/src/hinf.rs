@@ -10,7 +10,7 @@ use crate::diophantine::{
 use crate::poly::Poly;
 use crate::rational::Rational;
 use crate::spectral::{
-    SpectralError, abs2_in_x, spectral_factor, spectral_factor_x_warm, sup_ratio_in_x,
+    SpectralError, abs2_in_x, spectral_factor_roots, spectral_factor_x_warm, sup_ratio_in_x,
 };
 
 /// The min and max of `sqrt(X(ω))` over the check grid.
@@ -675,7 +675,8 @@ fn check_assumptions(
     if let Some(root) = first_common_root(&ra, &b.roots(), COMMON_ROOT_TOL) {
         return Err(SynthError::HiddenMode { root });
     }
-    if let Some(&root) = c.roots().iter().find(|r| r.re >= 0.0) {
+    let rc = if c == a { ra } else { c.roots() };
+    if let Some(&root) = rc.iter().find(|r| r.re >= 0.0) {
         return Err(SynthError::NoiseNotStable { root });
     }
     for (which, p) in [("Aq", &w.s_den), ("Ar", &w.m_den)] {
@@ -846,14 +847,13 @@ fn core(d: &Data) -> Result<Core, SynthError> {
     let b2 = &(b * ar) * bq;
     let c2 = &(c * bq) * br;
     let e = &(&a2 * &a2.adjoint()) + &(&b2 * &b2.adjoint());
-    let dc = spectral_factor(&e).map_err(|source| match source {
+    let (dc, dc_roots) = spectral_factor_roots(&e).map_err(|source| match source {
         SpectralError::OnAxis { root } => SynthError::DcOnAxis { root },
         source => SynthError::Spectral {
             which: "Dc",
             source,
         },
     })?;
-    let dc_roots = dc.roots();
     if let Some(&root) = dc_roots.iter().find(|r| r.re >= -DC_AXIS_TOL * r.norm()) {
         return Err(SynthError::DcOnAxis { root });
     }

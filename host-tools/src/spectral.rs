@@ -48,12 +48,17 @@ pub enum SpectralError {
 /// leading coefficient and the residual check of [`SPECTRAL_RESIDUAL_TOL`].
 /// Odd coefficients of `E` are taken as rounding noise and ignored.
 pub fn spectral_factor(e: &Poly) -> Result<Poly, SpectralError> {
-    let d = spectral_factor_x(&e.even_in_x())?;
+    spectral_factor_roots(e).map(|(d, _)| d)
+}
+
+/// [`spectral_factor`] together with the factor's roots (in s).
+pub fn spectral_factor_roots(e: &Poly) -> Result<(Poly, Vec<Complex64>), SpectralError> {
+    let (d, xs) = spectral_factor_x_warm(&e.even_in_x(), None)?;
     let back = (&d * &d.adjoint()).even_in_x();
     let q = e.even_in_x();
     let residual = (&back - &q).norm_inf() / q.norm_inf();
     if residual.is_finite() && residual <= SPECTRAL_RESIDUAL_TOL {
-        Ok(d)
+        Ok((d, xs.iter().map(|x| -x.sqrt()).collect()))
     } else {
         Err(SpectralError::Residual {
             residual,
