@@ -234,15 +234,23 @@ fn check_options(o: &Options) -> Result<(), ConfigError> {
     }
 }
 
-#[inline]
+#[inline(always)]
 fn cascade<K: Kernel, const N: usize, const F: u32>(
     c: &[K::Section; N],
     s: &mut [K::State; N],
     x: K::Signal,
 ) -> K::Signal {
-    let mut x = x;
-    for (c, s) in c.iter().zip(s.iter_mut()) {
-        x = K::section_fixed::<F>(c, s, x);
+    // Section i + 1's input history is section i's output history (before its update): the
+    // x half of the later sections' states is not kept.
+    let (Some((c0, c_rest)), Some((s0, s_rest))) = (c.split_first(), s.split_first_mut()) else {
+        return x;
+    };
+    let mut xh = K::output_history(s0);
+    let mut x = K::section_fixed::<F>(c0, s0, x);
+    for (c, s) in c_rest.iter().zip(s_rest.iter_mut()) {
+        let h = K::output_history(s);
+        x = K::section_chained::<F>(c, s, xh, x);
+        xh = h;
     }
     x
 }
@@ -492,7 +500,16 @@ pub struct SmithPredictor<K: Kernel, const NC: usize, const NM: usize, const ND:
     delay_len: u32,
     delay_lag: usize,
     scale: K::Scale,
+    /// The configuration of the specialised step (integer delay, tracking pole 0 with
+    /// anti-windup, an integrator): its coefficient shift, or [`NO_FAST_STEP`].
+    fast_shift: u32,
 }
+
+/// The Q31 coefficient shift whose specialised step is inlined first (Q2.29).
+const COMMON_SHIFT: u32 = 29;
+
+/// [`SmithPredictor::fast_shift`] when the general step must be taken.
+const NO_FAST_STEP: u32 = u32::MAX;
 
 /// The history of a [`SmithPredictor`] with a delay line of `D` entries.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -560,8 +577,16 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
             Some(d) => (true, fill::<K, ND>(d, fb)?),
             None => (false, [K::identity(fb); ND]),
         };
+        let law = Law::new(&t, &options)?;
+        // ρ = 0 with anti-windup makes the tracking lag w[k+1] = u[k] exactly (in every
+        // kernel), so w is the held u and the lag costs nothing.
+        let fast = t.delayed_model.is_none()
+            && options.anti_windup
+            && options.tracking_pole == 0.0
+            && K::tracking_is_delay(&t.tracking);
         Ok(SmithPredictor {
-            law: Law::new(&t, &options)?,
+            fast_shift: if fast { law.shift } else { NO_FAST_STEP },
+            law,
             model: fill::<K, NM>(&t.model, fb)?,
             delayed_model,
             fractional,
@@ -614,12 +639,56 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
 
     /// Dispatches to a step compiled for the Q31 coefficient shift (the common Q1.30, Q2.29,
     /// Q3.28 formats; anything else and floats use the sections' own shift).
-    #[inline]
+    #[inline(always)]
     fn step_inner<const D: usize>(
         &self,
         s: &mut SmithState<K, NC, NM, ND, D>,
         ry: Option<(K::Signal, K::Signal)>,
     ) -> K::Signal {
+        let (valid, (r, y)) = match ry {
+            Some(ry) => (true, ry),
+            None => (false, Default::default()),
+        };
+        // Q2.29, the codegen's format whenever the coefficients fit it (|a1| ≤ 2 always
+        // does), is tested first and inline; the other shifts take an out-of-line call.
+        // (Floats ignore the shift parameter; their fast configuration has shift 0.)
+        let common = if K::SHIFTED { COMMON_SHIFT } else { 0 };
+        if valid && self.fast_shift == common {
+            return self.step_fast::<D, COMMON_SHIFT>(s, r, y);
+        }
+        self.step_other(s, valid, r, y)
+    }
+
+    /// [`SmithPredictor::step_inner`] for all but the common configuration.
+    #[inline(never)]
+    fn step_other<const D: usize>(
+        &self,
+        s: &mut SmithState<K, NC, NM, ND, D>,
+        valid: bool,
+        r: K::Signal,
+        y: K::Signal,
+    ) -> K::Signal {
+        if valid && K::SHIFTED {
+            match self.fast_shift {
+                28 => return self.step_fast::<D, 28>(s, r, y),
+                30 => return self.step_fast::<D, 30>(s, r, y),
+                _ => {}
+            }
+        }
+        self.step_general(s, valid, r, y)
+    }
+
+    /// The general step: any delay model, tracking pole and shift, rejected samples (`valid`
+    /// false: r and y are ignored).
+    #[inline(never)]
+    fn step_general<const D: usize>(
+        &self,
+        s: &mut SmithState<K, NC, NM, ND, D>,
+        valid: bool,
+        r: K::Signal,
+        y: K::Signal,
+    ) -> K::Signal {
+        let ry = if valid { Some((r, y)) } else { None };
         if !K::SHIFTED {
             return self.step_fixed::<D, 0>(s, ry);
         }
@@ -648,6 +717,61 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         s.status.count(&o);
         self.advance::<D, F>(s, o.u);
         o.u
+    }
+
+    /// The specialised step (see [`SmithPredictor::fast_shift`]) for a valid sample: the
+    /// same arithmetic as [`SmithPredictor::step_fixed`] in the same order, with w = u\[k−1\]
+    /// and none of the general step's run-time choices.
+    #[inline(always)]
+    fn step_fast<const D: usize, const F: u32>(
+        &self,
+        s: &mut SmithState<K, NC, NM, ND, D>,
+        r: K::Signal,
+        y: K::Signal,
+    ) -> K::Signal {
+        let yhat = s.yhat;
+        let yhat_delayed = s.line.delay_or(yhat, self.delay_len as usize, yhat);
+        let e = K::smith_error(r, y, yhat, yhat_delayed);
+        let x = cascade::<K, NC, F>(&self.law.sections, &mut s.law.sections, e);
+        let v = K::add(x, s.u_prev);
+        if !K::valid(v) {
+            return self.fast_fault(s);
+        }
+        let (u, _) = K::clamp(v, self.law.u_min, self.law.u_max);
+        K::set_last_output(&mut s.law.tracking, u);
+        s.status.steps = s.status.steps.wrapping_add(1);
+        // Clamped iff changed (the limits are finite, so a float v ≠ u means outside).
+        s.status.saturated = s.status.saturated.wrapping_add(u32::from(u != v));
+        s.u_prev = u;
+        s.yhat = cascade::<K, NM, F>(&self.model, &mut s.model, u);
+        if !K::valid(s.yhat) {
+            self.reset_model(s);
+        }
+        u
+    }
+
+    /// Restarts a model whose output overflowed (floats with absurd limits only).
+    #[cold]
+    #[inline(never)]
+    fn reset_model<const D: usize>(&self, s: &mut SmithState<K, NC, NM, ND, D>) {
+        s.model = [K::State::default(); NM];
+        s.yhat = K::Signal::default();
+    }
+
+    /// The rest of a fast step whose v overflowed (floats only): the law restarts from u_prev.
+    #[cold]
+    #[inline(never)]
+    fn fast_fault<const D: usize>(&self, s: &mut SmithState<K, NC, NM, ND, D>) -> K::Signal {
+        let u = s.u_prev;
+        s.law = LawState::new();
+        K::offset_output(&mut s.law.tracking, u);
+        s.status.count(&Outcome::<K> {
+            u,
+            saturated: false,
+            fault: true,
+        });
+        self.advance::<D, 0>(s, u);
+        u
     }
 
     /// The first half of a step: ŷ, ŷ_delayed, the delay line, and the Smith error (`None`

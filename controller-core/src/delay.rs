@@ -72,6 +72,49 @@ impl<T: Copy, const N: usize> DelayLine<T, N> {
     #[inline]
     pub fn delay(&mut self, x: T, delay: usize) -> Option<T> {
         let next = self.next;
+        if N.is_power_of_two() {
+            // A power-of-two ring wraps with a mask (`next < N` always, so the masked
+            // indices are the same as the compare-and-wrap ones below, without checks).
+            let mask = N - 1;
+            let old = if delay.wrapping_sub(1) < N {
+                self.buf[next.wrapping_sub(delay) & mask]
+            } else if delay == 0 {
+                x
+            } else {
+                return self.delay_slow(x, delay);
+            };
+            self.buf[next & mask] = x;
+            self.next = (next + 1) & mask;
+            return Some(old);
+        }
+        self.delay_slow(x, delay)
+    }
+
+    /// [`DelayLine::delay`] with `default` for a delay beyond the capacity.
+    #[inline]
+    pub fn delay_or(&mut self, x: T, delay: usize, default: T) -> T {
+        if N.is_power_of_two() {
+            let mask = N - 1;
+            let next = self.next;
+            let old = if delay.wrapping_sub(1) < N {
+                self.buf[next.wrapping_sub(delay) & mask]
+            } else if delay == 0 {
+                x
+            } else {
+                default
+            };
+            self.buf[next & mask] = x;
+            self.next = (next + 1) & mask;
+            old
+        } else {
+            self.delay_slow(x, delay).unwrap_or(default)
+        }
+    }
+
+    /// [`DelayLine::delay`] for any `N`.
+    #[inline]
+    fn delay_slow(&mut self, x: T, delay: usize) -> Option<T> {
+        let next = self.next;
         // One comparison on the common path 1 ≤ delay ≤ N (delay − 1 wraps for 0).
         let old = if delay.wrapping_sub(1) < N {
             // The slot `delay` pushes back; for delay = N the one about to be overwritten.

@@ -134,6 +134,16 @@ impl<T: Float> Biquad<T> {
         y
     }
 
+    /// [`Biquad::update`] with the input history `xh` in place of the state's x, which is
+    /// neither read nor written (a cascade section fed by the previous section's output).
+    #[inline]
+    pub fn update_chained(&self, s: &mut Df1<T>, xh: [T; 2], x: T) -> T {
+        let [b0, b1, b2, na1, na2] = self.ba;
+        let y = b1 * xh[0] + b2 * xh[1] + na2 * s.y[1] + na1 * s.y[0] + b0 * x;
+        s.y = [y, s.y[0]];
+        y
+    }
+
     /// One DF2T sample (for comparison; the runtime uses DF1).
     #[inline]
     pub fn update_df2t(&self, s: &mut Df2t<T>, x: T) -> T {

@@ -80,10 +80,27 @@ pub trait Kernel: sealed::Sealed + Copy + Debug + 'static {
     ) -> Self::Signal {
         Self::section(c, s, x)
     }
+    /// One section sample of a cascade's second or later section, whose input history
+    /// x\[k−1\], x\[k−2\] is the previous section's output history `xh` (as idsp's cascades
+    /// share it): the same result as [`Kernel::section_fixed`] with `xh` for the state's x,
+    /// which is neither read nor written.
+    fn section_chained<const F: u32>(
+        c: &Self::Section,
+        s: &mut Self::State,
+        xh: [Self::Signal; 2],
+        x: Self::Signal,
+    ) -> Self::Signal;
+    /// The section's output history y\[k−1\], y\[k−2\].
+    fn output_history(s: &Self::State) -> [Self::Signal; 2];
     /// One sample of a first-order lag y = b0·x − a1·y1 held in a section (only `b0`, `a1`,
     /// `y[0]` and the error feedback are used): the tracking loop, at less than half the cost
     /// of a section.
     fn lag(c: &Self::Section, s: &mut Self::State, x: Self::Signal) -> Self::Signal;
+    /// The tracking lag is a pure one-sample delay, y\[k\] = x\[k−1\] exactly (ρ = 0 with an
+    /// integrator).
+    fn tracking_is_delay(c: &Self::Section) -> bool;
+    /// Sets the section's last output y\[k−1\].
+    fn set_last_output(s: &mut Self::State, y: Self::Signal);
     /// a + b (saturating in Q31).
     fn add(a: Self::Signal, b: Self::Signal) -> Self::Signal;
     /// a − b (saturating in Q31).
@@ -290,6 +307,19 @@ macro_rules! float_kernel {
             fn section(c: &Self::Section, s: &mut Self::State, x: $t) -> $t {
                 c.update(s, x)
             }
+            #[inline(always)]
+            fn section_chained<const F: u32>(
+                c: &Self::Section,
+                s: &mut Self::State,
+                xh: [$t; 2],
+                x: $t,
+            ) -> $t {
+                c.update_chained(s, xh, x)
+            }
+            #[inline(always)]
+            fn output_history(s: &Self::State) -> [$t; 2] {
+                s.y
+            }
             #[inline]
             fn lag(c: &Self::Section, s: &mut Self::State, x: $t) -> $t {
                 // ρ = 0 (the default) is a pure one-sample delay: no arithmetic.
@@ -300,6 +330,13 @@ macro_rules! float_kernel {
                 };
                 s.y[0] = y;
                 y
+            }
+            fn tracking_is_delay(c: &Self::Section) -> bool {
+                c.ba[0] == 1.0 && c.ba[3] == 0.0
+            }
+            #[inline]
+            fn set_last_output(s: &mut Df1<$t>, y: $t) {
+                s.y[0] = y;
             }
             #[inline]
             fn add(a: $t, b: $t) -> $t {
@@ -392,13 +429,30 @@ impl Kernel for Q31 {
     fn section(c: &Q31Section, s: &mut Q31State, x: i32) -> i32 {
         c.update(s, x)
     }
-    #[inline]
+    #[inline(always)]
     fn section_fixed<const F: u32>(c: &Q31Section, s: &mut Q31State, x: i32) -> i32 {
         if F == 0 {
             c.update(s, x)
         } else {
             c.update_fixed::<F>(s, x)
         }
+    }
+    #[inline(always)]
+    fn section_chained<const F: u32>(
+        c: &Q31Section,
+        s: &mut Q31State,
+        xh: [i32; 2],
+        x: i32,
+    ) -> i32 {
+        if F == 0 {
+            c.update_chained(s, xh, x)
+        } else {
+            c.update_chained_fixed::<F>(s, xh, x)
+        }
+    }
+    #[inline(always)]
+    fn output_history(s: &Q31State) -> [i32; 2] {
+        s.y
     }
     #[inline]
     fn lag(c: &Q31Section, s: &mut Q31State, x: i32) -> i32 {
@@ -410,6 +464,13 @@ impl Kernel for Q31 {
             return y;
         }
         c.update_first_order_lag(s, x)
+    }
+    fn tracking_is_delay(c: &Q31Section) -> bool {
+        c.ba[0] == 1i32 << (c.shift & 31) && c.ba[3] == 0
+    }
+    #[inline]
+    fn set_last_output(s: &mut Q31State, y: i32) {
+        s.y[0] = y;
     }
     #[inline]
     fn add(a: i32, b: i32) -> i32 {

@@ -59,28 +59,53 @@ impl Q31Section {
     /// have 1 ≤ f ≤ 30), which keeps it a 32-bit funnel shift on the Cortex-M.
     #[inline]
     pub fn update(&self, s: &mut Q31State, x: i32) -> i32 {
-        self.update_with(s, x, self.shift)
+        self.update_with(s, x, self.shift, false)
     }
 
     /// [`Q31Section::update`] with the shift a compile-time constant `F` (which must equal
     /// `self.shift` for the same result): the shift folds into the instructions.
-    #[inline]
+    #[inline(always)]
     pub fn update_fixed<const F: u32>(&self, s: &mut Q31State, x: i32) -> i32 {
-        self.update_with(s, x, F)
+        self.update_with(s, x, F, true)
+    }
+
+    /// [`Q31Section::update`] with the input history `xh` in place of the state's x, which
+    /// is neither read nor written: for a cascade section whose input history is the previous
+    /// section's output history.
+    #[inline]
+    pub fn update_chained(&self, s: &mut Q31State, xh: [i32; 2], x: i32) -> i32 {
+        self.chained_with(s, xh, x, self.shift, false)
+    }
+
+    /// [`Q31Section::update_chained`] with the shift a compile-time constant `F`.
+    #[inline(always)]
+    pub fn update_chained_fixed<const F: u32>(
+        &self,
+        s: &mut Q31State,
+        xh: [i32; 2],
+        x: i32,
+    ) -> i32 {
+        self.chained_with(s, xh, x, F, true)
     }
 
     #[inline(always)]
-    fn update_with(&self, s: &mut Q31State, x: i32, shift: u32) -> i32 {
+    fn update_with(&self, s: &mut Q31State, x: i32, shift: u32, fixed: bool) -> i32 {
+        let xh = s.x;
+        s.x = [x, xh[0]];
+        self.chained_with(s, xh, x, shift, fixed)
+    }
+
+    #[inline(always)]
+    fn chained_with(&self, s: &mut Q31State, xh: [i32; 2], x: i32, shift: u32, fixed: bool) -> i32 {
         let [b0, b1, b2, a1, a2] = self.ba;
         let acc = i64::from(s.err)
             .wrapping_add(i64::from(b0) * i64::from(x))
-            .wrapping_add(i64::from(b1) * i64::from(s.x[0]))
-            .wrapping_add(i64::from(b2) * i64::from(s.x[1]))
+            .wrapping_add(i64::from(b1) * i64::from(xh[0]))
+            .wrapping_add(i64::from(b2) * i64::from(xh[1]))
             .wrapping_add(i64::from(a1) * i64::from(s.y[0]))
             .wrapping_add(i64::from(a2) * i64::from(s.y[1]));
-        let (y, err) = quantise(acc, shift);
+        let (y, err) = quantise(acc, shift, fixed);
         s.err = err;
-        s.x = [x, s.x[0]];
         s.y = [y, s.y[0]];
         y
     }
@@ -92,7 +117,7 @@ impl Q31Section {
         let acc = i64::from(s.err)
             .wrapping_add(i64::from(self.ba[0]) * i64::from(x))
             .wrapping_add(i64::from(self.ba[3]) * i64::from(s.y[0]));
-        let (y, err) = quantise(acc, self.shift);
+        let (y, err) = quantise(acc, self.shift, false);
         s.err = err;
         s.y[0] = y;
         y
@@ -101,18 +126,25 @@ impl Q31Section {
 
 /// The accumulator's output (floor of acc / 2^f, saturated to i32) and the bits shifted out,
 /// `acc mod 2^f`, for `f = shift mod 32`.
+///
+/// `fixed`: the shift is a compile-time constant, which selects the range test that is
+/// cheaper then (both give the same answer).
 #[inline(always)]
-fn quantise(acc: i64, shift: u32) -> (i32, u32) {
+fn quantise(acc: i64, shift: u32, fixed: bool) -> (i32, u32) {
     let shift = shift & 31;
-    let wide = acc >> shift;
-    let y = wide as i32;
-    // In range iff the wide value equals its low word sign-extended; otherwise the rail of the
-    // wide value's sign: −1 ^ MAX = MIN, 0 ^ MAX = MAX.
-    let y = if i64::from(y) == wide {
-        y
+    let y = (acc >> shift) as i32;
+    let hi = (acc >> 32) as i32;
+    // acc >> f fits an i32 iff −2^(31+f) ≤ acc < 2^(31+f), iff the bits of acc >> f above
+    // its low word, hi >> f, all equal that word's sign bit; for a constant f ≥ 1 the same is
+    // the high word (the floor of acc / 2^32) lying in [−2^(f−1), 2^(f−1)): one add and one
+    // unsigned compare. Otherwise the rail of the accumulator's sign: −1 ^ MAX = MIN,
+    // 0 ^ MAX = MAX.
+    let in_range = if fixed && shift != 0 {
+        (hi.wrapping_add(1 << (shift - 1)) as u32) < (1u32 << shift)
     } else {
-        ((wide >> 63) as i32) ^ i32::MAX
+        hi >> shift == y >> 31
     };
+    let y = if in_range { y } else { (hi >> 31) ^ i32::MAX };
     let err = (acc as u32) & !(u32::MAX << shift);
     (y, err)
 }

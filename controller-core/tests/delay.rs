@@ -47,7 +47,16 @@ fn check<const N: usize>(ops: &[Op]) -> Result<(), TestCaseError> {
                 } else {
                     model.get(d - 1).copied()
                 };
+                // delay_or is the same step with a default for a delay beyond the line.
+                let mut copy = line;
+                prop_assert_eq!(
+                    copy.delay_or(x, d, -1),
+                    expected.unwrap_or(-1),
+                    "delay_or {}",
+                    d
+                );
                 prop_assert_eq!(line.delay(x, d), expected, "delay {}", d);
+                prop_assert_eq!(copy, line, "delay_or leaves the line as delay does");
                 model.push_front(x);
                 model.truncate(N);
             }
@@ -70,5 +79,7 @@ proptest! {
         check::<2>(&ops)?;
         check::<7>(&ops)?;
         check::<60>(&ops)?;
+        // Power-of-two capacities take the masked ring.
+        check::<64>(&ops)?;
     }
 }

@@ -1,0 +1,106 @@
+//! The Q31 section kernel against an independent `i128` reference: every variant (run-time
+//! shift, compile-time shift, chained input history) gives the floor of the accumulator
+//! shifted by f, saturated, and keeps the shifted-out bits, for any coefficients within the
+//! validated bound and any signals.
+
+mod common;
+
+use common::proptest_cases;
+use controller_core::coefficients::{Q31_COEFF_ABS_SUM_LIMIT, SectionQ31};
+use controller_core::q31::{Q31Section, Q31State};
+use proptest::prelude::*;
+
+/// y and the new error of one sample, computed in i128 from the definition.
+fn reference(ba: [i32; 5], s: &Q31State, xh: [i32; 2], x: i32, f: u32) -> (i32, u32) {
+    let [b0, b1, b2, na1, na2] = ba.map(i128::from);
+    let acc = i128::from(s.err)
+        + b0 * i128::from(x)
+        + b1 * i128::from(xh[0])
+        + b2 * i128::from(xh[1])
+        + na1 * i128::from(s.y[0])
+        + na2 * i128::from(s.y[1]);
+    let y = (acc >> f).clamp(i128::from(i32::MIN), i128::from(i32::MAX)) as i32;
+    let err = (acc & ((1i128 << f) - 1)) as u32;
+    (y, err)
+}
+
+/// Signals biased towards the extremes, where saturation happens.
+fn signal() -> impl Strategy<Value = i32> {
+    prop_oneof![
+        2 => any::<i32>(),
+        1 => Just(i32::MAX),
+        1 => Just(i32::MIN),
+        1 => -4096i32..4096,
+    ]
+}
+
+/// A coefficient of at most `2^(31 − 1)` in magnitude: five of them stay below the limit.
+fn coefficient() -> impl Strategy<Value = i32> {
+    prop_oneof![
+        2 => -(1i32 << 30)..(1i32 << 30),
+        1 => Just(0),
+        1 => Just(1 << 29),
+        1 => Just(-(1 << 30)),
+    ]
+}
+
+fn check<const F: u32>(
+    c: [i32; 5],
+    hist: [i32; 4],
+    err: u32,
+    xh: [i32; 2],
+    x: i32,
+) -> Result<(), TestCaseError> {
+    let table = SectionQ31 {
+        b0: c[0],
+        b1: c[1],
+        b2: c[2],
+        a1: c[3],
+        a2: c[4],
+    };
+    let abs_sum: i64 = c.iter().map(|&v| i64::from(v).abs()).sum();
+    prop_assume!(abs_sum < Q31_COEFF_ABS_SUM_LIMIT);
+    let sec = Q31Section::new(&table, F);
+    let state = Q31State {
+        x: [hist[0], hist[1]],
+        y: [hist[2], hist[3]],
+        err: err & ((1 << F) - 1),
+    };
+    let (y_ref, err_ref) = reference(sec.ba, &state, state.x, x, F);
+    let mut s1 = state;
+    let mut s2 = state;
+    prop_assert_eq!(sec.update(&mut s1, x), y_ref);
+    prop_assert_eq!(sec.update_fixed::<F>(&mut s2, x), y_ref);
+    prop_assert_eq!(s1, s2);
+    prop_assert_eq!(s1.err, err_ref);
+    prop_assert_eq!(s1.x, [x, state.x[0]]);
+    prop_assert_eq!(s1.y, [y_ref, state.y[0]]);
+
+    let (yc_ref, errc_ref) = reference(sec.ba, &state, xh, x, F);
+    let mut s3 = state;
+    let mut s4 = state;
+    prop_assert_eq!(sec.update_chained(&mut s3, xh, x), yc_ref);
+    prop_assert_eq!(sec.update_chained_fixed::<F>(&mut s4, xh, x), yc_ref);
+    prop_assert_eq!(s3, s4);
+    prop_assert_eq!(s3.err, errc_ref);
+    prop_assert_eq!(s3.x, state.x, "the chained form leaves x alone");
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: proptest_cases(512), failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn every_variant_matches_the_reference(
+        c in proptest::array::uniform5(coefficient()),
+        hist in proptest::array::uniform4(signal()),
+        err in any::<u32>(),
+        xh in proptest::array::uniform2(signal()),
+        x in signal(),
+    ) {
+        check::<1>(c, hist, err, xh, x)?;
+        check::<28>(c, hist, err, xh, x)?;
+        check::<29>(c, hist, err, xh, x)?;
+        check::<30>(c, hist, err, xh, x)?;
+    }
+}
