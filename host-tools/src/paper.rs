@@ -8,12 +8,21 @@ pub const DESIGN_FILES: &[(&str, &str)] = &[
     ("fig5-k50.toml", include_str!("../../designs/fig5-k50.toml")),
     ("fig5-k70.toml", include_str!("../../designs/fig5-k70.toml")),
     ("fig5-k80.toml", include_str!("../../designs/fig5-k80.toml")),
-    ("fig5-k100.toml", include_str!("../../designs/fig5-k100.toml")),
+    (
+        "fig5-k100.toml",
+        include_str!("../../designs/fig5-k100.toml"),
+    ),
     ("fig6-k5.toml", include_str!("../../designs/fig6-k5.toml")),
     ("fig6-k10.toml", include_str!("../../designs/fig6-k10.toml")),
     ("fig6-k20.toml", include_str!("../../designs/fig6-k20.toml")),
-    ("smith-k0.5.toml", include_str!("../../designs/smith-k0.5.toml")),
-    ("smith-robust.toml", include_str!("../../designs/smith-robust.toml")),
+    (
+        "smith-k0.5.toml",
+        include_str!("../../designs/smith-k0.5.toml"),
+    ),
+    (
+        "smith-robust.toml",
+        include_str!("../../designs/smith-robust.toml"),
+    ),
 ];
 
 /// The built-in design whose `name` is `name`.

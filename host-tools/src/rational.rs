@@ -80,7 +80,10 @@ mod tests {
 
     #[test]
     fn sensitivities_add_to_one() {
-        let l = Rational::new(Poly::from_desc(&[2.0]), Poly::from_desc(&[1.0, 3.0, 2.0, 0.0]));
+        let l = Rational::new(
+            Poly::from_desc(&[2.0]),
+            Poly::from_desc(&[1.0, 3.0, 2.0, 0.0]),
+        );
         for w in [0.01, 0.5, 3.0] {
             let s = l.sensitivity().eval_jw(w);
             let t = l.complementary().eval_jw(w);
