@@ -2,13 +2,17 @@
 //! ping-pong baselines and a cyclictest-style periodic wake-up loop.
 //!
 //! Everything here measures; nothing here asserts a speed. The loop's own
-//! round trips are measured by the plant process (`plant-sim bench`), which
-//! reports a [`LatencySummary`] in the same JSON form as the baselines here.
+//! round trips are measured by the plant process (`plant-sim --latency`), and
+//! the raw iceoryx2 baseline by `iox2-pingpong`; both report a
+//! [`LatencyDistribution`] in the same JSON form as the baselines here.
 
 use std::io;
 use std::net::UdpSocket;
 use std::os::unix::net::UnixDatagram;
-use std::time::Instant;
+use std::os::unix::process::CommandExt;
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
 
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
@@ -42,6 +46,15 @@ pub struct LatencySummary {
     pub p9999_us: f64,
     /// Largest sample, µs.
     pub max_us: f64,
+}
+
+/// A distribution as the processes report it: percentiles and CDF points.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LatencyDistribution {
+    /// The percentiles.
+    pub summary: LatencySummary,
+    /// (latency µs, fraction of samples at or below it), increasing.
+    pub cdf: Vec<(f64, f64)>,
 }
 
 /// A latency histogram recording nanoseconds.
@@ -107,6 +120,14 @@ impl LatencyHistogram {
             .map(|v| (v.value_iterated_to() as f64 / 1e3, v.quantile_iterated_to()))
             .collect()
     }
+
+    /// The summary and the CDF points together.
+    pub fn distribution(&self) -> LatencyDistribution {
+        LatencyDistribution {
+            summary: self.summary(),
+            cdf: self.cdf_points(),
+        }
+    }
 }
 
 /// Where the two ends of a ping-pong run.
@@ -149,6 +170,18 @@ pub fn pin_current_thread(cpu: usize) -> io::Result<()> {
         Ok(())
     } else {
         Err(io::Error::last_os_error())
+    }
+}
+
+/// Pin a child process (all its threads) to `cpu` before it starts: the
+/// affinity is set between fork and exec and inherited by everything it runs.
+pub fn pin_command(cmd: &mut Command, cpu: Option<usize>) {
+    if let Some(cpu) = cpu {
+        // SAFETY: the closure only makes the sched_setaffinity syscall (async-signal-safe,
+        // no allocation), as pre_exec requires.
+        unsafe {
+            cmd.pre_exec(move || pin_current_thread(cpu));
+        }
     }
 }
 
@@ -202,18 +235,7 @@ fn pingpong<D: Datagram>(
         Ok(())
     });
     pin(placement, 0)?;
-    let mut hist = LatencyHistogram::new();
-    let mut buf = [0u8; PAYLOAD_BYTES];
-    for i in 0..total {
-        buf[..8].copy_from_slice(&(i as u64).to_le_bytes());
-        let t0 = Instant::now();
-        ping.send_buf(&buf)?;
-        ping.recv_buf(&mut buf)?;
-        let dt = t0.elapsed();
-        if i >= WARMUP_ROUND_TRIPS {
-            hist.record_ns(dt.as_nanos() as u64);
-        }
-    }
+    let hist = ping_loop(&ping, WARMUP_ROUND_TRIPS, round_trips, false)?;
     echo.join()
         .map_err(|_| io::Error::other("echo thread panicked"))??;
     Ok(hist)
@@ -232,6 +254,145 @@ pub fn udp_pingpong(round_trips: usize, placement: Placement) -> io::Result<Late
     a.connect(b.local_addr()?)?;
     b.connect(a.local_addr()?)?;
     pingpong(a, b, round_trips, placement)
+}
+
+/// The socket transports of the baselines.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum SocketKind {
+    /// A Unix-domain datagram socket.
+    Uds,
+    /// UDP on the loopback interface.
+    Udp,
+}
+
+/// Offset of the flag byte after the sequence number in a datagram.
+const FLAG_OFFSET: usize = 8;
+
+/// Flag of the last datagram: the echo answers it and exits.
+const FLAG_FINAL: u8 = 1;
+
+/// How long either end of a two-process socket ping-pong waits for the other.
+pub const SOCKET_PEER_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// The echo end of a two-process socket ping-pong, bound and waiting.
+pub enum EchoSocket {
+    /// Bound to a path.
+    Uds(UnixDatagram),
+    /// Bound to a loopback port.
+    Udp(UdpSocket),
+}
+
+impl EchoSocket {
+    /// Bind the echo end: a UDS at `uds_path`, or UDP on an ephemeral
+    /// loopback port. Returns the socket and the address the pinger sends to.
+    pub fn bind(kind: SocketKind, uds_path: &Path) -> io::Result<(EchoSocket, String)> {
+        match kind {
+            SocketKind::Uds => {
+                let s = UnixDatagram::bind(uds_path)?;
+                s.set_read_timeout(Some(SOCKET_PEER_TIMEOUT))?;
+                Ok((EchoSocket::Uds(s), uds_path.display().to_string()))
+            }
+            SocketKind::Udp => {
+                let s = UdpSocket::bind("127.0.0.1:0")?;
+                s.set_read_timeout(Some(SOCKET_PEER_TIMEOUT))?;
+                let addr = s.local_addr()?.to_string();
+                Ok((EchoSocket::Udp(s), addr))
+            }
+        }
+    }
+
+    /// Answer every datagram with itself until the final one; returns how many were answered.
+    pub fn serve(self) -> io::Result<u64> {
+        let mut buf = [0u8; PAYLOAD_BYTES];
+        match self {
+            EchoSocket::Uds(s) => {
+                let (n, from) = s.recv_from(&mut buf)?;
+                s.connect_addr(&from)?;
+                s.send(&buf[..n])?;
+                echo_until_final(&s, &buf[..n])
+            }
+            EchoSocket::Udp(s) => {
+                let (n, from) = s.recv_from(&mut buf)?;
+                s.connect(from)?;
+                s.send(&buf[..n])?;
+                echo_until_final(&s, &buf[..n])
+            }
+        }
+    }
+}
+
+/// The echo loop after the first datagram `first` was answered.
+fn echo_until_final<D: Datagram>(s: &D, first: &[u8]) -> io::Result<u64> {
+    if first.get(FLAG_OFFSET) == Some(&FLAG_FINAL) {
+        return Ok(1);
+    }
+    let mut buf = [0u8; PAYLOAD_BYTES];
+    let mut answered = 1;
+    loop {
+        let n = s.recv_buf(&mut buf)?;
+        s.send_buf(&buf[..n])?;
+        answered += 1;
+        if buf.get(FLAG_OFFSET) == Some(&FLAG_FINAL) {
+            return Ok(answered);
+        }
+    }
+}
+
+/// The measuring end of a two-process socket ping-pong: `warmup +
+/// round_trips` 64-byte round trips with the echo at `peer` (a path for UDS,
+/// `ip:port` for UDP; a UDS pinger binds `own_uds_path`), then a final one that
+/// stops the echo. Returns the distribution of the last `round_trips`.
+pub fn socket_ping(
+    kind: SocketKind,
+    peer: &str,
+    own_uds_path: &Path,
+    warmup: usize,
+    round_trips: usize,
+) -> io::Result<LatencyHistogram> {
+    match kind {
+        SocketKind::Uds => {
+            let s = UnixDatagram::bind(own_uds_path)?;
+            s.connect(peer)?;
+            s.set_read_timeout(Some(SOCKET_PEER_TIMEOUT))?;
+            ping_loop(&s, warmup, round_trips, true)
+        }
+        SocketKind::Udp => {
+            let s = UdpSocket::bind("127.0.0.1:0")?;
+            s.connect(peer)?;
+            s.set_read_timeout(Some(SOCKET_PEER_TIMEOUT))?;
+            ping_loop(&s, warmup, round_trips, true)
+        }
+    }
+}
+
+/// Time `warmup + round_trips` round trips (plus a final one if `final_ping`).
+fn ping_loop<D: Datagram>(
+    s: &D,
+    warmup: usize,
+    round_trips: usize,
+    final_ping: bool,
+) -> io::Result<LatencyHistogram> {
+    let total = warmup + round_trips;
+    let mut hist = LatencyHistogram::new();
+    let mut buf = [0u8; PAYLOAD_BYTES];
+    for i in 0..total + usize::from(final_ping) {
+        buf[..FLAG_OFFSET].copy_from_slice(&(i as u64).to_le_bytes());
+        buf[FLAG_OFFSET] = if i == total { FLAG_FINAL } else { 0 };
+        let t0 = Instant::now();
+        s.send_buf(&buf)?;
+        s.recv_buf(&mut buf)?;
+        let dt = t0.elapsed();
+        if u64::from_le_bytes(buf[..FLAG_OFFSET].try_into().expect("8 bytes")) != i as u64 {
+            return Err(io::Error::other(format!(
+                "echo answered another datagram than #{i}"
+            )));
+        }
+        if (warmup..total).contains(&i) {
+            hist.record_ns(dt.as_nanos() as u64);
+        }
+    }
+    Ok(hist)
 }
 
 /// Whether the calling thread could be given SCHED_FIFO.
@@ -377,6 +538,32 @@ mod tests {
         assert_eq!(uds.len(), 200);
         let udp = udp_pingpong(200, Placement::None).unwrap();
         assert_eq!(udp.len(), 200);
+    }
+
+    #[test]
+    fn the_two_process_socket_ends_echo_every_round_trip() {
+        // The echo end on a thread here; `hinf bench loop` runs it as a process.
+        let dir = std::env::temp_dir().join(format!("hinf-latency-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for kind in [SocketKind::Uds, SocketKind::Udp] {
+            let echo_path = dir.join(format!("{kind:?}-echo"));
+            let ping_path = dir.join(format!("{kind:?}-ping"));
+            let (echo, addr) = EchoSocket::bind(kind, &echo_path).unwrap();
+            let echoer = std::thread::spawn(move || echo.serve());
+            let h = socket_ping(kind, &addr, &ping_path, 20, 300).unwrap();
+            // 20 warm-up, 300 recorded and the final round trip, all answered.
+            assert_eq!(echoer.join().unwrap().unwrap(), 321, "{kind:?}");
+            let d = h.distribution();
+            assert_eq!(d.summary.samples, 300, "{kind:?}");
+            assert!(d.summary.p50_us <= d.summary.p99_us && d.summary.p99_us <= d.summary.max_us);
+            assert!(
+                d.cdf
+                    .windows(2)
+                    .all(|w| w[0].0 <= w[1].0 && w[0].1 <= w[1].1),
+                "the CDF increases"
+            );
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

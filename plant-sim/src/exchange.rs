@@ -9,8 +9,12 @@ use wire::report::{AnomalyLog, emit};
 use wire::transport::{self, PlantPorts, SeqCounter, SeqVerdict, TransportError, Waiter, WakeMode};
 use wire::{Actuation, Hello, Measurement, PROTOCOL_VERSION, hello_flags, plant_status};
 
+use host_tools::latency::LatencyHistogram;
+
 use crate::records::{Record, RecordWriter};
-use crate::{LoopPlant, Mode, PlantConfig, PlantSimError, PlantSummary, SafeActuation};
+use crate::{
+    LATENCY_WARMUP, LoopPlant, Mode, PlantConfig, PlantSimError, PlantSummary, SafeActuation,
+};
 
 /// How often the plant looks for a first controller's [`Hello`] while it has none
 /// (a poll interval for an event that has no iceoryx2 notification, not a synchronisation).
@@ -182,10 +186,19 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
     let mut resume = false;
     let mut misses_in_row = 0u32;
     let mut last_answered: Option<u64> = None;
+    let mut rtt = cfg.latency.then(LatencyHistogram::new);
+    let mut wakeup = (cfg.latency && cfg.mode == Mode::Realtime).then(LatencyHistogram::new);
+    let rtt_from = match cfg.mode {
+        Mode::Lockstep => LATENCY_WARMUP,
+        Mode::Realtime => 1,
+    };
 
     for k in 0..cfg.steps {
         if cfg.mode == Mode::Realtime && k > 0 {
             deadline(t0, k).sleep_until();
+            if let Some(h) = wakeup.as_mut() {
+                h.record_ns(Monotonic::now().since(deadline(t0, k)).as_nanos() as u64);
+            }
             if deadline(t0, k + 1).has_passed() {
                 summary.overruns += 1;
             }
@@ -233,6 +246,7 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
             r: s.r,
             u_applied,
         };
+        let published = Monotonic::now();
         transport::publish(&ports.measurements, m)?;
         summary.samples += 1;
 
@@ -252,6 +266,9 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         flags_prev = 0;
         let u = match answer {
             Some(a) => {
+                if let Some(h) = rtt.as_mut().filter(|_| k >= rtt_from) {
+                    h.record_ns(Monotonic::now().since(published).as_nanos() as u64);
+                }
                 if k == 0 {
                     t0 = Monotonic::now();
                 }
@@ -332,6 +349,8 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
     if let Some(w) = records {
         w.finish()?;
     }
+    summary.rtt = rtt.map(|h| h.distribution());
+    summary.wakeup = wakeup.map(|h| h.distribution());
     summary.superseded = seq.lost;
     summary.duplicated = seq.duplicated;
     summary.contiguous = summary.answered == summary.samples

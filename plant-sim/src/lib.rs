@@ -18,6 +18,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use host_tools::design::Design;
+use host_tools::latency::LatencyDistribution;
 use host_tools::plant::{DiscretePlant, PlantError, PlantOverrides};
 use serde::Serialize;
 use wire::transport::{RunId, TransportError, WakeMode};
@@ -92,6 +93,9 @@ pub struct PlantConfig {
     pub records: Option<PathBuf>,
     /// Emit a `progress` event every this many samples (none: never).
     pub progress_every: Option<u64>,
+    /// Measure the round trip of every exchange (y published → u taken) and,
+    /// in realtime, every wake-up's lateness; reported in the summary.
+    pub latency: bool,
 }
 
 /// Default for [`PlantConfig::controller_timeout_periods`]: two missed answers in a row.
@@ -190,7 +194,19 @@ pub struct PlantSummary {
     pub stale_nodes_cleaned: u64,
     /// Every applied actuation answered its own sample, in order, with no gap or duplicate.
     pub contiguous: bool,
+    /// With [`PlantConfig::latency`]: the round trips of the answered
+    /// exchanges (lockstep: after [`LATENCY_WARMUP`] exchanges; realtime: from k = 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rtt: Option<LatencyDistribution>,
+    /// With [`PlantConfig::latency`], realtime: how late the plant woke after
+    /// each absolute deadline (k ≥ 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wakeup: Option<LatencyDistribution>,
 }
+
+/// Lockstep exchanges run before the round trips are recorded (connection
+/// set-up, cold caches).
+pub const LATENCY_WARMUP: u64 = host_tools::latency::WARMUP_ROUND_TRIPS as u64;
 
 /// What stops a plant run.
 #[derive(Debug, thiserror::Error)]

@@ -72,6 +72,14 @@ struct Args {
     /// Noise seed (default: the design's sim.seed).
     #[arg(long)]
     seed: Option<u64>,
+    /// Benchmark: report the round trip of every exchange (and, realtime,
+    /// the wake-up lateness) in the summary (`hinf bench`).
+    #[arg(long, hide = true)]
+    latency: bool,
+    /// Benchmark: run at this sample period, s, instead of the design's
+    /// (the controller must be discretised at the same one).
+    #[arg(long, hide = true)]
+    ts: Option<f64>,
 }
 
 fn fail(code: u8, message: String) -> ExitCode {
@@ -95,7 +103,7 @@ fn main() -> ExitCode {
         delay: args.delay,
         noise_std: args.noise_std,
         seed: args.seed,
-        ts: None,
+        ts: args.ts,
     };
     let mut plant = match DesignPlant::new(&design, &overrides) {
         Ok(p) => p,
@@ -126,6 +134,7 @@ fn main() -> ExitCode {
         hello_timeout: Duration::from_millis(args.hello_timeout_ms),
         records: args.records,
         progress_every: args.progress_every,
+        latency: args.latency,
     };
     if let Some(prio) = args.rt_priority {
         match wire::sched::set_realtime(prio) {

@@ -14,6 +14,7 @@
 #![deny(missing_docs)]
 
 pub mod clock;
+pub mod pingpong;
 pub mod report;
 pub mod sched;
 pub mod transport;

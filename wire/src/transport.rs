@@ -56,11 +56,11 @@ const OPEN_RETRY: Duration = Duration::from_millis(10);
 /// Busy-poll iterations before the poller starts yielding the CPU between polls
 /// (a few tens of µs: keeps the fast path a pure spin, and two spinners that
 /// share a core still make progress).
-const SPIN_BEFORE_YIELD: u32 = 2_000;
+pub(crate) const SPIN_BEFORE_YIELD: u32 = 2_000;
 
 /// Longest single blocking wait on an event, so a waiter re-checks its
 /// deadline and its data even if a notification were lost.
-const MAX_EVENT_WAIT: Duration = Duration::from_millis(100);
+pub(crate) const MAX_EVENT_WAIT: Duration = Duration::from_millis(100);
 
 /// A failure of the transport, with the violated condition named.
 #[derive(Debug, thiserror::Error)]
@@ -120,7 +120,7 @@ pub enum TransportError {
     },
 }
 
-fn ipc_err(what: impl Into<String>, e: impl Debug) -> TransportError {
+pub(crate) fn ipc_err(what: impl Into<String>, e: impl Debug) -> TransportError {
     TransportError::Ipc {
         what: what.into(),
         detail: format!("{e:?}"),
@@ -250,7 +250,7 @@ pub fn dead_nodes_named(needle: &str) -> Result<usize, TransportError> {
     Ok(n)
 }
 
-fn node(name: &str) -> Result<Node<Ipc>, TransportError> {
+pub(crate) fn node(name: &str) -> Result<Node<Ipc>, TransportError> {
     let name = NodeName::new(name).map_err(|e| ipc_err(format!("node name {name:?}"), e))?;
     NodeBuilder::new()
         .name(&name)
@@ -279,10 +279,11 @@ fn pubsub_is_transient(e: &PublishSubscribeOpenOrCreateError) -> bool {
     }
 }
 
-type PubSub<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>;
-type EventService = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
+pub(crate) type PubSub<T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>;
+pub(crate) type EventService = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
 
-fn pubsub<T: Debug + Copy + ZeroCopySend>(
+pub(crate) fn pubsub<T: Debug + Copy + ZeroCopySend>(
     node: &Node<Ipc>,
     name: &str,
 ) -> Result<PubSub<T>, TransportError> {
@@ -326,7 +327,7 @@ fn pubsub<T: Debug + Copy + ZeroCopySend>(
     Err(ipc_err(format!("opening service {name}"), last))
 }
 
-fn event(node: &Node<Ipc>, name: &str) -> Result<EventService, TransportError> {
+pub(crate) fn event(node: &Node<Ipc>, name: &str) -> Result<EventService, TransportError> {
     let sname = service_name(name)?;
     let mut last = None;
     for _ in 0..OPEN_ATTEMPTS {
