@@ -38,6 +38,15 @@
 //! or from the delayed model fed with the delay line (fractional), `e = (r − y) − (ŷ − ŷ_d)`,
 //! the law above, then the model is advanced with u\[k\] to give ŷ\[k+1\].
 //!
+//! # The specialised step
+//!
+//! A Smith predictor with an integer delay and the default anti-windup (ρ = 0, on) takes a
+//! step without run-time choices: w is the held u, the delay line is read and written in one
+//! go, the coefficient shift is a constant. It is the same arithmetic in the same order as the
+//! general step, so the results are identical bit for bit; any other configuration, and a
+//! rejected sample, takes the general step. In every cascade, section i + 1 reads its input
+//! history from section i's output history (as idsp's cascades do) instead of keeping a copy.
+//!
 //! # Bad samples
 //!
 //! A NaN or infinite r or y is rejected: the previous u is returned again, the controller and

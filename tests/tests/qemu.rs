@@ -392,12 +392,16 @@ fn the_run_saturates_and_rejects_samples() {
     );
 }
 
-/// The budget. Ignored while it is missed (controller-core's Q31 step measured
-/// 318 instructions on 2026-12-13, see the firmware helper's report), so that the
-/// README test command stays green; run it with `cargo test --release -p
-/// integration-tests --test qemu -- --ignored`, and drop the `ignore` once it passes.
+/// The budget. Ignored while it is missed, so that the README test command stays
+/// green; run it with `cargo test --release -p integration-tests --test qemu --
+/// --ignored`, and drop the `ignore` once it passes. Measured 2026-12-13 after the
+/// specialised step: 121 instructions, about 13 for the call frame and dispatch, 16 the
+/// delay line (read, write, wrap), 3 the Smith error, 69 the three sections (about 23 each:
+/// five multiply-accumulates, the fed-back error, coefficient and history loads and
+/// stores, the saturation test), 9 w + clamp, 8 the status counters, 3 the stores of u,
+/// w and ŷ.
 #[test]
-#[ignore = "the Q31 Smith step misses the 100-instruction budget (318 measured)"]
+#[ignore = "the Q31 Smith step misses the 100-instruction budget (121 measured)"]
 fn q31_smith_step_within_the_instruction_budget() {
     let report = report();
     let step = report.instructions_per_step("smith_q31");
