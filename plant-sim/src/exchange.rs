@@ -195,9 +195,13 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
 
     for k in 0..cfg.steps {
         if cfg.mode == Mode::Realtime && k > 0 {
-            deadline(t0, k).sleep_until();
-            if let Some(h) = wakeup.as_mut() {
-                h.record_ns(Monotonic::now().since(deadline(t0, k)).as_nanos() as u64);
+            let due = deadline(t0, k);
+            let behind = due.has_passed();
+            due.sleep_until();
+            if behind {
+                summary.behind_schedule += 1;
+            } else if let Some(h) = wakeup.as_mut() {
+                h.record_ns(Monotonic::now().since(due).as_nanos() as u64);
             }
             if deadline(t0, k + 1).has_passed() {
                 summary.overruns += 1;

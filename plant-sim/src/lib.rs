@@ -198,8 +198,12 @@ pub struct PlantSummary {
     /// exchanges (lockstep: after [`LATENCY_WARMUP`] exchanges; realtime: from k = 1).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rtt: Option<LatencyDistribution>,
+    /// Realtime: periods (k ≥ 1) whose deadline had already passed when the
+    /// plant went to sleep for it (it was catching up after a stall).
+    pub behind_schedule: u64,
     /// With [`PlantConfig::latency`], realtime: how late the plant woke after
-    /// each absolute deadline (k ≥ 1).
+    /// each absolute deadline it slept for (k ≥ 1, the periods behind
+    /// schedule left out: their lateness is the backlog, not a wake-up).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub wakeup: Option<LatencyDistribution>,
 }

@@ -103,8 +103,10 @@ fn bench_periodic_runs_the_realtime_loop_across_processes() {
     assert_eq!(report["periods"].as_u64(), Some(PERIODS));
     let lp = &report["loop"];
     assert_eq!(lp["samples"].as_u64(), Some(PERIODS));
-    // The plant sleeps before every period but the first (the handshake).
-    assert_summary("loop wake-up", &lp["wakeup"], PERIODS - 1);
+    // The plant sleeps before every period but the first (the handshake);
+    // a period it starts behind schedule is counted, not timed.
+    let behind = lp["behind_schedule"].as_u64().expect("behind_schedule");
+    assert_summary("loop wake-up", &lp["wakeup"], PERIODS - 1 - behind);
     let answered = lp["answered"].as_u64().expect("answered");
     let misses = lp["deadline_misses"].as_u64().expect("misses");
     assert_eq!(answered + misses, PERIODS, "{lp}");

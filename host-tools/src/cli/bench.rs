@@ -765,6 +765,7 @@ fn run_periodic(a: PeriodicArgs) -> CmdResult {
             "round_trip": rtt.summary,
             "deadline_misses": summary["deadline_misses"],
             "overruns": summary["overruns"],
+            "behind_schedule": summary["behind_schedule"],
             "answered": summary["answered"],
             "samples": summary["samples"],
             "sched_fifo": { "plant": fifo_plant, "controller": fifo_ctl },
@@ -804,8 +805,11 @@ fn run_periodic(a: PeriodicArgs) -> CmdResult {
         print_summary("  wake-up", &wakeup.summary);
         print_summary("  round trip", &rtt.summary);
         println!(
-            "  deadline misses: {} of {} periods (overruns {})",
-            summary["deadline_misses"], summary["samples"], summary["overruns"]
+            "  deadline misses: {} of {} periods (overruns {}; periods started behind schedule, not in the wake-ups: {})",
+            summary["deadline_misses"],
+            summary["samples"],
+            summary["overruns"],
+            summary["behind_schedule"]
         );
         println!("controller step in-process at the same rate:");
         print_summary("  compute", &in_process.compute);
