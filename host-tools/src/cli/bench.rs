@@ -155,15 +155,45 @@ const GOAL_LOOP_OVER_RAW: f64 = 1.2;
 /// Goal: busy polling at least this many times faster than UDS (issue 6).
 const GOAL_UDS_OVER_POLL: f64 = 2.5;
 
-/// The loop's modes in report order: (key, label).
-const MODES: [&str; 6] = [
-    "loop_poll",
-    "loop_event",
-    "raw_poll",
-    "raw_event",
-    "uds",
-    "udp",
-];
+/// The modes of `bench loop`, in report order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Mode {
+    /// The project's loop, busy polling.
+    LoopPoll,
+    /// The project's loop, iceoryx2 events.
+    LoopEvent,
+    /// Raw iceoryx2 ping-pong, busy polling.
+    RawPoll,
+    /// Raw iceoryx2 ping-pong, events.
+    RawEvent,
+    /// Unix-domain datagram ping-pong.
+    Uds,
+    /// UDP loopback ping-pong.
+    Udp,
+}
+
+impl Mode {
+    const ALL: [Mode; 6] = [
+        Mode::LoopPoll,
+        Mode::LoopEvent,
+        Mode::RawPoll,
+        Mode::RawEvent,
+        Mode::Uds,
+        Mode::Udp,
+    ];
+
+    /// The mode's key in the JSON report.
+    fn key(self) -> &'static str {
+        match self {
+            Mode::LoopPoll => "loop_poll",
+            Mode::LoopEvent => "loop_event",
+            Mode::RawPoll => "raw_poll",
+            Mode::RawEvent => "raw_event",
+            Mode::Uds => "uds",
+            Mode::Udp => "udp",
+        }
+    }
+}
 
 fn print_summary(name: &str, s: &LatencySummary) {
     println!(
@@ -173,7 +203,7 @@ fn print_summary(name: &str, s: &LatencySummary) {
 }
 
 /// A binary built next to `hinf`.
-fn sibling(name: &str) -> Result<PathBuf, Failure> {
+fn sibling(name: &str) -> anyhow::Result<PathBuf> {
     let path = std::env::current_exe()
         .context("locating the hinf executable")?
         .parent()
@@ -182,10 +212,10 @@ fn sibling(name: &str) -> Result<PathBuf, Failure> {
     if path.exists() {
         Ok(path)
     } else {
-        Err(Failure::Other(anyhow!(
+        Err(anyhow!(
             "{} not found: build the processes first (cargo build --release --workspace --bins)",
             path.display()
-        )))
+        ))
     }
 }
 
@@ -276,8 +306,8 @@ fn loop_mode(
     samples: usize,
     placement: Placement,
 ) -> anyhow::Result<LatencyDistribution> {
-    let plant_bin = sibling("plant-sim").map_err(failure_to_anyhow)?;
-    let ctl_bin = sibling("controller-node").map_err(failure_to_anyhow)?;
+    let plant_bin = sibling("plant-sim")?;
+    let ctl_bin = sibling("controller-node")?;
     let run = run_id(&format!("loop-{}", wake.flag()));
     // plant-sim records after LATENCY_WARMUP (= WARMUP_ROUND_TRIPS) exchanges.
     let steps = samples + WARMUP_ROUND_TRIPS;
@@ -317,20 +347,13 @@ fn loop_mode(
     distribution(&summary["rtt"], "loop round-trip")
 }
 
-fn failure_to_anyhow(f: Failure) -> anyhow::Error {
-    match f {
-        Failure::Invalid(m) => anyhow!(m),
-        Failure::Other(e) => e,
-    }
-}
-
 /// The raw iceoryx2 ping-pong: two `iox2-pingpong` processes.
 fn raw_mode(
     wake: Wake,
     samples: usize,
     placement: Placement,
 ) -> anyhow::Result<LatencyDistribution> {
-    let bin = sibling("iox2-pingpong").map_err(failure_to_anyhow)?;
+    let bin = sibling("iox2-pingpong")?;
     let run = run_id(&format!("raw-{}", wake.flag()));
     let common = ["--run-id", &run, "--wait", wake.flag()].map(String::from);
     let mut echo_args = vec!["echo".to_string()];
@@ -474,20 +497,21 @@ fn run_loop(a: LoopArgs) -> CmdResult {
         .with_context(|| format!("writing {}", design_file.display()))?;
     let load_before = load_average();
     let mut dists: Vec<(&str, LatencyDistribution)> = Vec::new();
-    for mode in MODES {
+    for mode in Mode::ALL {
         if !a.json {
-            eprintln!("hinf bench loop: {mode} …");
+            eprintln!("hinf bench loop: {} …", mode.key());
         }
+        let (n, p) = (a.samples, a.placement);
         let d = match mode {
-            "loop_poll" => loop_mode(&design_file, Wake::Poll, a.samples, a.placement),
-            "loop_event" => loop_mode(&design_file, Wake::Event, a.samples, a.placement),
-            "raw_poll" => raw_mode(Wake::Poll, a.samples, a.placement),
-            "raw_event" => raw_mode(Wake::Event, a.samples, a.placement),
-            "uds" => socket_mode(SocketKind::Uds, a.samples, a.placement, &dir),
-            _ => socket_mode(SocketKind::Udp, a.samples, a.placement, &dir),
+            Mode::LoopPoll => loop_mode(&design_file, Wake::Poll, n, p),
+            Mode::LoopEvent => loop_mode(&design_file, Wake::Event, n, p),
+            Mode::RawPoll => raw_mode(Wake::Poll, n, p),
+            Mode::RawEvent => raw_mode(Wake::Event, n, p),
+            Mode::Uds => socket_mode(SocketKind::Uds, n, p, &dir),
+            Mode::Udp => socket_mode(SocketKind::Udp, n, p, &dir),
         }
-        .with_context(|| format!("mode {mode}"))?;
-        dists.push((mode, d));
+        .with_context(|| format!("mode {}", mode.key()))?;
+        dists.push((mode.key(), d));
     }
     let _ = std::fs::remove_dir_all(&dir);
     let law_step_us = law_step_mean_us(a.samples)?;
