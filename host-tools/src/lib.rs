@@ -30,8 +30,8 @@ pub mod plant;
 pub mod quantise;
 pub mod sections;
 
-pub mod latency;
 pub mod figures;
+pub mod latency;
 pub mod paper;
 pub mod plot;
 

@@ -185,7 +185,11 @@ impl Poly {
     /// `P` divided by its leading coefficient.
     pub fn monic(&self) -> Self {
         let l = self.leading();
-        if l == 0.0 { self.clone() } else { self.scale(1.0 / l) }
+        if l == 0.0 {
+            self.clone()
+        } else {
+            self.scale(1.0 / l)
+        }
     }
 
     /// Drop leading coefficients whose magnitude is at most `rel_tol` times the
@@ -410,6 +414,9 @@ mod tests {
 
     #[test]
     fn display_is_readable() {
-        assert_eq!(Poly::from_desc(&[1.0, -3.0, 0.0, 2.0]).to_string(), "s^3 - 3 s^2 + 2");
+        assert_eq!(
+            Poly::from_desc(&[1.0, -3.0, 0.0, 2.0]).to_string(),
+            "s^3 - 3 s^2 + 2"
+        );
     }
 }

@@ -43,11 +43,11 @@ pub fn roots(p: &Poly) -> Vec<Complex64> {
         m[(i, n - 1)] = -mc[i];
     }
     nalgebra::linalg::balancing::balance_parlett_reinsch(&mut m);
-    let eig: Vec<Complex64> = match nalgebra::linalg::Schur::try_new(m, f64::EPSILON, SCHUR_MAX_ITER)
-    {
-        Some(s) => s.complex_eigenvalues().iter().copied().collect(),
-        None => Vec::new(),
-    };
+    let eig: Vec<Complex64> =
+        match nalgebra::linalg::Schur::try_new(m, f64::EPSILON, SCHUR_MAX_ITER) {
+            Some(s) => s.complex_eigenvalues().iter().copied().collect(),
+            None => Vec::new(),
+        };
     if eig.len() != n {
         // Schur did not converge: fall back to Durand–Kerner from a circle.
         out.extend(durand_kerner(&reduced));
@@ -101,7 +101,12 @@ fn durand_kerner(p: &Poly) -> Vec<Complex64> {
     let n = m.degree();
     let radius = 1.0 + m.coeffs()[..n].iter().fold(0.0f64, |a, c| a.max(c.abs()));
     let mut z: Vec<Complex64> = (0..n)
-        .map(|k| Complex64::from_polar(radius, 0.4 + 2.0 * std::f64::consts::PI * k as f64 / n as f64))
+        .map(|k| {
+            Complex64::from_polar(
+                radius,
+                0.4 + 2.0 * std::f64::consts::PI * k as f64 / n as f64,
+            )
+        })
         .collect();
     for _ in 0..ITERATIONS {
         for i in 0..n {
