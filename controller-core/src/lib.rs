@@ -76,6 +76,9 @@
 #![no_std]
 #![deny(missing_docs)]
 
+#[cfg(feature = "alloc")]
+extern crate alloc;
+
 pub mod blob;
 pub mod coefficients;
 pub mod controller;
@@ -83,6 +86,8 @@ pub mod delay;
 pub mod float;
 pub mod kernel;
 pub mod q31;
+#[cfg(feature = "alloc")]
+pub mod runtime;
 pub mod state_space;
 
 pub use blob::BlobError;

@@ -9,12 +9,11 @@
 //!    answers with it;
 //! 3. the plant applies `u[k]` over `[k·ts, (k+1)·ts)` and advances to `y[k+1]`.
 //!
-//! The law is controller-core's runtime ([`RuntimeLaw`]), built exactly as the
-//! controller process builds it: capacities `MAX_SECTIONS` sections and
-//! `MAX_DELAY_SAMPLES` delay-line entries, default [`Options`], and f64
-//! samples converted to the kernel's physical type with `as` (f32 for the f32
-//! and Q31 kernels). So an in-process run and a lockstep run across
-//! processes give the same `u[k]` bit for bit.
+//! The law is controller-core's runtime façade ([`controller_core::runtime`],
+//! wrapped as [`RuntimeLaw`]): the very code the controller process steps,
+//! with default [`Options`] and f64 samples converted to the kernel's physical
+//! type with `as` (f32 for the f32 and Q31 kernels). So an in-process run and
+//! a lockstep run across processes give the same `u[k]` bit for bit.
 //!
 //! [`HostLaw`] is an independent f64 implementation of the exact discrete law
 //! (direct polynomial form of C0(z), G0(z) and the delayed model), the
@@ -22,29 +21,14 @@
 
 use std::collections::VecDeque;
 
-use controller_core::coefficients::{MAX_DELAY_SAMPLES, MAX_SECTIONS};
-use controller_core::controller::{
-    ConfigError, Controller, ControllerState, Options, SmithPredictor, SmithState, Status,
-};
-use controller_core::kernel::{F32, F64, Kernel, Q31};
+use controller_core::controller::{ConfigError, Options, Status};
+use controller_core::runtime;
 use controller_core::{CoefficientSet, NumberFormat};
 use serde::Serialize;
 
 use crate::discretise::Discrete;
 use crate::plant::DiscretePlant;
 use crate::simulate::StepMetrics;
-
-/// Controller sections the runtime holds (controller-core's maximum, as the controller process).
-pub const NC: usize = MAX_SECTIONS;
-/// Smith model sections held.
-pub const NM: usize = MAX_SECTIONS;
-/// Fractional-delay model sections held.
-pub const ND: usize = MAX_SECTIONS;
-/// Delay-line entries held.
-pub const D: usize = MAX_DELAY_SAMPLES as usize;
-
-/// Stack of the thread that builds a Smith state (a few copies of the delay line).
-const SMITH_BUILD_STACK: usize = 16 * 1024 * 1024;
 
 /// The settling band of the step metrics, fraction of the reference step.
 const SETTLING_BAND: f64 = 0.02;
@@ -62,74 +46,8 @@ pub trait DiscreteLaw {
     }
 }
 
-/// Conversion between f64 samples and a kernel's physical type.
-pub trait Phys: Copy {
-    /// From an f64 sample (`as`).
-    fn from_f64(x: f64) -> Self;
-    /// To f64 (exact).
-    fn to_f64(self) -> f64;
-}
-
-impl Phys for f64 {
-    fn from_f64(x: f64) -> Self {
-        x
-    }
-    fn to_f64(self) -> f64 {
-        self
-    }
-}
-
-impl Phys for f32 {
-    fn from_f64(x: f64) -> Self {
-        x as f32
-    }
-    fn to_f64(self) -> f64 {
-        f64::from(self)
-    }
-}
-
-/// A plain controller-core controller.
-pub struct PlainRuntime<K: Kernel> {
-    law: Controller<K, NC>,
-    state: ControllerState<K, NC>,
-}
-
-impl<K: Kernel> DiscreteLaw for PlainRuntime<K>
-where
-    K::Phys: Phys,
-{
-    fn step(&mut self, r: f64, y: f64) -> f64 {
-        self.law
-            .step(&mut self.state, K::Phys::from_f64(r), K::Phys::from_f64(y))
-            .to_f64()
-    }
-    fn status(&self) -> Status {
-        *self.state.status()
-    }
-}
-
-/// A controller-core Smith predictor (the state is boxed: the delay line is large).
-pub struct SmithRuntime<K: Kernel> {
-    law: SmithPredictor<K, NC, NM, ND>,
-    state: Box<SmithState<K, NC, NM, ND, D>>,
-}
-
-impl<K: Kernel> DiscreteLaw for SmithRuntime<K>
-where
-    K::Phys: Phys,
-{
-    fn step(&mut self, r: f64, y: f64) -> f64 {
-        self.law
-            .step(&mut self.state, K::Phys::from_f64(r), K::Phys::from_f64(y))
-            .to_f64()
-    }
-    fn status(&self) -> Status {
-        *self.state.status()
-    }
-}
-
 /// controller-core's runtime for a set, in a chosen number format.
-pub struct RuntimeLaw(Box<dyn DiscreteLaw>);
+pub struct RuntimeLaw(Box<dyn runtime::Law>);
 
 impl RuntimeLaw {
     /// The runtime in the set's own format.
@@ -139,52 +57,9 @@ impl RuntimeLaw {
 
     /// The runtime in `format` (the set must hold the tables it needs).
     pub fn with_format(set: &CoefficientSet, format: NumberFormat) -> Result<Self, ConfigError> {
-        let o = Options::default();
-        fn plain<K: Kernel>(
-            set: &CoefficientSet,
-            o: Options,
-        ) -> Result<Box<dyn DiscreteLaw>, ConfigError>
-        where
-            K::Phys: Phys,
-        {
-            let law = Controller::<K, NC>::new(set, o)?;
-            let state = ControllerState::new(&law);
-            Ok(Box::new(PlainRuntime { law, state }))
-        }
-        fn smith<K: Kernel>(
-            set: &CoefficientSet,
-            o: Options,
-        ) -> Result<Box<dyn DiscreteLaw>, ConfigError>
-        where
-            K::Phys: Phys,
-            SmithPredictor<K, NC, NM, ND>: Sync,
-            SmithState<K, NC, NM, ND, D>: Send,
-        {
-            let law = SmithPredictor::<K, NC, NM, ND>::new(set, o)?;
-            // The state holds a MAX_DELAY_SAMPLES delay line (~0.5 MB in f64),
-            // returned by value: build it on a thread with room for the
-            // temporaries, so callers on small stacks (test threads) are safe.
-            let state = std::thread::scope(|s| {
-                std::thread::Builder::new()
-                    .stack_size(SMITH_BUILD_STACK)
-                    .spawn_scoped(s, || SmithState::new(&law).map(Box::new))
-                    .map(|h| h.join())
-            });
-            let state = match state {
-                Ok(Ok(st)) => st?,
-                // Spawning or the builder thread failed: build on this stack.
-                _ => Box::new(SmithState::new(&law)?),
-            };
-            Ok(Box::new(SmithRuntime { law, state }))
-        }
-        Ok(RuntimeLaw(match (format, set.smith.is_some()) {
-            (NumberFormat::F64, false) => plain::<F64>(set, o)?,
-            (NumberFormat::F32, false) => plain::<F32>(set, o)?,
-            (NumberFormat::Q31, false) => plain::<Q31>(set, o)?,
-            (NumberFormat::F64, true) => smith::<F64>(set, o)?,
-            (NumberFormat::F32, true) => smith::<F32>(set, o)?,
-            (NumberFormat::Q31, true) => smith::<Q31>(set, o)?,
-        }))
+        let mut set = set.clone();
+        set.format = format;
+        Ok(RuntimeLaw(runtime::from_set(set, Options::default())?))
     }
 }
 
