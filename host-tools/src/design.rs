@@ -36,6 +36,8 @@
 //! seed = 1                # noise seed
 //! ```
 
+use std::fmt::Write as _;
+
 use crate::poly::Poly;
 use crate::rational::Rational;
 
@@ -676,6 +678,93 @@ impl Design {
         d.weights.m_num = d.weights.m_num.scale(k);
         d
     }
+
+    /// The design as a design file (every section written out, defaults
+    /// included): `Design::from_toml_str(&d.to_toml())` gives `d` back.
+    pub fn to_toml(&self) -> String {
+        design_toml(self)
+    }
+}
+
+fn toml_list(p: &Poly) -> String {
+    let items: Vec<String> = p.to_desc().iter().map(|c| format!("{c:?}")).collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// The design as a TOML design file (every section written out).
+fn design_toml(d: &Design) -> String {
+    let mut s = format!(
+        "# Written by `hinf demo`.\nname = {:?}\n\n[plant]\n",
+        d.name
+    );
+    let _ = writeln!(s, "num = {}", toml_list(&d.plant.num));
+    let _ = writeln!(s, "den = {}", toml_list(&d.plant.den));
+    let _ = writeln!(s, "delay = {:?}\n", d.plant.delay);
+    if let Some(c) = &d.noise {
+        let _ = writeln!(s, "[noise]\nnum = {}\n", toml_list(c));
+    }
+    let w = &d.weights;
+    let _ = writeln!(
+        s,
+        "[weights]\ns_num = {}\ns_den = {}\nm_num = {}\nm_den = {}\n",
+        toml_list(&w.s_num),
+        toml_list(&w.s_den),
+        toml_list(&w.m_num),
+        toml_list(&w.m_den)
+    );
+    match &d.scenario {
+        Scenario::Neglect { delay_bound } => {
+            let _ = writeln!(
+                s,
+                "[design]\nscenario = \"neglect\"\ndelay_bound = {delay_bound:?}\n"
+            );
+        }
+        Scenario::Pade { order, delay_bound } => {
+            let _ = writeln!(
+                s,
+                "[design]\nscenario = \"pade\"\npade_order = {order}\ndelay_bound = {delay_bound:?}\n"
+            );
+        }
+        Scenario::Smith {
+            model_delay,
+            delay_bound,
+        } => {
+            let _ = writeln!(
+                s,
+                "[design]\nscenario = \"smith\"\nmodel_delay = {model_delay:?}\ndelay_bound = {delay_bound:?}\n"
+            );
+        }
+    }
+    let method = match d.discrete.method {
+        Method::Tustin => "tustin",
+        Method::Zoh => "zoh",
+        Method::Matched => "matched",
+    };
+    let _ = writeln!(
+        s,
+        "[discrete]\nts = {:?}\nmethod = \"{method}\"",
+        d.discrete.ts
+    );
+    if let Some(w) = d.discrete.prewarp {
+        let _ = writeln!(s, "prewarp = {w:?}");
+    }
+    let format = match d.runtime.format {
+        Format::F32 => "f32",
+        Format::F64 => "f64",
+        Format::Q31 => "q31",
+    };
+    let _ = writeln!(
+        s,
+        "\n[runtime]\nformat = \"{format}\"\nu_min = {:?}\nu_max = {:?}\n",
+        d.runtime.u_min, d.runtime.u_max
+    );
+    let m = &d.sim;
+    let _ = writeln!(
+        s,
+        "[sim]\nt_end = {:?}\ndt = {:?}\nreference = {:?}\nload_step = {:?}\nload_time = {:?}\nnoise_std = {:?}\nseed = {}",
+        m.t_end, m.dt, m.reference, m.load_step, m.load_time, m.noise_std, m.seed
+    );
+    s
 }
 
 impl Default for DiscreteSpec {
@@ -714,6 +803,22 @@ impl Default for SimSpec {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn to_toml_round_trips_every_shipped_design() {
+        for (file, text) in crate::paper::DESIGN_FILES {
+            let d = Design::from_toml_str(text).unwrap();
+            let back = Design::from_toml_str(&d.to_toml())
+                .unwrap_or_else(|e| panic!("{file}: {e}\n{}", d.to_toml()));
+            assert_eq!(back, d, "{file}");
+            let scaled = d.with_m_scale(2.3351);
+            assert_eq!(
+                Design::from_toml_str(&scaled.to_toml()).unwrap(),
+                scaled,
+                "{file}"
+            );
+        }
+    }
+
     use super::*;
 
     const PAPER: &str = r#"name = "x"

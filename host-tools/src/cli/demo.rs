@@ -21,7 +21,7 @@ use serde_json::Value;
 use super::{CmdResult, Failure};
 use crate::analysis::{Analysis, analyze};
 use crate::certificate::Form;
-use crate::design::{Design, Format, Method, Scenario};
+use crate::design::{Design, Scenario};
 use crate::hinf::{Synthesis, synthesize};
 use crate::paper;
 
@@ -129,7 +129,7 @@ pub fn run(args: DemoArgs) -> CmdResult {
     std::fs::create_dir_all(&designs_dir)
         .with_context(|| format!("creating {}", designs_dir.display()))?;
     let tuned_path = designs_dir.join(format!("{TUNED_NAME}.toml"));
-    std::fs::write(&tuned_path, design_toml(&tuned_design))
+    std::fs::write(&tuned_path, tuned_design.to_toml())
         .with_context(|| format!("writing {}", tuned_path.display()))?;
     let tuned_row = analyse(tuned_design.clone())?;
     done(
@@ -326,84 +326,6 @@ fn markdown_table(rows: &[Row]) -> String {
         t += &format!("| {} |\n", cells(r).join(" | "));
     }
     t
-}
-
-fn toml_list(p: &crate::poly::Poly) -> String {
-    let items: Vec<String> = p.to_desc().iter().map(|c| format!("{c:?}")).collect();
-    format!("[{}]", items.join(", "))
-}
-
-/// The design as a TOML design file (every section written out).
-fn design_toml(d: &Design) -> String {
-    let mut s = format!(
-        "# Written by `hinf demo`.\nname = {:?}\n\n[plant]\n",
-        d.name
-    );
-    let _ = writeln!(s, "num = {}", toml_list(&d.plant.num));
-    let _ = writeln!(s, "den = {}", toml_list(&d.plant.den));
-    let _ = writeln!(s, "delay = {:?}\n", d.plant.delay);
-    if let Some(c) = &d.noise {
-        let _ = writeln!(s, "[noise]\nnum = {}\n", toml_list(c));
-    }
-    let w = &d.weights;
-    let _ = writeln!(
-        s,
-        "[weights]\ns_num = {}\ns_den = {}\nm_num = {}\nm_den = {}\n",
-        toml_list(&w.s_num),
-        toml_list(&w.s_den),
-        toml_list(&w.m_num),
-        toml_list(&w.m_den)
-    );
-    match &d.scenario {
-        Scenario::Neglect { delay_bound } => {
-            let _ = writeln!(
-                s,
-                "[design]\nscenario = \"neglect\"\ndelay_bound = {delay_bound:?}\n"
-            );
-        }
-        Scenario::Pade { order, .. } => {
-            let _ = writeln!(s, "[design]\nscenario = \"pade\"\npade_order = {order}\n");
-        }
-        Scenario::Smith {
-            model_delay,
-            delay_bound,
-        } => {
-            let _ = writeln!(
-                s,
-                "[design]\nscenario = \"smith\"\nmodel_delay = {model_delay:?}\ndelay_bound = {delay_bound:?}\n"
-            );
-        }
-    }
-    let method = match d.discrete.method {
-        Method::Tustin => "tustin",
-        Method::Zoh => "zoh",
-        Method::Matched => "matched",
-    };
-    let _ = writeln!(
-        s,
-        "[discrete]\nts = {:?}\nmethod = \"{method}\"",
-        d.discrete.ts
-    );
-    if let Some(w) = d.discrete.prewarp {
-        let _ = writeln!(s, "prewarp = {w:?}");
-    }
-    let format = match d.runtime.format {
-        Format::F32 => "f32",
-        Format::F64 => "f64",
-        Format::Q31 => "q31",
-    };
-    let _ = writeln!(
-        s,
-        "\n[runtime]\nformat = \"{format}\"\nu_min = {:?}\nu_max = {:?}\n",
-        d.runtime.u_min, d.runtime.u_max
-    );
-    let m = &d.sim;
-    let _ = writeln!(
-        s,
-        "[sim]\nt_end = {:?}\ndt = {:?}\nreference = {:?}\nload_step = {:?}\nload_time = {:?}\nnoise_std = {:?}\nseed = {}",
-        m.t_end, m.dt, m.reference, m.load_step, m.load_time, m.noise_std, m.seed
-    );
-    s
 }
 
 /// Run `hinf run` (this executable) and return its run.json.
