@@ -693,10 +693,7 @@ fn toml_list(p: &Poly) -> String {
 
 /// The design as a TOML design file (every section written out).
 fn design_toml(d: &Design) -> String {
-    let mut s = format!(
-        "# Written by `hinf demo`.\nname = {:?}\n\n[plant]\n",
-        d.name
-    );
+    let mut s = format!("name = {:?}\n\n[plant]\n", d.name);
     let _ = writeln!(s, "num = {}", toml_list(&d.plant.num));
     let _ = writeln!(s, "den = {}", toml_list(&d.plant.den));
     let _ = writeln!(s, "delay = {:?}\n", d.plant.delay);

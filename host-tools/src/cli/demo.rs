@@ -129,8 +129,11 @@ pub fn run(args: DemoArgs) -> CmdResult {
     std::fs::create_dir_all(&designs_dir)
         .with_context(|| format!("creating {}", designs_dir.display()))?;
     let tuned_path = designs_dir.join(format!("{TUNED_NAME}.toml"));
-    std::fs::write(&tuned_path, tuned_design.to_toml())
-        .with_context(|| format!("writing {}", tuned_path.display()))?;
+    std::fs::write(
+        &tuned_path,
+        format!("# Written by `hinf demo`.\n{}", tuned_design.to_toml()),
+    )
+    .with_context(|| format!("writing {}", tuned_path.display()))?;
     let tuned_row = analyse(tuned_design.clone())?;
     done(
         pb,
