@@ -200,6 +200,10 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
             due.sleep_until();
             if behind {
                 summary.behind_schedule += 1;
+                // Re-phase the schedule at this sample instead of publishing
+                // the missed samples back to back: a burst would overwrite
+                // y[k] in the controller's one-slot mailbox before it is read.
+                t0 = Monotonic(Monotonic::now().0.saturating_sub(k * period_ns));
             } else if let Some(h) = wakeup.as_mut() {
                 h.record_ns(Monotonic::now().since(due).as_nanos() as u64);
             }

@@ -49,6 +49,17 @@ const MAX_PORTS_PER_SIDE: usize = 2;
 /// Attempts at opening a service that another process is creating or removing at the same moment.
 const OPEN_ATTEMPTS: usize = 50;
 
+/// Samples a subscriber may hold: the most any service allows.
+const SERVICE_MAX_BUFFER: usize = MEASUREMENT_QUEUE;
+
+/// Measurements the controller's subscriber holds. A controller stalled for
+/// up to this many periods (this VM stalls for tens of ms now and then) still
+/// steps every y[k] in order — its law and Smith model keep their timeline —
+/// instead of finding older samples overwritten; its late answers are
+/// superseded at the plant. Actuations and hellos keep one slot: the plant
+/// wants only the newest.
+pub const MEASUREMENT_QUEUE: usize = 8;
+
 /// Back-off between such attempts (a retry, not a synchronisation: the other
 /// process finishes creating the service within microseconds).
 const OPEN_RETRY: Duration = Duration::from_millis(10);
@@ -294,7 +305,7 @@ pub(crate) fn pubsub<T: Debug + Copy + ZeroCopySend>(
             .service_builder(&sname)
             .publish_subscribe::<T>()
             .history_size(0)
-            .subscriber_max_buffer_size(1)
+            .subscriber_max_buffer_size(SERVICE_MAX_BUFFER)
             .enable_safe_overflow(true)
             .max_publishers(MAX_PORTS_PER_SIDE)
             .max_subscribers(MAX_PORTS_PER_SIDE)
@@ -535,7 +546,7 @@ impl ControllerPorts {
         Ok(ControllerPorts {
             measurements: y
                 .subscriber_builder()
-                .buffer_size(1)
+                .buffer_size(MEASUREMENT_QUEUE)
                 .create()
                 .map_err(|e| ipc_err("creating the y subscriber", e))?,
             actuations: u
@@ -653,11 +664,26 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(publish(&plant.measurements, m).unwrap(), 1);
-        // One slot, safe overflow: a second sample replaces the unread first one.
-        let m2 = Measurement { seq: 4, ..m };
-        publish(&plant.measurements, m2).unwrap();
-        assert_eq!(take(&ctl.measurements).unwrap(), Some(m2));
+        // Measurements queue in order; past MEASUREMENT_QUEUE the oldest go.
+        let extra = 3;
+        for i in 1..(MEASUREMENT_QUEUE as u64 + extra) {
+            publish(&plant.measurements, Measurement { seq: 3 + i, ..m }).unwrap();
+        }
+        for i in 0..MEASUREMENT_QUEUE as u64 {
+            let got = take(&ctl.measurements).unwrap().map(|s| s.seq);
+            assert_eq!(got, Some(3 + extra + i));
+        }
         assert_eq!(take(&ctl.measurements).unwrap(), None);
+        // Actuations: one slot, safe overflow: the newest replaces the unread one.
+        let a = Actuation {
+            seq: 1,
+            ..Default::default()
+        };
+        publish(&ctl.actuations, a).unwrap();
+        let a2 = Actuation { seq: 2, ..a };
+        publish(&ctl.actuations, a2).unwrap();
+        assert_eq!(take(&plant.actuations).unwrap(), Some(a2));
+        assert_eq!(take(&plant.actuations).unwrap(), None);
         let waiter = Waiter::new(WakeMode::Event, &ctl.y_ready);
         let got = waiter.wait_for(
             Some(Monotonic::now().after(Duration::from_millis(5))),
