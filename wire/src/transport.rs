@@ -54,7 +54,7 @@ const SERVICE_MAX_BUFFER: usize = MEASUREMENT_QUEUE;
 
 /// Measurements the controller's subscriber holds. A controller stalled for
 /// up to this many periods (this VM stalls for tens of ms now and then) still
-/// steps every y[k] in order — its law and Smith model keep their timeline —
+/// steps every y\[k\] in order — its law and Smith model keep their timeline —
 /// instead of finding older samples overwritten; its late answers are
 /// superseded at the plant. Actuations and hellos keep one slot: the plant
 /// wants only the newest.
