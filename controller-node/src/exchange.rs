@@ -232,14 +232,7 @@ pub fn run(
 ) -> Result<ControllerSummary, ControllerError> {
     let ts = law.ts();
     let mut summary = ControllerSummary::default();
-    transport::quiet_iceoryx2_log();
-    summary.stale_nodes_cleaned = transport::remove_stale_nodes()? as u64;
-    if summary.stale_nodes_cleaned > 0 {
-        emit(
-            "stale_cleaned",
-            json!({ "nodes": summary.stale_nodes_cleaned }),
-        );
-    }
+    summary.stale_nodes_cleaned = transport::clean_start()?;
     let ports = ControllerPorts::open(&cfg.run)?;
     let waiter = Waiter::new(cfg.wake, &ports.y_ready);
     emit(

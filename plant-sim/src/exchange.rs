@@ -126,14 +126,7 @@ fn joined(h: &Hello, k: u64, resume: bool, u_hold: f64) {
 pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary, PlantSimError> {
     let ts = plant.ts();
     let mut summary = PlantSummary::default();
-    transport::quiet_iceoryx2_log();
-    summary.stale_nodes_cleaned = transport::remove_stale_nodes()? as u64;
-    if summary.stale_nodes_cleaned > 0 {
-        emit(
-            "stale_cleaned",
-            json!({ "nodes": summary.stale_nodes_cleaned }),
-        );
-    }
+    summary.stale_nodes_cleaned = transport::clean_start()?;
     let ports = PlantPorts::open(&cfg.run)?;
     let waiter = Waiter::new(cfg.wake, &ports.u_ready);
     let mut records = cfg

@@ -220,6 +220,18 @@ impl WakeMode {
     }
 }
 
+/// What each process does before it opens its ports: quiet iceoryx2's log,
+/// remove the resources of dead nodes (a crashed earlier run) and report how
+/// many there were (`stale_cleaned` event). Returns that count.
+pub fn clean_start() -> Result<u64, TransportError> {
+    quiet_iceoryx2_log();
+    let cleaned = remove_stale_nodes()? as u64;
+    if cleaned > 0 {
+        crate::report::emit("stale_cleaned", serde_json::json!({ "nodes": cleaned }));
+    }
+    Ok(cleaned)
+}
+
 /// Remove the resources of dead iceoryx2 nodes (a process killed with
 /// `kill -9` leaves them behind). Returns how many dead nodes were cleaned;
 /// nodes another process is cleaning at the same moment are skipped.
