@@ -231,8 +231,10 @@ pub fn run(
     law: &mut dyn Law,
 ) -> Result<ControllerSummary, ControllerError> {
     let ts = law.ts();
-    let mut summary = ControllerSummary::default();
-    summary.stale_nodes_cleaned = transport::clean_start()?;
+    let mut summary = ControllerSummary {
+        stale_nodes_cleaned: transport::clean_start()?,
+        ..ControllerSummary::default()
+    };
     let ports = ControllerPorts::open(&cfg.run)?;
     let waiter = Waiter::new(cfg.wake, &ports.y_ready);
     emit(

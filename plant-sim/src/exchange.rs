@@ -125,8 +125,10 @@ fn joined(h: &Hello, k: u64, resume: bool, u_hold: f64) {
 /// Run the plant: wait for a controller, then `cfg.steps` periods.
 pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary, PlantSimError> {
     let ts = plant.ts();
-    let mut summary = PlantSummary::default();
-    summary.stale_nodes_cleaned = transport::clean_start()?;
+    let mut summary = PlantSummary {
+        stale_nodes_cleaned: transport::clean_start()?,
+        ..PlantSummary::default()
+    };
     let ports = PlantPorts::open(&cfg.run)?;
     let waiter = Waiter::new(cfg.wake, &ports.u_ready);
     let mut records = cfg
