@@ -15,9 +15,10 @@
 //! type with `as` (f32 for the f32 and Q31 kernels). So an in-process run and
 //! a lockstep run across processes give the same `u[k]` bit for bit.
 //!
-//! [`HostLaw`] is an independent f64 implementation of the exact discrete law
-//! (direct polynomial form of C0(z), G0(z) and the delayed model), the
-//! reference the runtime is tested against.
+//! [`HostLaw`] is an independent implementation of the exact discrete law
+//! (direct polynomial form of C0(z), G0(z) and the delayed model, expanded
+//! from their roots and run in double-double), the reference the runtime is
+//! tested against: its own error (≈1e-30) is far below the f64 runtime's.
 
 use std::collections::VecDeque;
 
@@ -26,7 +27,9 @@ use controller_core::runtime;
 use controller_core::{CoefficientSet, NumberFormat};
 use serde::Serialize;
 
-use crate::discretise::Discrete;
+use num_complex::Complex64;
+
+use crate::discretise::{Discrete, ZTf};
 use crate::plant::DiscretePlant;
 use crate::simulate::StepMetrics;
 
@@ -72,37 +75,128 @@ impl DiscreteLaw for RuntimeLaw {
     }
 }
 
-/// A direct-form difference equation `H = B(z⁻¹)/A(z⁻¹)`, `a[0] = 1`.
+/// A double-double number `hi + lo` (|lo| ≤ ulp(hi)/2): the reference law's
+/// signals, so that its own rounding (≈1e-32 relative) is far below the f64
+/// runtime's. A high-order direct form with poles near z = 1 amplifies the
+/// rounding of each output by up to 1/|A(1)|; in plain f64 that alone made
+/// the reference err by ≈1e-12 on the Padé designs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Dd {
+    hi: f64,
+    lo: f64,
+}
+
+impl Dd {
+    /// Knuth's TwoSum: a + b exactly as hi + lo.
+    fn two_sum(a: f64, b: f64) -> Self {
+        let hi = a + b;
+        let bb = hi - a;
+        Dd {
+            hi,
+            lo: (a - (hi - bb)) + (b - bb),
+        }
+    }
+
+    fn add(self, o: Dd) -> Dd {
+        let s = Dd::two_sum(self.hi, o.hi);
+        let lo = s.lo + self.lo + o.lo;
+        Dd::two_sum(s.hi, lo)
+    }
+
+    fn from_f64(x: f64) -> Self {
+        Dd { hi: x, lo: 0.0 }
+    }
+
+    fn neg(self) -> Dd {
+        Dd {
+            hi: -self.hi,
+            lo: -self.lo,
+        }
+    }
+
+    /// self·o (the leading product's error from a fused multiply-add).
+    fn mul(self, o: Dd) -> Dd {
+        let p = self.hi * o.hi;
+        let e = self.hi.mul_add(o.hi, -p) + (self.hi * o.lo + self.lo * o.hi);
+        Dd::two_sum(p, e)
+    }
+}
+
+/// `Π(1 − rᵢ·z⁻¹)` in powers of z⁻¹, expanded in double-double from the f64
+/// roots (conjugate pairs as real quadratics), so that the reference's
+/// coefficients carry its roots to ≈1e-32: an f64 expansion of a 5th-order
+/// polynomial with roots near z = 1 moved the Padé designs' law by ≈1e-12.
+fn expand(roots: &[Complex64]) -> Vec<Dd> {
+    let mut p = vec![Dd::from_f64(1.0)];
+    let mut times = |f: &[Dd]| {
+        let mut out = vec![Dd::default(); p.len() + f.len() - 1];
+        for (i, pi) in p.iter().enumerate() {
+            for (j, fj) in f.iter().enumerate() {
+                out[i + j] = out[i + j].add(pi.mul(*fj));
+            }
+        }
+        p = out;
+    };
+    for r in roots {
+        if r.im == 0.0 {
+            times(&[Dd::from_f64(1.0), Dd::from_f64(-r.re)]);
+        } else if r.im > 0.0 {
+            let (re, im) = (Dd::from_f64(r.re), Dd::from_f64(r.im));
+            let abs2 = re.mul(re).add(im.mul(im));
+            times(&[Dd::from_f64(1.0), Dd::from_f64(-2.0 * r.re), abs2]);
+        }
+    }
+    p
+}
+
+/// `(b, a)` of `gain·Π(z − zᵢ)/Π(z − pⱼ)` in powers of z⁻¹, `a[0] = 1`, equal
+/// lengths, in double-double.
+fn difference_equation(tf: &ZTf) -> (Vec<Dd>, Vec<Dd>) {
+    let a = expand(&tf.poles);
+    // z^(m−n): the numerator starts n − m samples late.
+    let lead = tf.poles.len().saturating_sub(tf.zeros.len());
+    let mut b = vec![Dd::default(); lead];
+    b.extend(
+        expand(&tf.zeros)
+            .iter()
+            .map(|c| c.mul(Dd::from_f64(tf.gain))),
+    );
+    b.resize(a.len(), Dd::default());
+    (b, a)
+}
+
+/// A direct-form difference equation `H = B(z⁻¹)/A(z⁻¹)`, `a[0] = 1`, run in
+/// double-double.
 #[derive(Clone, Debug)]
 struct DirectForm {
-    b: Vec<f64>,
-    a: Vec<f64>,
-    x: VecDeque<f64>,
-    y: VecDeque<f64>,
+    b: Vec<Dd>,
+    a: Vec<Dd>,
+    x: VecDeque<Dd>,
+    y: VecDeque<Dd>,
 }
 
 impl DirectForm {
-    fn new((b, a): (Vec<f64>, Vec<f64>)) -> Self {
+    fn new((b, a): (Vec<Dd>, Vec<Dd>)) -> Self {
         let n = a.len();
         DirectForm {
             b,
             a,
-            x: VecDeque::from(vec![0.0; n]),
-            y: VecDeque::from(vec![0.0; n]),
+            x: VecDeque::from(vec![Dd::default(); n]),
+            y: VecDeque::from(vec![Dd::default(); n]),
         }
     }
 
     /// Output for input `x` (after pushing it).
-    fn step(&mut self, x: f64) -> f64 {
+    fn step(&mut self, x: Dd) -> Dd {
         self.x.pop_back();
         self.x.push_front(x);
-        let mut acc = 0.0;
+        let mut acc = Dd::default();
         for (bi, xi) in self.b.iter().zip(&self.x) {
-            acc += bi * xi;
+            acc = acc.add(xi.mul(*bi));
         }
         // y holds y[k−1], y[k−2], …: paired with a[1], a[2], …
         for i in 1..self.a.len() {
-            acc -= self.a[i] * self.y[i - 1];
+            acc = acc.add(self.y[i - 1].mul(self.a[i]).neg());
         }
         self.y.pop_back();
         self.y.push_front(acc);
@@ -110,7 +204,7 @@ impl DirectForm {
     }
 }
 
-/// The exact discrete law in f64, direct polynomial form, without saturation:
+/// The exact discrete law in double-double, direct polynomial form, without saturation:
 /// `u = C0(z)·e`, `e = r − y` or, for Smith, `e = r − y − ŷ + ŷ_d` with
 /// `ŷ = G0(z)·u` and `ŷ_d = z^(−(d+1))·H_f(z)·u`.
 ///
@@ -121,7 +215,7 @@ impl DirectForm {
 #[derive(Clone, Debug)]
 pub struct HostLaw {
     c: DirectForm,
-    integrator: Option<f64>,
+    integrator: Option<Dd>,
     smith: Option<HostSmith>,
 }
 
@@ -132,9 +226,9 @@ struct HostSmith {
     /// H_f fed with u[k−d−1] → ŷ_d[k].
     delayed: DirectForm,
     /// u[k−1], u[k−2], … (front newest).
-    u_hist: VecDeque<f64>,
+    u_hist: VecDeque<Dd>,
     lag: usize,
-    yhat: f64,
+    yhat: Dd,
 }
 
 impl HostLaw {
@@ -145,11 +239,11 @@ impl HostLaw {
             // z·G0: one pole fewer at the origin, i.e. one zero more there.
             ahead.zeros.push(num_complex::Complex64::new(0.0, 0.0));
             HostSmith {
-                g0_ahead: DirectForm::new(ahead.difference_equation()),
-                delayed: DirectForm::new(m.delayed.difference_equation()),
-                u_hist: VecDeque::from(vec![0.0; m.delay_samples + 2]),
+                g0_ahead: DirectForm::new(difference_equation(&ahead)),
+                delayed: DirectForm::new(difference_equation(&m.delayed)),
+                u_hist: VecDeque::from(vec![Dd::default(); m.delay_samples + 2]),
                 lag: m.delay_samples + 1,
-                yhat: 0.0,
+                yhat: Dd::default(),
             }
         });
         let mut c = law.controller.clone();
@@ -158,10 +252,10 @@ impl HostLaw {
             c.poles.swap_remove(i);
             // (1 − z⁻¹)·C0 keeps the order: the removed pole becomes one at 0.
             c.poles.push(num_complex::Complex64::new(0.0, 0.0));
-            0.0
+            Dd::default()
         });
         HostLaw {
-            c: DirectForm::new(c.difference_equation()),
+            c: DirectForm::new(difference_equation(&c)),
             integrator,
             smith,
         }
@@ -169,10 +263,10 @@ impl HostLaw {
 }
 
 impl HostLaw {
-    fn integrate(&mut self, v: f64) -> f64 {
+    fn integrate(&mut self, v: Dd) -> Dd {
         match &mut self.integrator {
             Some(acc) => {
-                *acc += v;
+                *acc = acc.add(v);
                 *acc
             }
             None => v,
@@ -182,20 +276,21 @@ impl HostLaw {
 
 impl DiscreteLaw for HostLaw {
     fn step(&mut self, r: f64, y: f64) -> f64 {
+        let e = Dd::two_sum(r, -y);
         match &mut self.smith {
             None => {
-                let v = self.c.step(r - y);
-                self.integrate(v)
+                let v = self.c.step(e);
+                self.integrate(v).hi
             }
             Some(s) => {
                 // u_hist front = u[k−1]; u[k−d−1] is at index d.
                 let ud = s.u_hist[s.lag - 1];
                 let yd = s.delayed.step(ud);
-                let e = (r - y) - (s.yhat - yd);
+                let e = e.add(s.yhat.neg()).add(yd);
                 let v = self.c.step(e);
                 let u = match &mut self.integrator {
                     Some(acc) => {
-                        *acc += v;
+                        *acc = acc.add(v);
                         *acc
                     }
                     None => v,
@@ -203,7 +298,7 @@ impl DiscreteLaw for HostLaw {
                 s.yhat = s.g0_ahead.step(u);
                 s.u_hist.pop_back();
                 s.u_hist.push_front(u);
-                u
+                u.hi
             }
         }
     }

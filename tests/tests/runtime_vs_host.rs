@@ -1,7 +1,6 @@
 //! controller-core's runtime against host-tools' independent f64 law (direct
-//! polynomial form of C0(z), G0(z) and the delayed model): f64 to 1e-12, f32
-//! to 1e-5 relative or the f32 coefficient-rounding sensitivity if larger
-//! (poles near z = 1 make it ~5e-5 here), Q31 within the quantisation
+//! polynomial form of C0(z), G0(z) and the delayed model), on every design in
+//! designs/: f64 to 1e-12, f32 to 1e-5 of max |u|, Q31 within the quantisation
 //! report's bound.
 //!
 //! The inputs are a realistic (r, y) record: a closed-loop run of the host law
@@ -9,7 +8,6 @@
 //! the same record, so their outputs are comparable sample by sample.
 
 use controller_core::NumberFormat;
-use controller_core::coefficients::Cascade;
 use host_tools::codegen::{self, Generated};
 use host_tools::design::{Design, Scenario};
 use host_tools::dsim::{self, DiscreteLaw, HostLaw, RuntimeLaw};
@@ -23,8 +21,9 @@ const STEPS: usize = host_tools::quantise::DEFAULT_HORIZON;
 /// scaled DF1) agrees with the direct form to rounding: 1e-12 absolute on |u| ≲ 2.
 const F64_TOL: f64 = 1e-12;
 
-/// f32 against f64, relative to max |u|: the figure, raised to the
-/// coefficient-rounding sensitivity where that is larger (see `check`).
+/// f32 against f64, relative to max |u|: the figure. (The f32
+/// sections run in increment form; in textbook DF1 the paper's designs miss
+/// this by up to 4×, see controller_core::float.)
 const F32_REL_TOL: f64 = 1e-5;
 
 /// f32 unit roundoff: the Q31 kernel takes and returns f32 physical samples.
@@ -58,39 +57,6 @@ fn replay(g: &Generated, format: NumberFormat, rec: &[(f64, f64, f64)]) -> Vec<f
     rec.iter().map(|&(r, y, _)| law.step(r, y)).collect()
 }
 
-/// Σ over the sections of every cascade of (Σ|b|)/|Σb| + (Σ|a|)/|1 + Σa|
-/// (the integrator's exact denominator excluded): the relative DC-gain
-/// sensitivity of the sections to relative coefficient errors.
-fn f32_sensitivity(set: &controller_core::CoefficientSet) -> f64 {
-    let sens = |c: &Cascade| -> f64 {
-        c.sections
-            .iter()
-            .map(|s| {
-                let nb = (s.b0 + s.b1 + s.b2).abs();
-                let b = if nb > 0.0 {
-                    (s.b0.abs() + s.b1.abs() + s.b2.abs()) / nb
-                } else {
-                    0.0
-                };
-                let a = if s.is_integrator() {
-                    0.0
-                } else {
-                    (s.a1.abs() + s.a2.abs()) / ((1.0 + s.a1) + s.a2).abs()
-                };
-                b + a
-            })
-            .sum()
-    };
-    let mut k = sens(&set.controller);
-    if let Some(m) = &set.smith {
-        k += sens(&m.model);
-        if let Some(dm) = &m.delayed_model {
-            k += sens(dm);
-        }
-    }
-    k
-}
-
 fn check(d: &Design) {
     let g = generated(d);
     let rec = record(d, &g);
@@ -109,11 +75,6 @@ fn check(d: &Design) {
 
     let e64 = err(&replay(&g, NumberFormat::F64, &rec));
     let e32 = err(&replay(&g, NumberFormat::F32, &rec));
-    // Rounding the coefficients to f32 changes the law itself: to first
-    // order, a half-ulp change of every coefficient moves the relative DC
-    // gain of each section by up to ε/2·κ (κ: coefficient-sum / DC sum, large
-    // for poles near z = 1). That, not the arithmetic, limits f32 here.
-    let f32_tol = F32_REL_TOL.max(0.5 * F32_EPS * f32_sensitivity(&g.set));
     let eq = err(&replay(&g, NumberFormat::Q31, &rec));
 
     let e_max = rec.iter().map(|x| (x.0 - x.1).abs()).fold(0.0, f64::max);
@@ -130,14 +91,14 @@ fn check(d: &Design) {
     let output_error = 2.0 * F32_EPS * u_peak;
     let bound = g.realisation.report.error_bound.bound(e_max, input_error) + output_error;
     eprintln!(
-        "{}: max |u| {u_peak:.4}; f64 {e64:.2e}, f32 {e32:.2e} ({:.2e} rel, tolerance {f32_tol:.2e}), Q31 {eq:.2e} (bound {bound:.2e})",
+        "{}: max |u| {u_peak:.4}; f64 {e64:.2e}, f32 {e32:.2e} ({:.2e} rel), Q31 {eq:.2e} (bound {bound:.2e})",
         d.name,
         e32 / u_peak
     );
     assert!(e64 <= F64_TOL, "{}: f64 runtime differs by {e64:e}", d.name);
     assert!(
-        e32 <= f32_tol * u_peak,
-        "{}: f32 runtime differs by {e32:e} (> {f32_tol:e} relative)",
+        e32 <= F32_REL_TOL * u_peak,
+        "{}: f32 runtime differs by {e32:e} (> {F32_REL_TOL:e} of max |u| {u_peak})",
         d.name
     );
     assert!(
@@ -148,13 +109,24 @@ fn check(d: &Design) {
 }
 
 #[test]
-fn plain_controller_runtime_matches_the_host_law() {
-    check(&design("fig5-k50"));
-}
-
-#[test]
-fn smith_runtime_matches_the_host_law() {
-    check(&design("smith-k0.5"));
+fn every_design_runtime_matches_the_host_law() {
+    let dir = format!("{}/../designs", env!("CARGO_MANIFEST_DIR"));
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| {
+            let p = e.unwrap().path();
+            (p.extension()? == "toml")
+                .then(|| p.file_stem().unwrap().to_string_lossy().into_owned())
+        })
+        .collect();
+    names.sort();
+    assert!(
+        names.iter().any(|n| n.starts_with("smith")) && names.len() >= 9,
+        "the paper's designs are in {dir}: {names:?}"
+    );
+    for n in &names {
+        check(&design(n));
+    }
 }
 
 #[test]
