@@ -178,6 +178,7 @@ impl From<SetError> for ConfigError {
 ///
 /// The counters wrap at 2^32 (about 50 days at 1 kHz).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[repr(C)]
 pub struct Status {
     /// Steps taken (including rejected ones).
     pub steps: u32,
@@ -249,19 +250,7 @@ fn cascade<K: Kernel, const N: usize, const F: u32>(
     s: &mut [K::State; N],
     x: K::Signal,
 ) -> K::Signal {
-    // Section i + 1's input history is section i's output history (before its update): the
-    // x half of the later sections' states is not kept.
-    let (Some((c0, c_rest)), Some((s0, s_rest))) = (c.split_first(), s.split_first_mut()) else {
-        return x;
-    };
-    let mut xh = K::output_history(s0);
-    let mut x = K::section_fixed::<F>(c0, s0, x);
-    for (c, s) in c_rest.iter().zip(s_rest.iter_mut()) {
-        let h = K::output_history(s);
-        x = K::section_chained::<F>(c, s, xh, x);
-        xh = h;
-    }
-    x
+    K::cascade::<N, F>(c, s, x)
 }
 
 impl<K: Kernel, const NC: usize> Law<K, NC> {
@@ -340,6 +329,15 @@ struct Outcome<K: Kernel> {
     saturated: bool,
     /// The sample was unusable (non-finite input or internal float overflow); u is held.
     fault: bool,
+}
+
+/// Clamps a `v` outside `[lo, hi]` and counts the saturated step: out of line, so the
+/// common path pays only the compares.
+#[cold]
+#[inline(never)]
+fn saturate<T: PartialOrd>(status: &mut Status, v: T, lo: T, hi: T) -> T {
+    status.saturated = status.saturated.wrapping_add(1);
+    if v > hi { hi } else { lo }
 }
 
 impl Status {
@@ -509,21 +507,34 @@ pub struct SmithPredictor<K: Kernel, const NC: usize, const NM: usize, const ND:
     delay_len: u32,
     delay_lag: usize,
     scale: K::Scale,
-    /// The configuration of the specialised step (integer delay, tracking pole 0 with
-    /// anti-windup, an integrator): its coefficient shift, or [`NO_FAST_STEP`].
+    /// The delay-line lag (delay − 1) of the specialised step (integer delay of at least one
+    /// sample, tracking pole 0 with anti-windup, an integrator) when its coefficient shift is
+    /// [`COMMON_SHIFT`] (any shift for floats), else [`NO_FAST_STEP`]: one compare against
+    /// the state's capacity selects the step.
+    common_lag: u32,
+    /// The lag of the specialised step for any shift, or [`NO_FAST_STEP`].
+    fast_lag: u32,
+    /// The coefficient shift of the specialised step (meaningful when `fast_lag` is).
     fast_shift: u32,
 }
 
 /// The Q31 coefficient shift whose specialised step is inlined first (Q2.29).
 const COMMON_SHIFT: u32 = 29;
 
-/// [`SmithPredictor::fast_shift`] when the general step must be taken.
+/// [`SmithPredictor::fast_lag`] when the general step must be taken.
 const NO_FAST_STEP: u32 = u32::MAX;
 
 /// The history of a [`SmithPredictor`] with a delay line of `D` entries.
+///
+/// `repr(C)`: the delay line's samples start at the state's address (indexed without an
+/// offset), u and the step counter sit side by side (one double-word load and store).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct SmithState<K: Kernel, const NC: usize, const NM: usize, const ND: usize, const D: usize>
 {
+    /// ŷ history (integer delay) or u history (fractional delay). First, so that its
+    /// samples are indexed from the state's own address.
+    line: DelayLine<K::Signal, D>,
     law: LawState<K, NC>,
     model: [K::State; NM],
     delayed_model: [K::State; ND],
@@ -531,8 +542,6 @@ pub struct SmithState<K: Kernel, const NC: usize, const NM: usize, const ND: usi
     yhat: K::Signal,
     u_prev: K::Signal,
     status: Status,
-    /// ŷ history (integer delay) or u history (fractional delay).
-    line: DelayLine<K::Signal, D>,
 }
 
 impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize, const D: usize>
@@ -592,9 +601,18 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         let fast = t.delayed_model.is_none()
             && options.anti_windup
             && options.tracking_pole == 0.0
-            && K::tracking_is_delay(&t.tracking);
+            && K::tracking_is_delay(&t.tracking)
+            && t.delay_len >= 1;
+        let fast_lag = if fast { t.delay_len - 1 } else { NO_FAST_STEP };
+        let common = if K::SHIFTED { COMMON_SHIFT } else { 0 };
         Ok(SmithPredictor {
-            fast_shift: if fast { law.shift } else { NO_FAST_STEP },
+            common_lag: if law.shift == common {
+                fast_lag
+            } else {
+                NO_FAST_STEP
+            },
+            fast_lag,
+            fast_shift: law.shift,
             law,
             model: fill::<K, NM>(&t.model, fb)?,
             delayed_model,
@@ -654,37 +672,45 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         s: &mut SmithState<K, NC, NM, ND, D>,
         ry: Option<(K::Signal, K::Signal)>,
     ) -> K::Signal {
-        let (valid, (r, y)) = match ry {
-            Some(ry) => (true, ry),
-            None => (false, Default::default()),
+        let Some((r, y)) = ry else {
+            return self.step_rejected(s);
         };
         // Q2.29, the codegen's format whenever the coefficients fit it (|a1| ≤ 2 always
-        // does), is tested first and inline; the other shifts take an out-of-line call.
-        // (Floats ignore the shift parameter; their fast configuration has shift 0.)
-        let common = if K::SHIFTED { COMMON_SHIFT } else { 0 };
-        if valid && self.fast_shift == common {
-            return self.step_fast::<D, COMMON_SHIFT>(s, r, y);
+        // does), is tested first and inline, together with the delay fitting the state (one
+        // compare); the other shifts take an out-of-line call. (Floats ignore the shift
+        // parameter.)
+        let lag = self.common_lag as usize;
+        if lag < D {
+            return self.step_fast::<D, COMMON_SHIFT>(s, r, y, lag);
         }
-        self.step_other(s, valid, r, y)
+        self.step_other(r, y, s)
     }
 
-    /// [`SmithPredictor::step_inner`] for all but the common configuration.
+    /// [`SmithPredictor::step_inner`] for a valid sample in all but the common configuration.
+    /// (r and y before the state: they stay in the argument registers they came in.)
     #[inline(never)]
     fn step_other<const D: usize>(
         &self,
-        s: &mut SmithState<K, NC, NM, ND, D>,
-        valid: bool,
         r: K::Signal,
         y: K::Signal,
+        s: &mut SmithState<K, NC, NM, ND, D>,
     ) -> K::Signal {
-        if valid && K::SHIFTED {
+        let lag = self.fast_lag as usize;
+        if K::SHIFTED && lag < D {
             match self.fast_shift {
-                28 => return self.step_fast::<D, 28>(s, r, y),
-                30 => return self.step_fast::<D, 30>(s, r, y),
+                28 => return self.step_fast::<D, 28>(s, r, y, lag),
+                30 => return self.step_fast::<D, 30>(s, r, y, lag),
                 _ => {}
             }
         }
-        self.step_general(s, valid, r, y)
+        self.step_general(s, true, r, y)
+    }
+
+    /// [`SmithPredictor::step_inner`] for a rejected sample.
+    #[inline(never)]
+    fn step_rejected<const D: usize>(&self, s: &mut SmithState<K, NC, NM, ND, D>) -> K::Signal {
+        let zero = K::Signal::default();
+        self.step_general(s, false, zero, zero)
     }
 
     /// The general step: any delay model, tracking pole and shift, rejected samples (`valid`
@@ -697,6 +723,7 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         r: K::Signal,
         y: K::Signal,
     ) -> K::Signal {
+        self.sync_tracking(s);
         let ry = if valid { Some((r, y)) } else { None };
         if !K::SHIFTED {
             return self.step_fixed::<D, 0>(s, ry);
@@ -706,6 +733,15 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
             29 => self.step_fixed::<D, 29>(s, ry),
             30 => self.step_fixed::<D, 30>(s, ry),
             _ => self.step_fixed::<D, 0>(s, ry),
+        }
+    }
+
+    /// The specialised step does not write the tracking lag's state (w is u\[k−1\] there):
+    /// before anything else reads it, it is set to what the general step would hold.
+    #[inline]
+    fn sync_tracking<const D: usize>(&self, s: &mut SmithState<K, NC, NM, ND, D>) {
+        if self.fast_lag != NO_FAST_STEP {
+            K::set_last_output(&mut s.law.tracking, s.u_prev);
         }
     }
 
@@ -728,30 +764,36 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         o.u
     }
 
-    /// The specialised step (see [`SmithPredictor::fast_shift`]) for a valid sample: the
-    /// same arithmetic as [`SmithPredictor::step_fixed`] in the same order, with w = u\[k−1\]
-    /// and none of the general step's run-time choices.
+    /// The specialised step (see [`SmithPredictor::common_lag`]) for a valid sample and a
+    /// delay-line lag `lag < D`: the same arithmetic as [`SmithPredictor::step_fixed`] in the
+    /// same order, with w = u\[k−1\] and none of the general step's run-time choices.
     #[inline(always)]
     fn step_fast<const D: usize, const F: u32>(
         &self,
         s: &mut SmithState<K, NC, NM, ND, D>,
         r: K::Signal,
         y: K::Signal,
+        lag: usize,
     ) -> K::Signal {
         let yhat = s.yhat;
-        let yhat_delayed = s.line.delay_or(yhat, self.delay_len as usize, yhat);
+        let yhat_delayed = s.line.delay_lag(yhat, lag);
         let e = K::smith_error(r, y, yhat, yhat_delayed);
         let x = cascade::<K, NC, F>(&self.law.sections, &mut s.law.sections, e);
-        let v = K::add(x, s.u_prev);
+        let (u_prev, steps) = (s.u_prev, s.status.steps);
+        let v = K::add(x, u_prev);
         if !K::valid(v) {
             return self.fast_fault(s);
         }
-        let (u, _) = K::clamp(v, self.law.u_min, self.law.u_max);
-        K::set_last_output(&mut s.law.tracking, u);
-        s.status.steps = s.status.steps.wrapping_add(1);
-        // Clamped iff changed (the limits are finite, so a float v ≠ u means outside).
-        s.status.saturated = s.status.saturated.wrapping_add(u32::from(u != v));
+        // The clamp as two compares and branches (v is not NaN here); the clamping and
+        // counting happen out of line.
+        let (lo, hi) = (self.law.u_min, self.law.u_max);
+        let u = if v > hi || v < lo {
+            saturate(&mut s.status, v, lo, hi)
+        } else {
+            v
+        };
         s.u_prev = u;
+        s.status.steps = steps.wrapping_add(1);
         s.yhat = cascade::<K, NM, F>(&self.model, &mut s.model, u);
         if !K::valid(s.yhat) {
             self.reset_model(s);
@@ -840,6 +882,7 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
                 capacity: D,
             });
         }
+        self.sync_tracking(s);
         let ry = K::input(&self.scale, r).zip(K::input(&self.scale, y));
         let e = self.predict::<D, 0>(s, ry);
         let refill = self.fractional != new.fractional;

@@ -12,12 +12,16 @@
 /// A ring of the last `N` pushed samples; `at(0)` is the newest.
 ///
 /// Starts filled with the value given to [`DelayLine::new`]. No allocation, no panics: every
-/// index is checked with `get`, a lag of `N` or more reads `None`.
+/// index is checked with `get` or masked into the ring, a lag of `N` or more reads `None`.
+/// A power-of-two `N` wraps with a mask, the cheapest ring (one index, no compare).
+///
+/// `repr(C)`: the samples come first, at the line's own address.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct DelayLine<T, const N: usize> {
     buf: [T; N],
-    /// Index the next push writes to: the oldest sample (0 when `N == 0`).
-    next: usize,
+    /// Index of the newest sample (always `< N`; 0 when `N == 0`).
+    head: usize,
 }
 
 impl<T: Copy, const N: usize> DelayLine<T, N> {
@@ -28,18 +32,30 @@ impl<T: Copy, const N: usize> DelayLine<T, N> {
     pub const fn new(fill: T) -> Self {
         DelayLine {
             buf: [fill; N],
-            next: 0,
+            head: 0,
+        }
+    }
+
+    /// The index after `i` in the ring (`i < N`).
+    #[inline(always)]
+    fn next_index(i: usize) -> usize {
+        if N.is_power_of_two() {
+            (i + 1) & (N - 1)
+        } else if i + 1 >= N {
+            0
+        } else {
+            i + 1
         }
     }
 
     /// Stores `x` as the newest sample, dropping the oldest.
     #[inline]
     pub fn push(&mut self, x: T) {
-        if let Some(slot) = self.buf.get_mut(self.next) {
+        let head = Self::next_index(self.head);
+        if let Some(slot) = self.buf.get_mut(head) {
             *slot = x;
         }
-        let next = self.next + 1;
-        self.next = if next >= N { 0 } else { next };
+        self.head = head;
     }
 
     /// The sample pushed `lag` pushes before the newest (`lag = 0` is the newest); `None` if
@@ -49,11 +65,11 @@ impl<T: Copy, const N: usize> DelayLine<T, N> {
         if lag >= N {
             return None;
         }
-        // next < N and lag < N, so neither branch can overflow.
-        let idx = if self.next > lag {
-            self.next - 1 - lag
+        // head < N and lag < N, so neither branch can overflow.
+        let idx = if self.head >= lag {
+            self.head - lag
         } else {
-            self.next + N - 1 - lag
+            self.head + N - lag
         };
         self.buf.get(idx).copied()
     }
@@ -71,68 +87,47 @@ impl<T: Copy, const N: usize> DelayLine<T, N> {
     /// ```
     #[inline]
     pub fn delay(&mut self, x: T, delay: usize) -> Option<T> {
-        let next = self.next;
-        if N.is_power_of_two() {
-            // A power-of-two ring wraps with a mask (`next < N` always, so the masked
-            // indices are the same as the compare-and-wrap ones below, without checks).
-            let mask = N - 1;
-            let old = if delay.wrapping_sub(1) < N {
-                self.buf[next.wrapping_sub(delay) & mask]
-            } else if delay == 0 {
-                x
-            } else {
-                return self.delay_slow(x, delay);
-            };
-            self.buf[next & mask] = x;
-            self.next = (next + 1) & mask;
-            return Some(old);
-        }
-        self.delay_slow(x, delay)
+        // The slot read for delay = N is the one the push overwrites: read first.
+        let old = match delay.checked_sub(1) {
+            None => Some(x),
+            Some(lag) => self.at(lag),
+        };
+        self.push(x);
+        old
     }
 
     /// [`DelayLine::delay`] with `default` for a delay beyond the capacity.
     #[inline]
     pub fn delay_or(&mut self, x: T, delay: usize, default: T) -> T {
-        if N.is_power_of_two() {
-            let mask = N - 1;
-            let next = self.next;
-            let old = if delay.wrapping_sub(1) < N {
-                self.buf[next.wrapping_sub(delay) & mask]
-            } else if delay == 0 {
-                x
-            } else {
-                default
-            };
-            self.buf[next & mask] = x;
-            self.next = (next + 1) & mask;
-            old
-        } else {
-            self.delay_slow(x, delay).unwrap_or(default)
-        }
+        self.delay(x, delay).unwrap_or(default)
     }
 
-    /// [`DelayLine::delay`] for any `N`.
+    /// `x` delayed by `lag + 1` samples (the sample pushed `lag + 1` pushes ago, i.e.
+    /// `at(lag)` before the push), then pushes `x`: [`DelayLine::delay`] with
+    /// `delay = lag + 1` for the usual `lag < N`, in the fewest instructions. A `lag ≥ N` is
+    /// taken modulo `N` (an `N = 0` line returns `x`).
+    ///
+    /// ```
+    /// use controller_core::delay::DelayLine;
+    /// let mut d = DelayLine::<i32, 4>::new(0);
+    /// for x in 1..=4 { d.push(x); }
+    /// assert_eq!(d.delay_lag(5, 1), 3); // x[k−2]
+    /// assert_eq!(d.delay_lag(6, 3), 2); // x[k−4], the oldest
+    /// assert_eq!(d.delay_lag(7, 4), 6); // lag 4 ≡ 0: x[k−1]
+    /// ```
     #[inline]
-    fn delay_slow(&mut self, x: T, delay: usize) -> Option<T> {
-        let next = self.next;
-        // One comparison on the common path 1 ≤ delay ≤ N (delay − 1 wraps for 0).
-        let old = if delay.wrapping_sub(1) < N {
-            // The slot `delay` pushes back; for delay = N the one about to be overwritten.
-            let idx = if next >= delay {
-                next - delay
-            } else {
-                next + N - delay
-            };
-            self.buf.get(idx).copied()
-        } else if delay == 0 {
-            Some(x)
-        } else {
-            None
-        };
-        if let Some(slot) = self.buf.get_mut(next) {
-            *slot = x;
+    pub fn delay_lag(&mut self, x: T, lag: usize) -> T {
+        if N == 0 {
+            return x;
         }
-        self.next = if next + 1 >= N { 0 } else { next + 1 };
+        let head = self.head;
+        let old = if N.is_power_of_two() {
+            // head − lag mod N, whatever the wrap of the subtraction (N divides 2^bits).
+            self.buf[head.wrapping_sub(lag) & (N - 1)]
+        } else {
+            self.at(lag % N).unwrap_or(x)
+        };
+        self.push(x);
         old
     }
 

@@ -55,7 +55,7 @@ pub struct Tables<K: Kernel> {
 /// A number format for the runtime. Sealed: [`F32`], [`F64`], [`Q31`].
 pub trait Kernel: sealed::Sealed + Copy + Debug + 'static {
     /// The signal type inside the controller.
-    type Signal: Copy + Default + PartialEq + Debug;
+    type Signal: Copy + Default + PartialEq + PartialOrd + Debug;
     /// The physical type `step` takes and returns.
     type Phys: Copy + Default + PartialEq + Debug;
     /// One section's coefficients (plain data).
@@ -90,6 +90,28 @@ pub trait Kernel: sealed::Sealed + Copy + Debug + 'static {
         xh: [Self::Signal; 2],
         x: Self::Signal,
     ) -> Self::Signal;
+    /// A cascade of `N` sections with the coefficient shift `F` as in
+    /// [`Kernel::section_fixed`]: section i + 1 reads its input history from section i's
+    /// output history (the x half of the later sections' states is not kept).
+    #[inline(always)]
+    fn cascade<const N: usize, const F: u32>(
+        c: &[Self::Section; N],
+        s: &mut [Self::State; N],
+        x: Self::Signal,
+    ) -> Self::Signal {
+        let (Some((c0, c_rest)), Some((s0, s_rest))) = (c.split_first(), s.split_first_mut())
+        else {
+            return x;
+        };
+        let mut xh = Self::output_history(s0);
+        let mut x = Self::section_fixed::<F>(c0, s0, x);
+        for (c, s) in c_rest.iter().zip(s_rest.iter_mut()) {
+            let h = Self::output_history(s);
+            x = Self::section_chained::<F>(c, s, xh, x);
+            xh = h;
+        }
+        x
+    }
     /// The section's output history y\[k−1\], y\[k−2\].
     fn output_history(s: &Self::State) -> [Self::Signal; 2];
     /// One sample of a first-order lag y = b0·x − a1·y1 held in a section (only `b0`, `a1`,
@@ -449,6 +471,14 @@ impl Kernel for Q31 {
         } else {
             c.update_chained_fixed::<F>(s, xh, x)
         }
+    }
+    #[inline(always)]
+    fn cascade<const N: usize, const F: u32>(
+        c: &[Q31Section; N],
+        s: &mut [Q31State; N],
+        x: i32,
+    ) -> i32 {
+        q31::cascade_fixed::<N, F>(c, s, x)
     }
     #[inline(always)]
     fn output_history(s: &Q31State) -> [i32; 2] {

@@ -23,7 +23,8 @@ pub struct Q31State {
     pub x: [i32; 2],
     /// y\[k−1\], y\[k−2\].
     pub y: [i32; 2],
-    /// The low `f` bits of the last accumulator (`0 ≤ err < 2^f`), added back next sample.
+    /// The low `f` bits of the last accumulator (`0 ≤ err < 2^f`), added back next sample
+    /// (as an `i32`: a hand-set value of 2^31 or more counts as `err − 2^32`).
     pub err: u32,
 }
 
@@ -98,7 +99,7 @@ impl Q31Section {
     #[inline(always)]
     fn chained_with(&self, s: &mut Q31State, xh: [i32; 2], x: i32, shift: u32, fixed: bool) -> i32 {
         let [b0, b1, b2, a1, a2] = self.ba;
-        let acc = i64::from(s.err)
+        let acc = i64::from(err_feedback(s))
             .wrapping_add(i64::from(b0) * i64::from(x))
             .wrapping_add(i64::from(b1) * i64::from(xh[0]))
             .wrapping_add(i64::from(b2) * i64::from(xh[1]))
@@ -110,11 +111,47 @@ impl Q31Section {
         y
     }
 
+    /// The part of the accumulator that does not depend on the new input x: the fed-back
+    /// error plus `b1·xh[0] + b2·xh[1] − a1·y1 − a2·y2` (`xh` the input history).
+    ///
+    /// With [`Q31Section::finish_fixed`] it splits [`Q31Section::update_chained_fixed`] in
+    /// two: a cascade computes every section's partial sum from the old histories first,
+    /// leaving only one multiply-accumulate and the quantisation per section on the path
+    /// from the cascade's input to its output.
+    #[inline(always)]
+    pub fn partial(&self, s: &Q31State, xh: [i32; 2]) -> i64 {
+        // The error is read first: LLVM's reassociation then keeps it at the start of the
+        // sum, where the Cortex-M folds it into the first multiply-accumulate.
+        let err = i64::from(err_feedback(s));
+        let [_, b1, b2, a1, a2] = self.ba;
+        err.wrapping_add(i64::from(b1) * i64::from(xh[0]))
+            .wrapping_add(i64::from(b2) * i64::from(xh[1]))
+            .wrapping_add(i64::from(a1) * i64::from(s.y[0]))
+            .wrapping_add(i64::from(a2) * i64::from(s.y[1]))
+    }
+
+    /// The rest of the sample after [`Q31Section::partial`]: adds `b0·x`, quantises with the
+    /// compile-time shift `F` (which must equal `self.shift`; `F = 0`: the section's own
+    /// shift) and updates the output history and the error. The input history is not
+    /// written.
+    #[inline(always)]
+    pub fn finish_fixed<const F: u32>(&self, s: &mut Q31State, partial: i64, x: i32) -> i32 {
+        let acc = partial.wrapping_add(i64::from(self.ba[0]) * i64::from(x));
+        let (y, err) = if F == 0 {
+            quantise(acc, self.shift, false)
+        } else {
+            quantise(acc, F, true)
+        };
+        s.err = err;
+        s.y = [y, s.y[0]];
+        y
+    }
+
     /// y = sat((err + b0·x − a1·y1) >> f): [`Q31Section::update`] for a first-order lag whose
     /// `b1 = b2 = a2 = 0`; only `y[0]` and `err` of the state are kept.
     #[inline]
     pub fn update_first_order_lag(&self, s: &mut Q31State, x: i32) -> i32 {
-        let acc = i64::from(s.err)
+        let acc = i64::from(err_feedback(s))
             .wrapping_add(i64::from(self.ba[0]) * i64::from(x))
             .wrapping_add(i64::from(self.ba[3]) * i64::from(s.y[0]));
         let (y, err) = quantise(acc, self.shift, false);
@@ -122,6 +159,46 @@ impl Q31Section {
         s.y[0] = y;
         y
     }
+}
+
+/// The fed-back error of `s` as it enters the accumulator.
+///
+/// The kernels leave `err < 2^(f mod 32) ≤ 2^31`, which reads the same as an `i32`; its sign
+/// extension folds into the Cortex-M's multiply-accumulate chain (a zero extension costs an
+/// extra add with carry). A hand-set `err ≥ 2^31` counts as `err − 2^32`.
+#[inline(always)]
+fn err_feedback(s: &Q31State) -> i32 {
+    s.err as i32
+}
+
+/// A cascade of `N` sections with the shift `F` fixed at compile time (`F = 0`: each
+/// section's own shift), section i + 1 taking its input history from section i's output
+/// history (its own `x` is neither read nor written; only the first section keeps one).
+///
+/// The same result, bit for bit, as chaining [`Q31Section::update_fixed`] and
+/// [`Q31Section::update_chained_fixed`]; the partial sums of all sections are formed first
+/// (see [`Q31Section::partial`]).
+#[inline(always)]
+pub fn cascade_fixed<const N: usize, const F: u32>(
+    c: &[Q31Section; N],
+    s: &mut [Q31State; N],
+    x: i32,
+) -> i32 {
+    let mut xh = match s.first_mut() {
+        Some(s0) => {
+            let h = s0.x;
+            s0.x = [x, h[0]];
+            h
+        }
+        None => return x,
+    };
+    let mut x = x;
+    for (c, s) in c.iter().zip(s.iter_mut()) {
+        let p = c.partial(s, xh);
+        xh = s.y;
+        x = c.finish_fixed::<F>(s, p, x);
+    }
+    x
 }
 
 /// The accumulator's output (floor of acc / 2^f, saturated to i32) and the bits shifted out,
@@ -134,19 +211,25 @@ fn quantise(acc: i64, shift: u32, fixed: bool) -> (i32, u32) {
     let shift = shift & 31;
     let y = (acc >> shift) as i32;
     let hi = (acc >> 32) as i32;
-    // acc >> f fits an i32 iff −2^(31+f) ≤ acc < 2^(31+f), iff the bits of acc >> f above
-    // its low word, hi >> f, all equal that word's sign bit; for a constant f ≥ 1 the same is
-    // the high word (the floor of acc / 2^32) lying in [−2^(f−1), 2^(f−1)): one add and one
-    // unsigned compare. Otherwise the rail of the accumulator's sign: −1 ^ MAX = MIN,
-    // 0 ^ MAX = MAX.
+    // acc >> f fits an i32 iff the bits of acc above bit 31 + f all equal bit 31 + f. For a
+    // constant f ≥ 1: iff y (bits f..f+31) shifted back down by 32 − f, sign extending bit
+    // 31 + f, is the high word (one compare with a shifted operand on the Cortex-M). For any
+    // f: iff hi >> f equals y's sign.
     let in_range = if fixed && shift != 0 {
-        (hi.wrapping_add(1 << (shift - 1)) as u32) < (1u32 << shift)
+        y >> (32 - shift) == hi
     } else {
         hi >> shift == y >> 31
     };
-    let y = if in_range { y } else { (hi >> 31) ^ i32::MAX };
+    let y = if in_range { y } else { rail(hi) };
     let err = (acc as u32) & !(u32::MAX << shift);
     (y, err)
+}
+
+/// The rail of the accumulator's sign (high word `hi`): −1 ^ MAX = MIN, 0 ^ MAX = MAX.
+#[cold]
+#[inline(never)]
+fn rail(hi: i32) -> i32 {
+    (hi >> 31) ^ i32::MAX
 }
 
 /// Saturates an `i64` to the `i32` range.
