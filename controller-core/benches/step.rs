@@ -19,9 +19,9 @@ use controller_core::controller::{
 };
 use controller_core::float::{Biquad, Df1, Df2t};
 use controller_core::kernel::{F32, F64, Q31};
-use controller_core::q31::{Q31Section, Q31State};
+use controller_core::q31::{self, Q31Section, Q31State};
 use controller_core::state_space::StateSpace;
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group};
 use dsp_fixedpoint::Q32;
 use dsp_process::SplitProcess;
 use idsp::iir::{Biquad as IdspBiquad, Cascade as IdspCascade, DirectForm, DirectForm1Dither};
@@ -147,7 +147,7 @@ fn smith(c: &mut Criterion) {
     g.throughput(Throughput::Elements(BLOCK as u64));
 
     let c32 = SmithPredictor::<F32, 3, 1>::new(&set, o).unwrap();
-    let mut s32 = SmithState::<F32, 3, 1, 0, 60>::new(&c32).unwrap();
+    let mut s32 = SmithState::<F32, 3, 1, 0, 64>::new(&c32).unwrap();
     g.bench_function("f32", |b| {
         b.iter(|| {
             xs32.iter().fold(0.0, |a, &(r, y)| {
@@ -156,7 +156,7 @@ fn smith(c: &mut Criterion) {
         })
     });
     let c64 = SmithPredictor::<F64, 3, 1>::new(&set, o).unwrap();
-    let mut s64 = SmithState::<F64, 3, 1, 0, 60>::new(&c64).unwrap();
+    let mut s64 = SmithState::<F64, 3, 1, 0, 64>::new(&c64).unwrap();
     g.bench_function("f64", |b| {
         b.iter(|| {
             xs.iter().fold(0.0, |a, &(r, y)| {
@@ -165,7 +165,7 @@ fn smith(c: &mut Criterion) {
         })
     });
     let cq = SmithPredictor::<Q31, 3, 1>::new(&set, o).unwrap();
-    let mut sq = SmithState::<Q31, 3, 1, 0, 60>::new(&cq).unwrap();
+    let mut sq = SmithState::<Q31, 3, 1, 0, 64>::new(&cq).unwrap();
     g.bench_function("q31_signal", |b| {
         b.iter(|| {
             xsq.iter().fold(0i32, |a, &(r, y)| {
@@ -177,6 +177,46 @@ fn smith(c: &mut Criterion) {
         b.iter(|| {
             xs32.iter().fold(0.0, |a, &(r, y)| {
                 a + cq.step(&mut sq, black_box(r), black_box(y))
+            })
+        })
+    });
+    // The baseline in the same group: idsp's Q32 DF1 with error feedback over the Smith step's
+    // four sections (3 controller + 1 model), on the same r − y stream. Open loop, each sample
+    // independent of the last output, so the CPU overlaps consecutive samples; the Smith step
+    // cannot (u[k] feeds ŷ[k+1] feeds e[k+1]).
+    let smith_secs: Vec<Section> = set
+        .controller
+        .sections
+        .iter()
+        .chain(&set.smith.as_ref().unwrap().model.sections)
+        .copied()
+        .collect();
+    let idspq = idsp_q32(&smith_secs);
+    let mut iqst: [DirectForm1Dither; SECTIONS] = Default::default();
+    let xsd: Vec<i32> = xsq.iter().map(|&(r, y)| r.saturating_sub(y)).collect();
+    g.bench_function("idsp_q32_df1_ef_4_sections", |b| {
+        b.iter(|| {
+            xsd.iter().fold(0i32, |a, &x| {
+                a ^ idspq
+                    .iter()
+                    .zip(iqst.iter_mut())
+                    .fold(black_box(x), |x, (c, s)| c.process(s, x))
+            })
+        })
+    });
+    // The same four idsp sections closed into a loop as the Smith step is (the cascade's
+    // input is r − y minus its own last output): latency-bound like the Smith step.
+    let mut iqst: [DirectForm1Dither; SECTIONS] = Default::default();
+    let mut last = 0i32;
+    g.bench_function("idsp_q32_df1_ef_4_sections_loop", |b| {
+        b.iter(|| {
+            xsd.iter().fold(0i32, |a, &x| {
+                let e = black_box(x).wrapping_sub(last >> 4);
+                last = idspq
+                    .iter()
+                    .zip(iqst.iter_mut())
+                    .fold(e, |x, (c, s)| c.process(s, x));
+                a ^ last
             })
         })
     });
@@ -264,6 +304,16 @@ fn cascades(c: &mut Criterion) {
     let oursq: [Q31Section; SECTIONS] =
         core::array::from_fn(|i| Q31Section::new(&qs(&secs[i], 1.0), u32::from(FRAC)));
     let mut stq = [Q31State::default(); SECTIONS];
+    // The cascade as the controller runs it: shift fixed at compile time, shared histories.
+    g.bench_function("ours_q31_df1_ef_sat_fixed", |b| {
+        b.iter(|| {
+            xsq.iter().fold(0i32, |a, &x| {
+                a ^ q31::cascade_fixed::<SECTIONS, { FRAC as u32 }>(&oursq, &mut stq, black_box(x))
+            })
+        })
+    });
+    let mut stq = [Q31State::default(); SECTIONS];
+    // Section by section with the run-time shift.
     g.bench_function("ours_q31_df1_ef_sat", |b| {
         b.iter(|| {
             xs.iter().zip(&xsq).fold(0i32, |a, (_, &x)| {
@@ -286,10 +336,7 @@ fn cascades(c: &mut Criterion) {
                 .fold(0.0, |a, &x| a + idsp32.process(&mut ist, black_box(x)))
         })
     });
-    let idspq: [IdspBiquad<Q32<29>>; SECTIONS] = core::array::from_fn(|i| {
-        let s = secs[i];
-        IdspBiquad::<Q32<29>>::from([s.b0, s.b1, s.b2, -s.a1, -s.a2])
-    });
+    let idspq = idsp_q32(&secs);
     let mut iqst: [DirectForm1Dither; SECTIONS] = Default::default();
     g.bench_function("idsp_q32_df1_ef", |b| {
         b.iter(|| {
@@ -313,6 +360,14 @@ fn cascades(c: &mut Criterion) {
     g.finish();
 }
 
+/// idsp's Q32 sections (Q2.29 coefficients) for the first `SECTIONS` of `secs`.
+fn idsp_q32(secs: &[Section]) -> [IdspBiquad<Q32<29>>; SECTIONS] {
+    core::array::from_fn(|i| {
+        let s = secs[i];
+        IdspBiquad::<Q32<29>>::from([s.b0, s.b1, s.b2, -s.a1, -s.a2])
+    })
+}
+
 fn config() -> Criterion {
     Criterion::default()
         .warm_up_time(Duration::from_millis(500))
@@ -320,5 +375,179 @@ fn config() -> Criterion {
         .sample_size(50)
 }
 
+/// Rounds of the alternating comparison (odd: the median is a sample).
+const RATIO_ROUNDS: usize = 41;
+/// Blocks of `BLOCK` samples timed per kernel and round (about 1–2 ms each).
+const RATIO_BLOCKS: usize = 150;
+
+/// One kernel of the alternating comparison: runs a block, returns something to keep.
+type Block<'a> = Box<dyn FnMut() -> i64 + 'a>;
+
+/// Nanoseconds per sample of `RATIO_BLOCKS` blocks of `f`.
+fn time_blocks(f: &mut Block) -> f64 {
+    let start = std::time::Instant::now();
+    let mut keep = 0i64;
+    for _ in 0..RATIO_BLOCKS {
+        keep = keep.wrapping_add(f());
+    }
+    black_box(keep);
+    start.elapsed().as_nanos() as f64 / (RATIO_BLOCKS * BLOCK) as f64
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Times `ours` and `baseline` alternately (the order flipping every round), so that the
+/// shared machine's load drifts affect both alike, and prints the medians per sample and the
+/// median of the per-round ratios.
+fn compare(name: &str, sections: usize, mut ours: Block, mut baseline: Block) {
+    let (mut a, mut b, mut r) = (Vec::new(), Vec::new(), Vec::new());
+    for round in 0..RATIO_ROUNDS {
+        let (ta, tb) = if round % 2 == 0 {
+            let ta = time_blocks(&mut ours);
+            (ta, time_blocks(&mut baseline))
+        } else {
+            let tb = time_blocks(&mut baseline);
+            (time_blocks(&mut ours), tb)
+        };
+        a.push(ta);
+        b.push(tb);
+        r.push(ta / tb);
+    }
+    let (ma, mb) = (median(a), median(b));
+    println!(
+        "{name:<52} {ma:7.2} ns {mb:7.2} ns  ratio {:.2} (per section {:.2} vs {:.2} ns)",
+        median(r),
+        ma / sections as f64,
+        mb / sections as f64
+    );
+}
+
+/// The ratios the goal is stated in (at most 1.3× idsp per section), measured
+/// alternately in one process: `cargo bench -p controller-core --bench step -- ratio`.
+fn ratios() {
+    let set = design();
+    let scale = 2_147_483_648.0 / 16.0;
+    let xsq: Vec<(i32, i32)> = inputs()
+        .iter()
+        .map(|&(r, y)| ((r * scale) as i32, (y * scale) as i32))
+        .collect();
+    let xsd: Vec<i32> = xsq.iter().map(|&(r, y)| r.saturating_sub(y)).collect();
+    let xs32: Vec<(f32, f32)> = inputs()
+        .iter()
+        .map(|&(r, y)| (r as f32, y as f32))
+        .collect();
+    let xsd32: Vec<f32> = xs32.iter().map(|&(r, y)| r - y).collect();
+    let o = Options::default();
+    let smith_secs: Vec<Section> = set
+        .controller
+        .sections
+        .iter()
+        .chain(&set.smith.as_ref().unwrap().model.sections)
+        .copied()
+        .collect();
+    let idspq = idsp_q32(&smith_secs);
+    let idsp_block = |st: &mut [DirectForm1Dither; SECTIONS]| {
+        xsd.iter().fold(0i32, |a, &x| {
+            a ^ idspq
+                .iter()
+                .zip(st.iter_mut())
+                .fold(black_box(x), |x, (c, s)| c.process(s, x))
+        })
+    };
+    println!("alternating medians, ns per sample (ours, idsp), {RATIO_ROUNDS} rounds:");
+
+    let cq = SmithPredictor::<Q31, 3, 1>::new(&set, o).unwrap();
+    let mut sq = SmithState::<Q31, 3, 1, 0, 64>::new(&cq).unwrap();
+    let mut ist: [DirectForm1Dither; SECTIONS] = Default::default();
+    compare(
+        "Q31 Smith step vs idsp Q32 EF, 4 sections, open loop",
+        SECTIONS,
+        Box::new(|| {
+            i64::from(xsq.iter().fold(0i32, |a, &(r, y)| {
+                a ^ cq.step_signal(&mut sq, black_box(r), black_box(y))
+            }))
+        }),
+        Box::new(|| i64::from(idsp_block(&mut ist))),
+    );
+
+    let mut sq = SmithState::<Q31, 3, 1, 0, 64>::new(&cq).unwrap();
+    let mut ist: [DirectForm1Dither; SECTIONS] = Default::default();
+    let mut last = 0i32;
+    compare(
+        "Q31 Smith step vs the same idsp sections in a loop",
+        SECTIONS,
+        Box::new(|| {
+            i64::from(xsq.iter().fold(0i32, |a, &(r, y)| {
+                a ^ cq.step_signal(&mut sq, black_box(r), black_box(y))
+            }))
+        }),
+        Box::new(|| {
+            i64::from(xsd.iter().fold(0i32, |a, &x| {
+                let e = black_box(x).wrapping_sub(last >> 4);
+                last = idspq
+                    .iter()
+                    .zip(ist.iter_mut())
+                    .fold(e, |x, (c, s)| c.process(s, x));
+                a ^ last
+            }))
+        }),
+    );
+
+    let oursq: [Q31Section; SECTIONS] =
+        core::array::from_fn(|i| Q31Section::new(&qs(&smith_secs[i], 1.0), u32::from(FRAC)));
+    let mut stq = [Q31State::default(); SECTIONS];
+    let mut ist: [DirectForm1Dither; SECTIONS] = Default::default();
+    compare(
+        "bare Q31 cascade (EF, saturating) vs idsp Q32 EF",
+        SECTIONS,
+        Box::new(|| {
+            i64::from(xsd.iter().fold(0i32, |a, &x| {
+                a ^ q31::cascade_fixed::<SECTIONS, { FRAC as u32 }>(&oursq, &mut stq, black_box(x))
+            }))
+        }),
+        Box::new(|| i64::from(idsp_block(&mut ist))),
+    );
+
+    let c32 = SmithPredictor::<F32, 3, 1>::new(&set, o).unwrap();
+    let mut s32 = SmithState::<F32, 3, 1, 0, 64>::new(&c32).unwrap();
+    let idsp32 = IdspCascade(core::array::from_fn::<_, SECTIONS, _>(|i| {
+        let s = smith_secs[i];
+        IdspBiquad::<f32>::from([s.b0, s.b1, s.b2, -s.a1, -s.a2])
+    }));
+    let mut ist32 = DirectForm::<f32, SECTIONS>::default();
+    compare(
+        "f32 Smith step vs idsp f32 DF1, 4 sections, open loop",
+        SECTIONS,
+        Box::new(|| {
+            xs32.iter().fold(0.0f32, |a, &(r, y)| {
+                a + c32.step(&mut s32, black_box(r), black_box(y))
+            }) as i64
+        }),
+        Box::new(|| {
+            xsd32
+                .iter()
+                .fold(0.0f32, |a, &x| a + idsp32.process(&mut ist32, black_box(x)))
+                as i64
+        }),
+    );
+}
+
 criterion_group! { name = benches; config = config(); targets = smith, cascades }
-criterion_main!(benches);
+
+/// criterion's groups, then (unless a filter excludes it) the alternating ratio table.
+fn main() {
+    let filter: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
+    if filter.iter().all(|f| f != "ratio") {
+        benches();
+        Criterion::default().configure_from_args().final_summary();
+    }
+    if filter.is_empty() || filter.iter().any(|f| f == "ratio") {
+        ratios();
+    }
+}

@@ -504,7 +504,7 @@ impl Kernel for Q31 {
     }
     #[inline]
     fn add(a: i32, b: i32) -> i32 {
-        a.saturating_add(b)
+        q31::sat_add(a, b)
     }
     #[inline]
     fn sub(a: i32, b: i32) -> i32 {
@@ -525,8 +525,7 @@ impl Kernel for Q31 {
     fn smith_error(r: i32, y: i32, yhat: i32, yhat_delayed: i32) -> i32 {
         // Saturating i32 steps (one instruction each on the Cortex-M7):
         // (r − y) − (ŷ − ŷ_delayed), each difference saturated.
-        r.saturating_sub(y)
-            .saturating_sub(yhat.saturating_sub(yhat_delayed))
+        q31::sat_sub(q31::sat_sub(r, y), q31::sat_sub(yhat, yhat_delayed))
     }
     #[inline]
     fn clamp(v: i32, lo: i32, hi: i32) -> (i32, bool) {

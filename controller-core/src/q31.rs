@@ -147,6 +147,29 @@ impl Q31Section {
         y
     }
 
+    /// [`Q31Section::finish_fixed`] with the input and output as sign-extended `i64` (`x`
+    /// must be an `i32` value).
+    #[cfg(not(target_arch = "arm"))]
+    #[inline(always)]
+    fn finish_wide<const F: u32>(&self, s: &mut Q31State, partial: i64, x: i64) -> i64 {
+        if F == 0 {
+            return i64::from(self.finish_fixed::<0>(s, partial, x as i32));
+        }
+        let acc = partial.wrapping_add(i64::from(self.ba[0]).wrapping_mul(x));
+        let wide = acc >> F;
+        let y = wide as i32;
+        // In range iff the low word sign-extends to the whole (as in `quantise`).
+        let (y, wide) = if i64::from(y) == wide {
+            (y, wide)
+        } else {
+            let r = rail((acc >> 32) as i32);
+            (r, i64::from(r))
+        };
+        s.err = (acc as u32) & !(u32::MAX << F);
+        s.y = [y, s.y[0]];
+        wide
+    }
+
     /// y = sat((err + b0·x − a1·y1) >> f): [`Q31Section::update`] for a first-order lag whose
     /// `b1 = b2 = a2 = 0`; only `y[0]` and `err` of the state are kept.
     #[inline]
@@ -192,13 +215,30 @@ pub fn cascade_fixed<const N: usize, const F: u32>(
         }
         None => return x,
     };
-    let mut x = x;
-    for (c, s) in c.iter().zip(s.iter_mut()) {
-        let p = c.partial(s, xh);
-        xh = s.y;
-        x = c.finish_fixed::<F>(s, p, x);
+    #[cfg(target_arch = "arm")]
+    {
+        let mut x = x;
+        for (c, s) in c.iter().zip(s.iter_mut()) {
+            let p = c.partial(s, xh);
+            xh = s.y;
+            x = c.finish_fixed::<F>(s, p, x);
+        }
+        x
     }
-    x
+    #[cfg(not(target_arch = "arm"))]
+    {
+        // Between sections the signal travels as its sign extension, which on a 64-bit
+        // target is the shifted accumulator itself: no extension on the path from input to
+        // output (what bounds a Smith step, whose loop u → ŷ → e → u runs through every
+        // section).
+        let mut x = i64::from(x);
+        for (c, s) in c.iter().zip(s.iter_mut()) {
+            let p = c.partial(s, xh);
+            xh = s.y;
+            x = c.finish_wide::<F>(s, p, x);
+        }
+        x as i32
+    }
 }
 
 /// The accumulator's output (floor of acc / 2^f, saturated to i32) and the bits shifted out,
@@ -213,10 +253,16 @@ fn quantise(acc: i64, shift: u32, fixed: bool) -> (i32, u32) {
     let hi = (acc >> 32) as i32;
     // acc >> f fits an i32 iff the bits of acc above bit 31 + f all equal bit 31 + f. For a
     // constant f ≥ 1: iff y (bits f..f+31) shifted back down by 32 − f, sign extending bit
-    // 31 + f, is the high word (one compare with a shifted operand on the Cortex-M). For any
-    // f: iff hi >> f equals y's sign.
+    // 31 + f, is the high word (one compare with a shifted operand on the Cortex-M; on 64-bit
+    // targets the same as y sign-extending to acc >> f). For any f: iff hi >> f equals y's
+    // sign.
     let in_range = if fixed && shift != 0 {
-        y >> (32 - shift) == hi
+        if cfg!(target_arch = "arm") {
+            y >> (32 - shift) == hi
+        } else {
+            // The same test on the 64-bit shifted value: its low word sign-extends to it.
+            i64::from(y) == acc >> shift
+        }
     } else {
         hi >> shift == y >> 31
     };
@@ -230,6 +276,54 @@ fn quantise(acc: i64, shift: u32, fixed: bool) -> (i32, u32) {
 #[inline(never)]
 fn rail(hi: i32) -> i32 {
     (hi >> 31) ^ i32::MAX
+}
+
+/// a + b saturated, the same as [`i32::saturating_add`].
+///
+/// On the Cortex-M it is `qadd`. Elsewhere the overflow is a branch to an out-of-line rail,
+/// which leaves a single add on the data path (the usual expansion derives the rail from the
+/// sum, three dependent steps); in a Smith step, whose loop u → ŷ → e → u is bound by
+/// latency, that matters.
+#[inline(always)]
+pub fn sat_add(a: i32, b: i32) -> i32 {
+    #[cfg(target_arch = "arm")]
+    {
+        a.saturating_add(b)
+    }
+    #[cfg(not(target_arch = "arm"))]
+    {
+        match a.checked_add(b) {
+            Some(sum) => sum,
+            // An overflowing sum has b's sign.
+            None => sign_rail(b),
+        }
+    }
+}
+
+/// a − b saturated, the same as [`i32::saturating_sub`]: `qsub` on the Cortex-M, elsewhere
+/// a branch to the rail as in [`sat_add`].
+#[inline(always)]
+pub fn sat_sub(a: i32, b: i32) -> i32 {
+    #[cfg(target_arch = "arm")]
+    {
+        a.saturating_sub(b)
+    }
+    #[cfg(not(target_arch = "arm"))]
+    {
+        match a.checked_sub(b) {
+            Some(diff) => diff,
+            // An overflowing difference has a's sign.
+            None => sign_rail(a),
+        }
+    }
+}
+
+/// The rail of `x`'s sign: `i32::MIN` for negative `x`, else `i32::MAX`.
+#[cfg(not(target_arch = "arm"))]
+#[cold]
+#[inline(never)]
+fn sign_rail(x: i32) -> i32 {
+    (x >> 31) ^ i32::MAX
 }
 
 /// Saturates an `i64` to the `i32` range.

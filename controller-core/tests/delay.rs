@@ -55,6 +55,19 @@ fn check<const N: usize>(ops: &[Op]) -> Result<(), TestCaseError> {
                     "delay_or {}",
                     d
                 );
+                // delay_lag(x, d − 1) is the same step for 1 ≤ d ≤ N (a larger lag wraps).
+                if (1..=N).contains(&d) {
+                    let mut lagged = line;
+                    prop_assert_eq!(
+                        Some(lagged.delay_lag(x, d - 1)),
+                        expected,
+                        "delay_lag {}",
+                        d - 1
+                    );
+                    let mut reference = line;
+                    reference.delay(x, d);
+                    prop_assert_eq!(lagged, reference, "delay_lag leaves the line as delay does");
+                }
                 prop_assert_eq!(line.delay(x, d), expected, "delay {}", d);
                 prop_assert_eq!(copy, line, "delay_or leaves the line as delay does");
                 model.push_front(x);

@@ -7,7 +7,7 @@ mod common;
 
 use common::proptest_cases;
 use controller_core::coefficients::{Q31_COEFF_ABS_SUM_LIMIT, SectionQ31};
-use controller_core::q31::{Q31Section, Q31State};
+use controller_core::q31::{self, Q31Section, Q31State};
 use proptest::prelude::*;
 
 /// y and the new error of one sample, computed in i128 from the definition.
@@ -87,8 +87,83 @@ fn check<const F: u32>(
     Ok(())
 }
 
+/// Sections for a cascade: coefficients within the bound (zeroed otherwise).
+fn sections<const F: u32>(c: &[[i32; 5]; 3]) -> [Q31Section; 3] {
+    c.map(|c| {
+        let abs_sum: i64 = c.iter().map(|&v| i64::from(v).abs()).sum();
+        let c = if abs_sum < Q31_COEFF_ABS_SUM_LIMIT {
+            c
+        } else {
+            [0; 5]
+        };
+        Q31Section::new(
+            &SectionQ31 {
+                b0: c[0],
+                b1: c[1],
+                b2: c[2],
+                a1: c[3],
+                a2: c[4],
+            },
+            F,
+        )
+    })
+}
+
+/// A three-section cascade (fixed shift `F`, and `F = 0`: each section's own shift) against
+/// the reference run section by section, section i + 1 taking section i's old output
+/// history as its input history.
+fn check_cascade<const F: u32>(
+    c: &[[i32; 5]; 3],
+    hist: &[[i32; 4]; 3],
+    err: &[u32; 3],
+    x: i32,
+) -> Result<(), TestCaseError> {
+    let secs = sections::<F>(c);
+    let states: [Q31State; 3] = core::array::from_fn(|i| Q31State {
+        x: [hist[i][0], hist[i][1]],
+        y: [hist[i][2], hist[i][3]],
+        err: err[i] & ((1 << F) - 1),
+    });
+    let mut expected = states;
+    let mut xh = states[0].x;
+    let mut v = x;
+    for (sec, s) in secs.iter().zip(expected.iter_mut()) {
+        let (y, e) = reference(sec.ba, s, xh, v, F);
+        xh = s.y;
+        s.y = [y, s.y[0]];
+        s.err = e;
+        v = y;
+    }
+    expected[0].x = [x, states[0].x[0]];
+    let mut fixed = states;
+    prop_assert_eq!(q31::cascade_fixed::<3, F>(&secs, &mut fixed, x), v);
+    prop_assert_eq!(fixed, expected);
+    let mut own = states;
+    prop_assert_eq!(q31::cascade_fixed::<3, 0>(&secs, &mut own, x), v);
+    prop_assert_eq!(own, expected);
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: proptest_cases(512), failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn the_cascade_matches_the_reference_section_by_section(
+        c in proptest::array::uniform3(proptest::array::uniform5(coefficient())),
+        hist in proptest::array::uniform3(proptest::array::uniform4(signal())),
+        err in proptest::array::uniform3(any::<u32>()),
+        x in signal(),
+    ) {
+        check_cascade::<28>(&c, &hist, &err, x)?;
+        check_cascade::<29>(&c, &hist, &err, x)?;
+        check_cascade::<30>(&c, &hist, &err, x)?;
+    }
+
+    #[test]
+    fn saturating_steps_match_the_standard_library(a in signal(), b in signal()) {
+        prop_assert_eq!(q31::sat_add(a, b), a.saturating_add(b));
+        prop_assert_eq!(q31::sat_sub(a, b), a.saturating_sub(b));
+    }
 
     #[test]
     fn every_variant_matches_the_reference(

@@ -392,16 +392,16 @@ fn the_run_saturates_and_rejects_samples() {
     );
 }
 
-/// The budget. Ignored while it is missed, so that the README test command stays
-/// green; run it with `cargo test --release -p integration-tests --test qemu --
-/// --ignored`, and drop the `ignore` once it passes. Measured 2026-12-13 after the
-/// specialised step: 121 instructions, about 13 for the call frame and dispatch, 16 the
-/// delay line (read, write, wrap), 3 the Smith error, 69 the three sections (about 23 each:
-/// five multiply-accumulates, the fed-back error, coefficient and history loads and
-/// stores, the saturation test), 9 w + clamp, 8 the status counters, 3 the stores of u,
-/// w and ŷ.
+/// The budget. Measured 2026-12-13: 93.6 instructions a step (121 before the
+/// specialised step was reworked). From the disassembly of `smith_q31`: 6 call frame and
+/// return, 3 dispatch (one compare of the delay lag against the state's capacity selects the
+/// specialised step), 7 delay line (read, write, one masked index), 3 Smith error (`qsub`),
+/// about 20 a section (five `smlal` started from the fed-back error, coefficient and history
+/// loads and stores, the saturation test as one compare with a shifted operand and an untaken
+/// branch, the error's mask; 2 more for the first section's input history), 6 w + clamp (two
+/// compares and untaken branches; clamping and the saturation count run out of line), 1 the
+/// step counter (u and the counter share a double-word load and store).
 #[test]
-#[ignore = "the Q31 Smith step misses the 100-instruction budget (121 measured)"]
 fn q31_smith_step_within_the_instruction_budget() {
     let report = report();
     let step = report.instructions_per_step("smith_q31");
