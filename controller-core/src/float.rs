@@ -7,8 +7,7 @@
 //! Cortex-M). At 20 Hz the paper's sections have poles and zeros within 0.1 of z = 1, where the
 //! textbook DF1 sum `b0·x + b1·x1 + b2·x2 − a1·y1 − a2·y2` loses a factor 1/(1 + a1 + a2) ≈ 200
 //! of f32's precision to cancellation (1.2e-5…3.9e-5 of max |u| on the paper's designs against
-//! the f64 law); the increment form keeps it (1.6e-6…8.3e-6, dominated by the integrator's own
-//! rounding).
+//! the f64 law); the increment form keeps most of it (1.1e-6…7.9e-6).
 //!
 //! DF1 and DF2T cost about the same in the bare-cascade benchmark (`cascade_4_sections` in
 //! benches/step.rs); DF1's state holds only past inputs and outputs, so the bumpless swap and
@@ -147,12 +146,14 @@ impl<T: Float> Biquad<T> {
     ///
     /// `y = y1 + d`, `d = s·x1 − b2·dx1 − g·y1 + a2·dy1 + b0·(x − x1)`: the same law as
     /// `b0·x + b1·x1 + b2·x2 − a1·y1 − a2·y2`, but with poles or zeros near z = 1 (slow
-    /// sections at a fast sample rate) the large, nearly cancelling terms of DF1 are never
-    /// formed. The coefficients `s` and `g` then carry the DC gain and the pole distance to 1 to
-    /// full relative precision, and the output is rounded once at its own size (in DF1 every
-    /// product and partial sum of size |y| is, each error then amplified by the DC gain 1/g).
-    /// For f32 this takes the error of the paper's designs from ≈1.2e-5 to ≈1e-6 of max |u|
-    /// (tests/tests/runtime_vs_host.rs) for two additions more than DF1.
+    /// sections at a fast sample rate) the large, nearly cancelling coefficient sums of DF1 are
+    /// never formed: `s` and `g` carry the DC gain and the poles' distance to 1 to full relative
+    /// precision, and the history terms are of the size of the increment, not of |y| (in DF1
+    /// each product and partial sum of size |y| is rounded, each error then amplified by up to
+    /// the DC gain 1/g ≈ 200 here). For f32 this takes the error of the paper's designs from
+    /// 1.2e-5…3.9e-5 to 1.1e-6…7.9e-6 of max |u| (tests/tests/runtime_vs_host.rs); the critical
+    /// path through a cascade stays one multiply-add a section, and the Smith step costs ≈15 %
+    /// more than in DF1 (benches/step.rs).
     #[inline]
     pub fn update(&self, s: &mut Df1<T>, x: T) -> T {
         let (y, dx, d) = self.increment(s, s.x, x);
@@ -175,11 +176,12 @@ impl<T: Float> Biquad<T> {
     #[inline(always)]
     fn increment(&self, s: &Df1<T>, xh: [T; 2], x: T) -> (T, T, T) {
         let [c_s, b0, nb2, ng, a2] = self.inc;
-        let dx = x - xh[0];
-        // History terms first, the current input last: through a cascade the latency is one
-        // multiply-add a section.
-        let d = c_s * xh[0] + nb2 * xh[1] + ng * s.y[0] + a2 * s.y[1] + b0 * dx;
-        (s.y[0] + d, dx, d)
+        // b0·(x − x1) as b0·x − b0·x1, the history terms summed first: through a cascade the
+        // latency is one multiply-add a section, as in DF1 (the same rounded b0 in both
+        // products keeps the DC gain s/g exact).
+        let h = c_s * xh[0] + nb2 * xh[1] + ng * s.y[0] + a2 * s.y[1] - b0 * xh[0];
+        let p = b0 * x;
+        ((s.y[0] + h) + p, x - xh[0], h + p)
     }
 
     /// One DF2T sample (for comparison; the runtime uses DF1).
