@@ -115,6 +115,31 @@ pub fn divide_exact(num: &Poly, den: &Poly, what: &'static str) -> Result<Poly, 
     }
 }
 
+/// `num/den` for a `num` that `den` divides up to rounding concentrated at
+/// den's roots: the remainder `num mod den` (the lowest-degree polynomial
+/// that matches `num` there, found by long division) is dropped, and the
+/// rest divided by [`exact_quotient`]. Least squares alone would spread
+/// that remainder over every coefficient of the quotient, including small
+/// leading ones that set the high-frequency response. The dropped
+/// remainder, relative to `‖num‖∞`, is checked against [`EXACT_DIVISION_TOL`].
+pub fn divide_dropping_remainder(
+    num: &Poly,
+    den: &Poly,
+    what: &'static str,
+) -> Result<Poly, DiophantineError> {
+    let not_exact = |residual| DiophantineError::NotExact {
+        what,
+        residual,
+        tolerance: EXACT_DIVISION_TOL,
+    };
+    let (_, rem) = num.div_rem(den).ok_or(not_exact(f64::NAN))?;
+    let residual = rem.norm_inf() / num.norm_inf();
+    if !(residual.is_finite() && residual <= EXACT_DIVISION_TOL) {
+        return Err(not_exact(residual));
+    }
+    divide_exact(&(num - &rem), den, what)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,7 +5,8 @@ use num_complex::Complex64;
 
 use crate::design::{Design, DesignError};
 use crate::diophantine::{
-    DiophantineError, EXACT_DIVISION_TOL, conv_matrix, divide_exact, exact_quotient, solve_bezout,
+    DiophantineError, EXACT_DIVISION_TOL, conv_matrix, divide_dropping_remainder, divide_exact,
+    exact_quotient, solve_bezout,
 };
 use crate::poly::Poly;
 use crate::rational::Rational;
@@ -606,6 +607,13 @@ fn measure(
         return Err(SynthError::NoAqInController { residual });
     }
     let cost = Cost::new(w, c, num, &den_q, cl);
+    if std::env::var("HINF_DEBUG").is_ok() {
+        for wv in check_grid().step_by(25) {
+            eprintln!("DBG grid X({wv:.3e}) = {:.15e}", cost.at(wv));
+        }
+        eprintln!("DBG cl roots {:?}", poles);
+        eprintln!("DBG ctrl num {num}\nDBG ctrl den {den}");
+    }
     let (min, max) = check_grid()
         .map(|wv| cost.at(wv))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
@@ -795,6 +803,9 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
         ar: w.m_den.clone(),
     };
     let sigma = frequency_scale(&data);
+    if std::env::var("HINF_DEBUG").is_ok() {
+        eprintln!("DBG sigma={}", frequency_scale(&data));
+    }
     let scaled = Data {
         b: scale_s(&data.b, sigma),
         a: scale_s(&data.a, sigma),
@@ -836,6 +847,107 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
         equalizing,
         parts: core.parts.unscaled(sigma),
     })
+}
+
+/// The data polynomials [`divide_out_dc`] needs besides the pair.
+struct Identity<'a> {
+    a: &'a Poly,
+    b: &'a Poly,
+    c: &'a Poly,
+    aq: &'a Poly,
+    ar: &'a Poly,
+    bq: &'a Poly,
+    br: &'a Poly,
+    /// C·u*.
+    c_u_adj: &'a Poly,
+}
+
+/// Frequencies (in s̃, where Dc's roots have unit geometric mean) at which
+/// the candidate quotients of [`divide_out_dc`] are compared: two per
+/// decade over 1e-5…1e5, wider than the check grid after scaling.
+const PROBE_DECADES: (i32, i32) = (-5, 5);
+
+impl Identity<'_> {
+    /// The relative spread of sqrt(X) at the probe frequencies for the
+    /// controller Ar·con_q/(Aq·cod_q):
+    /// X = (|Bq·cod_q·C|² + |Br·con_q·C|²)/|A·Aq·cod_q + B·Ar·con_q|².
+    fn probe_spread(&self, con_q: &Poly, cod_q: &Poly) -> f64 {
+        let s_part = self.bq * cod_q;
+        let m_part = self.br * con_q;
+        let cl = &(&(self.a * self.aq) * cod_q) + &(&(self.b * self.ar) * con_q);
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for k in 2 * PROBE_DECADES.0..=2 * PROBE_DECADES.1 {
+            let w = 10f64.powf(0.5 * k as f64);
+            let x = (s_part.eval_jw(w).norm_sqr() + m_part.eval_jw(w).norm_sqr()).sqrt()
+                * self.c.eval_jw(w).norm()
+                / cl.eval_jw(w).norm();
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+        if hi.is_finite() && lo.is_finite() {
+            (hi - lo) / hi
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// `Con/Dc` and `Cod/Dc` from the inner factors `con = G·u* + A·Aq·N`
+/// and `cod = H·u* − B·Ar·N`.
+///
+/// Both divisions must be exact (within [`EXACT_DIVISION_TOL`]). Besides
+/// the pair of quotients, either one can be replaced by the quotient from
+/// the closed-loop identity `A·Aq·cod + B·Ar·con = C·Dc·u*` (true for
+/// every N and u) divided by Dc. Near the non-generic case Aσ has a root
+/// near the jω axis and μ(λ) is so steep that the best double λ leaves
+/// μ − λ ≈ 1e-10·λ; Dc then divides Cod only to ~1e-11, and its
+/// least-squares quotient moves the cost by up to 1e-7 at high frequency.
+/// Through the identity the closed loop stays C·u*, and the rounding left
+/// at the roots of Aq (resp. Ar) is dropped as a remainder of least degree
+/// instead of being spread over the coefficients. Of the candidates, the
+/// one flattest at the probe frequencies is returned (the certificate
+/// then checks it on the full grid).
+fn divide_out_dc(
+    con: &Poly,
+    cod: &Poly,
+    dc: &Poly,
+    id: &Identity,
+) -> Result<(Poly, Poly), DiophantineError> {
+    let (con_q, con_res) = exact_quotient(con, dc);
+    let (cod_q, cod_res) = exact_quotient(cod, dc);
+    for (what, residual) in [("Con by Dc", con_res), ("Cod by Dc", cod_res)] {
+        if !(residual.is_finite() && residual <= EXACT_DIVISION_TOL) {
+            return Err(DiophantineError::NotExact {
+                what,
+                residual,
+                tolerance: EXACT_DIVISION_TOL,
+            });
+        }
+    }
+    let mut best = (
+        id.probe_spread(&con_q, &cod_q),
+        con_q.clone(),
+        cod_q.clone(),
+    );
+    let rest = &(id.b * id.ar) * &con_q;
+    let from_con = divide_exact(&(id.c_u_adj - &rest), id.a, "C·u* − B·Ar·Con/Dc by A")
+        .and_then(|t| divide_dropping_remainder(&t, id.aq, "C·u* − B·Ar·Con/Dc by A·Aq"));
+    if let Ok(cod_id) = from_con {
+        let spread = id.probe_spread(&con_q, &cod_id);
+        if spread < best.0 {
+            best = (spread, con_q.clone(), cod_id);
+        }
+    }
+    let rest = &(id.a * id.aq) * &cod_q;
+    let from_cod = divide_exact(&(id.c_u_adj - &rest), id.b, "C·u* − A·Aq·Cod/Dc by B")
+        .and_then(|t| divide_dropping_remainder(&t, id.ar, "C·u* − A·Aq·Cod/Dc by B·Ar"));
+    if let Ok(con_id) = from_cod {
+        let spread = id.probe_spread(&con_id, &cod_q);
+        if spread < best.0 {
+            best = (spread, con_id, cod_q);
+        }
+    }
+    Ok((best.1, best.2))
 }
 
 /// Steps 1–5 on the data polynomials.
@@ -923,19 +1035,93 @@ fn core(d: &Data) -> Result<Core, SynthError> {
     };
     let u_adj = u.adjoint();
 
+    if std::env::var("HINF_DEBUG").is_ok() {
+        let dr = dc.roots();
+        let mags: Vec<f64> = dr.iter().map(|r| r.norm()).collect();
+        eprintln!(
+            "DBG n={} lambda={lambda:.15e} l/lo-1={:.3e} mu/l-1={:.3e} hi/l-1={:.3e} generic={generic}",
+            dc.degree(),
+            lambda / lambda_lo - 1.0,
+            mu.abs() / lambda - 1.0,
+            lambda_hi / lambda - 1.0
+        );
+        eprintln!("DBG dc root mags {:?}", mags);
+        eprintln!("DBG a_sigma roots {:?}", a_sigma.roots());
+        eprintln!("DBG u roots {:?}", u.roots());
+        let r4 = &(&(&dc_adj * &n_poly) - &(&a_sigma * &u).scale(mu)) - &(&f * &u.adjoint());
+        eprintln!(
+            "DBG step4 resid={:.3e} |N|={:.3e} |u|={:.3e} |F|={:.3e}",
+            r4.norm_inf(),
+            n_poly.norm_inf(),
+            u.norm_inf(),
+            f.norm_inf()
+        );
+    }
+    if std::env::var("HINF_DEBUG").is_ok() {
+        let ci = &(&g * &u_adj) + &(&a_aq * &n_poly);
+        let di = &(&h * &u_adj) - &(&(b * ar) * &n_poly);
+        let con_u = ar * &ci;
+        let cod_u = aq * &di;
+        let cl = &(a * &cod_u) + &(b * &con_u);
+        eprintln!(
+            "DBG |Gu*| {:.3e} |AAqN| {:.3e} |ci| {:.3e} |Hu*| {:.3e} |BArN| {:.3e} |di| {:.3e}",
+            (&g * &u_adj).norm_inf(),
+            (&a_aq * &n_poly).norm_inf(),
+            ci.norm_inf(),
+            (&h * &u_adj).norm_inf(),
+            (&(b * ar) * &n_poly).norm_inf(),
+            di.norm_inf()
+        );
+        eprintln!(
+            "DBG top Gu* {:?}\nDBG top AAqN {:?}\nDBG ci {:?}",
+            (&g * &u_adj)
+                .coeffs()
+                .iter()
+                .rev()
+                .take(4)
+                .collect::<Vec<_>>(),
+            (&a_aq * &n_poly)
+                .coeffs()
+                .iter()
+                .rev()
+                .take(4)
+                .collect::<Vec<_>>(),
+            ci.coeffs().iter().rev().take(4).collect::<Vec<_>>()
+        );
+        for w in [1e-3, 1e-1, 1.0, 10.0, 1e2, 1e3, 1e5] {
+            let s_t = (bq * &di).eval_jw(w) * c.eval_jw(w);
+            let m_t = (br * &con_u).eval_jw(w) * c.eval_jw(w) / ar.eval_jw(w);
+            let x = (s_t.norm_sqr() + m_t.norm_sqr()).sqrt() / cl.eval_jw(w).norm();
+            let pred = (mu * mu
+                + (1.0 - mu * mu / (lambda * lambda)) * (c2.eval_jw(w) / dc.eval_jw(w)).norm_sqr())
+            .sqrt();
+            eprintln!(
+                "DBG undiv X({w}) rel {:.3e} pred rel {:.3e}",
+                x / lambda - 1.0,
+                pred / lambda - 1.0
+            );
+        }
+    }
     // Step 5: the controller, Dc divided out of the inner factors exactly.
     let con_inner = &(&g * &u_adj) + &(&a_aq * &n_poly);
     let cod_inner = &(&h * &u_adj) - &(&(b * ar) * &n_poly);
     // Dc divides both exactly only at μ = λ. In the non-generic case
     // (μ < λ at λ_lo(1+ε)) the undivided pair is the controller of the same
     // Youla parameter T1 = −N/u*: still stabilising, with closed loop C·Dc·u*.
-    let (con_inner, cod_inner) = match (
-        divide_exact(&con_inner, &dc, "Con by Dc"),
-        divide_exact(&cod_inner, &dc, "Cod by Dc"),
-    ) {
-        (Ok(con), Ok(cod)) => (con, cod),
-        (Err(e), _) | (_, Err(e)) if generic => return Err(e.into()),
-        _ => (con_inner, cod_inner),
+    let identity = Identity {
+        a,
+        b,
+        c,
+        aq,
+        ar,
+        bq,
+        br,
+        c_u_adj: &(c * &u_adj),
+    };
+    let (con_inner, cod_inner) = match divide_out_dc(&con_inner, &cod_inner, &dc, &identity) {
+        Ok(pair) => pair,
+        Err(e) if generic => return Err(e.into()),
+        Err(_) => (con_inner, cod_inner),
     };
     // In s̃ the roots are of unit order: a leading coefficient this small is
     // a root near infinity, i.e. the rounding residue of an exact zero.
@@ -979,6 +1165,24 @@ fn core(d: &Data) -> Result<Core, SynthError> {
         });
     }
 
+    if std::env::var("HINF_DEBUG").is_ok() {
+        eprintln!("DBG cancelled={cancelled_roots:?}");
+        let cl = &(a * &den) + &(b * &num);
+        let cl0 = &(a * &cod) + &(b * &con);
+        for w in [1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 1e2, 1e3, 1e5] {
+            let s_t = (bq * &exact_quotient(&den, aq).0).eval_jw(w) * c.eval_jw(w);
+            let m_t = (br * &num).eval_jw(w) * c.eval_jw(w) / ar.eval_jw(w);
+            let x = (s_t.norm_sqr() + m_t.norm_sqr()).sqrt() / cl.eval_jw(w).norm();
+            let s_t = (bq * &exact_quotient(&cod, aq).0).eval_jw(w) * c.eval_jw(w);
+            let m_t = (br * &con).eval_jw(w) * c.eval_jw(w) / ar.eval_jw(w);
+            let x0 = (s_t.norm_sqr() + m_t.norm_sqr()).sqrt() / cl0.eval_jw(w).norm();
+            eprintln!(
+                "DBG final scaled X({w}) rel {:.3e}  before cancel rel {:.3e}",
+                x / lambda - 1.0,
+                x0 / lambda - 1.0
+            );
+        }
+    }
     let parts = Parts {
         b: b.clone(),
         a: a.clone(),

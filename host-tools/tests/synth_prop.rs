@@ -210,3 +210,54 @@ fn paper_like_designs_are_nearly_all_certified() {
         "only {certified} of {SAMPLE} certified"
     );
 }
+
+/// Seeded scan of the outcome classes (not run in CI):
+/// `SCAN_N=20000 SCAN_RANGES=wide cargo test --release -p host-tools --test synth_prop -- --ignored scan --nocapture`.
+#[test]
+#[ignore = "a measurement, run by hand"]
+fn scan() {
+    use proptest::strategy::ValueTree;
+    use proptest::test_runner::TestRunner;
+    use std::collections::BTreeMap;
+    let n: usize = std::env::var("SCAN_N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2000);
+    let ranges = match std::env::var("SCAN_RANGES").as_deref() {
+        Ok("paper") => PAPER_LIKE,
+        Ok("extreme") => EXTREME,
+        _ => WIDE,
+    };
+    let verbose = std::env::var("SCAN_VERBOSE").is_ok();
+    let mut runner = TestRunner::deterministic();
+    let strategy = design_strategy(ranges);
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    for i in 0..n {
+        let design = strategy.new_tree(&mut runner).unwrap().current();
+        let key = match synthesize(&design) {
+            Ok(_) => "ok".to_string(),
+            Err(host_tools::hinf::SynthError::NotEqualizing { min, max }) => {
+                let spread = (max - min) / max;
+                if verbose {
+                    println!("#{i}: spread {spread:.2e}");
+                }
+                if let Ok(dir) = std::env::var("SCAN_DUMP") {
+                    std::fs::write(format!("{dir}/fail{i}.toml"), design.to_toml()).unwrap();
+                }
+                format!("not equalizing, spread 1e{}", spread.log10().floor())
+            }
+            Err(e) => {
+                let msg = e.to_string();
+                msg.split(['=', '('])
+                    .next()
+                    .unwrap_or("")
+                    .trim()
+                    .to_string()
+            }
+        };
+        *counts.entry(key).or_default() += 1;
+    }
+    for (k, v) in &counts {
+        println!("{v:6} {:6.2}% {k}", 100.0 * *v as f64 / n as f64);
+    }
+}
