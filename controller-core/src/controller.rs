@@ -41,11 +41,20 @@
 //! # The specialised step
 //!
 //! A Smith predictor with an integer delay and the default anti-windup (ρ = 0, on) takes a
-//! step without run-time choices: w is the held u, the delay line is read and written in one
-//! go, the coefficient shift is a constant. It is the same arithmetic in the same order as the
-//! general step, so the results are identical bit for bit; any other configuration, and a
-//! rejected sample, takes the general step. In every cascade, section i + 1 reads its input
-//! history from section i's output history (as idsp's cascades do) instead of keeping a copy.
+//! step without run-time choices: w is the held u (the tracking lag's state is not written;
+//! the general step and the swap set it from u before they read it), the delay line is read
+//! and written in one go with a masked index (power-of-two capacities), the coefficient shift
+//! is a constant. One compare selects it: the configuration holds the delay-line lag when it
+//! qualifies (and the shift is Q2.29) and `u32::MAX` otherwise, checked against the state's
+//! capacity. Clamping and the saturation count run out of line behind the two compares the
+//! clamp needs anyway. It is the same arithmetic as the general step, so the results are
+//! identical bit for bit; any other configuration, and a rejected sample, takes the general
+//! step. In every cascade, section i + 1 reads its input history from section i's output
+//! history (as idsp's cascades do) instead of keeping a copy.
+//!
+//! On the Cortex-M7 the Q31 step of the paper's design (2 controller sections + 1 model
+//! section, 128-entry delay line) takes 93.6 instructions (`tests/tests/qemu.rs`, which
+//! asserts the budget of 100).
 //!
 //! # Bad samples
 //!

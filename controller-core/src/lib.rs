@@ -46,13 +46,33 @@
 //!
 //! The float runtime uses DF1 sections. In the criterion benchmark (`cargo bench -p
 //! controller-core --bench step`, medians on a loaded 2-core machine, ±30 % run to run) our f32
-//! DF1 cascade runs at about 0.9× idsp's f32 DF1 cascade per section, DF2T the same within
-//! noise, and the Q31 kernel (with saturation) at 1.0–1.4× idsp's Q32 with error feedback
-//! (which wraps). DF1 is the default because its state is only past inputs and outputs, which
+//! DF1 cascade runs at about 0.9× idsp's f32 DF1 cascade per section and DF2T the same within
+//! noise. DF1 is the default because its state is only past inputs and outputs, which
 //! the bumpless swap and the anti-windup form rely on (see [`float`]). The state-space form
 //! ([`state_space`]) costs about the same as the cascade at 4 sections (8 states) on the host
 //! but grows as N², and its state does not survive a coefficient swap; it is kept for analysis
 //! and as an independent accuracy check.
+//!
+//! # Speed
+//!
+//! `cargo bench -p controller-core --bench step -- ratio` times ours and idsp alternately in
+//! one process (41 rounds, the order flipping each round, so the shared machine's load hits
+//! both alike) and prints medians per sample and the median ratio. On the 4 sections of the
+//! Smith step (3 controller + 1 model), x86_64:
+//!
+//! | ours | idsp baseline | ratio |
+//! |---|---|---|
+//! | Q31 cascade (error feedback, saturating) | Q32 DF1 with error feedback (wraps) | 1.00 |
+//! | Q31 Smith step | the same idsp sections, open loop | 1.38 |
+//! | Q31 Smith step | the same idsp sections closed into a loop | 1.03 |
+//! | f32 Smith step | f32 DF1 cascade, open loop | 1.20 |
+//!
+//! The open-loop baseline overlaps consecutive samples; a Smith step cannot (u\[k\] feeds
+//! ŷ\[k+1\], which feeds e\[k+1\]), so its time is the latency of that loop: four sections,
+//! two saturating subtractions, one saturating add and a store-to-load round trip. Against idsp
+//! run in the same kind of loop the Smith step, with its delay line, clamp and counters,
+//! costs about the same. On the Cortex-M7 (QEMU, `tests/tests/qemu.rs`) the Q31 Smith step of
+//! the paper's design takes 93.6 instructions (budget 100).
 //!
 //! # Sizes
 //!
@@ -64,10 +84,10 @@
 //! |---|---|
 //! | `CoefficientSet` (all capacities) | 1600 |
 //! | `Status` | 12 |
-//! | `SmithPredictor<F32, 3, 1>` / `<F64, 3, 1>` / `<Q31, 3, 1>` | 144 / 248 / 176 |
+//! | `SmithPredictor<F32, 3, 1>` / `<F64, 3, 1>` / `<Q31, 3, 1>` | 256 / 464 / 184 |
 //! | `SmithState<F32, 3, 1, 0, 60>` / `<F64, …>` / `<Q31, …>` | 352 / 680 / 368 |
 //! | `DelayLine<i32, 60>` | 248 |
-//! | `Controller<F32, 3>` / `<Q31, 3>` | 104 / 136 |
+//! | `Controller<F32, 3>` / `<Q31, 3>` | 184 / 136 |
 //! | `ControllerState<F32, 3>` / `<F64, 3>` / `<Q31, 3>` | 80 / 152 / 96 |
 //!
 //! The Q31 Smith state without its delay line is 120 bytes (3 + 1 sections of 20 bytes, the

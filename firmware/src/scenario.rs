@@ -232,12 +232,11 @@ impl DelayRun {
         }
     }
 
-    /// One sample: the value `lag` pushes back, then push `r` (y is unused).
+    /// One sample: the value `lag` pushes back, then push `r` (y is unused), in one
+    /// masked read and write as the Smith step does.
     #[inline(always)]
     pub fn step(&mut self, r: i32, _y: i32) -> i32 {
-        let old = self.line.at(self.lag).unwrap_or(r);
-        self.line.push(r);
-        old
+        self.line.delay_lag(r, self.lag)
     }
 }
 
