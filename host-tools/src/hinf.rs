@@ -607,13 +607,6 @@ fn measure(
         return Err(SynthError::NoAqInController { residual });
     }
     let cost = Cost::new(w, c, num, &den_q, cl);
-    if std::env::var("HINF_DEBUG").is_ok() {
-        for wv in check_grid().step_by(25) {
-            eprintln!("DBG grid X({wv:.3e}) = {:.15e}", cost.at(wv));
-        }
-        eprintln!("DBG cl roots {:?}", poles);
-        eprintln!("DBG ctrl num {num}\nDBG ctrl den {den}");
-    }
     let (min, max) = check_grid()
         .map(|wv| cost.at(wv))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
@@ -803,9 +796,6 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
         ar: w.m_den.clone(),
     };
     let sigma = frequency_scale(&data);
-    if std::env::var("HINF_DEBUG").is_ok() {
-        eprintln!("DBG sigma={}", frequency_scale(&data));
-    }
     let scaled = Data {
         b: scale_s(&data.b, sigma),
         a: scale_s(&data.a, sigma),
@@ -1035,73 +1025,6 @@ fn core(d: &Data) -> Result<Core, SynthError> {
     };
     let u_adj = u.adjoint();
 
-    if std::env::var("HINF_DEBUG").is_ok() {
-        let dr = dc.roots();
-        let mags: Vec<f64> = dr.iter().map(|r| r.norm()).collect();
-        eprintln!(
-            "DBG n={} lambda={lambda:.15e} l/lo-1={:.3e} mu/l-1={:.3e} hi/l-1={:.3e} generic={generic}",
-            dc.degree(),
-            lambda / lambda_lo - 1.0,
-            mu.abs() / lambda - 1.0,
-            lambda_hi / lambda - 1.0
-        );
-        eprintln!("DBG dc root mags {:?}", mags);
-        eprintln!("DBG a_sigma roots {:?}", a_sigma.roots());
-        eprintln!("DBG u roots {:?}", u.roots());
-        let r4 = &(&(&dc_adj * &n_poly) - &(&a_sigma * &u).scale(mu)) - &(&f * &u.adjoint());
-        eprintln!(
-            "DBG step4 resid={:.3e} |N|={:.3e} |u|={:.3e} |F|={:.3e}",
-            r4.norm_inf(),
-            n_poly.norm_inf(),
-            u.norm_inf(),
-            f.norm_inf()
-        );
-    }
-    if std::env::var("HINF_DEBUG").is_ok() {
-        let ci = &(&g * &u_adj) + &(&a_aq * &n_poly);
-        let di = &(&h * &u_adj) - &(&(b * ar) * &n_poly);
-        let con_u = ar * &ci;
-        let cod_u = aq * &di;
-        let cl = &(a * &cod_u) + &(b * &con_u);
-        eprintln!(
-            "DBG |Gu*| {:.3e} |AAqN| {:.3e} |ci| {:.3e} |Hu*| {:.3e} |BArN| {:.3e} |di| {:.3e}",
-            (&g * &u_adj).norm_inf(),
-            (&a_aq * &n_poly).norm_inf(),
-            ci.norm_inf(),
-            (&h * &u_adj).norm_inf(),
-            (&(b * ar) * &n_poly).norm_inf(),
-            di.norm_inf()
-        );
-        eprintln!(
-            "DBG top Gu* {:?}\nDBG top AAqN {:?}\nDBG ci {:?}",
-            (&g * &u_adj)
-                .coeffs()
-                .iter()
-                .rev()
-                .take(4)
-                .collect::<Vec<_>>(),
-            (&a_aq * &n_poly)
-                .coeffs()
-                .iter()
-                .rev()
-                .take(4)
-                .collect::<Vec<_>>(),
-            ci.coeffs().iter().rev().take(4).collect::<Vec<_>>()
-        );
-        for w in [1e-3, 1e-1, 1.0, 10.0, 1e2, 1e3, 1e5] {
-            let s_t = (bq * &di).eval_jw(w) * c.eval_jw(w);
-            let m_t = (br * &con_u).eval_jw(w) * c.eval_jw(w) / ar.eval_jw(w);
-            let x = (s_t.norm_sqr() + m_t.norm_sqr()).sqrt() / cl.eval_jw(w).norm();
-            let pred = (mu * mu
-                + (1.0 - mu * mu / (lambda * lambda)) * (c2.eval_jw(w) / dc.eval_jw(w)).norm_sqr())
-            .sqrt();
-            eprintln!(
-                "DBG undiv X({w}) rel {:.3e} pred rel {:.3e}",
-                x / lambda - 1.0,
-                pred / lambda - 1.0
-            );
-        }
-    }
     // Step 5: the controller, Dc divided out of the inner factors exactly.
     let con_inner = &(&g * &u_adj) + &(&a_aq * &n_poly);
     let cod_inner = &(&h * &u_adj) - &(&(b * ar) * &n_poly);
@@ -1165,24 +1088,6 @@ fn core(d: &Data) -> Result<Core, SynthError> {
         });
     }
 
-    if std::env::var("HINF_DEBUG").is_ok() {
-        eprintln!("DBG cancelled={cancelled_roots:?}");
-        let cl = &(a * &den) + &(b * &num);
-        let cl0 = &(a * &cod) + &(b * &con);
-        for w in [1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0, 1e2, 1e3, 1e5] {
-            let s_t = (bq * &exact_quotient(&den, aq).0).eval_jw(w) * c.eval_jw(w);
-            let m_t = (br * &num).eval_jw(w) * c.eval_jw(w) / ar.eval_jw(w);
-            let x = (s_t.norm_sqr() + m_t.norm_sqr()).sqrt() / cl.eval_jw(w).norm();
-            let s_t = (bq * &exact_quotient(&cod, aq).0).eval_jw(w) * c.eval_jw(w);
-            let m_t = (br * &con).eval_jw(w) * c.eval_jw(w) / ar.eval_jw(w);
-            let x0 = (s_t.norm_sqr() + m_t.norm_sqr()).sqrt() / cl0.eval_jw(w).norm();
-            eprintln!(
-                "DBG final scaled X({w}) rel {:.3e}  before cancel rel {:.3e}",
-                x / lambda - 1.0,
-                x0 / lambda - 1.0
-            );
-        }
-    }
     let parts = Parts {
         b: b.clone(),
         a: a.clone(),
