@@ -53,7 +53,7 @@
 //! history (as idsp's cascades do) instead of keeping a copy.
 //!
 //! On the Cortex-M7 the Q31 step of the paper's design (2 controller sections + 1 model
-//! section, 128-entry delay line) takes 93.6 instructions (`tests/tests/qemu.rs`, which
+//! section, 128-entry delay line) takes 92.6 instructions (`tests/tests/qemu.rs`, which
 //! asserts the budget of 100).
 //!
 //! # Bad samples
@@ -199,11 +199,16 @@ pub struct Status {
 }
 
 /// The controller part shared by both laws: C0' sections, the tracking lag and limits.
+///
+/// `repr(C)`: u_min and its span sit side by side (one double-word load).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 struct Law<K: Kernel, const NC: usize> {
     sections: [K::Section; NC],
     tracking: K::Section,
     u_min: K::Signal,
+    /// [`Kernel::limit_span`] of the limits.
+    u_span: u32,
     u_max: K::Signal,
     anti_windup: bool,
     feedthrough: f64,
@@ -268,6 +273,7 @@ impl<K: Kernel, const NC: usize> Law<K, NC> {
             sections: fill::<K, NC>(&t.controller, K::frac_bits(t))?,
             tracking: t.tracking,
             u_min: t.u_min,
+            u_span: K::limit_span(t.u_min, t.u_max),
             u_max: t.u_max,
             anti_windup: o.anti_windup,
             feedthrough: t.feedthrough,
@@ -793,13 +799,13 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         if !K::valid(v) {
             return self.fast_fault(s);
         }
-        // The clamp as two compares and branches (v is not NaN here); the clamping and
-        // counting happen out of line.
+        // The range test is one compare and an untaken branch in Q31 (v is not NaN here);
+        // clamping and counting happen out of line.
         let (lo, hi) = (self.law.u_min, self.law.u_max);
-        let u = if v > hi || v < lo {
-            saturate(&mut s.status, v, lo, hi)
-        } else {
+        let u = if K::within(v, lo, hi, self.law.u_span) {
             v
+        } else {
+            saturate(&mut s.status, v, lo, hi)
         };
         s.u_prev = u;
         s.status.steps = steps.wrapping_add(1);

@@ -140,6 +140,12 @@ pub trait Kernel: sealed::Sealed + Copy + Debug + 'static {
         yhat: Self::Signal,
         yhat_delayed: Self::Signal,
     ) -> Self::Signal;
+    /// What [`Kernel::within`] needs besides the limits, computed once from them: for Q31 the
+    /// span `hi − lo` as an unsigned number (one compare instead of two); 0 for floats.
+    fn limit_span(lo: Self::Signal, hi: Self::Signal) -> u32;
+    /// `lo ≤ v ≤ hi`, for limits `lo ≤ hi` with `span = limit_span(lo, hi)` and a `v` that is
+    /// not NaN.
+    fn within(v: Self::Signal, lo: Self::Signal, hi: Self::Signal, span: u32) -> bool;
     /// Clamp to `[lo, hi]`; the flag is true when the value was outside.
     fn clamp(v: Self::Signal, lo: Self::Signal, hi: Self::Signal) -> (Self::Signal, bool);
     /// Physical sample to signal; `None` for NaN or infinity.
@@ -383,6 +389,13 @@ macro_rules! float_kernel {
             fn smith_error(r: $t, y: $t, yhat: $t, yhat_delayed: $t) -> $t {
                 (r - y) - (yhat - yhat_delayed)
             }
+            fn limit_span(_: $t, _: $t) -> u32 {
+                0
+            }
+            #[inline(always)]
+            fn within(v: $t, lo: $t, hi: $t, _: u32) -> bool {
+                lo <= v && v <= hi
+            }
             #[inline]
             fn clamp(v: $t, lo: $t, hi: $t) -> ($t, bool) {
                 if v > hi {
@@ -526,6 +539,14 @@ impl Kernel for Q31 {
         // Saturating i32 steps (one instruction each on the Cortex-M7):
         // (r − y) − (ŷ − ŷ_delayed), each difference saturated.
         q31::sat_sub(q31::sat_sub(r, y), q31::sat_sub(yhat, yhat_delayed))
+    }
+    fn limit_span(lo: i32, hi: i32) -> u32 {
+        hi.wrapping_sub(lo) as u32
+    }
+    #[inline(always)]
+    fn within(v: i32, lo: i32, _: i32, span: u32) -> bool {
+        // v − lo in [0, hi − lo], unsigned: one subtraction and one compare.
+        (v.wrapping_sub(lo) as u32) <= span
     }
     #[inline]
     fn clamp(v: i32, lo: i32, hi: i32) -> (i32, bool) {

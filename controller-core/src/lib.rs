@@ -72,7 +72,7 @@
 //! two saturating subtractions, one saturating add and a store-to-load round trip. Against idsp
 //! run in the same kind of loop the Smith step, with its delay line, clamp and counters,
 //! costs about the same. On the Cortex-M7 (QEMU, `tests/tests/qemu.rs`) the Q31 Smith step of
-//! the paper's design takes 93.6 instructions (budget 100).
+//! the paper's design takes 92.6 instructions (budget 100).
 //!
 //! # Sizes
 //!
@@ -84,10 +84,10 @@
 //! |---|---|
 //! | `CoefficientSet` (all capacities) | 1600 |
 //! | `Status` | 12 |
-//! | `SmithPredictor<F32, 3, 1>` / `<F64, 3, 1>` / `<Q31, 3, 1>` | 256 / 464 / 184 |
+//! | `SmithPredictor<F32, 3, 1>` / `<F64, 3, 1>` / `<Q31, 3, 1>` | 264 / 480 / 192 |
 //! | `SmithState<F32, 3, 1, 0, 60>` / `<F64, …>` / `<Q31, …>` | 352 / 680 / 368 |
 //! | `DelayLine<i32, 60>` | 248 |
-//! | `Controller<F32, 3>` / `<Q31, 3>` | 184 / 136 |
+//! | `Controller<F32, 3>` / `<Q31, 3>` | 192 / 144 |
 //! | `ControllerState<F32, 3>` / `<F64, 3>` / `<Q31, 3>` | 80 / 152 / 96 |
 //!
 //! The Q31 Smith state without its delay line is 120 bytes (3 + 1 sections of 20 bytes, the

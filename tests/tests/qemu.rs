@@ -392,17 +392,18 @@ fn the_run_saturates_and_rejects_samples() {
     );
 }
 
-/// The budget. Measured 2026-12-13: 93.6 instructions a step (121 before the
-/// specialised step was reworked). The straight path of `smith_q31` in the disassembly is 97
+/// The budget. Measured 2026-12-13: 92.6 instructions a step (121 before the
+/// specialised step was reworked). The straight path of `smith_q31` in the disassembly is 96
 /// instructions, of which the empty step's 4 (call frame and return) cancel: 6 frame and
 /// return, 3 dispatch (one compare of the delay lag against the state's capacity), 9 delay
 /// line with the ŷ load (one masked read, one write, one index update), 3 Smith error
 /// (`qsub`), 23 + 22 the two controller sections and 22 the model section (five `smlal`
 /// started from the fed-back error, coefficient and history loads and stores, the
 /// saturation test as one compare with a shifted operand and an untaken branch, the error's
-/// mask; the first section of each cascade keeps its input history), 7 w + clamp (two compares
-/// and untaken branches; clamping and counting run out of line), 2 the step counter and u
-/// (one double-word store). The saturated steps of the run add about 0.6 on average.
+/// mask; the first section of each cascade keeps its input history), 6 w + clamp (`qadd`,
+/// one unsigned compare of v − u_min against the span, an untaken branch; clamping and
+/// counting run out of line), 2 the step counter and u (one double-word store). The
+/// saturated steps of the run add about 0.6 on average.
 #[test]
 fn q31_smith_step_within_the_instruction_budget() {
     let report = report();
