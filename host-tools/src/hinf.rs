@@ -351,7 +351,7 @@ impl Step4 {
             .solve(&self.m1)
             .ok_or(SynthError::NoRealEigenvalue { lambda })?;
         let k = -k;
-        let eig = k.complex_eigenvalues();
+        let eig = crate::roots::matrix_eigenvalues(k);
         let mu = eig
             .iter()
             .filter(|z| z.im.abs() <= REAL_EIG_TOL * z.norm() && z.re.is_finite())
@@ -519,9 +519,9 @@ impl Cost {
 
     /// sqrt(X(ω)) = sqrt(|Bq·den_q·C|² + |Br·num·C/Ar|²)/|CL|.
     fn at(&self, omega: f64) -> f64 {
-        let s_term = self.s_part.eval_jw(omega);
-        let m_term = self.m_part.eval_jw(omega) / self.ar.eval_jw(omega);
-        (s_term.norm_sqr() + m_term.norm_sqr()).sqrt() / self.cl.eval_jw(omega).norm()
+        let s_term = self.s_part.abs2_jw(omega);
+        let m_term = self.m_part.abs2_jw(omega) / self.ar.abs2_jw(omega);
+        ((s_term + m_term) / self.cl.abs2_jw(omega)).sqrt()
     }
 }
 
@@ -868,9 +868,8 @@ impl Identity<'_> {
         let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
         for k in 2 * PROBE_DECADES.0..=2 * PROBE_DECADES.1 {
             let w = 10f64.powf(0.5 * k as f64);
-            let x = (s_part.eval_jw(w).norm_sqr() + m_part.eval_jw(w).norm_sqr()).sqrt()
-                * self.c.eval_jw(w).norm()
-                / cl.eval_jw(w).norm();
+            let x = ((s_part.abs2_jw(w) + m_part.abs2_jw(w)) * self.c.abs2_jw(w) / cl.abs2_jw(w))
+                .sqrt();
             lo = lo.min(x);
             hi = hi.max(x);
         }

@@ -154,6 +154,24 @@ impl Poly {
         self.eval_c(Complex64::new(0.0, omega))
     }
 
+    /// `|P(jω)|²` in real arithmetic: `P(jω) = E(−ω²) + jω·O(−ω²)` with E
+    /// and O the even- and odd-power coefficients, each by Horner (the
+    /// same sums as complex Horner at `jω`, at a quarter of the work).
+    pub fn abs2_jw(&self, omega: f64) -> f64 {
+        let y = -omega * omega;
+        let horner = |start: usize| {
+            self.coef
+                .iter()
+                .skip(start)
+                .step_by(2)
+                .rev()
+                .fold(0.0, |acc, &c| acc * y + c)
+        };
+        let re = horner(0);
+        let im = omega * horner(1);
+        re * re + im * im
+    }
+
     /// The adjoint `P*(s) = P(−s)`.
     pub fn adjoint(&self) -> Self {
         Poly::new(
@@ -382,6 +400,15 @@ mod tests {
         let back = &(&q * &d) + &r;
         for i in 0..5 {
             assert!((back.coeff(i) - n.coeff(i)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn abs2_on_the_axis_matches_complex_evaluation() {
+        let p = Poly::from_desc(&[3.0, -1.0, 2.0, 5.0, 0.5, -7.0]);
+        for w in [0.0, 1e-3, 0.7, 2.0, 1e3] {
+            let want = p.eval_jw(w).norm_sqr();
+            assert!((p.abs2_jw(w) - want).abs() <= 1e-14 * want, "{w}");
         }
     }
 

@@ -43,11 +43,14 @@ pub fn roots(p: &Poly) -> Vec<Complex64> {
         m[(i, n - 1)] = -mc[i];
     }
     nalgebra::linalg::balancing::balance_parlett_reinsch(&mut m);
-    let eig: Vec<Complex64> =
-        match nalgebra::linalg::Schur::try_new(m, f64::EPSILON, SCHUR_MAX_ITER) {
+    let mut eig = Vec::with_capacity(n);
+    // The balanced companion matrix is still upper Hessenberg.
+    if !hessenberg_eigenvalues(m.as_mut_slice(), n, &mut eig) {
+        eig = match nalgebra::linalg::Schur::try_new(m, f64::EPSILON, SCHUR_MAX_ITER) {
             Some(s) => s.complex_eigenvalues().iter().copied().collect(),
             None => Vec::new(),
         };
+    }
     if eig.len() != n {
         // Schur did not converge: fall back to Durand–Kerner from a circle.
         out.extend(durand_kerner(&reduced));
@@ -67,6 +70,194 @@ pub fn roots(p: &Poly) -> Vec<Complex64> {
         }
     }
     out
+}
+
+/// Double-shift QR sweeps allowed per eigenvalue before
+/// [`hessenberg_eigenvalues`] gives up (EISPACK's limit).
+const QR_SWEEPS_PER_EIGENVALUE: usize = 30;
+
+/// The eigenvalues of the upper Hessenberg matrix `h` (n×n, column-major,
+/// destroyed) by the implicit double-shift QR method of EISPACK's `hqr`
+/// (Martin, Peters and Wilkinson), appended to `out`; conjugate pairs are
+/// exact conjugates. Only the active block is updated, as no Schur vectors
+/// are wanted. Returns false, with `out` cleared, when it does not
+/// converge or meets a non-finite value.
+pub fn hessenberg_eigenvalues(h: &mut [f64], n: usize, out: &mut Vec<Complex64>) -> bool {
+    debug_assert_eq!(h.len(), n * n);
+    let start_len = out.len();
+    let ix = |i: usize, j: usize| i + j * n;
+    let mut norm = 0.0;
+    for j in 0..n {
+        for i in 0..n.min(j + 2) {
+            norm += h[ix(i, j)].abs();
+        }
+    }
+    if !norm.is_finite() {
+        return false;
+    }
+    let mut sweeps_left = QR_SWEEPS_PER_EIGENVALUE * n;
+    let mut exshift = 0.0;
+    let mut iter = 0;
+    let mut en = n;
+    while en > 0 {
+        let e = en - 1;
+        // A negligible subdiagonal element splits off the block l..=e.
+        let mut l = e;
+        while l > 0 {
+            let mut s = h[ix(l - 1, l - 1)].abs() + h[ix(l, l)].abs();
+            if s == 0.0 {
+                s = norm;
+            }
+            if h[ix(l, l - 1)].abs() < f64::EPSILON * s {
+                break;
+            }
+            l -= 1;
+        }
+        if l == e {
+            out.push(Complex64::new(h[ix(e, e)] + exshift, 0.0));
+            en -= 1;
+            iter = 0;
+            continue;
+        }
+        if l + 1 == e {
+            // A 2×2 block: two real roots or a conjugate pair.
+            let w = h[ix(e, e - 1)] * h[ix(e - 1, e)];
+            let p = 0.5 * (h[ix(e - 1, e - 1)] - h[ix(e, e)]);
+            let q = p * p + w;
+            let z = q.abs().sqrt();
+            let x = h[ix(e, e)] + exshift;
+            if q >= 0.0 {
+                let z = if p >= 0.0 { p + z } else { p - z };
+                let r1 = x + z;
+                let r2 = if z != 0.0 { x - w / z } else { r1 };
+                out.push(Complex64::new(r1, 0.0));
+                out.push(Complex64::new(r2, 0.0));
+            } else {
+                out.push(Complex64::new(x + p, z));
+                out.push(Complex64::new(x + p, -z));
+            }
+            en -= 2;
+            iter = 0;
+            continue;
+        }
+        if sweeps_left == 0 {
+            out.truncate(start_len);
+            return false;
+        }
+        sweeps_left -= 1;
+        // Shifts: the trailing 2×2 block, or Wilkinson's exceptional shift.
+        let mut x = h[ix(e, e)];
+        let mut y = h[ix(e - 1, e - 1)];
+        let mut w = h[ix(e, e - 1)] * h[ix(e - 1, e)];
+        if iter == 10 || iter == 20 {
+            exshift += x;
+            for i in 0..=e {
+                h[ix(i, i)] -= x;
+            }
+            let s = h[ix(e, e - 1)].abs() + h[ix(e - 1, e - 2)].abs();
+            x = 0.75 * s;
+            y = x;
+            w = -0.4375 * s * s;
+        }
+        iter += 1;
+        // Two consecutive small subdiagonal elements: start the sweep at m.
+        let mut m = e - 2;
+        let (mut p, mut q, mut r);
+        loop {
+            let z = h[ix(m, m)];
+            let rr = x - z;
+            let ss = y - z;
+            p = (rr * ss - w) / h[ix(m + 1, m)] + h[ix(m, m + 1)];
+            q = h[ix(m + 1, m + 1)] - z - rr - ss;
+            r = h[ix(m + 2, m + 1)];
+            let s = p.abs() + q.abs() + r.abs();
+            p /= s;
+            q /= s;
+            r /= s;
+            if m == l {
+                break;
+            }
+            let u = h[ix(m, m - 1)].abs() * (q.abs() + r.abs());
+            let v = p.abs() * (h[ix(m - 1, m - 1)].abs() + z.abs() + h[ix(m + 1, m + 1)].abs());
+            if u < f64::EPSILON * v {
+                break;
+            }
+            m -= 1;
+        }
+        for i in m + 2..=e {
+            h[ix(i, i - 2)] = 0.0;
+            if i > m + 2 {
+                h[ix(i, i - 3)] = 0.0;
+            }
+        }
+        // The double QR sweep on rows l..=e and columns m..=e.
+        for k in m..e {
+            let not_last = k + 1 != e;
+            let mut scale = 1.0;
+            if k != m {
+                p = h[ix(k, k - 1)];
+                q = h[ix(k + 1, k - 1)];
+                r = if not_last { h[ix(k + 2, k - 1)] } else { 0.0 };
+                scale = p.abs() + q.abs() + r.abs();
+                if scale == 0.0 {
+                    continue;
+                }
+                p /= scale;
+                q /= scale;
+                r /= scale;
+            }
+            let s = (p * p + q * q + r * r).sqrt().copysign(p);
+            if k != m {
+                h[ix(k, k - 1)] = -s * scale;
+            } else if l != m {
+                h[ix(k, k - 1)] = -h[ix(k, k - 1)];
+            }
+            p += s;
+            let (hx, hy, hz) = (p / s, q / s, r / s);
+            q /= p;
+            r /= p;
+            for j in k..=e {
+                let mut t = h[ix(k, j)] + q * h[ix(k + 1, j)];
+                if not_last {
+                    t += r * h[ix(k + 2, j)];
+                    h[ix(k + 2, j)] -= t * hz;
+                }
+                h[ix(k, j)] -= t * hx;
+                h[ix(k + 1, j)] -= t * hy;
+            }
+            for i in l..=e.min(k + 3) {
+                let mut t = hx * h[ix(i, k)] + hy * h[ix(i, k + 1)];
+                if not_last {
+                    t += hz * h[ix(i, k + 2)];
+                    h[ix(i, k + 2)] -= t * r;
+                }
+                h[ix(i, k)] -= t;
+                h[ix(i, k + 1)] -= t * q;
+            }
+        }
+    }
+    if out[start_len..]
+        .iter()
+        .all(|z| z.re.is_finite() && z.im.is_finite())
+    {
+        true
+    } else {
+        out.truncate(start_len);
+        false
+    }
+}
+
+/// The eigenvalues of a square matrix: Hessenberg reduction, then
+/// [`hessenberg_eigenvalues`]; nalgebra's Schur iteration if that fails.
+pub fn matrix_eigenvalues(m: DMatrix<f64>) -> Vec<Complex64> {
+    let n = m.nrows();
+    let mut h = nalgebra::linalg::Hessenberg::new(m.clone()).h();
+    let mut out = Vec::with_capacity(n);
+    if hessenberg_eigenvalues(h.as_mut_slice(), n, &mut out) {
+        out
+    } else {
+        m.complex_eigenvalues().iter().copied().collect()
+    }
 }
 
 /// Newton on `p` from `z`, keeping only steps that reduce |p|.
@@ -154,6 +345,32 @@ mod tests {
     fn exact_zero_root_stays_exact() {
         let p = Poly::from_desc(&[1.0, 3.0, 2.0, 0.0]);
         assert!(p.roots().contains(&Complex64::new(0.0, 0.0)));
+    }
+
+    #[test]
+    fn hessenberg_qr_agrees_with_nalgebra_schur() {
+        // A dense matrix reduced to Hessenberg form, with real and complex
+        // eigenvalues of mixed scale.
+        let a = DMatrix::from_row_slice(
+            6,
+            6,
+            &[
+                4.0, -2.0, 1.0, 0.5, 3.0, -1.0, //
+                1.0, 3.0, -4.0, 2.0, 0.0, 1.5, //
+                0.0, 2.0, 1.0, -3.0, 1.0, 2.0, //
+                -1.0, 0.5, 2.0, 5.0, -2.0, 0.0, //
+                2.0, 1.0, 0.0, 1.0, -6.0, 4.0, //
+                0.5, -1.0, 3.0, 0.0, 2.0, 0.1,
+            ],
+        );
+        let want = sorted(a.complex_eigenvalues().iter().copied().collect());
+        let mut h = nalgebra::linalg::Hessenberg::new(a).h();
+        let mut got = Vec::new();
+        assert!(hessenberg_eigenvalues(h.as_mut_slice(), 6, &mut got));
+        let got = sorted(got);
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).norm() < 1e-12 * w.norm().max(1.0), "{g} vs {w}");
+        }
     }
 
     #[test]

@@ -15,9 +15,13 @@ use crate::poly::Poly;
 pub const SPECTRAL_RESIDUAL_TOL: f64 = 1e-9;
 
 /// A root `x` of `Q` with `|Im x| ≤ AXIS_TOL·|x|` and `Re x ≤ 0` gives a
-/// factor root on the jω axis. Rounding in a polished root is ~1e-15
-/// relative; anything above 1e-12 is a genuine distance from the axis.
-pub const AXIS_TOL: f64 = 1e-12;
+/// factor root on the jω axis. `E(jω) ≥ 0`, so a root of E on the axis is
+/// (at least) double, and rounding splits a double root by ~sqrt(ε) ≈
+/// 1.5e-8 relative in any direction, off the axis too. A root at angle φ
+/// from the negative x axis gives `Re s ≈ −|s|·φ/2`, so 2e-7 here matches
+/// the 1e-7 relative distance from the axis below which a factor root
+/// is taken as on it (`hinf::DC_AXIS_TOL`).
+pub const AXIS_TOL: f64 = 2e-7;
 
 /// Why a spectral factor does not exist or was not found accurately.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
