@@ -142,20 +142,106 @@ fn pinned(set: &CoefficientSet, u: f64) -> CoefficientSet {
     s
 }
 
-/// The plain feedback law.
-struct Plain<K: Kernel> {
+/// A law of controller-core and its state, as the façade drives them: all that differs
+/// between the plain controller and the Smith predictor here.
+trait Engine: Sized {
+    /// The number format.
+    type K: Kernel;
+    /// The law's history.
+    type State;
+    /// The law of a set.
+    fn build(set: &CoefficientSet, options: Options) -> Result<Self, ConfigError>;
+    /// A zero state for this law.
+    fn fresh(&self) -> Result<Self::State, ConfigError>;
+    /// One step in physical units.
+    fn step(&self, s: &mut Self::State, r: PhysOf<Self>, y: PhysOf<Self>) -> PhysOf<Self>;
+    /// One step that installs `new` bumplessly.
+    fn step_swap(
+        &mut self,
+        s: &mut Self::State,
+        new: &Self,
+        r: PhysOf<Self>,
+        y: PhysOf<Self>,
+    ) -> Result<PhysOf<Self>, ConfigError>;
+    /// The state's counters.
+    fn status(s: &Self::State) -> &Status;
+}
+
+/// The physical sample type of an engine's kernel.
+type PhysOf<E> = <<E as Engine>::K as Kernel>::Phys;
+
+impl<K: Kernel> Engine for Controller<K, NC> {
+    type K = K;
+    type State = ControllerState<K, NC>;
+    fn build(set: &CoefficientSet, options: Options) -> Result<Self, ConfigError> {
+        Controller::new(set, options)
+    }
+    fn fresh(&self) -> Result<Self::State, ConfigError> {
+        Ok(ControllerState::new(self))
+    }
+    fn step(&self, s: &mut Self::State, r: K::Phys, y: K::Phys) -> K::Phys {
+        Controller::step(self, s, r, y)
+    }
+    fn step_swap(
+        &mut self,
+        s: &mut Self::State,
+        new: &Self,
+        r: K::Phys,
+        y: K::Phys,
+    ) -> Result<K::Phys, ConfigError> {
+        Controller::step_swap(self, s, new, r, y)
+    }
+    fn status(s: &Self::State) -> &Status {
+        s.status()
+    }
+}
+
+/// The Smith predictor with a delay line of `D` entries (its state in one allocation).
+struct Smith<K: Kernel, const D: usize>(SmithPredictor<K, NC, NM, ND>);
+
+impl<K: Kernel, const D: usize> Engine for Smith<K, D> {
+    type K = K;
+    type State = Box<SmithState<K, NC, NM, ND, D>>;
+    fn build(set: &CoefficientSet, options: Options) -> Result<Self, ConfigError> {
+        SmithPredictor::new(set, options).map(Smith)
+    }
+    fn fresh(&self) -> Result<Self::State, ConfigError> {
+        Ok(Box::new(SmithState::new(&self.0)?))
+    }
+    fn step(&self, s: &mut Self::State, r: K::Phys, y: K::Phys) -> K::Phys {
+        self.0.step(s, r, y)
+    }
+    fn step_swap(
+        &mut self,
+        s: &mut Self::State,
+        new: &Self,
+        r: K::Phys,
+        y: K::Phys,
+    ) -> Result<K::Phys, ConfigError> {
+        self.0.step_swap(s, &new.0, r, y)
+    }
+    fn status(s: &Self::State) -> &Status {
+        s.status()
+    }
+}
+
+/// A law with its set, its state and the preset logic, stepped in f64.
+struct Hosted<E: Engine> {
     set: CoefficientSet,
     options: Options,
-    law: Controller<K, NC>,
-    state: ControllerState<K, NC>,
+    law: E,
+    state: E::State,
     saturated: bool,
 }
 
-impl<K: Kernel> Plain<K> {
+impl<E: Engine> Hosted<E>
+where
+    PhysOf<E>: Phys,
+{
     fn new(set: CoefficientSet, options: Options) -> Result<Self, ConfigError> {
-        let law = Controller::new(&set, options)?;
-        let state = ControllerState::new(&law);
-        Ok(Plain {
+        let law = E::build(&set, options)?;
+        let state = law.fresh()?;
+        Ok(Hosted {
             set,
             options,
             law,
@@ -165,14 +251,9 @@ impl<K: Kernel> Plain<K> {
     }
 
     /// The state after resting at (r, y) with u pinned to `u_pin`, with the real law installed.
-    fn settled(
-        &self,
-        r: K::Phys,
-        y: K::Phys,
-        u_pin: f64,
-    ) -> Result<ControllerState<K, NC>, ConfigError> {
-        let mut warm = Controller::<K, NC>::new(&pinned(&self.set, u_pin), self.options)?;
-        let mut state = ControllerState::new(&warm);
+    fn settled(&self, r: PhysOf<E>, y: PhysOf<E>, u_pin: f64) -> Result<E::State, ConfigError> {
+        let mut warm = E::build(&pinned(&self.set, u_pin), self.options)?;
+        let mut state = warm.fresh()?;
         for _ in 1..settle_steps(&self.set, &self.options) {
             warm.step(&mut state, r, y);
         }
@@ -184,10 +265,7 @@ impl<K: Kernel> Plain<K> {
     /// Two passes: the first measures how far the law's next output lies from
     /// `u` (its response to the present error), the second pins the rest to `u`
     /// minus that, so the next output is `u` (the law is linear off the limits).
-    fn try_preset(&mut self, r: K::Phys, y: K::Phys, u: f64) -> Result<(), ConfigError>
-    where
-        K::Phys: Phys,
-    {
+    fn try_preset(&mut self, r: PhysOf<E>, y: PhysOf<E>, u: f64) -> Result<(), ConfigError> {
         let mut probe = self.settled(r, y, u)?;
         let offset = self.law.step(&mut probe, r, y).to_f64() - u;
         self.state = self.settled(r, y, u - offset)?;
@@ -195,24 +273,24 @@ impl<K: Kernel> Plain<K> {
     }
 }
 
-impl<K: Kernel> Law for Plain<K>
+impl<E: Engine> Law for Hosted<E>
 where
-    K::Phys: Phys,
+    PhysOf<E>: Phys,
 {
     fn ts(&self) -> f64 {
         self.set.ts
     }
     fn step(&mut self, r: f64, y: f64) -> f64 {
-        let before = self.state.status().saturated;
+        let before = E::status(&self.state).saturated;
         let u = self
             .law
-            .step(&mut self.state, K::Phys::from_f64(r), K::Phys::from_f64(y));
-        self.saturated = self.state.status().saturated != before;
+            .step(&mut self.state, Phys::from_f64(r), Phys::from_f64(y));
+        self.saturated = E::status(&self.state).saturated != before;
         u.to_f64()
     }
     fn preset(&mut self, r: f64, y: f64, u: f64) -> bool {
         let ok = self
-            .try_preset(K::Phys::from_f64(r), K::Phys::from_f64(y), u)
+            .try_preset(Phys::from_f64(r), Phys::from_f64(y), u)
             .is_ok();
         if !ok {
             self.reset();
@@ -220,102 +298,16 @@ where
         ok
     }
     fn reset(&mut self) {
-        self.state = ControllerState::new(&self.law);
-    }
-    fn saturated(&self) -> bool {
-        self.saturated
-    }
-    fn status(&self) -> Status {
-        *self.state.status()
-    }
-}
-
-/// The Smith predictor.
-struct Smith<K: Kernel, const D: usize> {
-    set: CoefficientSet,
-    options: Options,
-    law: SmithPredictor<K, NC, NM, ND>,
-    state: Box<SmithState<K, NC, NM, ND, D>>,
-    saturated: bool,
-}
-
-impl<K: Kernel, const D: usize> Smith<K, D> {
-    fn new(set: CoefficientSet, options: Options) -> Result<Self, ConfigError> {
-        let law = SmithPredictor::new(&set, options)?;
-        let state = Box::new(SmithState::new(&law)?);
-        Ok(Smith {
-            set,
-            options,
-            law,
-            state,
-            saturated: false,
-        })
-    }
-
-    /// The state after resting at (r, y) with u pinned to `u_pin`, with the real law installed.
-    fn settled(
-        &self,
-        r: K::Phys,
-        y: K::Phys,
-        u_pin: f64,
-    ) -> Result<Box<SmithState<K, NC, NM, ND, D>>, ConfigError> {
-        let mut warm =
-            SmithPredictor::<K, NC, NM, ND>::new(&pinned(&self.set, u_pin), self.options)?;
-        let mut state = Box::new(SmithState::new(&warm)?);
-        for _ in 1..settle_steps(&self.set, &self.options) {
-            warm.step(&mut state, r, y);
-        }
-        warm.step_swap(&mut state, &self.law, r, y)?;
-        Ok(state)
-    }
-
-    /// As [`Plain::try_preset`]: two passes, so the next output is `u`.
-    fn try_preset(&mut self, r: K::Phys, y: K::Phys, u: f64) -> Result<(), ConfigError>
-    where
-        K::Phys: Phys,
-    {
-        let mut probe = self.settled(r, y, u)?;
-        let offset = self.law.step(&mut probe, r, y).to_f64() - u;
-        self.state = self.settled(r, y, u - offset)?;
-        Ok(())
-    }
-}
-
-impl<K: Kernel, const D: usize> Law for Smith<K, D>
-where
-    K::Phys: Phys,
-{
-    fn ts(&self) -> f64 {
-        self.set.ts
-    }
-    fn step(&mut self, r: f64, y: f64) -> f64 {
-        let before = self.state.status().saturated;
-        let u = self
-            .law
-            .step(&mut self.state, K::Phys::from_f64(r), K::Phys::from_f64(y));
-        self.saturated = self.state.status().saturated != before;
-        u.to_f64()
-    }
-    fn preset(&mut self, r: f64, y: f64, u: f64) -> bool {
-        let ok = self
-            .try_preset(K::Phys::from_f64(r), K::Phys::from_f64(y), u)
-            .is_ok();
-        if !ok {
-            self.reset();
-        }
-        ok
-    }
-    fn reset(&mut self) {
-        // The capacity check passed when the law was built.
-        if let Ok(s) = SmithState::new(&self.law) {
-            *self.state = s;
+        // The law's capacity checks passed when it was built.
+        if let Ok(s) = self.law.fresh() {
+            self.state = s;
         }
     }
     fn saturated(&self) -> bool {
         self.saturated
     }
     fn status(&self) -> Status {
-        *self.state.status()
+        *E::status(&self.state)
     }
 }
 
@@ -323,9 +315,9 @@ where
 /// Smith predictor if the set has a Smith model.
 pub fn from_set(set: CoefficientSet, options: Options) -> Result<Box<dyn Law>, ConfigError> {
     Ok(match (set.format, set.smith.is_some()) {
-        (NumberFormat::F64, false) => Box::new(Plain::<F64>::new(set, options)?),
-        (NumberFormat::F32, false) => Box::new(Plain::<F32>::new(set, options)?),
-        (NumberFormat::Q31, false) => Box::new(Plain::<Q31>::new(set, options)?),
+        (NumberFormat::F64, false) => Box::new(Hosted::<Controller<F64, NC>>::new(set, options)?),
+        (NumberFormat::F32, false) => Box::new(Hosted::<Controller<F32, NC>>::new(set, options)?),
+        (NumberFormat::Q31, false) => Box::new(Hosted::<Controller<Q31, NC>>::new(set, options)?),
         (NumberFormat::F64, true) => smith::<F64>(set, options)?,
         (NumberFormat::F32, true) => smith::<F32>(set, options)?,
         (NumberFormat::Q31, true) => smith::<Q31>(set, options)?,
@@ -342,10 +334,10 @@ where
 {
     let need = SmithPredictor::<K, NC, NM, ND>::new(&set, options)?.delay_len() as usize;
     Ok(if need <= DELAY_SMALL {
-        Box::new(Smith::<K, DELAY_SMALL>::new(set, options)?)
+        Box::new(Hosted::<Smith<K, DELAY_SMALL>>::new(set, options)?)
     } else if need <= DELAY_MEDIUM {
-        Box::new(Smith::<K, DELAY_MEDIUM>::new(set, options)?)
+        Box::new(Hosted::<Smith<K, DELAY_MEDIUM>>::new(set, options)?)
     } else {
-        Box::new(Smith::<K, DELAY_LARGE>::new(set, options)?)
+        Box::new(Hosted::<Smith<K, DELAY_LARGE>>::new(set, options)?)
     })
 }
