@@ -44,11 +44,14 @@
 //!
 //! # Which float form, and why
 //!
-//! The float runtime uses DF1 sections. In the criterion benchmark (`cargo bench -p
-//! controller-core --bench step`, medians on a loaded 2-core machine, ±30 % run to run) our f32
-//! DF1 cascade runs at about 0.9× idsp's f32 DF1 cascade per section and DF2T the same within
-//! noise. DF1 is the default because its state is only past inputs and outputs, which
-//! the bumpless swap and the anti-windup form rely on (see [`float`]). The state-space form
+//! The float runtime uses DF1 sections, evaluated in increment form (see [`float`]): at the
+//! paper's 20 Hz the sections' poles and zeros lie within 0.1 of z = 1, where the textbook DF1
+//! sum loses up to 200× of f32's precision to cancellation; the increment form keeps the f32
+//! law within 1.1e-6…7.9e-6 of max |u| of the exact law on every design in designs/ (textbook
+//! DF1: 1.2e-5…3.9e-5), with DF1's critical path of one multiply-add a section. In the bare
+//! cascade benchmark (`cascade_4_sections`) it runs at 0.7–0.85× idsp's f32 DF1 cascade, DF2T
+//! within noise of it. DF1 is the default because its state is only past inputs and outputs,
+//! which the bumpless swap and the anti-windup form rely on. The state-space form
 //! ([`state_space`]) costs about the same as the cascade at 4 sections (8 states) on the host
 //! but grows as N², and its state does not survive a coefficient swap; it is kept for analysis
 //! and as an independent accuracy check.
@@ -58,14 +61,14 @@
 //! `cargo bench -p controller-core --bench step -- ratio` times ours and idsp alternately in
 //! one process (41 rounds, the order flipping each round, so the shared machine's load hits
 //! both alike) and prints medians per sample and the median ratio. On the 4 sections of the
-//! Smith step (3 controller + 1 model), x86_64:
+//! Smith step (3 controller + 1 model), x86_64, two runs:
 //!
 //! | ours | idsp baseline | ratio |
 //! |---|---|---|
-//! | Q31 cascade (error feedback, saturating) | Q32 DF1 with error feedback (wraps) | 1.00 |
-//! | Q31 Smith step | the same idsp sections, open loop | 1.38 |
-//! | Q31 Smith step | the same idsp sections closed into a loop | 1.03 |
-//! | f32 Smith step | f32 DF1 cascade, open loop | 1.20 |
+//! | Q31 cascade (error feedback, saturating) | Q32 DF1 with error feedback (wraps) | 1.00–1.02 |
+//! | Q31 Smith step | the same idsp sections, open loop | 1.38–1.42 |
+//! | Q31 Smith step | the same idsp sections closed into a loop | 1.03–1.27 |
+//! | f32 Smith step | f32 DF1 cascade, open loop | 1.19–1.20 |
 //!
 //! The open-loop baseline overlaps consecutive samples; a Smith step cannot (u\[k\] feeds
 //! ŷ\[k+1\], which feeds e\[k+1\]), so its time is the latency of that loop: four sections,
