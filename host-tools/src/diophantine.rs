@@ -92,8 +92,9 @@ pub fn exact_quotient(num: &Poly, den: &Poly) -> (Poly, f64) {
     let m = conv_matrix(den, q_len, rows);
     let b = DVector::from_iterator(rows, (0..rows).map(|i| num.coeff(i)));
     let qr = m.clone().qr();
-    let qtb = qr.q().transpose() * &b;
-    let q = match qr.r().solve_upper_triangular(&qtb) {
+    let mut qtb = b.clone();
+    qr.q_tr_mul(&mut qtb);
+    let q = match qr.r().solve_upper_triangular(&qtb.rows(0, q_len)) {
         Some(q) => q,
         None => return (Poly::zero(), 1.0),
     };

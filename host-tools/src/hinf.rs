@@ -469,6 +469,12 @@ fn solve_lambda(
             if 2.0 * p < min1.min(min2) {
                 e = d;
                 d = p / q;
+                // The accepted interpolation puts the root within tol1
+                // of b: stop without the closing step of size tol1 that
+                // would only confirm the bracket.
+                if d.abs() <= tol1 {
+                    return Ok(b);
+                }
             } else {
                 d = xm;
                 e = d;
@@ -857,6 +863,10 @@ struct Identity<'a> {
 /// decade over 1e-5…1e5, wider than the check grid after scaling.
 const PROBE_DECADES: (i32, i32) = (-5, 5);
 
+/// A probe spread at most this (1e-3 of [`EQUALIZING_TOL`]) accepts the
+/// plain pair of quotients without trying the identity.
+const PROBE_FLAT: f64 = 1e-11;
+
 impl Identity<'_> {
     /// The relative spread of sqrt(X) at the probe frequencies for the
     /// controller Ar·con_q/(Aq·cod_q):
@@ -913,11 +923,11 @@ fn divide_out_dc(
             });
         }
     }
-    let mut best = (
-        id.probe_spread(&con_q, &cod_q),
-        con_q.clone(),
-        cod_q.clone(),
-    );
+    let direct = id.probe_spread(&con_q, &cod_q);
+    if direct <= PROBE_FLAT {
+        return Ok((con_q, cod_q));
+    }
+    let mut best = (direct, con_q.clone(), cod_q.clone());
     let rest = &(id.b * id.ar) * &con_q;
     let from_con = divide_exact(&(id.c_u_adj - &rest), id.a, "C·u* − B·Ar·Con/Dc by A")
         .and_then(|t| divide_dropping_remainder(&t, id.aq, "C·u* − B·Ar·Con/Dc by A·Aq"));

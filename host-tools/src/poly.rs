@@ -159,17 +159,13 @@ impl Poly {
     /// same sums as complex Horner at `jω`, at a quarter of the work).
     pub fn abs2_jw(&self, omega: f64) -> f64 {
         let y = -omega * omega;
-        let horner = |start: usize| {
-            self.coef
-                .iter()
-                .skip(start)
-                .step_by(2)
-                .rev()
-                .fold(0.0, |acc, &c| acc * y + c)
-        };
-        let re = horner(0);
-        let im = omega * horner(1);
-        re * re + im * im
+        let (mut even, mut odd) = (0.0, 0.0);
+        for pair in self.coef.chunks(2).rev() {
+            even = even * y + pair[0];
+            odd = odd * y + pair.get(1).copied().unwrap_or(0.0);
+        }
+        let im = omega * odd;
+        even * even + im * im
     }
 
     /// The adjoint `P*(s) = P(−s)`.

@@ -17,6 +17,18 @@ const SCHUR_MAX_ITER: usize = 10_000;
 /// exact roots at 0 (the integrator of `Aq = s` stays exactly on the axis).
 /// Conjugate pairs stay exact conjugates; real roots stay real.
 pub fn roots(p: &Poly) -> Vec<Complex64> {
+    roots_with(p, true)
+}
+
+/// [`roots`] without the Newton polish: eigenvalue accuracy (backward
+/// stable for the balanced companion matrix), for callers that only need
+/// points near the roots, such as the stationary points of a sup, where
+/// an error δ in the point moves the value by O(δ²).
+pub fn roots_unpolished(p: &Poly) -> Vec<Complex64> {
+    roots_with(p, false)
+}
+
+fn roots_with(p: &Poly, polished: bool) -> Vec<Complex64> {
     let c = p.coeffs();
     if c.len() <= 1 {
         return Vec::new();
@@ -61,7 +73,11 @@ pub fn roots(p: &Poly) -> Vec<Complex64> {
         if z.im < 0.0 {
             continue; // handled as the conjugate of its partner
         }
-        let zp = polish(&reduced, &dp, z);
+        let zp = if polished {
+            polish(&reduced, &dp, z)
+        } else {
+            z
+        };
         if z.im == 0.0 {
             out.push(Complex64::new(zp.re, 0.0));
         } else {
@@ -170,10 +186,10 @@ pub fn hessenberg_eigenvalues(h: &mut [f64], n: usize, out: &mut Vec<Complex64>)
             p = (rr * ss - w) / h[ix(m + 1, m)] + h[ix(m, m + 1)];
             q = h[ix(m + 1, m + 1)] - z - rr - ss;
             r = h[ix(m + 2, m + 1)];
-            let s = p.abs() + q.abs() + r.abs();
-            p /= s;
-            q /= s;
-            r /= s;
+            let inv = 1.0 / (p.abs() + q.abs() + r.abs());
+            p *= inv;
+            q *= inv;
+            r *= inv;
             if m == l {
                 break;
             }
@@ -202,9 +218,10 @@ pub fn hessenberg_eigenvalues(h: &mut [f64], n: usize, out: &mut Vec<Complex64>)
                 if scale == 0.0 {
                     continue;
                 }
-                p /= scale;
-                q /= scale;
-                r /= scale;
+                let inv = 1.0 / scale;
+                p *= inv;
+                q *= inv;
+                r *= inv;
             }
             let s = (p * p + q * q + r * r).sqrt().copysign(p);
             if k != m {
@@ -213,26 +230,35 @@ pub fn hessenberg_eigenvalues(h: &mut [f64], n: usize, out: &mut Vec<Complex64>)
                 h[ix(k, k - 1)] = -h[ix(k, k - 1)];
             }
             p += s;
-            let (hx, hy, hz) = (p / s, q / s, r / s);
-            q /= p;
-            r /= p;
+            let inv_s = 1.0 / s;
+            let (hx, hy, hz) = (p * inv_s, q * inv_s, r * inv_s);
+            let inv_p = 1.0 / p;
+            q *= inv_p;
+            r *= inv_p;
+            // Rows k, k+1 (and k+2) of columns k..=e: adjacent in each column.
             for j in k..=e {
-                let mut t = h[ix(k, j)] + q * h[ix(k + 1, j)];
+                let col = &mut h[ix(k, j)..ix(k, j) + if not_last { 3 } else { 2 }];
+                let mut t = col[0] + q * col[1];
                 if not_last {
-                    t += r * h[ix(k + 2, j)];
-                    h[ix(k + 2, j)] -= t * hz;
+                    t += r * col[2];
+                    col[2] -= t * hz;
                 }
-                h[ix(k, j)] -= t * hx;
-                h[ix(k + 1, j)] -= t * hy;
+                col[0] -= t * hx;
+                col[1] -= t * hy;
             }
-            for i in l..=e.min(k + 3) {
-                let mut t = hx * h[ix(i, k)] + hy * h[ix(i, k + 1)];
+            // Columns k, k+1 (and k+2) of rows l..=min(e, k+3).
+            let rows = l..=e.min(k + 3);
+            let (left, right) = h.split_at_mut(ix(0, k + 1));
+            let ck = &mut left[ix(0, k)..ix(0, k) + n];
+            let (ck1, ck2) = right.split_at_mut(n);
+            for i in rows {
+                let mut t = hx * ck[i] + hy * ck1[i];
                 if not_last {
-                    t += hz * h[ix(i, k + 2)];
-                    h[ix(i, k + 2)] -= t * r;
+                    t += hz * ck2[i];
+                    ck2[i] -= t * r;
                 }
-                h[ix(i, k)] -= t;
-                h[ix(i, k + 1)] -= t * q;
+                ck[i] -= t;
+                ck1[i] -= t * q;
             }
         }
     }

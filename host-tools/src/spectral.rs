@@ -218,7 +218,7 @@ pub fn sup_ratio_in_x(num: &Poly, den: &Poly) -> AxisSup {
         };
     }
     let stationary = &(&num.derivative() * den) - &(num * &den.derivative());
-    for r in stationary.roots() {
+    for r in crate::roots::roots_unpolished(&stationary) {
         let x = r.re.max(0.0);
         let v = ratio(x);
         if v > best.value {
