@@ -345,17 +345,26 @@ impl Step4 {
                 source,
             })?;
         self.last_roots.replace(xs);
-        let m2 = &self.q2t * conv_matrix(&a_sigma, self.n, 2 * self.n);
+        // Q2ᵀ·conv(Aσ), without forming the convolution matrix.
+        let coeffs = a_sigma.coeffs();
+        let m2 = DMatrix::from_fn(self.n, self.n, |i, j| {
+            coeffs
+                .iter()
+                .enumerate()
+                .take(2 * self.n - j)
+                .map(|(k, &c)| self.q2t[(i, j + k)] * c)
+                .sum()
+        });
         let lu = m2.clone().lu();
+        // μ are the eigenvalues of −M2⁻¹·M1.
         let k = lu
             .solve(&self.m1)
             .ok_or(SynthError::NoRealEigenvalue { lambda })?;
-        let k = -k;
         let eig = crate::roots::matrix_eigenvalues(k);
         let mu = eig
             .iter()
             .filter(|z| z.im.abs() <= REAL_EIG_TOL * z.norm() && z.re.is_finite())
-            .map(|z| z.re)
+            .map(|z| -z.re)
             .max_by(|a, b| a.abs().total_cmp(&b.abs()))
             .ok_or(SynthError::NoRealEigenvalue { lambda })?;
         Ok(Step4At { mu, a_sigma, m2 })

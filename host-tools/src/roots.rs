@@ -286,23 +286,33 @@ pub fn matrix_eigenvalues(m: DMatrix<f64>) -> Vec<Complex64> {
     }
 }
 
+/// A Newton step at most this relative to |z| (a few ulps) ends the polish.
+const POLISH_STEP_TOL: f64 = 4.0 * f64::EPSILON;
+
 /// Newton on `p` from `z`, keeping only steps that reduce |p|.
 fn polish(p: &Poly, dp: &Poly, z0: Complex64) -> Complex64 {
     let real = z0.im == 0.0;
     let mut z = z0;
-    let mut fz = p.eval_c(z).norm();
+    let mut pz = p.eval_c(z);
+    let mut fz = pz.norm();
     for _ in 0..NEWTON_STEPS {
         let d = dp.eval_c(z);
         if d.norm() == 0.0 || fz == 0.0 {
             break;
         }
-        let mut zn = z - p.eval_c(z) / d;
+        let mut step = pz / d;
         if real {
-            zn.im = 0.0;
+            step.im = 0.0;
         }
-        let fn_ = p.eval_c(zn).norm();
+        if step.norm() <= POLISH_STEP_TOL * z.norm() {
+            break; // below rounding: the next value would not be smaller
+        }
+        let zn = z - step;
+        let pzn = p.eval_c(zn);
+        let fn_ = pzn.norm();
         if fn_.is_finite() && fn_ < fz {
             z = zn;
+            pz = pzn;
             fz = fn_;
         } else {
             break;

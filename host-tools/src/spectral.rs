@@ -217,9 +217,18 @@ pub fn sup_ratio_in_x(num: &Poly, den: &Poly) -> AxisSup {
             omega: f64::INFINITY,
         };
     }
-    let stationary = &(&num.derivative() * den) - &(num * &den.derivative());
-    for r in crate::roots::roots_unpolished(&stationary) {
-        let x = r.re.max(0.0);
+    let (dn, dd) = (num.derivative(), den.derivative());
+    let stationary = &(&dn * den) - &(num * &dd);
+    let abs = |p: &Poly| Poly::new(p.coeffs().iter().map(|c| c.abs()).collect());
+    let magnitude = &(&abs(&dn) * &abs(den)) + &(&abs(num) * &abs(&dd));
+    let points = match positive_roots_by_signs(&stationary, &magnitude) {
+        Some(xs) => xs,
+        None => crate::roots::roots_unpolished(&stationary)
+            .iter()
+            .map(|r| r.re.max(0.0))
+            .collect(),
+    };
+    for x in points {
         let v = ratio(x);
         if v > best.value {
             best = AxisSup {
@@ -229,6 +238,80 @@ pub fn sup_ratio_in_x(num: &Poly, den: &Poly) -> AxisSup {
         }
     }
     best
+}
+
+/// Rounding in a computed coefficient, relative to the sum of the
+/// magnitudes of its terms (a few ulps for the sums of products forming
+/// `N′D − ND′`).
+const COEFF_ROUNDING: f64 = 8.0 * f64::EPSILON;
+
+/// Newton or bisection steps allowed for the single positive root.
+const SINGLE_ROOT_STEPS: usize = 200;
+
+/// The positive roots of `p` when Descartes' rule of signs settles them:
+/// no sign change, none; one sign change, exactly one, found by
+/// safeguarded Newton in its Cauchy bracket. `None` when there are more
+/// sign changes, or when a coefficient is within rounding of zero
+/// (`magnitude` holds the sums of the term magnitudes of each coefficient),
+/// so that its sign is not known: the caller then takes all roots.
+fn positive_roots_by_signs(p: &Poly, magnitude: &Poly) -> Option<Vec<f64>> {
+    let c = p.coeffs();
+    let mut changes = 0;
+    let mut last_sign = 0.0;
+    for (k, &ck) in c.iter().enumerate() {
+        if ck.abs() <= COEFF_ROUNDING * magnitude.coeff(k) {
+            if ck == 0.0 && magnitude.coeff(k) == 0.0 {
+                continue; // an exact zero
+            }
+            return None;
+        }
+        let sign = ck.signum();
+        if last_sign != 0.0 && sign != last_sign {
+            changes += 1;
+        }
+        last_sign = sign;
+    }
+    match changes {
+        0 => Some(Vec::new()),
+        1 => single_positive_root(p).map(|x| vec![x]),
+        _ => None,
+    }
+}
+
+/// The only positive root of `p` (one sign change in its coefficients),
+/// between the Cauchy bounds of `p` and of its reversal, by Newton steps
+/// kept inside a shrinking bracket, with geometric bisection otherwise.
+fn single_positive_root(p: &Poly) -> Option<f64> {
+    let c = p.coeffs();
+    let low = c.iter().position(|&x| x != 0.0)?;
+    let (c0, cn) = (c[low], p.leading());
+    let hi_bound = 1.0 + c[low..].iter().map(|x| (x / cn).abs()).fold(0.0, f64::max);
+    let lo_bound = 1.0 / (1.0 + c[low..].iter().map(|x| (x / c0).abs()).fold(0.0, f64::max));
+    let (mut lo, mut hi) = (lo_bound, hi_bound);
+    let sign_lo = p.eval(lo).signum();
+    let dp = p.derivative();
+    let mut x = (lo * hi).sqrt();
+    for _ in 0..SINGLE_ROOT_STEPS {
+        let v = p.eval(x);
+        if v == 0.0 {
+            return Some(x);
+        }
+        if v.signum() == sign_lo {
+            lo = x;
+        } else {
+            hi = x;
+        }
+        if hi - lo <= 4.0 * f64::EPSILON * hi {
+            return Some(x);
+        }
+        let newton = x - v / dp.eval(x);
+        x = if newton > lo && newton < hi {
+            newton
+        } else {
+            (lo * hi).sqrt()
+        };
+    }
+    Some(x)
 }
 
 #[cfg(test)]
@@ -288,6 +371,24 @@ mod tests {
             spectral_factor(&Poly::constant(-1.0)),
             Err(SpectralError::NotPositive)
         );
+    }
+
+    #[test]
+    fn descartes_shortcut_agrees_with_all_roots() {
+        // One positive root at x = 3 among negative ones: one sign change.
+        let p = Poly::from_roots(&[3.0, -1.0, -20.0, -0.01].map(|r| Complex64::new(r, 0.0)));
+        let mag = Poly::new(p.coeffs().iter().map(|c| c.abs()).collect());
+        let xs = positive_roots_by_signs(&p, &mag).unwrap();
+        assert_eq!(xs.len(), 1);
+        assert!((xs[0] - 3.0).abs() < 1e-14 * 3.0, "{xs:?}");
+        // Only negative roots: no sign change, no positive root.
+        let q = Poly::from_roots(&[-2.0, -5.0].map(|r| Complex64::new(r, 0.0)));
+        let mag = Poly::new(q.coeffs().iter().map(|c| c.abs()).collect());
+        assert_eq!(positive_roots_by_signs(&q, &mag), Some(Vec::new()));
+        // Two sign changes: left to the general root finder.
+        let r = Poly::from_roots(&[1.0, 2.0, -3.0].map(|r| Complex64::new(r, 0.0)));
+        let mag = Poly::new(r.coeffs().iter().map(|c| c.abs()).collect());
+        assert_eq!(positive_roots_by_signs(&r, &mag), None);
     }
 
     #[test]
