@@ -21,6 +21,10 @@ pub struct Equalizing {
     pub min: f64,
     /// Largest value of sqrt(X(ω)).
     pub max: f64,
+    /// The grid frequency of the smallest value, rad/s.
+    pub omega_min: f64,
+    /// The grid frequency of the largest value, rad/s.
+    pub omega_max: f64,
 }
 
 /// A verified synthesis result: everything downstream takes this.
@@ -191,15 +195,23 @@ pub enum SynthError {
         /// The offending pole.
         pole: Complex64,
     },
-    /// sqrt(X(ω)) of the result is not flat.
+    /// sqrt(X(ω)) of the result is not flat (or, non-generic, above λ).
     #[error(
-        "certificate failed: sqrt(X) ranges over [{min}, {max}], not flat to {EQUALIZING_TOL:.0e}"
+        "certificate failed: sqrt(X) ranges over [{min} at ω = {omega_min:.3e}, {max} at ω = {omega_max:.3e} rad/s] (relative spread {spread:.1e}), not flat to {EQUALIZING_TOL:.0e} at λ = {lambda}"
     )]
     NotEqualizing {
         /// Smallest value on the grid.
         min: f64,
         /// Largest value on the grid.
         max: f64,
+        /// Where the smallest value is, rad/s.
+        omega_min: f64,
+        /// Where the largest value is, rad/s.
+        omega_max: f64,
+        /// (max − min)/max.
+        spread: f64,
+        /// The λ the cost should equal.
+        lambda: f64,
     },
     /// λ is outside [λ_lo, λ_hi].
     #[error("certificate failed: λ = {lambda} outside [λ_lo, λ_hi] = [{lo}, {hi}]")]
@@ -622,12 +634,23 @@ fn measure(
         return Err(SynthError::NoAqInController { residual });
     }
     let cost = Cost::new(w, c, num, &den_q, cl);
-    let (min, max) = check_grid()
-        .map(|wv| cost.at(wv))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-    Ok((poles, Equalizing { min, max }))
+    let mut eq = Equalizing {
+        min: f64::INFINITY,
+        max: f64::NEG_INFINITY,
+        omega_min: f64::NAN,
+        omega_max: f64::NAN,
+    };
+    for wv in check_grid() {
+        let v = cost.at(wv);
+        // NaN is neither: it fails the certificate as an empty range.
+        if v < eq.min {
+            (eq.min, eq.omega_min) = (v, wv);
+        }
+        if v > eq.max {
+            (eq.max, eq.omega_max) = (v, wv);
+        }
+    }
+    Ok((poles, eq))
 }
 
 /// The certificates on measured figures: Hurwitz closed loop, flat cost
@@ -652,6 +675,10 @@ fn check(
         return Err(SynthError::NotEqualizing {
             min: eq.min,
             max: eq.max,
+            omega_min: eq.omega_min,
+            omega_max: eq.omega_max,
+            spread: spread / eq.max,
+            lambda,
         });
     }
     let slack = LAMBDA_REL_TOL * lambda_hi;

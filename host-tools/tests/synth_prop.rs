@@ -38,7 +38,9 @@ struct Ranges {
 }
 
 /// Ranges around the paper's example: nearly every synthesis succeeds
-/// (0.8 % certificate failures in 20 000 cases when this was written).
+/// (seeded scan of 5000: 0.06 % certificate failures; 1.1 % before Dc was
+/// divided out through the closed-loop identity, nearly all of them
+/// near-non-generic designs, see `synth_near_nongeneric.rs`).
 const PAPER_LIKE: Ranges = Ranges {
     root_min: 0.1,
     root_max: 5.0,
@@ -47,8 +49,11 @@ const PAPER_LIKE: Ranges = Ranges {
     delay_max: 5.0,
 };
 
-/// Wider ranges (Dc up to degree 12): about 10 % of these end in a typed
-/// certificate failure (flatness lost to ~1e-7 in the coefficient basis).
+/// Wider ranges (Dc up to degree 12): about 5.4 % of these end in a typed
+/// certificate failure (seeded scan of 5000; 8.7 % before the fix): the
+/// cost loses flatness to 1e-8…1e-6 at high frequency, with μ = λ to
+/// 1e-12 and exact divisions, i.e. in the coefficients of N and u of
+/// step 4 when they span many orders of magnitude.
 const WIDE: Ranges = Ranges {
     root_min: 0.01,
     root_max: 5.0,
@@ -187,9 +192,10 @@ proptest! {
 /// Designs drawn from a fixed seed, so the count is reproducible.
 const SAMPLE: usize = 200;
 
-/// Least share of certified results on the paper-like sample; 0.8 % of
-/// failures was measured on 20 000 cases, so 3 % leaves room.
-const MIN_CERTIFIED: f64 = 0.97;
+/// Least share of certified results on the paper-like sample: all 200
+/// certify now (0.06 % failures in the seeded scan of 5000); before the
+/// fix three of these 200 failed (#11, #34, #84), below this share.
+const MIN_CERTIFIED: f64 = 0.99;
 
 #[test]
 fn paper_like_designs_are_nearly_all_certified() {
@@ -236,8 +242,7 @@ fn scan() {
         let design = strategy.new_tree(&mut runner).unwrap().current();
         let key = match synthesize(&design) {
             Ok(_) => "ok".to_string(),
-            Err(host_tools::hinf::SynthError::NotEqualizing { min, max }) => {
-                let spread = (max - min) / max;
+            Err(host_tools::hinf::SynthError::NotEqualizing { spread, .. }) => {
                 if verbose {
                     println!("#{i}: spread {spread:.2e}");
                 }
