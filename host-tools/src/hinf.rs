@@ -692,13 +692,14 @@ fn check(
     Ok(())
 }
 
-/// Check the method's assumptions on the data polynomials.
+/// Check the method's assumptions on the data polynomials; returns the
+/// roots of A·Aq found on the way.
 fn check_assumptions(
     b: &Poly,
     a: &Poly,
     c: &Poly,
     w: &crate::design::Weights,
-) -> Result<(), SynthError> {
+) -> Result<Vec<Complex64>, SynthError> {
     let proper = |what, num: &Poly, den: &Poly| {
         if num.degree() > den.degree() {
             Err(SynthError::NotProper {
@@ -714,20 +715,24 @@ fn check_assumptions(
     let a2 = &(a * &w.m_num) * &w.s_den;
     proper("A2⁻¹·B2", &(&(b * &w.m_den) * &w.s_num), &a2)?;
     proper("A2⁻¹·C2", &(&(c * &w.s_num) * &w.m_num), &a2)?;
-    let ra = a.roots();
+    let mut ra = a.roots();
     if let Some(root) = first_common_root(&ra, &b.roots(), COMMON_ROOT_TOL) {
         return Err(SynthError::HiddenMode { root });
     }
-    let rc = if c == a { ra } else { c.roots() };
+    let rc = if c == a { ra.clone() } else { c.roots() };
     if let Some(&root) = rc.iter().find(|r| r.re >= 0.0) {
         return Err(SynthError::NoiseNotStable { root });
     }
     for (which, p) in [("Aq", &w.s_den), ("Ar", &w.m_den)] {
-        if let Some(&root) = p.roots().iter().find(|r| r.re > 0.0) {
+        let roots = p.roots();
+        if let Some(&root) = roots.iter().find(|r| r.re > 0.0) {
             return Err(SynthError::UnstableWeight { which, root });
         }
+        if which == "Aq" {
+            ra.extend(roots);
+        }
     }
-    Ok(())
+    Ok(ra)
 }
 
 /// The data polynomials of one synthesis (possibly frequency-scaled).
@@ -739,6 +744,8 @@ struct Data {
     aq: Poly,
     br: Poly,
     ar: Poly,
+    /// The roots of A·Aq.
+    a_aq_roots: Vec<Complex64>,
 }
 
 /// What the algorithm proper returns, before the certificates.
@@ -827,7 +834,7 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
     let g0 = design.synthesis_model();
     let c = design.noise_numerator();
     let w = &design.weights;
-    check_assumptions(&g0.num, &g0.den, &c, w)?;
+    let a_aq_roots = check_assumptions(&g0.num, &g0.den, &c, w)?;
     let data = Data {
         b: g0.num.clone(),
         a: g0.den.clone(),
@@ -836,6 +843,7 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
         aq: w.s_den.clone(),
         br: w.m_num.clone(),
         ar: w.m_den.clone(),
+        a_aq_roots,
     };
     let sigma = frequency_scale(&data);
     let scaled = Data {
@@ -846,6 +854,7 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
         aq: scale_s(&data.aq, sigma),
         br: scale_s(&data.br, sigma),
         ar: scale_s(&data.ar, sigma),
+        a_aq_roots: data.a_aq_roots.iter().map(|r| r / sigma).collect(),
     };
     let core = core(&scaled).map_err(|e| unscale_error(e, sigma))?;
     let (num, den) = normalise(
@@ -1007,7 +1016,7 @@ fn core(d: &Data) -> Result<Core, SynthError> {
     let dc_adj = dc.adjoint();
     let a_aq = a * aq;
     let dc_adj_roots: Vec<Complex64> = dc_roots.iter().map(|r| -r).collect();
-    if let Some(root) = first_common_root(&a_aq.roots(), &dc_adj_roots, COMMON_ROOT_TOL) {
+    if let Some(root) = first_common_root(&d.a_aq_roots, &dc_adj_roots, COMMON_ROOT_TOL) {
         return Err(SynthError::NotCoprime { root });
     }
 
