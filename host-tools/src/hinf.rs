@@ -913,6 +913,45 @@ const PROBE_DECADES: (i32, i32) = (-5, 5);
 const PROBE_FLAT: f64 = 1e-11;
 
 impl Identity<'_> {
+    /// The pair corrected to satisfy the closed-loop identity
+    /// `A·Aq·cod_q + B·Ar·con_q = C·u*` again: the residual is removed by
+    /// the least-norm correction (δcon, δcod) of the same degrees (a
+    /// Sylvester system, square when the degrees allow it). Con and Cod are
+    /// divided by Dc separately, and the two remainders of the inexact
+    /// divisions break the identity; where the cost λ is large, S and the
+    /// complementary term are too, A·Aq·cod_q and B·Ar·con_q cancel by a
+    /// factor of about λ in the closed loop, and a 1e-11 relative
+    /// remainder becomes a 1e-8…1e-7 drift of the cost. The correction is
+    /// of that 1e-11 size relative to the pair, so it leaves the
+    /// equalized numerator as it is.
+    fn corrected(&self, con_q: &Poly, cod_q: &Poly) -> Option<(Poly, Poly)> {
+        let p_cod = self.a * self.aq;
+        let p_con = self.b * self.ar;
+        // The degrees after the trim in `core`: the correction must not
+        // revive a top coefficient that is a rounding residue.
+        let (con_q, cod_q) = (
+            &con_q.trim_relative(DEGREE_TRIM_TOL),
+            &cod_q.trim_relative(DEGREE_TRIM_TOL),
+        );
+        let r = &(&(&p_cod * cod_q) + &(&p_con * con_q)) - self.c_u_adj;
+        let (n_cod, n_con) = (cod_q.degree() + 1, con_q.degree() + 1);
+        let rows = (p_cod.degree() + n_cod)
+            .max(p_con.degree() + n_con)
+            .max(r.degree() + 1);
+        let mut m = DMatrix::zeros(rows, n_cod + n_con);
+        m.view_mut((0, 0), (rows, n_cod))
+            .copy_from(&conv_matrix(&p_cod, n_cod, rows));
+        m.view_mut((0, n_cod), (rows, n_con))
+            .copy_from(&conv_matrix(&p_con, n_con, rows));
+        let rhs = DVector::from_iterator(rows, (0..rows).map(|i| -r.coeff(i)));
+        let delta = m.svd(true, true).solve(&rhs, 0.0).ok()?;
+        let d_cod = Poly::new(delta.rows(0, n_cod).iter().copied().collect());
+        let d_con = Poly::new(delta.rows(n_cod, n_con).iter().copied().collect());
+        let (con_c, cod_c) = (con_q + &d_con, cod_q + &d_cod);
+        let keeps = |p: &Poly, q: &Poly| p.trim_relative(DEGREE_TRIM_TOL).degree() == q.degree();
+        (keeps(&con_c, con_q) && keeps(&cod_c, cod_q)).then_some((con_c, cod_c))
+    }
+
     /// The relative spread of sqrt(X) at the probe frequencies for the
     /// controller Ar·con_q/(Aq·cod_q):
     /// X = (|Bq·cod_q·C|² + |Br·con_q·C|²)/|A·Aq·cod_q + B·Ar·con_q|².
@@ -948,7 +987,9 @@ impl Identity<'_> {
 /// least-squares quotient moves the cost by up to 1e-7 at high frequency.
 /// Through the identity the closed loop stays C·u*, and the rounding left
 /// at the roots of Aq (resp. Ar) is dropped as a remainder of least degree
-/// instead of being spread over the coefficients. Of the candidates, the
+/// instead of being spread over the coefficients. A third candidate
+/// corrects both quotients together so that the identity holds again
+/// ([`Identity::corrected`]). Of the candidates, the
 /// one flattest at the probe frequencies is returned (the certificate
 /// then checks it on the full grid).
 fn divide_out_dc(
@@ -973,6 +1014,12 @@ fn divide_out_dc(
         return Ok((con_q, cod_q));
     }
     let mut best = (direct, con_q.clone(), cod_q.clone());
+    if let Some((con_c, cod_c)) = id.corrected(&con_q, &cod_q) {
+        let spread = id.probe_spread(&con_c, &cod_c);
+        if spread < best.0 {
+            best = (spread, con_c, cod_c);
+        }
+    }
     let rest = &(id.b * id.ar) * &con_q;
     let from_con = divide_exact(&(id.c_u_adj - &rest), id.a, "C·u* − B·Ar·Con/Dc by A")
         .and_then(|t| divide_dropping_remainder(&t, id.aq, "C·u* − B·Ar·Con/Dc by A·Aq"));

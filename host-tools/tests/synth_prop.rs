@@ -38,9 +38,11 @@ struct Ranges {
 }
 
 /// Ranges around the paper's example: nearly every synthesis succeeds
-/// (seeded scan of 5000: 0.06 % certificate failures; 1.1 % before Dc was
-/// divided out through the closed-loop identity, nearly all of them
-/// near-non-generic designs, see `synth_near_nongeneric.rs`).
+/// (seeded scan of 5000: 0.02 % certificate failures, one design; 0.06 %
+/// before the quotients were corrected back onto the closed-loop identity;
+/// 1.1 % before Dc was divided out through the closed-loop identity,
+/// nearly all of them near-non-generic designs, see
+/// `synth_near_nongeneric.rs`).
 const PAPER_LIKE: Ranges = Ranges {
     root_min: 0.1,
     root_max: 5.0,
@@ -49,11 +51,19 @@ const PAPER_LIKE: Ranges = Ranges {
     delay_max: 5.0,
 };
 
-/// Wider ranges (Dc up to degree 12): about 5.4 % of these end in a typed
-/// certificate failure (seeded scan of 5000; 8.7 % before the fix): the
-/// cost loses flatness to 1e-8…1e-6 at high frequency, with μ = λ to
-/// 1e-12 and exact divisions, i.e. in the coefficients of N and u of
-/// step 4 when they span many orders of magnitude.
+/// Wider ranges (Dc up to degree 12): 2.8 % of these end in
+/// `NotEqualizing` and 0.14 % in an unstable closed loop (seeded scan of
+/// 5000: 97.06 % certified). Before the quotients Con/Dc, Cod/Dc were
+/// corrected back onto the closed-loop identity A·Aq·Cod + B·Ar·Con = C·u*
+/// it was 5.24 % `NotEqualizing` (8.7 % before Dc was divided out through
+/// the identity): the two separate inexact divisions broke the identity
+/// by ~1e-11, which the cancellation in the closed loop (a factor of about
+/// λ) turned into a 1e-8…1e-7 drift of the cost. Of the 2.8 % left, most
+/// have the identity exact to 1e-13 and the equalized numerator itself off
+/// by 1e-8…1e-6 (u of step 4 not accurate enough: near-non-generic designs
+/// with λ within 1e-6 of λ_lo and λ up to 1e6, or u with a root near 1e-3
+/// in the scaled frequency); 0.6 % are far off (spread ≥ 1e-3),
+/// non-generic designs with a badly conditioned undivided controller.
 const WIDE: Ranges = Ranges {
     root_min: 0.01,
     root_max: 5.0,
@@ -64,6 +74,10 @@ const WIDE: Ranges = Ranges {
 
 /// Harsher ranges (Dc up to degree 15, root spreads of 1e5): a certificate
 /// failure is an acceptable, typed outcome here; a wrong answer is not.
+/// Seeded scan of 5000: 54.8 % certified (50.8 % before the identity
+/// correction), 5.5 % unstable closed loop (6.7 %), 30.0 % `NotEqualizing`
+/// (32.9 %), the rest typed design errors (A·Aq and Dc* not coprime,
+/// improper optimum) and 0.5 % inexact divisions.
 const EXTREME: Ranges = Ranges {
     root_min: 0.001,
     root_max: 50.0,
@@ -193,7 +207,7 @@ proptest! {
 const SAMPLE: usize = 200;
 
 /// Least share of certified results on the paper-like sample: all 200
-/// certify now (0.06 % failures in the seeded scan of 5000); before the
+/// certify now (0.02 % failures in the seeded scan of 5000); before the
 /// fix three of these 200 failed (#11, #34, #84), below this share.
 const MIN_CERTIFIED: f64 = 0.99;
 
@@ -260,6 +274,9 @@ fn scan() {
                     .to_string()
             }
         };
+        if std::env::var("SCAN_LIST").is_ok() {
+            println!("#{i} {key}");
+        }
         *counts.entry(key).or_default() += 1;
     }
     for (k, v) in &counts {
