@@ -232,7 +232,12 @@ fn paper_like_designs_are_nearly_all_certified() {
 }
 
 /// Seeded scan of the outcome classes (not run in CI):
-/// `SCAN_N=20000 SCAN_RANGES=wide cargo test --release -p host-tools --test synth_prop -- --ignored scan --nocapture`.
+/// `SCAN_N=20000 SCAN_RANGES=wide cargo test --release -p host-tools --test synth_prop -- --ignored scan --nocapture`
+/// (`SCAN_RANGES=paper|wide|extreme`). `SCAN_LIST=1` prints each design's
+/// outcome (to compare two builds seed by seed), `SCAN_VERBOSE=1` the
+/// spread of each `NotEqualizing`, and `SCAN_DUMP=DIR` writes every
+/// failing design as a design file (`failN.toml` for `NotEqualizing`,
+/// `errorN.toml` for the other errors) that `hinf synth` reads.
 #[test]
 #[ignore = "a measurement, run by hand"]
 fn scan() {
@@ -266,6 +271,9 @@ fn scan() {
                 format!("not equalizing, spread 1e{}", spread.log10().floor())
             }
             Err(e) => {
+                if let Ok(dir) = std::env::var("SCAN_DUMP") {
+                    std::fs::write(format!("{dir}/error{i}.toml"), design.to_toml()).unwrap();
+                }
                 let msg = e.to_string();
                 msg.split(['=', '('])
                     .next()
