@@ -80,9 +80,10 @@ pub trait Kernel: sealed::Sealed + Copy + Debug + 'static {
     ) -> Self::Signal {
         Self::section(c, s, x)
     }
-    /// One section sample of a cascade's second or later section, whose input history
-    /// x\[k−1\], x\[k−2\] is the previous section's output history `xh` (as idsp's cascades
-    /// share it): the same result as [`Kernel::section_fixed`] with `xh` for the state's x,
+    /// One section sample of a cascade's second or later section, whose input history is the
+    /// previous section's output history `xh` (as idsp's cascades share it; in the state's own
+    /// coordinates: x\[k−1\], x\[k−2\] in Q31, x\[k−1\] and its last increment for floats, see
+    /// [`Df1`]): the same result as [`Kernel::section_fixed`] with `xh` for the state's x,
     /// which is neither read nor written.
     fn section_chained<const F: u32>(
         c: &Self::Section,
@@ -112,7 +113,8 @@ pub trait Kernel: sealed::Sealed + Copy + Debug + 'static {
         }
         x
     }
-    /// The section's output history y\[k−1\], y\[k−2\].
+    /// The section's output history: y\[k−1\], y\[k−2\] in Q31; y\[k−1\] and its last
+    /// increment for floats ([`Df1`]).
     fn output_history(s: &Self::State) -> [Self::Signal; 2];
     /// One sample of a first-order lag y = b0·x − a1·y1 held in a section (only `b0`, `a1`,
     /// `y[0]` and the error feedback are used): the tracking loop, at less than half the cost

@@ -642,7 +642,11 @@ fn measure(
     };
     for wv in check_grid() {
         let v = cost.at(wv);
-        // NaN is neither: it fails the certificate as an empty range.
+        if v.is_nan() {
+            // An undefined cost is unbounded: it fails every certificate.
+            (eq.max, eq.omega_max) = (f64::INFINITY, wv);
+            continue;
+        }
         if v < eq.min {
             (eq.min, eq.omega_min) = (v, wv);
         }

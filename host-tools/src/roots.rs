@@ -56,8 +56,10 @@ fn roots_with(p: &Poly, polished: bool) -> Vec<Complex64> {
     }
     nalgebra::linalg::balancing::balance_parlett_reinsch(&mut m);
     let mut eig = Vec::with_capacity(n);
-    // The balanced companion matrix is still upper Hessenberg.
-    if !hessenberg_eigenvalues(m.as_mut_slice(), n, &mut eig) {
+    // The balanced companion matrix is still upper Hessenberg. hqr works in place, so it
+    // gets a copy: a fallback must start from the untouched matrix.
+    let mut h = m.clone();
+    if !hessenberg_eigenvalues(h.as_mut_slice(), n, &mut eig) {
         eig = match nalgebra::linalg::Schur::try_new(m, f64::EPSILON, SCHUR_MAX_ITER) {
             Some(s) => s.complex_eigenvalues().iter().copied().collect(),
             None => Vec::new(),
