@@ -184,13 +184,7 @@ fn smith(c: &mut Criterion) {
     // four sections (3 controller + 1 model), on the same r − y stream. Open loop, each sample
     // independent of the last output, so the CPU overlaps consecutive samples; the Smith step
     // cannot (u[k] feeds ŷ[k+1] feeds e[k+1]).
-    let smith_secs: Vec<Section> = set
-        .controller
-        .sections
-        .iter()
-        .chain(&set.smith.as_ref().unwrap().model.sections)
-        .copied()
-        .collect();
+    let smith_secs = smith_sections(&set);
     let idspq = idsp_q32(&smith_secs);
     let mut iqst: [DirectForm1Dither; SECTIONS] = Default::default();
     let xsd: Vec<i32> = xsq.iter().map(|&(r, y)| r.saturating_sub(y)).collect();
@@ -360,6 +354,16 @@ fn cascades(c: &mut Criterion) {
     g.finish();
 }
 
+/// The Smith step's four sections (3 controller + 1 model), as the idsp baselines run them.
+fn smith_sections(set: &CoefficientSet) -> Vec<Section> {
+    set.controller
+        .sections
+        .iter()
+        .chain(&set.smith.as_ref().unwrap().model.sections)
+        .copied()
+        .collect()
+}
+
 /// idsp's Q32 sections (Q2.29 coefficients) for the first `SECTIONS` of `secs`.
 fn idsp_q32(secs: &[Section]) -> [IdspBiquad<Q32<29>>; SECTIONS] {
     core::array::from_fn(|i| {
@@ -441,13 +445,7 @@ fn ratios() {
         .collect();
     let xsd32: Vec<f32> = xs32.iter().map(|&(r, y)| r - y).collect();
     let o = Options::default();
-    let smith_secs: Vec<Section> = set
-        .controller
-        .sections
-        .iter()
-        .chain(&set.smith.as_ref().unwrap().model.sections)
-        .copied()
-        .collect();
+    let smith_secs = smith_sections(&set);
     let idspq = idsp_q32(&smith_secs);
     let idsp_block = |st: &mut [DirectForm1Dither; SECTIONS]| {
         xsd.iter().fold(0i32, |a, &x| {

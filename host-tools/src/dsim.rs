@@ -262,15 +262,14 @@ impl HostLaw {
     }
 }
 
-impl HostLaw {
-    fn integrate(&mut self, v: Dd) -> Dd {
-        match &mut self.integrator {
-            Some(acc) => {
-                *acc = acc.add(v);
-                *acc
-            }
-            None => v,
+/// The exact accumulator after C0·(1 − z⁻¹), if C0 has its pole at z = 1.
+fn integrate(integrator: &mut Option<Dd>, v: Dd) -> Dd {
+    match integrator {
+        Some(acc) => {
+            *acc = acc.add(v);
+            *acc
         }
+        None => v,
     }
 }
 
@@ -280,7 +279,7 @@ impl DiscreteLaw for HostLaw {
         match &mut self.smith {
             None => {
                 let v = self.c.step(e);
-                self.integrate(v).hi
+                integrate(&mut self.integrator, v).hi
             }
             Some(s) => {
                 // u_hist front = u[k−1]; u[k−d−1] is at index d.
@@ -288,13 +287,7 @@ impl DiscreteLaw for HostLaw {
                 let yd = s.delayed.step(ud);
                 let e = e.add(s.yhat.neg()).add(yd);
                 let v = self.c.step(e);
-                let u = match &mut self.integrator {
-                    Some(acc) => {
-                        *acc = acc.add(v);
-                        *acc
-                    }
-                    None => v,
-                };
+                let u = integrate(&mut self.integrator, v);
                 s.yhat = s.g0_ahead.step(u);
                 s.u_hist.pop_back();
                 s.u_hist.push_front(u);

@@ -140,19 +140,7 @@ fn near_non_generic_pade_designs_converge() {
 
 /// A design whose optimum is at the lower bound: the noise term dominates at
 /// ω = 0 (B has a slow zero, the M weight is light).
-const NON_GENERIC: &str = r#"name = "non-generic"
-[plant]
-num = [0.1, 0.001]
-den = [1.0, 4.955874681133052]
-delay = 0.1
-[weights]
-s_num = [1.0]
-s_den = [1.0, 0.0]
-m_num = [0.001, 0.01]
-m_den = [1.0]
-[design]
-scenario = "neglect"
-"#;
+const NON_GENERIC: &str = include_str!("data/non-generic.toml");
 
 #[test]
 fn non_generic_design_is_detected_and_reported() {

@@ -179,20 +179,9 @@ fn step_4_agrees_with_the_hankel_norm_on_the_papers_designs() {
     }
 }
 
-/// The non-generic design of tests/synth.rs: the noise term dominates at ω = 0.
-const NON_GENERIC: &str = r#"name = "non-generic"
-[plant]
-num = [0.1, 0.001]
-den = [1.0, 4.955874681133052]
-delay = 0.1
-[weights]
-s_num = [1.0]
-s_den = [1.0, 0.0]
-m_num = [0.001, 0.01]
-m_den = [1.0]
-[design]
-scenario = "neglect"
-"#;
+/// The non-generic design of tests/synth.rs (tests/data/non-generic.toml): the noise term
+/// dominates at ω = 0.
+const NON_GENERIC: &str = include_str!("data/non-generic.toml");
 
 #[test]
 fn the_non_generic_optimum_is_at_the_lower_bound() {

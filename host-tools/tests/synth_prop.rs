@@ -42,7 +42,7 @@ struct Ranges {
 /// before the quotients were corrected back onto the closed-loop identity;
 /// 1.1 % before Dc was divided out through the closed-loop identity,
 /// nearly all of them near-non-generic designs, see
-/// `synth_near_nongeneric.rs`).
+/// `synth_regressions.rs`).
 const PAPER_LIKE: Ranges = Ranges {
     root_min: 0.1,
     root_max: 5.0,
