@@ -2,8 +2,8 @@
 //! for it) and the coefficient blob named by `HINF_FIRMWARE_BLOB` in `OUT_DIR`.
 //!
 //! The QEMU test (`tests/tests/qemu.rs`) generates the blob of the paper's Smith
-//! design with host-tools and sets the variable; by hand:
-//! `cargo run -p host-tools --bin hinf -- codegen --out out designs/smith-k0.5.toml`
+//! design with hinf and sets the variable; by hand:
+//! `cargo run -p hinf-cli -- codegen --out out designs/smith-k0.5.toml`
 //! at the workspace root, then `HINF_FIRMWARE_BLOB=$PWD/out/smith-k0.5.bin`.
 use std::{env, fs, path::PathBuf};
 

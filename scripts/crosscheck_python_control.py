@@ -54,7 +54,7 @@ runs `hinf bench synth designs/fig5-k50.toml --json` for the project's median.
 
 How to run
 ----------
-    cargo build --release -p host-tools
+    cargo build --release -p hinf-cli
     pip install control slycot && python3 scripts/crosscheck_python_control.py
 
 Options: --hinf PATH (default target/release/hinf), --eps 1e-2,1e-3,1e-4,
@@ -318,7 +318,7 @@ def main():
     ap.add_argument("--runs", type=int, default=20)
     args = ap.parse_args()
     if not Path(args.hinf).exists():
-        sys.exit(f"{args.hinf} not found: cargo build --release -p host-tools")
+        sys.exit(f"{args.hinf} not found: cargo build --release -p hinf-cli")
     eps_list = [float(e) for e in args.eps.split(",")]
     if len(eps_list) < 2:
         sys.exit("--eps needs at least two values (for the extrapolation)")

@@ -1,6 +1,6 @@
 //! The coefficient set: the plain data that describes one discretised control law.
 //!
-//! A [`CoefficientSet`] is what host-tools emits (as const items in generated source or as a
+//! A [`CoefficientSet`] is what hinf emits (as const items in generated source or as a
 //! postcard blob, see [`crate::blob`]) and what the runtime types in [`crate::controller`] are
 //! built from. It is plain data: every field is public and every type here can be built in a
 //! `const` item (`heapless::Vec::from_array` is `const`).
@@ -331,7 +331,7 @@ pub struct Q31Tables {
 pub struct CoefficientSet {
     /// The format version; [`FORMAT_VERSION`] for sets this crate writes.
     pub version: u16,
-    /// A hash of the design the set came from (chosen by host-tools), to tell sets apart.
+    /// A hash of the design the set came from (chosen by hinf), to tell sets apart.
     pub design_hash: u64,
     /// Sample period in seconds.
     pub ts: f64,

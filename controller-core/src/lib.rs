@@ -79,7 +79,7 @@
 //!
 //! # Sizes
 //!
-//! `size_of` on x86_64 (from `cargo test -p controller-core --test sizes -- --nocapture`; on
+//! `size_of` on x86_64 (from `cargo test -p controller-core --test runtime sizes -- --nocapture`; on
 //! the 32-bit Cortex-M a `usize` is 4 bytes, so the delay line and the Smith configuration are
 //! 4 bytes smaller, the states otherwise the same):
 //!

@@ -1,7 +1,7 @@
 //! One façade over the runtime for processes and host simulations (feature
 //! `alloc`): [`from_set`] picks [`Controller`] or [`SmithPredictor`] in f32,
 //! f64 or Q31 from the coefficient set and returns a boxed [`Law`] stepped in
-//! f64. The controller process and host-tools' in-process simulation both step
+//! f64. The controller process and hinf's in-process simulation both step
 //! this same code, which is why a lockstep run across processes equals the
 //! in-process run bit for bit.
 //!

@@ -1,6 +1,6 @@
 //! The coefficient sets generated at build time from `designs/*.toml`.
 //!
-//! `build.rs` runs `host_tools::codegen::generate_dir` on `../designs` into
+//! `build.rs` runs `hinf::codegen::generate_dir` on `../designs` into
 //! OUT_DIR; this module includes the result: one module per design (named
 //! after it, `fig5-k50` → [`fig5_k50`]) with the [`CoefficientSet`] as a const
 //! (`SET`), its f64/f32/Q31 section tables, the runtime's size parameters

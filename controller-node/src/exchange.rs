@@ -3,16 +3,16 @@
 
 use std::time::Duration;
 
-use serde::Serialize;
-use serde_json::json;
-use wire::clock::Monotonic;
-use wire::report::{AnomalyLog, emit};
-use wire::transport::{
+use hinf_wire::clock::Monotonic;
+use hinf_wire::report::{AnomalyLog, emit};
+use hinf_wire::transport::{
     self, ControllerPorts, SeqCounter, SeqVerdict, TransportError, Waiter, WakeMode,
 };
-use wire::{
+use hinf_wire::{
     Actuation, Hello, Measurement, PROTOCOL_VERSION, controller_status, hello_flags, plant_status,
 };
+use serde::Serialize;
+use serde_json::json;
 
 use crate::law::Law;
 
@@ -40,7 +40,7 @@ impl std::str::FromStr for OnPlantLost {
 #[derive(Clone, Debug)]
 pub struct ControllerConfig {
     /// The run id (service names).
-    pub run: wire::transport::RunId,
+    pub run: hinf_wire::transport::RunId,
     /// How to wait for y\[k\].
     pub wake: WakeMode,
     /// What to do when the plant goes silent.
@@ -199,7 +199,7 @@ fn handshake(
             }))
         })?;
         if let Some(m) = got {
-            wire::check_version("plant", m.version)?;
+            hinf_wire::check_version("plant", m.version)?;
             if m.status & plant_status::REJECTED != 0 {
                 // The plant named the reason on its side; ours is the period or the version.
                 return Err(TransportError::PeriodMismatch {
@@ -209,7 +209,7 @@ fn handshake(
                 }
                 .into());
             }
-            if !wire::same_period(m.ts, ts) {
+            if !hinf_wire::same_period(m.ts, ts) {
                 return Err(TransportError::PeriodMismatch {
                     peer: "plant",
                     theirs: m.ts,

@@ -1,5 +1,5 @@
 //! The control law the process steps: controller-core's runtime façade
-//! ([`controller_core::runtime`]), the same code host-tools' in-process
+//! ([`controller_core::runtime`]), the same code hinf's in-process
 //! simulation steps, with the process's error type.
 
 use controller_core::CoefficientSet;

@@ -16,9 +16,9 @@ use controller_node::exchange::{
     DEFAULT_PLANT_TIMEOUT_PERIODS, OnPlantLost,
 };
 use controller_node::law::{self, Law, LawError};
+use hinf_wire::report::emit;
+use hinf_wire::transport::{RunId, WakeMode};
 use serde_json::json;
-use wire::report::emit;
-use wire::transport::{RunId, WakeMode};
 
 /// Exit status for invalid input.
 const EXIT_INVALID: u8 = 2;
@@ -104,7 +104,7 @@ fn main() -> ExitCode {
         hello_timeout: Duration::from_millis(args.hello_timeout_ms),
     };
     if let Some(prio) = args.rt_priority {
-        match wire::sched::set_realtime(prio) {
+        match hinf_wire::sched::set_realtime(prio) {
             Ok(()) => emit("realtime_scheduling", json!({ "priority": prio })),
             Err(e) => {
                 eprintln!("controller-node: warning: {e}; running without real-time scheduling")

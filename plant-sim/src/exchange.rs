@@ -3,13 +3,15 @@
 
 use std::time::Duration;
 
+use hinf_wire::clock::Monotonic;
+use hinf_wire::report::{AnomalyLog, emit};
+use hinf_wire::transport::{
+    self, PlantPorts, SeqCounter, SeqVerdict, TransportError, Waiter, WakeMode,
+};
+use hinf_wire::{Actuation, Hello, Measurement, PROTOCOL_VERSION, hello_flags, plant_status};
 use serde_json::json;
-use wire::clock::Monotonic;
-use wire::report::{AnomalyLog, emit};
-use wire::transport::{self, PlantPorts, SeqCounter, SeqVerdict, TransportError, Waiter, WakeMode};
-use wire::{Actuation, Hello, Measurement, PROTOCOL_VERSION, hello_flags, plant_status};
 
-use host_tools::latency::LatencyHistogram;
+use hinf_loop::latency::LatencyHistogram;
 
 use crate::records::{Record, RecordWriter};
 use crate::{
@@ -48,7 +50,7 @@ fn admit(
                 theirs: h.version,
                 ours: PROTOCOL_VERSION,
             })
-        } else if !wire::same_period(h.ts, ts) {
+        } else if !hinf_wire::same_period(h.ts, ts) {
             Some(TransportError::PeriodMismatch {
                 peer: "controller",
                 theirs: h.ts,

@@ -1,8 +1,8 @@
-//! The simulated plant process: the exact discrete plant of `host_tools::plant`
+//! The simulated plant process: the exact discrete plant of `hinf::sim::plant`
 //! with noise and pacing, talking to the controller over iceoryx2.
 //!
-//! Per period k the plant publishes y\[k\] (a [`wire::Measurement`]) and
-//! applies the answer u\[k\] (a [`wire::Actuation`] with the same sequence
+//! Per period k the plant publishes y\[k\] (a [`hinf_wire::Measurement`]) and
+//! applies the answer u\[k\] (a [`hinf_wire::Actuation`] with the same sequence
 //! number). In [`Mode::Lockstep`] it waits for every answer (simulated time,
 //! deterministic); in [`Mode::Realtime`] it paces the loop at ts on absolute
 //! monotonic deadlines, applies the safe actuation when an answer misses its
@@ -17,11 +17,11 @@ pub mod records;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use host_tools::design::Design;
-use host_tools::latency::LatencyDistribution;
-use host_tools::plant::{DiscretePlant, PlantError, PlantOverrides};
+use hinf::design::Design;
+use hinf::sim::plant::{DiscretePlant, PlantError, PlantOverrides};
+use hinf_loop::latency::LatencyDistribution;
+use hinf_wire::transport::{RunId, TransportError, WakeMode};
 use serde::Serialize;
-use wire::transport::{RunId, TransportError, WakeMode};
 
 /// How the plant paces the loop.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -129,7 +129,7 @@ pub trait LoopPlant {
     fn apply(&mut self, u: f64);
 }
 
-/// The design's plant: [`host_tools::plant::DiscretePlant`] with the design's
+/// The design's plant: [`hinf::sim::plant::DiscretePlant`] with the design's
 /// reference (a step of `sim.reference` at t = 0).
 pub struct DesignPlant {
     plant: DiscretePlant,
@@ -210,7 +210,7 @@ pub struct PlantSummary {
 
 /// Lockstep exchanges run before the round trips are recorded (connection
 /// set-up, cold caches).
-pub const LATENCY_WARMUP: u64 = host_tools::latency::WARMUP_ROUND_TRIPS as u64;
+pub const LATENCY_WARMUP: u64 = hinf_loop::latency::WARMUP_ROUND_TRIPS as u64;
 
 /// What stops a plant run.
 #[derive(Debug, thiserror::Error)]
@@ -282,7 +282,7 @@ mod tests {
     }
 
     #[test]
-    fn the_design_plant_is_host_tools_discrete_plant_with_the_design_reference() {
+    fn the_design_plant_is_the_hinf_discrete_plant_with_the_design_reference() {
         let path =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../designs/smith-k0.5.toml");
         let design = Design::load(&path).unwrap();

@@ -10,15 +10,15 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
-use host_tools::design::Design;
-use host_tools::plant::PlantOverrides;
+use hinf::design::Design;
+use hinf::sim::plant::PlantOverrides;
+use hinf_wire::report::emit;
+use hinf_wire::transport::{RunId, WakeMode};
 use plant_sim::{
     DEFAULT_CONTROLLER_TIMEOUT_PERIODS, DEFAULT_HELLO_TIMEOUT, DEFAULT_LOCKSTEP_TIMEOUT,
     DesignPlant, LoopPlant, Mode, PlantConfig, SafeActuation,
 };
 use serde_json::json;
-use wire::report::emit;
-use wire::transport::{RunId, WakeMode};
 
 /// Exit status for invalid input.
 const EXIT_INVALID: u8 = 2;
@@ -137,7 +137,7 @@ fn main() -> ExitCode {
         latency: args.latency,
     };
     if let Some(prio) = args.rt_priority {
-        match wire::sched::set_realtime(prio) {
+        match hinf_wire::sched::set_realtime(prio) {
             Ok(()) => emit("realtime_scheduling", json!({ "priority": prio })),
             Err(e) => eprintln!("plant-sim: warning: {e}; running without real-time scheduling"),
         }

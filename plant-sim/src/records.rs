@@ -21,7 +21,7 @@ pub struct Record {
     pub y: f64,
     /// The actuation applied over \[k, k+1).
     pub u: f64,
-    /// The plant status bits of the period's measurement ([`wire::plant_status`]),
+    /// The plant status bits of the period's measurement ([`hinf_wire::plant_status`]),
     /// except that `SAFE_ACTUATION` marks that this period's `u` is the safe actuation.
     pub status: u32,
 }

@@ -208,3 +208,11 @@ impl Drop for Proc {
         }
     }
 }
+
+/// Tests that want both cores (busy-polling pairs, benchmarks) take turns
+/// through this lock: they share one test binary and would otherwise run at
+/// once.
+pub fn both_cores() -> std::sync::MutexGuard<'static, ()> {
+    static BOTH_CORES: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    BOTH_CORES.lock().unwrap_or_else(|e| e.into_inner())
+}

@@ -1,4 +1,4 @@
-//! The paper's Smith design on a Cortex-M7: host-tools generates the coefficient
+//! The paper's Smith design on a Cortex-M7: hinf generates the coefficient
 //! blob of `designs/smith-k0.5.toml`, the firmware in `firmware/` embeds it and runs
 //! under QEMU (mps2-an500, `-icount shift=0`), and its outputs must equal, bit for
 //! bit, a host run of the same controller-core code (the shared
@@ -232,7 +232,7 @@ fn blob() -> &'static [u8] {
     static BLOB: OnceLock<Vec<u8>> = OnceLock::new();
     BLOB.get_or_init(|| {
         let design = workspace_root().join("designs").join(DESIGN_FILE);
-        host_tools::codegen::generate(&design)
+        hinf::deploy::generate(&design)
             .unwrap_or_else(|e| panic!("generating {}: {e}", design.display()))
             .blob
     })

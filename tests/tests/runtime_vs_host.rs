@@ -1,4 +1,4 @@
-//! controller-core's runtime against host-tools' independent f64 law (direct
+//! controller-core's runtime against hinf's independent f64 law (direct
 //! polynomial form of C0(z), G0(z) and the delayed model), on every design in
 //! designs/: f64 to 1e-12, f32 to 1e-5 of max |u|, Q31 within the quantisation
 //! report's bound.
@@ -8,14 +8,14 @@
 //! the same record, so their outputs are comparable sample by sample.
 
 use controller_core::NumberFormat;
-use host_tools::codegen::{self, Generated};
-use host_tools::design::{Design, Scenario};
-use host_tools::dsim::{self, DiscreteLaw, HostLaw, RuntimeLaw};
-use host_tools::hinf;
-use host_tools::plant::{DiscretePlant, PlantOverrides};
+use hinf::deploy::{self, Generated};
+use hinf::design::{Design, Scenario};
+use hinf::sim::plant::{DiscretePlant, PlantOverrides};
+use hinf::sim::stepper::{self, DiscreteLaw, HostLaw, RuntimeLaw};
+use hinf::synthesis;
 
 /// Samples compared: the report's error-bound horizon.
-const STEPS: usize = host_tools::quantise::DEFAULT_HORIZON;
+const STEPS: usize = hinf::deploy::quantise::DEFAULT_HORIZON;
 
 /// The f64 runtime (sections in a different realisation: anti-windup form,
 /// scaled DF1) agrees with the direct form to rounding: 1e-12 absolute on |u| ≲ 2.
@@ -34,7 +34,7 @@ fn design(name: &str) -> Design {
 }
 
 fn generated(d: &Design) -> Generated {
-    codegen::generate_synthesis(&hinf::synthesize(d).unwrap()).unwrap()
+    deploy::generate_synthesis(&synthesis::synthesize(d).unwrap()).unwrap()
 }
 
 /// (r, y, u_host) of a closed-loop run of the host law with noise.
@@ -46,7 +46,7 @@ fn record(d: &Design, g: &Generated) -> Vec<(f64, f64, f64)> {
     };
     let mut plant = DiscretePlant::from_design(d, &o).unwrap();
     let mut law = HostLaw::new(&g.law);
-    dsim::run(&mut plant, &mut law, |_| 1.0, STEPS)
+    stepper::run(&mut plant, &mut law, |_| 1.0, STEPS)
         .iter()
         .map(|r| (r.r, r.y, r.u))
         .collect()

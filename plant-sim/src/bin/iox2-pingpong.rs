@@ -11,11 +11,11 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
-use host_tools::latency::{LatencyHistogram, WARMUP_ROUND_TRIPS};
+use hinf_loop::latency::{LatencyHistogram, WARMUP_ROUND_TRIPS};
+use hinf_wire::pingpong::{self, PingConfig, PingError};
+use hinf_wire::report::emit;
+use hinf_wire::transport::{RunId, WakeMode};
 use serde_json::json;
-use wire::pingpong::{self, PingConfig, PingError};
-use wire::report::emit;
-use wire::transport::{RunId, WakeMode};
 
 /// Exit status when the peer did not answer.
 const EXIT_PEER_LOST: u8 = 3;

@@ -1,0 +1,13 @@
+//! controller-core's tests, one binary: the codec, the delay line, the closed loops, the Q31 kernel, robustness, sections, sizes, swaps and windup.
+
+mod common;
+
+mod blob;
+mod delay;
+mod loops;
+mod q31_kernel;
+mod robustness;
+mod sections;
+mod sizes;
+mod swap;
+mod windup;

@@ -1,0 +1,128 @@
+//! `hinf analyze FILE [--json]`.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::{CmdResult, Failure};
+use hinf::analysis::certificate::Certificate;
+use hinf::analysis::{Analysis, analyze};
+use hinf::design::Design;
+use hinf::synthesis::synthesize;
+
+/// Arguments of `hinf analyze`.
+#[derive(Debug, Args)]
+pub struct AnalyzeArgs {
+    /// The design file (TOML).
+    pub file: PathBuf,
+    /// Print exactly one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Load, synthesise and analyse a design file, with the CLI's error classes.
+pub(crate) fn load_and_analyze(file: &std::path::Path) -> Result<Analysis, Failure> {
+    let design = Design::load(file).map_err(|e| Failure::Invalid(e.to_string()))?;
+    let syn = synthesize(&design).map_err(crate::synth::failure)?;
+    analyze(&syn).map_err(|e| Failure::Other(anyhow::anyhow!("{e}")))
+}
+
+fn cert_line(label: &str, c: &Certificate) -> String {
+    let verdict = if c.holds { "holds" } else { "fails" };
+    let k = if c.kind == hinf::analysis::certificate::Kind::Pade {
+        "T"
+    } else {
+        "K"
+    };
+    let mut s = format!(
+        "{label:<18} {verdict}: margin {:.4} at ω = {:.4} rad/s ({k} = {} s)",
+        c.margin, c.worst_omega, c.delay_bound
+    );
+    if !c.covers_true_delay {
+        s += " [K does not cover the real delay error]";
+    }
+    if let (Some(k1), Some(k2)) = (c.k1, c.k2) {
+        s += &format!(", line k1 = {k1:.4}, k2 = {k2:.4} s");
+    }
+    if let Some(l) = &c.pade_lines {
+        s += &format!(
+            "\n{:<18} above |φ|: k1 = {:.4}, k2 = {:.4} s, margin {:.4}; above the chord: k1 = {:.4}, k2 = {:.4} s, margin {:.4}; certifying: {}",
+            "",
+            l.phase.k1,
+            l.phase.k2,
+            l.phase.margin,
+            l.chord.k1,
+            l.chord.k2,
+            l.chord.margin,
+            l.certifying
+        );
+    }
+    s
+}
+
+/// The readable report.
+pub fn summary(a: &Analysis) -> String {
+    let mut out = format!("design             {} (scenario {})\n", a.name, a.scenario);
+    out += &format!("lambda             {:.8}\n", a.lambda);
+    out += &cert_line("paper certificate", &a.certificate);
+    out += "\n";
+    out += &cert_line("tight certificate", &a.tight_certificate);
+    out += "\n";
+    out += &format!(
+        "true delay         {} (Nyquist: P = {}, N = {}, Z = {})\n",
+        if a.stable_with_true_delay {
+            "stable"
+        } else {
+            "UNSTABLE"
+        },
+        a.nyquist.open_loop_rhp_poles,
+        a.nyquist.clockwise_encirclements,
+        a.nyquist.unstable_roots
+    );
+    out += &format!(
+        "delay margin       {} ({} gain crossing{})\n",
+        if a.delay_margin.is_finite() {
+            format!("{:.4} s", a.delay_margin)
+        } else {
+            "infinite".into()
+        },
+        a.gain_crossings.len(),
+        if a.gain_crossings.len() == 1 { "" } else { "s" }
+    );
+    if let Some(r) = &a.model_delay_range {
+        out += &format!(
+            "model delay range  T2 in [{:.4}, {:.4}] s{}\n",
+            r.lo,
+            r.hi,
+            if r.hi_at_scan_end {
+                " (upper end: scan limit)"
+            } else {
+                ""
+            }
+        );
+    }
+    let s = &a.step;
+    out += &format!(
+        "step               overshoot {:.2} %, settling (2 %) {}, IAE {:.4}, steady-state error {:.2e}, peak |u| {:.4}{}\n",
+        s.overshoot_pct,
+        s.settling_time_2pct
+            .map_or("never".into(), |t| format!("{t:.3} s")),
+        s.iae,
+        s.steady_state_error,
+        s.peak_control,
+        if s.diverged { ", DIVERGED" } else { "" }
+    );
+    out
+}
+
+/// Run `hinf analyze`.
+pub fn run(args: AnalyzeArgs) -> CmdResult {
+    let a = load_and_analyze(&args.file)?;
+    if args.json {
+        let v = serde_json::to_value(&a).map_err(|e| Failure::Other(e.into()))?;
+        println!("{v}");
+    } else {
+        print!("{}", summary(&a));
+    }
+    Ok(())
+}

@@ -1,0 +1,131 @@
+//! `hinf simulate FILE [--csv OUT] [--json] [--discrete]`.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use serde_json::json;
+
+use crate::{CmdResult, Failure};
+use hinf::analysis::simulate::{SimError, SimOptions, SimResult, simulate};
+use hinf::design::Design;
+use hinf::sim::plant::{DiscretePlant, PlantOverrides};
+use hinf::sim::stepper::{RuntimeLaw, step_response};
+use hinf::synthesis::synthesize;
+
+/// Arguments of `hinf simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// The design file (TOML).
+    pub file: PathBuf,
+    /// Write the run (t, r, y, u) as CSV to this file.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Print exactly one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Simulate the deployed discrete law instead of the continuous controller.
+    #[arg(long)]
+    pub discrete: bool,
+}
+
+fn sim_failure(e: SimError) -> Failure {
+    match e {
+        SimError::Step { .. } | SimError::Delay { .. } | SimError::NotFinite(_) => {
+            Failure::Invalid(e.to_string())
+        }
+        SimError::Realisation { .. } => Failure::Other(anyhow::anyhow!("{e}")),
+    }
+}
+
+/// The deployed discrete law: the coefficient set codegen emits, stepped by
+/// controller-core's runtime against the exact ZOH plant with the true delay
+/// (the same stepper as the loop across processes).
+fn discrete_run(syn: &hinf::synthesis::Synthesis) -> Result<SimResult, Failure> {
+    let other = |e: &dyn std::fmt::Display| Failure::Other(anyhow::anyhow!("{e}"));
+    let d = &syn.design;
+    let generated = hinf::deploy::generate_synthesis(syn).map_err(|e| other(&e))?;
+    let mut plant =
+        DiscretePlant::from_design(d, &PlantOverrides::default()).map_err(|e| other(&e))?;
+    let mut law = RuntimeLaw::new(&generated.set).map_err(|e| other(&e))?;
+    let load_time = if d.sim.load_step != 0.0 {
+        d.sim.load_time
+    } else {
+        f64::INFINITY
+    };
+    let res = step_response(
+        &mut plant,
+        &mut law,
+        d.sim.reference,
+        d.sim.t_end,
+        load_time,
+    );
+    let col =
+        |f: fn(&hinf::sim::stepper::Record) -> f64| res.records.iter().map(f).collect::<Vec<f64>>();
+    Ok(SimResult {
+        t: col(|r| r.t),
+        r: col(|r| r.r),
+        y: col(|r| r.y),
+        u: col(|r| r.u),
+        metrics: res.metrics,
+    })
+}
+
+/// Run `hinf simulate`.
+pub fn run(args: SimulateArgs) -> CmdResult {
+    let design = Design::load(&args.file).map_err(|e| Failure::Invalid(e.to_string()))?;
+    let syn = synthesize(&design).map_err(crate::synth::failure)?;
+    let run: SimResult = if args.discrete {
+        discrete_run(&syn)?
+    } else {
+        simulate(&syn).map_err(sim_failure)?
+    };
+    let kind = if args.discrete {
+        "discrete (controller-core runtime, quantised coefficients)"
+    } else {
+        "continuous"
+    };
+    if let Some(path) = &args.csv {
+        std::fs::write(path, run.to_csv())
+            .map_err(|e| Failure::Other(anyhow::anyhow!("writing {}: {e}", path.display())))?;
+    }
+    let mut o = SimOptions::from(&design.sim);
+    if args.discrete {
+        o.dt = design.discrete.ts;
+    }
+    let m = &run.metrics;
+    if args.json {
+        let v = json!({
+            "name": design.name,
+            "scenario": design.scenario_name(),
+            "controller": if args.discrete { "discrete" } else { "continuous" },
+            "t_end": o.t_end,
+            "dt": o.dt,
+            "reference": o.reference,
+            "load_step": o.load_step,
+            "load_time": o.load_time,
+            "metrics": m,
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "design             {} (scenario {}, {kind} controller)",
+            design.name,
+            design.scenario_name()
+        );
+        println!(
+            "run                {} s at dt = {} s, reference {}, load {} at {} s",
+            o.t_end, o.dt, o.reference, o.load_step, o.load_time
+        );
+        println!("overshoot          {:.3} %", m.overshoot_pct);
+        println!(
+            "settling (2 %)     {}",
+            m.settling_time_2pct
+                .map_or("never".into(), |t| format!("{t:.3} s"))
+        );
+        println!("IAE                {:.6}", m.iae);
+        println!("steady-state error {:.3e}", m.steady_state_error);
+        println!("peak |u|           {:.6}", m.peak_control);
+        println!("diverged           {}", m.diverged);
+    }
+    Ok(())
+}

@@ -1,0 +1,145 @@
+//! `hinf synth FILE [--json] [--export matlab|python]`.
+
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use num_complex::Complex64;
+use serde_json::json;
+
+use crate::{CmdResult, Failure};
+use hinf::design::Design;
+use hinf::synthesis::{SynthError, Synthesis, synthesize};
+
+/// A tool the controller can be exported to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Export {
+    /// `C0 = tf([...], [...])`.
+    Matlab,
+    /// `C0 = control.tf([...], [...])` (python-control).
+    Python,
+}
+
+/// Arguments of `hinf synth`.
+#[derive(Debug, Args)]
+pub struct SynthArgs {
+    /// The design file (TOML).
+    pub file: PathBuf,
+    /// Print exactly one JSON object on stdout.
+    #[arg(long, conflicts_with = "export")]
+    pub json: bool,
+    /// Print the controller as a statement MATLAB or python-control accepts.
+    #[arg(long, value_enum)]
+    pub export: Option<Export>,
+}
+
+/// One line, whatever the error's text holds.
+fn one_line(msg: impl std::fmt::Display) -> String {
+    msg.to_string()
+        .lines()
+        .map(str::trim)
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Map a synthesis error onto the exit-status classes.
+pub(crate) fn failure(e: SynthError) -> Failure {
+    if e.is_invalid_design() {
+        Failure::Invalid(one_line(e))
+    } else {
+        Failure::Other(anyhow::anyhow!(one_line(e)))
+    }
+}
+
+fn pairs(roots: &[Complex64]) -> Vec<[f64; 2]> {
+    roots.iter().map(|z| [z.re, z.im]).collect()
+}
+
+/// The JSON object of `--json`.
+pub fn to_json(s: &Synthesis) -> serde_json::Value {
+    json!({
+        "name": s.design.name,
+        "scenario": s.design.scenario_name(),
+        "lambda": s.lambda,
+        "lambda_lo": s.lambda_lo,
+        "lambda_hi": s.lambda_hi,
+        "generic": s.generic,
+        "controller": {"num": s.controller.num.to_desc(), "den": s.controller.den.to_desc()},
+        "cancelled_roots": pairs(&s.cancelled_roots),
+        "closed_loop_poles": pairs(&s.closed_loop_poles),
+        "equalizing": {"min": s.equalizing.min, "max": s.equalizing.max},
+    })
+}
+
+/// A coefficient list as both tools read it: `[a, b, c]`, round-trip digits.
+fn list(c: &[f64]) -> String {
+    let items: Vec<String> = c.iter().map(|x| format!("{x:?}")).collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// The export statement for `tool`.
+pub fn export_statement(s: &Synthesis, tool: Export) -> String {
+    let (num, den) = (
+        list(&s.controller.num.to_desc()),
+        list(&s.controller.den.to_desc()),
+    );
+    match tool {
+        Export::Matlab => format!("C0 = tf({num}, {den});"),
+        Export::Python => format!("C0 = control.tf({num}, {den})"),
+    }
+}
+
+fn summary(s: &Synthesis) -> String {
+    let mut out = String::new();
+    let roots = |r: &[Complex64]| {
+        r.iter()
+            .map(|z| format!("{:.6}{:+.6}j", z.re, z.im))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    out += &format!(
+        "design      {} (scenario {})\n",
+        s.design.name,
+        s.design.scenario_name()
+    );
+    out += &format!("G0          ({}) / ({})\n", s.g0.num, s.g0.den);
+    out += &format!("lambda      {:.10}\n", s.lambda);
+    out += &format!(
+        "bounds      {:.10} <= lambda <= {:.10}\n",
+        s.lambda_lo, s.lambda_hi
+    );
+    if !s.generic {
+        out += "non-generic: the optimum is at lambda_lo; controller computed at lambda_lo(1 + 1e-8)\n";
+    }
+    out += &format!(
+        "controller  C0 = ({}) / ({})\n",
+        s.controller.num, s.controller.den
+    );
+    out += &format!("order       {}\n", s.controller.den.degree());
+    if s.cancelled_roots.is_empty() {
+        out += "cancelled   none beyond Dc\n";
+    } else {
+        out += &format!("cancelled   {}\n", roots(&s.cancelled_roots));
+    }
+    out += &format!("closed loop {}\n", roots(&s.closed_loop_poles));
+    out += &format!(
+        "equalizing  sqrt(X) in [{:.10}, {:.10}] on 1e-4..1e4 rad/s (spread {:.1e})\n",
+        s.equalizing.min,
+        s.equalizing.max,
+        (s.equalizing.max - s.equalizing.min) / s.equalizing.max
+    );
+    out
+}
+
+/// Run `hinf synth`.
+pub fn run(args: SynthArgs) -> CmdResult {
+    let design = Design::load(&args.file).map_err(|e| Failure::Invalid(one_line(e)))?;
+    let s = synthesize(&design).map_err(failure)?;
+    if args.json {
+        println!("{}", to_json(&s));
+    } else if let Some(tool) = args.export {
+        println!("{}", export_statement(&s, tool));
+    } else {
+        print!("{}", summary(&s));
+    }
+    Ok(())
+}

@@ -1,0 +1,583 @@
+//! Exact stability tests with the true delay e^(−sT): Nyquist, delay margin.
+//!
+//! The real loop is `L(s) = R(s)·E(s)` with a rational part R (plant model
+//! times controller) and an exponential polynomial `E(s) = Σ cₖ·e^(−s·τₖ)`:
+//! `E = e^(−sT)` for a plain loop, `E = 1 + e^(−sT1) − e^(−sT2)` for the Smith
+//! predictor. The closed loop is stable when `1 + L(s)` has no zeros in the
+//! closed right half plane. Because R is strictly proper, `1 + L` is of
+//! retarded type and the Nyquist criterion on the imaginary axis decides it:
+//! `Z = P + N`, with P the right-half-plane poles of R (the controller's own
+//! unstable poles included) and N the clockwise encirclements of the origin by
+//! `1 + L(jω)`. Poles of R on the axis (the integrator) are passed on small
+//! semicircles to their right, so they are not counted in P.
+
+use num_complex::Complex64;
+use serde::Serialize;
+
+use crate::design::Scenario;
+use crate::model::rational::Rational;
+use crate::synthesis::Synthesis;
+
+/// Poles with |Re| below this (relative to max(1, |pole|)) count as on the
+/// axis: the integrator of `Aq = s` is computed to about 1e-14.
+pub const AXIS_POLE_TOL: f64 = 1e-9;
+/// Radius of the indentation around an axis pole, relative to max(1, |pole|):
+/// small against every other pole and zero of the paper's loops.
+pub const INDENT_RADIUS: f64 = 1e-7;
+/// Largest phase step of `1 + L` between neighbouring contour points, rad;
+/// steps above it are subdivided, so no turn around the origin is missed.
+pub const MAX_ARG_STEP: f64 = 0.3;
+/// Deepest subdivision of one contour step.
+pub const MAX_SUBDIVISION_DEPTH: u32 = 40;
+/// Phase that the fastest delay term may turn between base grid points, rad.
+pub const DELAY_PHASE_STEP: f64 = 0.05;
+/// Around a lightly damped root r, the grid covers Im r ± this many |Re r|.
+pub const RESONANCE_HALF_WIDTHS: f64 = 20.0;
+/// Grid points on each side of a lightly damped root.
+pub const RESONANCE_POINTS_PER_SIDE: usize = 40;
+/// Base log grid density, points per decade.
+pub const LOG_POINTS_PER_DECADE: f64 = 100.0;
+/// Lowest frequency of the base log grid, rad/s.
+pub const OMEGA_LOW: f64 = 1e-6;
+/// The contour ends where `Σ|cₖ|·|R(jω)|` is below this: beyond it
+/// `Re(1 + L) > 0`, so `1 + L` cannot wind around the origin any more.
+pub const TAIL_LOOP_GAIN: f64 = 0.5;
+/// A winding number must be this close to an integer, else the grid failed.
+pub const WINDING_INTEGER_TOL: f64 = 1e-3;
+/// Highest frequency the contour is allowed to reach, rad/s.
+pub const OMEGA_CEILING: f64 = 1e9;
+/// Relative precision of a gain crossing (bisection on log|L|).
+pub const CROSSING_REL_TOL: f64 = 1e-13;
+/// Step of the outward scan for the model-delay range, s.
+pub const MODEL_DELAY_SCAN_STEP: f64 = 0.02;
+/// The model-delay scan stops this far above the design's T2, s (relative to max(1, T1)).
+pub const MODEL_DELAY_SCAN_SPAN: f64 = 3.0;
+/// Precision of the bisection on the edges of the model-delay range, s.
+pub const MODEL_DELAY_TOL: f64 = 1e-6;
+
+/// What can go wrong in an exact test.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NyquistError {
+    /// The rational part must be strictly proper (a retarded loop).
+    #[error("the loop's rational part must be strictly proper (relative degree {0} < 1)")]
+    NotStrictlyProper(i64),
+    /// Coefficients or delays are not finite, or a delay is negative.
+    #[error("the loop has a non-finite coefficient or a negative/non-finite delay")]
+    NotFinite,
+    /// The Nyquist curve passes through the origin (marginal stability).
+    #[error("1 + L(s) vanishes on the imaginary axis near ω = {0} rad/s (marginally stable)")]
+    OnAxis(f64),
+    /// The loop gain does not fall below the tail bound before the ceiling.
+    #[error("the loop gain does not roll off below {TAIL_LOOP_GAIN} before {OMEGA_CEILING} rad/s")]
+    NoRollOff,
+    /// The winding number was not close to an integer.
+    #[error("the Nyquist winding number {0} is not an integer: frequency grid too coarse")]
+    Winding(f64),
+}
+
+/// One term `c·e^(−s·τ)` of the loop's exponential polynomial.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct DelayTerm {
+    /// Coefficient c.
+    pub coeff: f64,
+    /// Delay τ, s.
+    pub delay: f64,
+    /// True when the term goes through the real process (gets any extra plant delay).
+    pub through_plant: bool,
+}
+
+/// A loop `L(s) = R(s)·Σ cₖ·e^(−s·τₖ)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DelayLoop {
+    /// The rational part R (e.g. G0·C0).
+    pub rational: Rational,
+    /// The exponential polynomial's terms.
+    pub terms: Vec<DelayTerm>,
+}
+
+/// The result of the Nyquist test.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct NyquistReport {
+    /// No closed-loop zero of 1 + L in the closed right half plane.
+    pub stable: bool,
+    /// P: poles of R in the open right half plane.
+    pub open_loop_rhp_poles: usize,
+    /// Poles of R on the imaginary axis (indented).
+    pub axis_poles: usize,
+    /// N: clockwise encirclements of the origin by 1 + L(jω).
+    pub clockwise_encirclements: i64,
+    /// Z = P + N: closed-loop zeros in the right half plane.
+    pub unstable_roots: i64,
+}
+
+/// The stable interval of predictor delays T2 around the design's T2.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ModelDelayRange {
+    /// Smallest stable T2, s.
+    pub lo: f64,
+    /// Largest stable T2, s.
+    pub hi: f64,
+    /// True when `lo` is 0 (the scan reached T2 = 0 still stable).
+    pub lo_at_zero: bool,
+    /// True when `hi` is the end of the scan, not an edge of instability.
+    pub hi_at_scan_end: bool,
+}
+
+impl DelayLoop {
+    /// The plain loop `R(s)·e^(−s·delay)`.
+    pub fn plain(rational: Rational, delay: f64) -> Self {
+        DelayLoop {
+            rational,
+            terms: vec![DelayTerm {
+                coeff: 1.0,
+                delay,
+                through_plant: true,
+            }],
+        }
+    }
+
+    /// The Smith predictor loop `L0(s)·(1 + e^(−s·T1) − e^(−s·T2))`: real delay
+    /// T1, the predictor's model delay T2.
+    pub fn smith(l0: Rational, t1: f64, t2: f64) -> Self {
+        DelayLoop {
+            rational: l0,
+            terms: vec![
+                DelayTerm {
+                    coeff: 1.0,
+                    delay: 0.0,
+                    through_plant: false,
+                },
+                DelayTerm {
+                    coeff: 1.0,
+                    delay: t1,
+                    through_plant: true,
+                },
+                DelayTerm {
+                    coeff: -1.0,
+                    delay: t2,
+                    through_plant: false,
+                },
+            ],
+        }
+    }
+
+    /// The real loop of a synthesis: the true process `B/A·e^(−sT)` with the
+    /// controller, and for `smith` the predictor with the design's model delay.
+    pub fn from_synthesis(syn: &Synthesis) -> Self {
+        Self::from_synthesis_with_model_delay(syn, None)
+    }
+
+    /// As [`DelayLoop::from_synthesis`], with the Smith model delay replaced by `t2`.
+    pub fn from_synthesis_with_model_delay(syn: &Synthesis, t2: Option<f64>) -> Self {
+        let d = &syn.design;
+        let plant = Rational::new(d.plant.num.clone(), d.plant.den.clone());
+        match d.scenario {
+            Scenario::Smith { model_delay, .. } => DelayLoop::smith(
+                syn.g0.mul(&syn.controller),
+                d.plant.delay,
+                t2.unwrap_or(model_delay),
+            ),
+            _ => DelayLoop::plain(plant.mul(&syn.controller), d.plant.delay),
+        }
+    }
+
+    /// The same loop with `extra` seconds added to the real process delay.
+    pub fn with_extra_delay(&self, extra: f64) -> Self {
+        let mut l = self.clone();
+        for t in &mut l.terms {
+            if t.through_plant {
+                t.delay += extra;
+            }
+        }
+        l
+    }
+
+    /// E(s) = Σ cₖ·e^(−s·τₖ).
+    fn exp_poly(&self, s: Complex64) -> Complex64 {
+        self.terms
+            .iter()
+            .map(|t| t.coeff * (-s * t.delay).exp())
+            .sum()
+    }
+
+    /// L(s).
+    pub fn eval(&self, s: Complex64) -> Complex64 {
+        self.rational.eval_c(s) * self.exp_poly(s)
+    }
+
+    /// `1 + L(s)` as `(den + num·E)/den`, evaluated without the division so it
+    /// stays finite at the poles of R.
+    fn return_difference(&self, s: Complex64) -> Complex64 {
+        let n = self.rational.num.eval_c(s);
+        let d = self.rational.den.eval_c(s);
+        (d + n * self.exp_poly(s)) / d
+    }
+
+    /// The split `1 + L = A(s) + B(s)` into the part that does not go through
+    /// the plant (A, with the 1) and the part that does (B).
+    fn split(&self, s: Complex64) -> (Complex64, Complex64) {
+        let r = self.rational.eval_c(s);
+        let mut a = Complex64::new(1.0, 0.0);
+        let mut b = Complex64::new(0.0, 0.0);
+        for t in &self.terms {
+            let v = r * t.coeff * (-s * t.delay).exp();
+            if t.through_plant {
+                b += v;
+            } else {
+                a += v;
+            }
+        }
+        (a, b)
+    }
+
+    fn check(&self) -> Result<(), NyquistError> {
+        let r = &self.rational;
+        if !r.num.is_finite() || !r.den.is_finite() || r.den.is_zero() {
+            return Err(NyquistError::NotFinite);
+        }
+        if self
+            .terms
+            .iter()
+            .any(|t| !t.coeff.is_finite() || !t.delay.is_finite() || t.delay < 0.0)
+        {
+            return Err(NyquistError::NotFinite);
+        }
+        if !r.num.is_zero() && r.relative_degree() < 1 {
+            return Err(NyquistError::NotStrictlyProper(r.relative_degree()));
+        }
+        Ok(())
+    }
+
+    fn max_delay(&self) -> f64 {
+        self.terms.iter().map(|t| t.delay).fold(0.0, f64::max)
+    }
+
+    /// An upper bound of |L(jω)|.
+    fn gain_bound(&self, omega: f64) -> f64 {
+        let c: f64 = self.terms.iter().map(|t| t.coeff.abs()).sum();
+        c * self.rational.eval_jw(omega).norm()
+    }
+
+    /// Highest root magnitude of R, rad/s (at least 1).
+    fn root_scale(&self) -> f64 {
+        let num = if self.rational.num.degree() > 0 {
+            self.rational.num.roots()
+        } else {
+            Vec::new()
+        };
+        self.rational
+            .poles()
+            .iter()
+            .chain(num.iter())
+            .map(|z| z.norm())
+            .fold(1.0, f64::max)
+    }
+
+    /// The frequency beyond which |L| stays below [`TAIL_LOOP_GAIN`].
+    fn tail_frequency(&self) -> Result<f64, NyquistError> {
+        let mut w = 10.0 * self.root_scale();
+        loop {
+            // Beyond ten times every root magnitude, |R| falls monotonically.
+            if self.gain_bound(w) < TAIL_LOOP_GAIN {
+                return Ok(w);
+            }
+            w *= 2.0;
+            if w > OMEGA_CEILING {
+                return Err(NyquistError::NoRollOff);
+            }
+        }
+    }
+
+    /// The base frequency grid on (0, ω_tail]: a log grid and, for the
+    /// delays, a linear grid fine enough for e^(−jωτ) to turn slowly.
+    fn base_grid(&self, w_tail: f64) -> Vec<f64> {
+        let mut g = log_grid(OMEGA_LOW, w_tail, LOG_POINTS_PER_DECADE);
+        let tau = self.max_delay();
+        if tau > 0.0 {
+            let step = DELAY_PHASE_STEP / tau;
+            let n = (w_tail / step).ceil() as usize;
+            g.extend((1..=n).map(|i| i as f64 * step));
+        }
+        // Lightly damped roots turn the phase by π within a few |Re r| of
+        // Im r: resolve them, so neither a turn nor a pair of crossings hides
+        // between two log points.
+        let num_roots = if self.rational.num.degree() > 0 {
+            self.rational.num.roots()
+        } else {
+            Vec::new()
+        };
+        for r in self.rational.poles().iter().chain(&num_roots) {
+            if r.im > 0.0 && r.re.abs() < r.im {
+                let half = RESONANCE_HALF_WIDTHS * r.re.abs();
+                let n = 2 * RESONANCE_POINTS_PER_SIDE;
+                g.extend((0..=n).map(|i| r.im - half + 2.0 * half * i as f64 / n as f64));
+            }
+        }
+        g.retain(|w| *w > 0.0 && *w <= w_tail);
+        g.sort_by(f64::total_cmp);
+        g.dedup();
+        g
+    }
+}
+
+/// Points from `lo` to `hi` evenly spaced in log ω.
+pub fn log_grid(lo: f64, hi: f64, per_decade: f64) -> Vec<f64> {
+    let decades = (hi / lo).log10();
+    let n = (decades * per_decade).ceil().max(1.0) as usize;
+    (0..=n)
+        .map(|i| lo * 10f64.powf(decades * i as f64 / n as f64))
+        .collect()
+}
+
+/// The phase change of `f(path(t))` over consecutive parameters, subdividing
+/// any step that turns more than [`MAX_ARG_STEP`].
+fn arg_change<P, F>(path: P, f: &F, params: &[f64]) -> Result<f64, NyquistError>
+where
+    P: Fn(f64) -> Complex64,
+    F: Fn(Complex64) -> Complex64,
+{
+    let mut total = 0.0;
+    let mut prev = f(path(params[0]));
+    for w in params.windows(2) {
+        let next = f(path(w[1]));
+        total += step_arg(&path, f, w[0], w[1], prev, next, 0)?;
+        prev = next;
+    }
+    Ok(total)
+}
+
+fn step_arg<P, F>(
+    path: &P,
+    f: &F,
+    t0: f64,
+    t1: f64,
+    f0: Complex64,
+    f1: Complex64,
+    depth: u32,
+) -> Result<f64, NyquistError>
+where
+    P: Fn(f64) -> Complex64,
+    F: Fn(Complex64) -> Complex64,
+{
+    let d = (f1 / f0).arg();
+    if !d.is_finite() || f0.norm() == 0.0 {
+        return Err(NyquistError::OnAxis(path(t0).im));
+    }
+    if d.abs() <= MAX_ARG_STEP {
+        return Ok(d);
+    }
+    if depth >= MAX_SUBDIVISION_DEPTH {
+        return Err(NyquistError::OnAxis(path(t0).im));
+    }
+    let tm = 0.5 * (t0 + t1);
+    let fm = f(path(tm));
+    Ok(step_arg(path, f, t0, tm, f0, fm, depth + 1)?
+        + step_arg(path, f, tm, t1, fm, f1, depth + 1)?)
+}
+
+/// The Nyquist test of the loop with its exact delays.
+pub fn nyquist(l: &DelayLoop) -> Result<NyquistReport, NyquistError> {
+    l.check()?;
+    let poles = l.rational.poles();
+    let is_axis = |p: &Complex64| p.re.abs() <= AXIS_POLE_TOL * p.norm().max(1.0);
+    let open_loop_rhp_poles = poles.iter().filter(|p| !is_axis(p) && p.re > 0.0).count();
+    let axis_poles: Vec<Complex64> = poles.iter().copied().filter(is_axis).collect();
+    // The distinct axis frequencies ≥ 0 to indent around.
+    let mut indents: Vec<f64> = axis_poles
+        .iter()
+        .filter(|p| p.im >= -AXIS_POLE_TOL)
+        .map(|p| p.im.abs())
+        .collect();
+    indents.sort_by(f64::total_cmp);
+    indents.dedup_by(|a, b| (*a - *b).abs() <= AXIS_POLE_TOL * a.abs().max(1.0));
+
+    let w_tail = l
+        .tail_frequency()?
+        .max(indents.last().map_or(0.0, |w| 2.0 * w + 1.0));
+    let f = |s: Complex64| l.return_difference(s);
+    let axis = |w: f64| Complex64::new(0.0, w);
+
+    let mut total = 0.0;
+    let mut w_start = 0.0;
+    let grid = l.base_grid(w_tail);
+    if indents.first().is_some_and(|w| *w == 0.0) {
+        // Quarter circle s = ρ·e^(jθ), θ from 0 to π/2, around the pole at 0.
+        let rho = INDENT_RADIUS;
+        let arc = |th: f64| Complex64::from_polar(rho, th);
+        total += arg_change(arc, &f, &angles(0.0, std::f64::consts::FRAC_PI_2))?;
+        w_start = rho;
+        indents.remove(0);
+    }
+    // The axis in segments between the indentations, semicircles between them.
+    let mut lo = w_start;
+    for wp in &indents {
+        let rho = INDENT_RADIUS * wp.max(1.0);
+        total += arg_change(axis, &f, &segment(&grid, lo, wp - rho))?;
+        let arc = |th: f64| Complex64::new(0.0, *wp) + Complex64::from_polar(rho, th);
+        let half = std::f64::consts::FRAC_PI_2;
+        total += arg_change(arc, &f, &angles(-half, half))?;
+        lo = wp + rho;
+    }
+    total += arg_change(axis, &f, &segment(&grid, lo, w_tail))?;
+    // Tail: Re(1 + L) > 0 beyond ω_tail, so the rest is a principal-value step to 1.
+    let f_tail = f(axis(w_tail));
+    total += (Complex64::new(1.0, 0.0) / f_tail).arg();
+
+    let winding = 2.0 * total / std::f64::consts::TAU; // counter-clockwise turns
+    let rounded = winding.round();
+    if (winding - rounded).abs() > WINDING_INTEGER_TOL {
+        return Err(NyquistError::Winding(winding));
+    }
+    let clockwise = -(rounded as i64);
+    let z = open_loop_rhp_poles as i64 + clockwise;
+    Ok(NyquistReport {
+        stable: z == 0,
+        open_loop_rhp_poles,
+        axis_poles: axis_poles.len(),
+        clockwise_encirclements: clockwise,
+        unstable_roots: z,
+    })
+}
+
+/// Base points of an indentation arc from `from` to `to`, rad.
+fn angles(from: f64, to: f64) -> Vec<f64> {
+    const ARC_POINTS: usize = 16;
+    (0..=ARC_POINTS)
+        .map(|i| from + (to - from) * i as f64 / ARC_POINTS as f64)
+        .collect()
+}
+
+/// The grid points strictly inside (lo, hi), with both ends.
+fn segment(grid: &[f64], lo: f64, hi: f64) -> Vec<f64> {
+    std::iter::once(lo)
+        .chain(grid.iter().copied().filter(|w| *w > lo && *w < hi))
+        .chain(std::iter::once(hi))
+        .collect()
+}
+
+/// True when the loop is stable with its exact delays.
+pub fn is_stable(l: &DelayLoop) -> Result<bool, NyquistError> {
+    Ok(nyquist(l)?.stable)
+}
+
+/// A gain crossing of the plant path: `|B(jω)| = |A(jω)|`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct GainCrossing {
+    /// ωᵢ, rad/s.
+    pub omega: f64,
+    /// PMᵢ in [0, 2π), rad: the extra phase lag that puts the loop on −1.
+    pub phase_margin: f64,
+    /// PMᵢ/ωᵢ, s.
+    pub delay_margin: f64,
+}
+
+/// The gain crossings of the loop seen through the plant, `L_eff = B/A` where
+/// `1 + L = A + B` and B holds the terms through the real process.
+pub fn gain_crossings(l: &DelayLoop) -> Result<Vec<GainCrossing>, NyquistError> {
+    l.check()?;
+    let w_tail = l.tail_frequency()?;
+    let grid = l.base_grid(w_tail);
+    let h = |w: f64| {
+        let (a, b) = l.split(Complex64::new(0.0, w));
+        (b.norm() / a.norm()).ln()
+    };
+    let mut out = Vec::new();
+    let mut prev = (grid[0], h(grid[0]));
+    for &w in &grid[1..] {
+        let hw = h(w);
+        if prev.1.is_finite() && hw.is_finite() && (prev.1 > 0.0) != (hw > 0.0) {
+            let wc = bisect(&h, prev.0, w);
+            let (a, b) = l.split(Complex64::new(0.0, wc));
+            let pm = ((b / a).arg() + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU);
+            out.push(GainCrossing {
+                omega: wc,
+                phase_margin: pm,
+                delay_margin: pm / wc,
+            });
+        }
+        prev = (w, hw);
+    }
+    Ok(out)
+}
+
+/// Bisection for the sign change of `h` on `[lo, hi]`.
+fn bisect<H: Fn(f64) -> f64>(h: &H, mut lo: f64, mut hi: f64) -> f64 {
+    let s_lo = h(lo) > 0.0;
+    while hi - lo > CROSSING_REL_TOL * hi {
+        let m = 0.5 * (lo + hi);
+        if (h(m) > 0.0) == s_lo {
+            lo = m;
+        } else {
+            hi = m;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The delay margin, s: the largest extra process delay δ such that the loop
+/// stays stable for every extra delay in [0, δ). It is the minimum of PMᵢ/ωᵢ
+/// over *all* gain crossings; 0 when the loop is already unstable, infinite
+/// when there is no crossing.
+pub fn delay_margin(l: &DelayLoop) -> Result<f64, NyquistError> {
+    if !is_stable(l)? {
+        return Ok(0.0);
+    }
+    Ok(gain_crossings(l)?
+        .iter()
+        .map(|c| c.delay_margin)
+        .fold(f64::INFINITY, f64::min))
+}
+
+/// The interval of Smith model delays T2 around `t2_design` for which the loop
+/// with the real delay `t1` is stable: an outward scan by
+/// [`MODEL_DELAY_SCAN_STEP`] then bisection. `None` when the design's own T2 is unstable.
+pub fn model_delay_range(
+    l0: &Rational,
+    t1: f64,
+    t2_design: f64,
+) -> Result<Option<ModelDelayRange>, NyquistError> {
+    let stable = |t2: f64| is_stable(&DelayLoop::smith(l0.clone(), t1, t2));
+    if !stable(t2_design)? {
+        return Ok(None);
+    }
+    let span = MODEL_DELAY_SCAN_SPAN * t1.max(1.0);
+    let edge = |dir: f64, limit: f64| -> Result<(f64, bool), NyquistError> {
+        let mut good = t2_design;
+        loop {
+            let next = good + dir * MODEL_DELAY_SCAN_STEP;
+            if (dir < 0.0 && next <= limit) || (dir > 0.0 && next >= limit) {
+                if stable(limit)? {
+                    return Ok((limit, true));
+                }
+                return bisect_edge(&stable, good, limit).map(|e| (e, false));
+            }
+            if !stable(next)? {
+                return bisect_edge(&stable, good, next).map(|e| (e, false));
+            }
+            good = next;
+        }
+    };
+    let (lo, lo_at_zero) = edge(-1.0, 0.0)?;
+    let (hi, hi_at_scan_end) = edge(1.0, t2_design + span)?;
+    Ok(Some(ModelDelayRange {
+        lo,
+        hi,
+        lo_at_zero,
+        hi_at_scan_end,
+    }))
+}
+
+fn bisect_edge<S>(stable: &S, mut good: f64, mut bad: f64) -> Result<f64, NyquistError>
+where
+    S: Fn(f64) -> Result<bool, NyquistError>,
+{
+    while (bad - good).abs() > MODEL_DELAY_TOL {
+        let m = 0.5 * (good + bad);
+        if stable(m)? {
+            good = m;
+        } else {
+            bad = m;
+        }
+    }
+    Ok(good)
+}

@@ -1,0 +1,96 @@
+//! The analysis of a synthesis: the paper's certificate, the tight one, the
+//! exact test with the true delay, the margins and the step metrics.
+
+pub mod certificate;
+pub mod delay_nyquist;
+pub mod simulate;
+pub mod tune;
+
+use serde::Serialize;
+
+use crate::analysis::certificate::{Certificate, CertificateError, Form, certificate};
+use crate::analysis::delay_nyquist::{
+    DelayLoop, GainCrossing, ModelDelayRange, NyquistError, NyquistReport, gain_crossings,
+    model_delay_range, nyquist,
+};
+use crate::analysis::simulate::{SimError, StepMetrics, simulate};
+use crate::design::Scenario;
+use crate::synthesis::Synthesis;
+
+/// What can fail in an analysis.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AnalysisError {
+    /// A certificate could not be computed.
+    #[error("certificate: {0}")]
+    Certificate(#[from] CertificateError),
+    /// The exact test could not be decided.
+    #[error("exact test: {0}")]
+    Nyquist(#[from] NyquistError),
+    /// The simulation's inputs are invalid.
+    #[error("simulation: {0}")]
+    Sim(#[from] SimError),
+}
+
+/// The analysis of one synthesis: a plain value the later stages take.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Analysis {
+    /// The design's name.
+    pub name: String,
+    /// "neglect", "pade" or "smith".
+    pub scenario: &'static str,
+    /// λ_opt of the synthesis.
+    pub lambda: f64,
+    /// The paper's certificate (section 3).
+    pub certificate: Certificate,
+    /// The tight version.
+    pub tight_certificate: Certificate,
+    /// The Nyquist test of the real loop with the true delay.
+    pub stable_with_true_delay: bool,
+    /// The Nyquist counts behind it.
+    pub nyquist: NyquistReport,
+    /// The extra process delay the real loop tolerates, s (0 when unstable;
+    /// `null` in JSON when infinite: no gain crossing).
+    pub delay_margin: f64,
+    /// Every gain crossing of the real loop, with its PMᵢ/ωᵢ.
+    pub gain_crossings: Vec<GainCrossing>,
+    /// smith only: the stable interval of the predictor's model delay.
+    pub model_delay_range: Option<ModelDelayRange>,
+    /// The step response of the continuous loop with the exact delay.
+    pub step: StepMetrics,
+}
+
+/// Analyse a synthesis.
+pub fn analyze(syn: &Synthesis) -> Result<Analysis, AnalysisError> {
+    let real = DelayLoop::from_synthesis(syn);
+    let ny = nyquist(&real)?;
+    let crossings = gain_crossings(&real)?;
+    let delay_margin = if ny.stable {
+        crossings
+            .iter()
+            .map(|c| c.delay_margin)
+            .fold(f64::INFINITY, f64::min)
+    } else {
+        0.0
+    };
+    let model_delay_range = match syn.design.scenario {
+        Scenario::Smith { model_delay, .. } => model_delay_range(
+            &syn.g0.mul(&syn.controller),
+            syn.design.plant.delay,
+            model_delay,
+        )?,
+        _ => None,
+    };
+    Ok(Analysis {
+        name: syn.design.name.clone(),
+        scenario: syn.design.scenario_name(),
+        lambda: syn.lambda,
+        certificate: certificate(syn, Form::Paper)?,
+        tight_certificate: certificate(syn, Form::Tight)?,
+        stable_with_true_delay: ny.stable,
+        nyquist: ny,
+        delay_margin,
+        gain_crossings: crossings,
+        model_delay_range,
+        step: simulate(syn)?.metrics,
+    })
+}

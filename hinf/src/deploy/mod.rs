@@ -1,0 +1,360 @@
+//! Deployment: from a synthesis to the coefficient set a runtime steps.
+//!
+//! One design becomes one [`Generated`]: the law discretised
+//! ([`discretise`]), factored into second-order sections ([`sections`]) and
+//! quantised with its report ([`quantise`]), then the `controller_core`
+//! [`CoefficientSet`], its blob (controller-core's codec: magic, version,
+//! CRC32), Rust source whose const items build the same set and its f64, f32
+//! and Q31 section tables ([`emit_rust`]), and the quantisation report as JSON.
+//!
+//! | stage | module | result |
+//! |---|---|---|
+//! | C0(s) → C0(z), G0(z), the delay in samples, the sampled-loop check | [`discretise`] | [`discretise::Discrete`] |
+//! | sections, scaling, Q31 tables, quantisation report | [`sections`], [`quantise`] | [`quantise::Realisation`] |
+//! | the set, the blob, Rust source, the report file | this module, [`emit_rust`] | [`Generated`] |
+//!
+//! Build scripts use the façade [`crate::codegen`], which runs this pipeline
+//! over a directory of design files.
+
+pub mod discretise;
+pub mod quantise;
+pub mod sections;
+
+pub mod emit_rust;
+
+use std::path::{Path, PathBuf};
+
+use controller_core::coefficients::{
+    Cascade, FORMAT_VERSION, MAX_SECTIONS, NumberFormat, Q31Tables, SmithModel,
+};
+use controller_core::{BlobError, CoefficientSet, SetError};
+use serde::Serialize;
+
+use crate::analysis::certificate::{self, Certificate, Form};
+use crate::design::{Design, DesignError, Format};
+use crate::synthesis::{self, SynthError, Synthesis};
+use discretise::{Discrete, DiscretiseError};
+use quantise::{QuantiseError, QuantiseOptions, Realisation, ScaledCascade};
+
+/// Blob buffer size: controller-core's largest accepted blob.
+const BLOB_BUFFER: usize = controller_core::blob::MAX_BLOB_LEN;
+
+/// Why a design could not be turned into a coefficient set.
+#[derive(Debug, thiserror::Error)]
+pub enum DeployError {
+    /// The design file is invalid.
+    #[error("{path}: {source}")]
+    Design {
+        /// The file.
+        path: String,
+        /// The problem.
+        source: DesignError,
+    },
+    /// Synthesis failed.
+    #[error("design `{name}`: synthesis failed: {source}")]
+    Synthesis {
+        /// The design's name.
+        name: String,
+        /// The problem.
+        source: SynthError,
+    },
+    /// Discretisation or the sampled-loop check failed.
+    #[error("design `{name}`: {source}")]
+    Discretise {
+        /// The design's name.
+        name: String,
+        /// The problem.
+        source: DiscretiseError,
+    },
+    /// Quantisation failed, or the quantised law is unstable.
+    #[error("design `{name}`: {source}")]
+    Quantise {
+        /// The design's name.
+        name: String,
+        /// The problem.
+        source: QuantiseError,
+    },
+    /// More sections than controller-core holds.
+    #[error("design `{name}`: the {cascade} needs {needed} sections, controller-core holds {max}")]
+    TooManySections {
+        /// The design's name.
+        name: String,
+        /// Which cascade.
+        cascade: &'static str,
+        /// Sections needed.
+        needed: usize,
+        /// [`MAX_SECTIONS`].
+        max: usize,
+    },
+    /// The set failed controller-core's validation.
+    #[error("design `{name}`: coefficient set rejected: {source}")]
+    Set {
+        /// The design's name.
+        name: String,
+        /// The violated condition.
+        source: SetError,
+    },
+    /// Encoding the blob failed.
+    #[error("design `{name}`: blob encoding: {source}")]
+    Blob {
+        /// The design's name.
+        name: String,
+        /// The problem.
+        source: BlobError,
+    },
+    /// A design of a directory failed (the path names the file).
+    #[error("{path}: {source}")]
+    File {
+        /// The design file.
+        path: String,
+        /// What went wrong with it.
+        source: Box<DeployError>,
+    },
+    /// Writing or listing files failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+}
+
+/// Everything generated for one design.
+#[derive(Clone, Debug)]
+pub struct Generated {
+    /// The design's name.
+    pub name: String,
+    /// The Rust identifier of its module (`fig5-k50` → `fig5_k50`).
+    pub ident: String,
+    /// The coefficient set.
+    pub set: CoefficientSet,
+    /// The postcard blob of `set`.
+    pub blob: Vec<u8>,
+    /// The module body: const items.
+    pub rust_source: String,
+    /// The quantisation report (and the law's summary) as pretty JSON.
+    pub report_json: String,
+    /// The realisation (sections, Q31 tables, report).
+    pub realisation: Realisation,
+    /// The discrete law.
+    pub law: Discrete,
+}
+
+/// The JSON report written next to the blob.
+#[derive(Serialize)]
+struct ReportFile<'a> {
+    design: &'a str,
+    design_hash: String,
+    scenario: &'static str,
+    lambda: f64,
+    ts: f64,
+    method: String,
+    prewarp: Option<f64>,
+    format: String,
+    certificates: Vec<Certificate>,
+    discrete: &'a Discrete,
+    quantisation: &'a quantise::Report,
+}
+
+/// FNV-1a (64 bit) of the design's full debug form: every field that shapes
+/// the law changes the hash; stable for a given design and crate version.
+pub fn design_hash(design: &Design) -> u64 {
+    const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+    format!("{design:?}")
+        .bytes()
+        .fold(OFFSET, |h, b| (h ^ u64::from(b)).wrapping_mul(PRIME))
+}
+
+/// A Rust identifier for a design name: lowercase, `[a-z0-9_]`, not starting with a digit.
+pub fn ident(name: &str) -> String {
+    let mut s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit()) {
+        s.insert(0, '_');
+    }
+    s
+}
+
+fn runtime_format(f: Format) -> NumberFormat {
+    match f {
+        Format::F32 => NumberFormat::F32,
+        Format::F64 => NumberFormat::F64,
+        Format::Q31 => NumberFormat::Q31,
+    }
+}
+
+fn heap<T: Copy>(
+    name: &str,
+    cascade: &'static str,
+    v: &[T],
+) -> Result<heapless::Vec<T, MAX_SECTIONS>, DeployError> {
+    heapless::Vec::from_slice(v).map_err(|_| DeployError::TooManySections {
+        name: name.to_string(),
+        cascade,
+        needed: v.len(),
+        max: MAX_SECTIONS,
+    })
+}
+
+fn cascade(name: &str, what: &'static str, c: &ScaledCascade) -> Result<Cascade, DeployError> {
+    Ok(Cascade {
+        gain: c.physical_gain,
+        sections: heap(name, what, &c.sections)?,
+    })
+}
+
+/// The coefficient set of a realised law.
+pub fn coefficient_set(
+    design: &Design,
+    law: &Discrete,
+    r: &Realisation,
+) -> Result<CoefficientSet, DeployError> {
+    let name = &design.name;
+    let smith = match (&r.model, &law.smith) {
+        (Some(m), Some(_)) => Some(SmithModel {
+            model: cascade(name, "model", m)?,
+            delay_samples: r.delay_samples as u32,
+            delayed_model: match &r.delayed_model {
+                Some(d) => Some(cascade(name, "delayed model", d)?),
+                None => None,
+            },
+        }),
+        _ => None,
+    };
+    let q31 = Q31Tables {
+        coeff_frac_bits: r.frac_bits,
+        input_full_scale: r.input_full_scale,
+        output_full_scale: r.output_full_scale,
+        controller: heap(name, "controller", &r.controller.q31)?,
+        model: match &r.model {
+            Some(m) => heap(name, "model", &m.q31)?,
+            None => heapless::Vec::new(),
+        },
+        delayed_model: match &r.delayed_model {
+            Some(d) => Some(heap(name, "delayed model", &d.q31)?),
+            None => None,
+        },
+    };
+    let set = CoefficientSet {
+        version: FORMAT_VERSION,
+        design_hash: design_hash(design),
+        ts: law.ts,
+        format: runtime_format(design.runtime.format),
+        controller: cascade(name, "controller", &r.controller)?,
+        smith,
+        u_min: design.runtime.u_min,
+        u_max: design.runtime.u_max,
+        q31: Some(q31),
+    };
+    set.validate().map_err(|source| DeployError::Set {
+        name: name.clone(),
+        source,
+    })?;
+    Ok(set)
+}
+
+/// The postcard blob of a set (validated by the codec).
+pub fn blob(name: &str, set: &CoefficientSet) -> Result<Vec<u8>, DeployError> {
+    let mut buf = vec![0u8; BLOB_BUFFER];
+    let used = set.to_blob(&mut buf).map_err(|source| DeployError::Blob {
+        name: name.to_string(),
+        source,
+    })?;
+    Ok(used.to_vec())
+}
+
+/// Generate everything for a synthesised design.
+pub fn generate_synthesis(syn: &Synthesis) -> Result<Generated, DeployError> {
+    let design = &syn.design;
+    let name = design.name.clone();
+    let law = Discrete::from_synthesis(syn).map_err(|source| DeployError::Discretise {
+        name: name.clone(),
+        source,
+    })?;
+    let r = quantise::realise(design, &law, &QuantiseOptions::default()).map_err(|source| {
+        DeployError::Quantise {
+            name: name.clone(),
+            source,
+        }
+    })?;
+    let set = coefficient_set(design, &law, &r)?;
+    let blob = blob(&name, &set)?;
+    let certificates: Vec<Certificate> = [Form::Paper, Form::Tight]
+        .into_iter()
+        .filter_map(|f| certificate::certificate(syn, f).ok())
+        .collect();
+    let report = ReportFile {
+        design: &name,
+        design_hash: format!("{:016x}", set.design_hash),
+        scenario: design.scenario_name(),
+        lambda: syn.lambda,
+        ts: law.ts,
+        method: format!("{:?}", design.discrete.method).to_lowercase(),
+        prewarp: design.discrete.prewarp,
+        format: set.format.to_string(),
+        certificates: certificates.clone(),
+        discrete: &law,
+        quantisation: &r.report,
+    };
+    let report_json =
+        serde_json::to_string_pretty(&report).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+    let rust_source = emit_rust::rust_source(syn, &set, &r, &blob, &certificates);
+    Ok(Generated {
+        ident: ident(&name),
+        name,
+        set,
+        blob,
+        rust_source,
+        report_json,
+        realisation: r,
+        law,
+    })
+}
+
+/// Generate everything for a design.
+pub fn generate_design(design: &Design) -> Result<Generated, DeployError> {
+    let syn = synthesis::synthesize(design).map_err(|source| DeployError::Synthesis {
+        name: design.name.clone(),
+        source,
+    })?;
+    generate_synthesis(&syn)
+}
+
+/// Generate everything for a design file.
+pub fn generate(design_path: &Path) -> Result<Generated, DeployError> {
+    let design = Design::load(design_path).map_err(|source| DeployError::Design {
+        path: design_path.display().to_string(),
+        source,
+    })?;
+    generate_design(&design)
+}
+
+pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> DeployError + '_ {
+    move |source| DeployError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// Write `DIR/<name>.rs`, `DIR/<name>.bin` and `DIR/<name>.report.json`;
+/// returns the three paths.
+pub fn write(g: &Generated, dir: &Path) -> Result<[PathBuf; 3], DeployError> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let rs = dir.join(format!("{}.rs", g.name));
+    let bin = dir.join(format!("{}.bin", g.name));
+    let json = dir.join(format!("{}.report.json", g.name));
+    std::fs::write(&rs, &g.rust_source).map_err(io(&rs))?;
+    std::fs::write(&bin, &g.blob).map_err(io(&bin))?;
+    std::fs::write(&json, &g.report_json).map_err(io(&json))?;
+    Ok([rs, bin, json])
+}

@@ -1,0 +1,796 @@
+//! Q31 quantisation and the quantisation report.
+//!
+//! The law is realised once, in full-scale units (controller-core's Q31
+//! convention: a signal of `1.0` is full scale): the controller maps
+//! `e/input_full_scale` to `u/output_full_scale`, the Smith model maps
+//! `u/output_full_scale` to `ŷ/input_full_scale`. The same scaled sections
+//! serve both number formats: the float cascade is those sections with
+//! the full-scale ratio as its gain, the Q31 tables are those sections rounded.
+//!
+//! - **Full scales**: `output_full_scale = FULL_SCALE_HEADROOM·max(|u_min|, |u_max|)`;
+//!   `input_full_scale = FULL_SCALE_HEADROOM·max(|u_min|, |u_max|)·‖g‖₁`
+//!   (`g`: the sampled delay-free plant's impulse response, so any output the
+//!   saturated actuator can cause fits, with the headroom for r and noise).
+//! - **Q format**: one per set, `Q(31−f).f` with the largest `f` for which
+//!   every coefficient keeps one guard bit (`|c|·2^f ≤ 2^30`; a1 ≈ −2 gives
+//!   Q2.29) and controller-core's accumulator bound holds.
+//! - **Rounding**: to nearest (half away from zero). In a section with the
+//!   integrator, `a2 = −(2^f + a1)`: z = 1 stays an exact pole.
+//! - **The report** is computed from the rounded integers: the poles, the
+//!   largest deviation of the frequency response from the exact discrete law,
+//!   the discrete Nyquist test of the quantised loop with the true delay, and
+//!   an output-error bound ([`ErrorBound`]).
+
+use controller_core::coefficients::{
+    Q31_COEFF_ABS_SUM_LIMIT, Q31_FRAC_BITS_RANGE, Section, SectionQ31,
+};
+use num_complex::Complex64;
+use serde::Serialize;
+
+use crate::deploy::discretise::{
+    Discrete, DiscretiseError, Lagged, LoopCheck, SmithModel, ZTf, loop_terms, nyquist,
+};
+use crate::deploy::sections::{self, SectionsError};
+use crate::design::Design;
+
+/// Headroom of the full-scale values over the largest expected signal.
+pub const FULL_SCALE_HEADROOM: f64 = 2.0;
+
+/// Horizon of the output-error bound, samples (the integrator makes a
+/// coefficient error grow with time, so the bound is stated for a horizon).
+pub const DEFAULT_HORIZON: usize = 20_000;
+
+/// Frequency grid of the response comparison: log-spaced θ from this fraction
+/// of π …
+const FREQ_GRID_LOW: f64 = 1e-5;
+/// … up to π, with this many points.
+const FREQ_GRID_POINTS: usize = 2000;
+
+/// Relative size of `b0 − b1 + b2` below which a section's numerator has its
+/// zero at z = −1 (a few f64 roundings of the product of the scaled roots).
+const ZERO_AT_MINUS_ONE_TOL: f64 = 1e-12;
+
+/// Points where the exact response is below this fraction of its largest
+/// value on the grid (next to an exact zero, e.g. Tustin's z = −1) are left
+/// out of the dB / degree comparison, where a ratio means nothing.
+const RESPONSE_FLOOR: f64 = 1e-6;
+
+/// One Q31 LSB in full-scale units.
+pub const Q31_LSB: f64 = 1.0 / 2_147_483_648.0;
+
+/// A problem quantising a law.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum QuantiseError {
+    /// Sections could not be built.
+    #[error(transparent)]
+    Sections(#[from] SectionsError),
+    /// The loop check failed to evaluate.
+    #[error(transparent)]
+    Discretise(#[from] DiscretiseError),
+    /// No Q format in range holds the coefficients.
+    #[error("no Q format with 1..=30 fractional bits holds coefficient {0}")]
+    NoFormat(f64),
+    /// A requested number of fractional bits outside the supported range.
+    #[error("frac_bits = {0} is outside 1..=30")]
+    FracBits(u8),
+    /// Actuator limits that give no full scale.
+    #[error("u_min = {u_min}, u_max = {u_max}: need finite limits with u_min < u_max")]
+    Limits {
+        /// Lower limit.
+        u_min: f64,
+        /// Upper limit.
+        u_max: f64,
+    },
+    /// A rounded section lost stability (a pole on or outside the unit circle).
+    #[error(
+        "quantised {cascade} section {index} (Q{int}.{frac}) has a pole on or outside the unit circle"
+    )]
+    UnstableSection {
+        /// Which cascade.
+        cascade: &'static str,
+        /// Section index.
+        index: usize,
+        /// Integer bits.
+        int: u8,
+        /// Fractional bits.
+        frac: u8,
+    },
+    /// A rounded controller numerator vanishes at z = 1 and cancels the integrator.
+    #[error(
+        "quantised controller section {index} (Q{int}.{frac}) has a zero at z = 1: integral action is lost"
+    )]
+    LostIntegralAction {
+        /// Section index.
+        index: usize,
+        /// Integer bits.
+        int: u8,
+        /// Fractional bits.
+        frac: u8,
+    },
+    /// The quantised loop with the true delay is unstable.
+    #[error(
+        "the quantised loop (Q{int}.{frac}) with the true delay is unstable: {unstable} closed-loop pole(s) outside the unit circle"
+    )]
+    UnstableLoop {
+        /// Integer bits.
+        int: u8,
+        /// Fractional bits.
+        frac: u8,
+        /// Closed-loop poles outside the unit circle.
+        unstable: i64,
+    },
+}
+
+/// Options of [`realise`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QuantiseOptions {
+    /// Force this many fractional bits (default: the largest that fits).
+    pub frac_bits: Option<u8>,
+    /// Horizon of the output-error bound, samples.
+    pub horizon: usize,
+}
+
+impl Default for QuantiseOptions {
+    fn default() -> Self {
+        QuantiseOptions {
+            frac_bits: None,
+            horizon: DEFAULT_HORIZON,
+        }
+    }
+}
+
+/// A cascade in full-scale units: float sections and their Q31 rounding.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScaledCascade {
+    /// The scaled float sections (full-scale units, whole gain inside).
+    pub sections: Vec<Section>,
+    /// The physical gain that turns full-scale units back into physical ones
+    /// (`output_full_scale/input_full_scale` for the controller).
+    pub physical_gain: f64,
+    /// The Q31 sections.
+    pub q31: Vec<SectionQ31>,
+}
+
+impl ScaledCascade {
+    /// The Q31 sections as float sections (integers / 2^f).
+    pub fn q31_as_float(&self, frac_bits: u8) -> Vec<Section> {
+        let s = (-(frac_bits as f64)).exp2();
+        self.q31
+            .iter()
+            .map(|q| {
+                Section::new(
+                    q.b0 as f64 * s,
+                    q.b1 as f64 * s,
+                    q.b2 as f64 * s,
+                    q.a1 as f64 * s,
+                    q.a2 as f64 * s,
+                )
+            })
+            .collect()
+    }
+}
+
+/// The realised law: scaled float sections, Q31 tables and the report.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Realisation {
+    /// Fractional coefficient bits f (Q(31−f).f).
+    pub frac_bits: u8,
+    /// Physical value of r, y, ŷ at full scale.
+    pub input_full_scale: f64,
+    /// Physical value of u at full scale.
+    pub output_full_scale: f64,
+    /// C0(z).
+    pub controller: ScaledCascade,
+    /// G0(z) (Smith only).
+    pub model: Option<ScaledCascade>,
+    /// D(z) = z⁻¹·H_f(z), the fractional-delay model (Smith with a fractional delay only).
+    pub delayed_model: Option<ScaledCascade>,
+    /// d: whole samples of the model delay (Smith only).
+    pub delay_samples: usize,
+    /// The report.
+    pub report: Report,
+}
+
+/// Largest frequency-response deviation of a quantised cascade from the exact law.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Deviation {
+    /// max |20·log10|H_q/H|| over the grid, dB.
+    pub max_db: f64,
+    /// max |arg(H_q/H)| over the grid, degrees.
+    pub max_deg: f64,
+    /// Where the magnitude deviation peaks, rad/sample.
+    pub theta_db: f64,
+}
+
+/// The quantised poles of one cascade.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CascadeReport {
+    /// Which cascade.
+    pub name: &'static str,
+    /// Poles of the rounded sections.
+    #[serde(serialize_with = "crate::deploy::discretise::serialize_roots")]
+    pub poles: Vec<Complex64>,
+    /// Largest distance of a quantised pole from the nearest exact pole.
+    pub max_pole_shift: f64,
+    /// Largest pole radius (< 1, or exactly 1 for the integrator).
+    pub max_pole_radius: f64,
+    /// Frequency-response deviation from the exact discrete law.
+    pub deviation: Deviation,
+    /// ℓ1 norms from the cascade input to each section output (full-scale units).
+    pub node_l1: Vec<f64>,
+}
+
+/// A bound on `|u_q31[k] − u_exact[k]|` for `k < horizon`, valid while nothing
+/// saturates: `coefficient_gain·e_max + input_gain·input_error + rounding`.
+///
+/// - `coefficient_gain`: `Σ_{k<horizon} |h_q[k] − h[k]|`, the ℓ1 norm of the
+///   difference of the impulse responses (r − y → u, physical units) of the
+///   rounded and the exact law;
+/// - `input_gain`: `Σ_{k<horizon} |h_q[k]|`, what an error on the input sample
+///   (its Q31 rounding, or an f32 conversion) can do;
+/// - `rounding`: Σ over every rounding node of the ℓ1 norm of the response to
+///   `(1 − z⁻¹)·δ` (first-order error feedback injects `ε[k−1] − ε[k]`,
+///   `0 ≤ ε < 1 LSB`), times one LSB, in physical units of u.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ErrorBound {
+    /// Samples the bound holds for.
+    pub horizon: usize,
+    /// Physical u per physical unit of max |r − y|.
+    pub coefficient_gain: f64,
+    /// Physical u per physical unit of input error.
+    pub input_gain: f64,
+    /// Physical u from the rounding of every node.
+    pub rounding: f64,
+}
+
+impl ErrorBound {
+    /// The bound for inputs with `|r − y| ≤ e_max` and an error of at most
+    /// `input_error` on every input sample (physical units).
+    pub fn bound(&self, e_max: f64, input_error: f64) -> f64 {
+        self.coefficient_gain * e_max + self.input_gain * input_error + self.rounding
+    }
+}
+
+/// The quantisation report.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Report {
+    /// `"Q2.29"` etc.
+    pub q_format: String,
+    /// Fractional bits.
+    pub frac_bits: u8,
+    /// Physical value of r, y, ŷ at full scale.
+    pub input_full_scale: f64,
+    /// Physical value of u at full scale.
+    pub output_full_scale: f64,
+    /// Per cascade: controller, then model and delayed model for Smith.
+    pub cascades: Vec<CascadeReport>,
+    /// The discrete Nyquist test of the quantised loop with the true delay.
+    pub loop_check: LoopCheck,
+    /// The exact discrete loop's test, for comparison.
+    pub exact_loop_check: LoopCheck,
+    /// The output-error bound of the Q31 law against the exact discrete law.
+    pub error_bound: ErrorBound,
+}
+
+/// Full scales for a design (see the module docs).
+pub fn full_scales(design: &Design, plant_l1: f64) -> Result<(f64, f64), QuantiseError> {
+    let (lo, hi) = (design.runtime.u_min, design.runtime.u_max);
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err(QuantiseError::Limits {
+            u_min: lo,
+            u_max: hi,
+        });
+    }
+    let u_abs = lo.abs().max(hi.abs());
+    let out = FULL_SCALE_HEADROOM * u_abs;
+    let inp = FULL_SCALE_HEADROOM * u_abs * plant_l1.max(f64::MIN_POSITIVE);
+    Ok((inp, out))
+}
+
+/// ‖g‖₁ of the sampled delay-free plant B/A: the impulse-response ℓ1 norm
+/// the input full scale is sized with.
+pub fn plant_l1(design: &Design) -> Result<f64, QuantiseError> {
+    let plant = crate::deploy::discretise::plant_term(design, 0.0)?;
+    l1_of(&plant.tf)
+}
+
+/// The ℓ1 norm of a stable ZTf's impulse response (via its sections).
+fn l1_of(tf: &ZTf) -> Result<f64, QuantiseError> {
+    let s = sections::build(tf, 1.0)?;
+    let norms = sections::node_l1_norms(&s.sections);
+    Ok(norms.last().copied().unwrap_or(0.0))
+}
+
+/// The largest `f` for which every coefficient keeps a guard bit and the
+/// accumulator bound holds.
+pub fn choose_frac_bits(cascades: &[&[Section]]) -> Result<u8, QuantiseError> {
+    let coeffs = || {
+        cascades
+            .iter()
+            .flat_map(|c| c.iter())
+            .flat_map(|s| s.to_array())
+    };
+    let max = coeffs().fold(0.0f64, |m, c| m.max(c.abs()));
+    for f in (*Q31_FRAC_BITS_RANGE.start()..=*Q31_FRAC_BITS_RANGE.end()).rev() {
+        let scale = (f as f64).exp2();
+        let guard_ok = max * scale <= (1u64 << 30) as f64;
+        let sum_ok = cascades.iter().flat_map(|c| c.iter()).all(|s| {
+            s.to_array()
+                .iter()
+                .map(|c| (c * scale).round().abs())
+                .sum::<f64>()
+                < Q31_COEFF_ABS_SUM_LIMIT as f64
+        });
+        if guard_ok && sum_ok {
+            return Ok(f);
+        }
+    }
+    Err(QuantiseError::NoFormat(max))
+}
+
+/// Round one section to Q(31−f).f, keeping an integrator exact.
+pub fn round_section(s: &Section, frac_bits: u8) -> SectionQ31 {
+    let scale = (frac_bits as f64).exp2();
+    let r = |c: f64| (c * scale).round().clamp(i32::MIN as f64, i32::MAX as f64) as i32;
+    let a1 = r(s.a1);
+    let a2 = if s.is_integrator() {
+        // 2^f + a1 + a2 == 0 exactly.
+        (-(1i64 << frac_bits) - i64::from(a1)).clamp(i64::from(i32::MIN), i64::from(i32::MAX))
+            as i32
+    } else {
+        r(s.a2)
+    };
+    let (b0, b2) = (r(s.b0), r(s.b2));
+    let b1 = if has_zero_at_minus_one(s) {
+        // b0 − b1 + b2 == 0 exactly: Tustin's zero at z = −1 stays exact.
+        (i64::from(b0) + i64::from(b2)).clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
+    } else {
+        r(s.b1)
+    };
+    SectionQ31 { b0, b1, b2, a1, a2 }
+}
+
+/// The numerator vanishes at z = −1 up to f64 rounding (Tustin's zeros at −1
+/// are exact in the root form; the section's coefficients carry only rounding).
+fn has_zero_at_minus_one(s: &Section) -> bool {
+    let scale = s.b0.abs() + s.b1.abs() + s.b2.abs();
+    scale > 0.0 && (s.b0 - s.b1 + s.b2).abs() <= ZERO_AT_MINUS_ONE_TOL * scale
+}
+
+/// `z⁻¹·H_f`: the delayed model in the runtime's form (fed with u delayed by d).
+fn delayed_runtime_form(m: &SmithModel) -> ZTf {
+    let mut tf = m.delayed.clone();
+    tf.poles.push(Complex64::new(0.0, 0.0));
+    tf
+}
+
+fn grid() -> impl Iterator<Item = f64> {
+    let pi = std::f64::consts::PI;
+    (0..FREQ_GRID_POINTS).map(move |i| {
+        let x = i as f64 / (FREQ_GRID_POINTS - 1) as f64;
+        pi * FREQ_GRID_LOW.powf(1.0 - x)
+    })
+}
+
+fn deviation(exact: &ZTf, q: &ZTf) -> Deviation {
+    let mut d = Deviation {
+        max_db: 0.0,
+        max_deg: 0.0,
+        theta_db: 0.0,
+    };
+    let peak = grid().map(|th| exact.freq(th).norm()).fold(0.0, f64::max);
+    for th in grid() {
+        let z = Complex64::from_polar(1.0, th);
+        let h = exact.eval(z);
+        if h.norm() < RESPONSE_FLOOR * peak {
+            continue;
+        }
+        let r = q.eval(z) / h;
+        let db = 20.0 * r.norm().log10();
+        if db.abs() > d.max_db {
+            d.max_db = db.abs();
+            d.theta_db = th;
+        }
+        d.max_deg = d.max_deg.max(r.arg().to_degrees().abs());
+    }
+    d
+}
+
+fn cascade_report(name: &'static str, exact: &ZTf, c: &ScaledCascade, f: u8) -> CascadeReport {
+    let qs = c.q31_as_float(f);
+    let q = sections::to_ztf(&qs, c.physical_gain);
+    let max_pole_shift = q
+        .poles
+        .iter()
+        .map(|p| {
+            exact
+                .poles
+                .iter()
+                .map(|e| (p - e).norm())
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max);
+    // A pole at exactly 0 in the runtime form has no exact counterpart in the
+    // delayed model's exact poles list unless added: compare against q itself then.
+    CascadeReport {
+        name,
+        max_pole_radius: q.poles.iter().map(|p| p.norm()).fold(0.0, f64::max),
+        poles: q.poles.clone(),
+        max_pole_shift,
+        deviation: deviation(exact, &q),
+        node_l1: sections::node_l1_norms(&qs),
+    }
+}
+
+/// Realise, quantise and report on a discrete law (see the module docs).
+/// A rounded section or a quantised loop that is unstable is an error.
+pub fn realise(
+    design: &Design,
+    law: &Discrete,
+    opts: &QuantiseOptions,
+) -> Result<Realisation, QuantiseError> {
+    if let Some(f) = opts.frac_bits
+        && !Q31_FRAC_BITS_RANGE.contains(&f)
+    {
+        return Err(QuantiseError::FracBits(f));
+    }
+    let (inp, out) = full_scales(design, plant_l1(design)?)?;
+    let build = |tf: &ZTf, gain_in: f64, physical: f64| -> Result<ScaledCascade, QuantiseError> {
+        let s = sections::build(tf, gain_in)?;
+        Ok(ScaledCascade {
+            sections: s.sections,
+            physical_gain: physical,
+            q31: Vec::new(),
+        })
+    };
+    let mut controller = build(&law.controller, inp / out, out / inp)?;
+    let mut model = match &law.smith {
+        Some(m) => Some(build(&m.g0, out / inp, inp / out)?),
+        None => None,
+    };
+    let mut delayed = match &law.smith {
+        Some(m) if m.delay_fraction != 0.0 => {
+            Some(build(&delayed_runtime_form(m), out / inp, inp / out)?)
+        }
+        _ => None,
+    };
+    let mut all: Vec<&[Section]> = vec![&controller.sections];
+    if let Some(m) = &model {
+        all.push(&m.sections);
+    }
+    if let Some(d) = &delayed {
+        all.push(&d.sections);
+    }
+    let f = match opts.frac_bits {
+        Some(f) => f,
+        None => choose_frac_bits(&all)?,
+    };
+    let int = 31 - f;
+    let round_all = |c: &mut ScaledCascade,
+                     name: &'static str,
+                     allow_integrator: bool|
+     -> Result<(), QuantiseError> {
+        c.q31 = c.sections.iter().map(|s| round_section(s, f)).collect();
+        for (index, q) in c.q31.iter().enumerate() {
+            let ok = q.poles_inside_unit_circle(f) || (allow_integrator && q.is_integrator(f));
+            if !ok {
+                return Err(QuantiseError::UnstableSection {
+                    cascade: name,
+                    index,
+                    int,
+                    frac: f,
+                });
+            }
+        }
+        Ok(())
+    };
+    round_all(&mut controller, "controller", true)?;
+    if let Some(m) = model.as_mut() {
+        round_all(m, "model", false)?;
+    }
+    if let Some(d) = delayed.as_mut() {
+        round_all(d, "delayed model", false)?;
+    }
+
+    // The quantised loop with the true delay.
+    let cq = sections::to_ztf(&controller.q31_as_float(f), controller.physical_gain);
+    let mut terms = loop_terms(design, None, design.plant.delay)?;
+    let d = law.smith.as_ref().map_or(0, |m| m.delay_samples);
+    if let (Some(m), Some(sm)) = (&model, &law.smith) {
+        let g0q = sections::to_ztf(&m.q31_as_float(f), m.physical_gain);
+        terms.push(Lagged {
+            tf: g0q.clone(),
+            lag: 0,
+            sign: 1.0,
+        });
+        match &delayed {
+            Some(dm) => terms.push(Lagged {
+                tf: sections::to_ztf(&dm.q31_as_float(f), dm.physical_gain),
+                lag: sm.delay_samples,
+                sign: -1.0,
+            }),
+            None => terms.push(Lagged {
+                tf: g0q,
+                lag: sm.delay_samples,
+                sign: -1.0,
+            }),
+        }
+    }
+    let loop_check = nyquist(&cq, &terms)?;
+    if !loop_check.stable() {
+        return Err(QuantiseError::UnstableLoop {
+            int,
+            frac: f,
+            unstable: loop_check.closed_loop_unstable,
+        });
+    }
+
+    // Integral action must survive: no rounded numerator may vanish at z = 1
+    // (it would cancel the integrator) unless the exact law has a zero there.
+    let exact_zero_at_one = law
+        .controller
+        .zeros
+        .iter()
+        .any(|z| *z == Complex64::new(1.0, 0.0));
+    if !exact_zero_at_one
+        && controller.q31.iter().any(|s| s.is_integrator(f))
+        && let Some(index) = controller
+            .q31
+            .iter()
+            .position(|s| i64::from(s.b0) + i64::from(s.b1) + i64::from(s.b2) == 0)
+    {
+        return Err(QuantiseError::LostIntegralAction {
+            index,
+            int,
+            frac: f,
+        });
+    }
+
+    let mut cascades = vec![cascade_report(
+        "controller",
+        &law.controller,
+        &controller,
+        f,
+    )];
+    if let (Some(m), Some(sm)) = (&model, &law.smith) {
+        cascades.push(cascade_report("model", &sm.g0, m, f));
+    }
+    if let (Some(dm), Some(sm)) = (&delayed, &law.smith) {
+        cascades.push(cascade_report(
+            "delayed model",
+            &delayed_runtime_form(sm),
+            dm,
+            f,
+        ));
+    }
+    let mut r = Realisation {
+        frac_bits: f,
+        input_full_scale: inp,
+        output_full_scale: out,
+        controller,
+        model,
+        delayed_model: delayed,
+        delay_samples: d,
+        report: Report {
+            q_format: format!("Q{int}.{f}"),
+            frac_bits: f,
+            input_full_scale: inp,
+            output_full_scale: out,
+            cascades,
+            loop_check,
+            exact_loop_check: law.check,
+            error_bound: ErrorBound {
+                horizon: opts.horizon,
+                coefficient_gain: 0.0,
+                input_gain: 0.0,
+                rounding: 0.0,
+            },
+        },
+    };
+    r.report.error_bound = error_bound(&r, opts.horizon);
+    Ok(r)
+}
+
+/// Which coefficients a [`LawSim`] runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Coefficients {
+    /// The scaled float sections.
+    Exact,
+    /// The Q31 integers as floats.
+    Rounded,
+}
+
+/// A linear f64 model of the runtime's structure in full-scale units (no
+/// saturation, no rounding), with a hook to inject a signal at any section
+/// output; used for the error bound. Smith: `e = r − y − ŷ[k] + ŷ_d[k]`, the
+/// model run one sample ahead (`z·G0` fed with `u[k]` gives `ŷ[k+1]`),
+/// `ŷ_d[k] = ŷ[k−d]` (whole samples) or `(D·u)[k−d]` (fractional, D also one ahead).
+#[derive(Clone, Debug)]
+pub struct LawSim {
+    ctrl: Vec<Section>,
+    model: Vec<Section>,
+    delayed: Vec<Section>,
+    d: usize,
+    smith: bool,
+    st: [Vec<[f64; 4]>; 3],
+    /// ŷ history (whole-sample delay) or u history (fractional), newest at the back.
+    line: std::collections::VecDeque<f64>,
+    yhat_next: f64,
+    yd_next: f64,
+    out_fs: f64,
+    in_fs: f64,
+}
+
+/// A node of a [`LawSim`]: (cascade 0 = controller, 1 = model, 2 = delayed model; section index).
+pub type Node = (usize, usize);
+
+fn df1(s: &Section, st: &mut [f64; 4], x: f64) -> f64 {
+    let y = s.b0 * x + s.b1 * st[0] + s.b2 * st[1] - s.a1 * st[2] - s.a2 * st[3];
+    *st = [x, st[0], y, st[2]];
+    y
+}
+
+fn run_cascade(
+    secs: &[Section],
+    st: &mut [[f64; 4]],
+    x: f64,
+    which: usize,
+    inject: Option<(Node, f64)>,
+) -> f64 {
+    let mut v = x;
+    for (i, s) in secs.iter().enumerate() {
+        v = df1(s, &mut st[i], v);
+        if let Some(((c, n), a)) = inject
+            && c == which
+            && n == i
+        {
+            v += a;
+            // The runtime keeps the rounded output as the section's y history.
+            st[i][2] = v;
+        }
+    }
+    v
+}
+
+/// `z·G` of a strictly proper cascade: the first section with `b0 = 0` moved one sample ahead.
+pub fn one_ahead(secs: &[Section]) -> Vec<Section> {
+    let mut out = secs.to_vec();
+    if let Some(s) = out.iter_mut().find(|s| s.b0 == 0.0) {
+        *s = Section::new(s.b1, s.b2, 0.0, s.a1, s.a2);
+    }
+    out
+}
+
+impl LawSim {
+    /// The structure of a realisation with exact or rounded coefficients.
+    pub fn new(r: &Realisation, which: Coefficients) -> LawSim {
+        let pick = |c: &ScaledCascade| match which {
+            Coefficients::Exact => c.sections.clone(),
+            Coefficients::Rounded => c.q31_as_float(r.frac_bits),
+        };
+        let ctrl = pick(&r.controller);
+        let model = r
+            .model
+            .as_ref()
+            .map(|m| one_ahead(&pick(m)))
+            .unwrap_or_default();
+        let delayed = r
+            .delayed_model
+            .as_ref()
+            .map(|m| one_ahead(&pick(m)))
+            .unwrap_or_default();
+        LawSim {
+            st: [
+                vec![[0.0; 4]; ctrl.len()],
+                vec![[0.0; 4]; model.len()],
+                vec![[0.0; 4]; delayed.len()],
+            ],
+            ctrl,
+            smith: r.model.is_some(),
+            model,
+            delayed,
+            d: r.delay_samples,
+            line: std::collections::VecDeque::from(vec![0.0; r.delay_samples + 1]),
+            yhat_next: 0.0,
+            yd_next: 0.0,
+            out_fs: r.output_full_scale,
+            in_fs: r.input_full_scale,
+        }
+    }
+
+    /// Every node: (cascade, section).
+    pub fn nodes(&self) -> Vec<Node> {
+        let mut v: Vec<Node> = (0..self.ctrl.len()).map(|i| (0, i)).collect();
+        v.extend((0..self.model.len()).map(|i| (1, i)));
+        v.extend((0..self.delayed.len()).map(|i| (2, i)));
+        v
+    }
+
+    /// One sample: physical `e = r − y` in, physical u out, with an optional
+    /// injection (full-scale units) at a node.
+    pub fn step(&mut self, e: f64, inject: Option<(Node, f64)>) -> f64 {
+        let mut x = e / self.in_fs;
+        if self.smith {
+            let yhat = self.yhat_next;
+            let yd = if self.delayed.is_empty() {
+                self.line.push_back(yhat);
+                self.line.pop_front();
+                self.line[self.line.len() - 1 - self.d]
+            } else {
+                self.yd_next
+            };
+            x += yd - yhat;
+        }
+        let [st_c, st_m, st_d] = &mut self.st;
+        let u = run_cascade(&self.ctrl, st_c, x, 0, inject);
+        if self.smith {
+            self.yhat_next = run_cascade(&self.model, st_m, u, 1, inject);
+            if !self.delayed.is_empty() {
+                self.line.push_back(u);
+                self.line.pop_front();
+                let ud = self.line[self.line.len() - 1 - self.d];
+                self.yd_next = run_cascade(&self.delayed, st_d, ud, 2, inject);
+            }
+        }
+        u * self.out_fs
+    }
+}
+
+/// The output-error bound of a realisation over `horizon` samples (see [`ErrorBound`]).
+pub fn error_bound(r: &Realisation, horizon: usize) -> ErrorBound {
+    let mut exact = LawSim::new(r, Coefficients::Exact);
+    let mut rounded = LawSim::new(r, Coefficients::Rounded);
+    let (mut coefficient_gain, mut input_gain) = (0.0, 0.0);
+    for k in 0..horizon {
+        let e = if k == 0 { 1.0 } else { 0.0 };
+        let (a, b) = (exact.step(e, None), rounded.step(e, None));
+        coefficient_gain += (b - a).abs();
+        input_gain += b.abs();
+    }
+    let mut rounding = 0.0;
+    for node in rounded.nodes() {
+        let mut sim = LawSim::new(r, Coefficients::Rounded);
+        let mut sum = 0.0;
+        for k in 0..horizon {
+            let inj = match k {
+                0 => Some((node, 1.0)),
+                1 => Some((node, -1.0)),
+                _ => None,
+            };
+            sum += sim.step(0.0, inj).abs();
+        }
+        rounding += sum * Q31_LSB;
+    }
+    ErrorBound {
+        horizon,
+        coefficient_gain,
+        input_gain,
+        rounding,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn guard_bits_follow_the_largest_coefficient() {
+        // a1 ≈ −1.95 needs two integer bits with a guard bit: Q2.29.
+        let near_two = [Section::new(0.1, 0.0, 0.0, -1.95, 0.951)];
+        assert_eq!(choose_frac_bits(&[&near_two]).unwrap(), 29);
+        // Everything below 1 in magnitude: Q1.30.
+        let small = [Section::new(0.1, 0.2, 0.0, -0.9, 0.2)];
+        assert_eq!(choose_frac_bits(&[&small]).unwrap(), 30);
+    }
+
+    #[test]
+    fn rounding_keeps_the_integrator_and_the_zero_at_minus_one() {
+        let p = 0.9371234567;
+        let a1 = -(1.0 + p);
+        let s = Section::new(0.3, 0.3 + 0.1234567, 0.1234567, a1, -(1.0 + a1));
+        assert!(s.is_integrator());
+        let q = round_section(&s, 29);
+        assert!(q.is_integrator(29));
+        assert_eq!(q.b0 - q.b1 + q.b2, 0);
+    }
+}

@@ -1,0 +1,920 @@
+//! The design file: TOML schema, parsing and validation into a [`Design`].
+//!
+//! ```toml
+//! name = "fig5-k50"
+//! [plant]                 # the real process G = B/A · e^(−s·delay)
+//! num = [2.0]             # B(s), highest power first
+//! den = [1.0, 3.0, 2.0]   # A(s)
+//! delay = 3.0             # s, ≥ 0
+//! [noise]                 # optional: C(s). Absent: C = the synthesis model's denominator
+//! num = [1.0, 3.0, 2.0]
+//! [weights]               # Wq = s_num/s_den weights S; Wr = m_num/m_den weights M = C0·S
+//! s_num = [1.0]
+//! s_den = [1.0, 0.0]
+//! m_num = [50.0, 0.0]
+//! m_den = [1.0]
+//! [design]
+//! scenario = "neglect"    # "neglect" | "pade" | "smith"
+//! pade_order = 1          # pade only
+//! model_delay = 3.0       # smith only (default: plant.delay)
+//! delay_bound = 3.0       # K (defaults: neglect: delay; smith: |delay − model_delay|; pade: delay)
+//! [discrete]              # optional
+//! ts = 0.05               # s
+//! method = "tustin"       # "tustin" | "zoh" | "matched"
+//! prewarp = 0.3           # optional, rad/s (tustin only)
+//! [runtime]               # optional
+//! format = "q31"          # "f32" | "f64" | "q31"
+//! u_min = -10.0
+//! u_max = 10.0
+//! [sim]                   # optional
+//! t_end = 60.0            # s
+//! dt = 0.001              # s, fixed step of the continuous simulation
+//! reference = 1.0         # reference step amplitude (at t = 0)
+//! load_step = 0.0         # load disturbance step at the plant input
+//! load_time = 30.0        # s, when the load step starts
+//! noise_std = 0.0         # std of the white noise through C/A
+//! seed = 1                # noise seed
+//! ```
+
+pub mod builtin;
+
+use std::fmt::Write as _;
+
+use crate::model::poly::Poly;
+use crate::model::rational::Rational;
+
+/// The real process `G = B/A·e^(−s·delay)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plant {
+    /// B(s).
+    pub num: Poly,
+    /// A(s).
+    pub den: Poly,
+    /// The true delay T, s.
+    pub delay: f64,
+}
+
+/// The weights `Wq = s_num/s_den` on S and `Wr = m_num/m_den` on M.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Weights {
+    /// Bq.
+    pub s_num: Poly,
+    /// Aq.
+    pub s_den: Poly,
+    /// Br.
+    pub m_num: Poly,
+    /// Ar.
+    pub m_den: Poly,
+}
+
+/// The delay scenario of the design.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Scenario {
+    /// The delay is neglected in the design; certificate |T| < 1/(ωK).
+    Neglect {
+        /// K, s.
+        delay_bound: f64,
+    },
+    /// A Padé model of the delay in the synthesis model.
+    Pade {
+        /// Order n of the [n/n] approximant.
+        order: usize,
+        /// K, s (the delay the Padé model stands for).
+        delay_bound: f64,
+    },
+    /// A Smith predictor with model delay T2.
+    Smith {
+        /// T2, s.
+        model_delay: f64,
+        /// K, s: the largest delay error to tolerate.
+        delay_bound: f64,
+    },
+}
+
+/// How C0(s) is discretised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Bilinear (Tustin), optionally prewarped.
+    Tustin,
+    /// Zero-order hold.
+    Zoh,
+    /// Matched pole-zero.
+    Matched,
+}
+
+/// The `[discrete]` section.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DiscreteSpec {
+    /// Sample period, s (default 0.05).
+    pub ts: f64,
+    /// Method (default Tustin).
+    pub method: Method,
+    /// Prewarp frequency, rad/s (Tustin only).
+    pub prewarp: Option<f64>,
+}
+
+/// The runtime's number format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// f32 sections.
+    F32,
+    /// f64 sections.
+    F64,
+    /// Q31 sections with an i64 accumulator and error feedback.
+    Q31,
+}
+
+/// The `[runtime]` section.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RuntimeSpec {
+    /// Number format (default f64).
+    pub format: Format,
+    /// Lower actuator limit (default −10).
+    pub u_min: f64,
+    /// Upper actuator limit (default 10).
+    pub u_max: f64,
+}
+
+/// The `[sim]` section.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimSpec {
+    /// Simulated time, s (default 60).
+    pub t_end: f64,
+    /// Fixed step of the continuous simulation, s (default 1e-3).
+    pub dt: f64,
+    /// Reference step amplitude (default 1).
+    pub reference: f64,
+    /// Load disturbance step at the plant input (default 0).
+    pub load_step: f64,
+    /// When the load step starts, s (default 30).
+    pub load_time: f64,
+    /// Standard deviation of the white noise through C/A (default 0).
+    pub noise_std: f64,
+    /// Noise seed (default 1).
+    pub seed: u64,
+}
+
+/// A validated design.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Design {
+    /// The design's name.
+    pub name: String,
+    /// The real process.
+    pub plant: Plant,
+    /// C(s), if given; `None` means C = the synthesis model's denominator (C/A = 1).
+    pub noise: Option<Poly>,
+    /// The weights.
+    pub weights: Weights,
+    /// The delay scenario.
+    pub scenario: Scenario,
+    /// Discretisation.
+    pub discrete: DiscreteSpec,
+    /// Runtime format and limits.
+    pub runtime: RuntimeSpec,
+    /// Simulation settings.
+    pub sim: SimSpec,
+}
+
+/// The largest Padé order accepted (the closed form is exact in f64 well past it).
+pub const MAX_PADE_ORDER: usize = 12;
+
+/// A problem with a design file: reading, TOML syntax, schema or values.
+#[derive(Debug, thiserror::Error)]
+pub enum DesignError {
+    /// The file could not be read.
+    #[error("cannot read design file {path}: {source}")]
+    Read {
+        /// The path given.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The text is not valid TOML.
+    #[error("TOML syntax: {0}")]
+    Syntax(String),
+    /// Valid TOML that does not fit the schema (unknown key, missing key, wrong type).
+    #[error("design schema: {0}")]
+    Schema(String),
+    /// A polynomial with no coefficients.
+    #[error("`{field}` is an empty polynomial")]
+    EmptyPolynomial {
+        /// The key.
+        field: &'static str,
+    },
+    /// A polynomial whose highest-power coefficient is zero.
+    #[error("`{field}` has a zero leading coefficient")]
+    ZeroLeading {
+        /// The key.
+        field: &'static str,
+    },
+    /// A NaN or infinite coefficient.
+    #[error("`{field}` has a non-finite coefficient")]
+    NonFinite {
+        /// The key.
+        field: &'static str,
+    },
+    /// A delay that is negative or not finite.
+    #[error("`{field}` = {value} must be a finite delay ≥ 0 s")]
+    Delay {
+        /// The key.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A Padé order outside 1..=MAX_PADE_ORDER.
+    #[error("pade_order = {order} is outside 1..={max}")]
+    PadeOrder {
+        /// The order given.
+        order: i64,
+        /// The largest supported order.
+        max: usize,
+    },
+    /// A key that belongs to another scenario.
+    #[error("key `{key}` does not apply to scenario \"{scenario}\"")]
+    MisplacedKey {
+        /// The key.
+        key: &'static str,
+        /// The scenario of the design.
+        scenario: &'static str,
+    },
+    /// Any other out-of-range value.
+    #[error("`{field}`: {reason}")]
+    Value {
+        /// The key.
+        field: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+mod raw {
+    //! The file as written, before validation.
+    use serde::Deserialize;
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct File {
+        pub name: String,
+        pub plant: Plant,
+        pub noise: Option<Noise>,
+        pub weights: Weights,
+        pub design: DesignSection,
+        pub discrete: Option<Discrete>,
+        pub runtime: Option<Runtime>,
+        pub sim: Option<Sim>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Plant {
+        pub num: Vec<f64>,
+        pub den: Vec<f64>,
+        pub delay: f64,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Noise {
+        pub num: Vec<f64>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Weights {
+        pub s_num: Vec<f64>,
+        pub s_den: Vec<f64>,
+        pub m_num: Vec<f64>,
+        pub m_den: Vec<f64>,
+    }
+
+    #[derive(Deserialize, Clone, Copy)]
+    #[serde(rename_all = "lowercase")]
+    pub enum Scenario {
+        Neglect,
+        Pade,
+        Smith,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct DesignSection {
+        pub scenario: Scenario,
+        pub pade_order: Option<i64>,
+        pub model_delay: Option<f64>,
+        pub delay_bound: Option<f64>,
+    }
+
+    #[derive(Deserialize, Clone, Copy)]
+    #[serde(rename_all = "lowercase")]
+    pub enum Method {
+        Tustin,
+        Zoh,
+        Matched,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Discrete {
+        pub ts: Option<f64>,
+        pub method: Option<Method>,
+        pub prewarp: Option<f64>,
+    }
+
+    #[derive(Deserialize, Clone, Copy)]
+    #[serde(rename_all = "lowercase")]
+    pub enum Format {
+        F32,
+        F64,
+        Q31,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Runtime {
+        pub format: Option<Format>,
+        pub u_min: Option<f64>,
+        pub u_max: Option<f64>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct Sim {
+        pub t_end: Option<f64>,
+        pub dt: Option<f64>,
+        pub reference: Option<f64>,
+        pub load_step: Option<f64>,
+        pub load_time: Option<f64>,
+        pub noise_std: Option<f64>,
+        pub seed: Option<u64>,
+    }
+}
+
+/// Check one polynomial of the file (highest power first) and convert it.
+fn poly_field(field: &'static str, desc: &[f64]) -> Result<Poly, DesignError> {
+    if desc.is_empty() {
+        return Err(DesignError::EmptyPolynomial { field });
+    }
+    if desc.iter().any(|c| !c.is_finite()) {
+        return Err(DesignError::NonFinite { field });
+    }
+    if desc[0] == 0.0 {
+        return Err(DesignError::ZeroLeading { field });
+    }
+    Ok(Poly::from_desc(desc))
+}
+
+/// Check an in-memory polynomial (lowest power first, as stored).
+fn check_poly(field: &'static str, p: &Poly) -> Result<(), DesignError> {
+    if p.is_zero() {
+        return Err(DesignError::EmptyPolynomial { field });
+    }
+    if !p.is_finite() {
+        return Err(DesignError::NonFinite { field });
+    }
+    Ok(())
+}
+
+fn delay_field(field: &'static str, value: f64) -> Result<f64, DesignError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(DesignError::Delay { field, value })
+    }
+}
+
+fn positive(field: &'static str, value: f64) -> Result<f64, DesignError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(DesignError::Value {
+            field,
+            reason: format!("{value} must be finite and > 0"),
+        })
+    }
+}
+
+fn finite(field: &'static str, value: f64) -> Result<f64, DesignError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(DesignError::Value {
+            field,
+            reason: format!("{value} must be finite"),
+        })
+    }
+}
+
+impl Design {
+    /// Parse and validate a design from TOML text.
+    pub fn from_toml_str(text: &str) -> Result<Design, DesignError> {
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| DesignError::Syntax(e.message().to_string()))?;
+        let file: raw::File = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| DesignError::Schema(e.message().to_string()))?;
+        Design::from_raw(file)
+    }
+
+    /// Read, parse and validate a design file.
+    pub fn load(path: &std::path::Path) -> Result<Design, DesignError> {
+        let text = std::fs::read_to_string(path).map_err(|source| DesignError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Design::from_toml_str(&text)
+    }
+
+    fn from_raw(f: raw::File) -> Result<Design, DesignError> {
+        let plant = Plant {
+            num: poly_field("plant.num", &f.plant.num)?,
+            den: poly_field("plant.den", &f.plant.den)?,
+            delay: delay_field("plant.delay", f.plant.delay)?,
+        };
+        let noise = match f.noise {
+            Some(n) => Some(poly_field("noise.num", &n.num)?),
+            None => None,
+        };
+        let weights = Weights {
+            s_num: poly_field("weights.s_num", &f.weights.s_num)?,
+            s_den: poly_field("weights.s_den", &f.weights.s_den)?,
+            m_num: poly_field("weights.m_num", &f.weights.m_num)?,
+            m_den: poly_field("weights.m_den", &f.weights.m_den)?,
+        };
+        let d = &f.design;
+        let bound = |default: f64| match d.delay_bound {
+            Some(k) => delay_field("design.delay_bound", k),
+            None => Ok(default),
+        };
+        let scenario = match d.scenario {
+            raw::Scenario::Neglect => {
+                if d.pade_order.is_some() {
+                    return Err(DesignError::MisplacedKey {
+                        key: "pade_order",
+                        scenario: "neglect",
+                    });
+                }
+                if d.model_delay.is_some() {
+                    return Err(DesignError::MisplacedKey {
+                        key: "model_delay",
+                        scenario: "neglect",
+                    });
+                }
+                Scenario::Neglect {
+                    delay_bound: bound(plant.delay)?,
+                }
+            }
+            raw::Scenario::Pade => {
+                if d.model_delay.is_some() {
+                    return Err(DesignError::MisplacedKey {
+                        key: "model_delay",
+                        scenario: "pade",
+                    });
+                }
+                let order = d.pade_order.unwrap_or(1);
+                if order < 1 || order > MAX_PADE_ORDER as i64 {
+                    return Err(DesignError::PadeOrder {
+                        order,
+                        max: MAX_PADE_ORDER,
+                    });
+                }
+                Scenario::Pade {
+                    order: order as usize,
+                    delay_bound: bound(plant.delay)?,
+                }
+            }
+            raw::Scenario::Smith => {
+                if d.pade_order.is_some() {
+                    return Err(DesignError::MisplacedKey {
+                        key: "pade_order",
+                        scenario: "smith",
+                    });
+                }
+                let model_delay = match d.model_delay {
+                    Some(t) => delay_field("design.model_delay", t)?,
+                    None => plant.delay,
+                };
+                Scenario::Smith {
+                    model_delay,
+                    delay_bound: bound((plant.delay - model_delay).abs())?,
+                }
+            }
+        };
+        let discrete = match f.discrete {
+            None => DiscreteSpec::default(),
+            Some(r) => {
+                let def = DiscreteSpec::default();
+                let method = match r.method {
+                    None => def.method,
+                    Some(raw::Method::Tustin) => Method::Tustin,
+                    Some(raw::Method::Zoh) => Method::Zoh,
+                    Some(raw::Method::Matched) => Method::Matched,
+                };
+                let prewarp = match r.prewarp {
+                    None => None,
+                    Some(w) => {
+                        if method != Method::Tustin {
+                            return Err(DesignError::Value {
+                                field: "discrete.prewarp",
+                                reason: "prewarping applies to method \"tustin\" only".into(),
+                            });
+                        }
+                        Some(positive("discrete.prewarp", w)?)
+                    }
+                };
+                DiscreteSpec {
+                    ts: positive("discrete.ts", r.ts.unwrap_or(def.ts))?,
+                    method,
+                    prewarp,
+                }
+            }
+        };
+        let runtime = match f.runtime {
+            None => RuntimeSpec::default(),
+            Some(r) => {
+                let def = RuntimeSpec::default();
+                let format = match r.format {
+                    None => def.format,
+                    Some(raw::Format::F32) => Format::F32,
+                    Some(raw::Format::F64) => Format::F64,
+                    Some(raw::Format::Q31) => Format::Q31,
+                };
+                let u_min = finite("runtime.u_min", r.u_min.unwrap_or(def.u_min))?;
+                let u_max = finite("runtime.u_max", r.u_max.unwrap_or(def.u_max))?;
+                if u_min >= u_max {
+                    return Err(DesignError::Value {
+                        field: "runtime.u_min",
+                        reason: format!("u_min = {u_min} must be below u_max = {u_max}"),
+                    });
+                }
+                RuntimeSpec {
+                    format,
+                    u_min,
+                    u_max,
+                }
+            }
+        };
+        let sim = match f.sim {
+            None => SimSpec::default(),
+            Some(r) => {
+                let def = SimSpec::default();
+                let noise_std = finite("sim.noise_std", r.noise_std.unwrap_or(def.noise_std))?;
+                if noise_std < 0.0 {
+                    return Err(DesignError::Value {
+                        field: "sim.noise_std",
+                        reason: format!("{noise_std} must be ≥ 0"),
+                    });
+                }
+                SimSpec {
+                    t_end: positive("sim.t_end", r.t_end.unwrap_or(def.t_end))?,
+                    dt: positive("sim.dt", r.dt.unwrap_or(def.dt))?,
+                    reference: finite("sim.reference", r.reference.unwrap_or(def.reference))?,
+                    load_step: finite("sim.load_step", r.load_step.unwrap_or(def.load_step))?,
+                    load_time: delay_field("sim.load_time", r.load_time.unwrap_or(def.load_time))?,
+                    noise_std,
+                    seed: r.seed.unwrap_or(def.seed),
+                }
+            }
+        };
+        let design = Design {
+            name: f.name,
+            plant,
+            noise,
+            weights,
+            scenario,
+            discrete,
+            runtime,
+            sim,
+        };
+        design.validate()?;
+        Ok(design)
+    }
+
+    /// Re-check the values a design built in code must satisfy (the same
+    /// conditions the parser enforces on polynomials, delays and the Padé order).
+    pub fn validate(&self) -> Result<(), DesignError> {
+        check_poly("plant.num", &self.plant.num)?;
+        check_poly("plant.den", &self.plant.den)?;
+        delay_field("plant.delay", self.plant.delay)?;
+        if let Some(c) = &self.noise {
+            check_poly("noise.num", c)?;
+        }
+        check_poly("weights.s_num", &self.weights.s_num)?;
+        check_poly("weights.s_den", &self.weights.s_den)?;
+        check_poly("weights.m_num", &self.weights.m_num)?;
+        check_poly("weights.m_den", &self.weights.m_den)?;
+        match self.scenario {
+            Scenario::Neglect { delay_bound } => {
+                delay_field("design.delay_bound", delay_bound)?;
+            }
+            Scenario::Pade { order, delay_bound } => {
+                if !(1..=MAX_PADE_ORDER).contains(&order) {
+                    return Err(DesignError::PadeOrder {
+                        order: order as i64,
+                        max: MAX_PADE_ORDER,
+                    });
+                }
+                delay_field("design.delay_bound", delay_bound)?;
+            }
+            Scenario::Smith {
+                model_delay,
+                delay_bound,
+            } => {
+                delay_field("design.model_delay", model_delay)?;
+                delay_field("design.delay_bound", delay_bound)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The scenario's name as written in the file.
+    pub fn scenario_name(&self) -> &'static str {
+        match self.scenario {
+            Scenario::Neglect { .. } => "neglect",
+            Scenario::Pade { .. } => "pade",
+            Scenario::Smith { .. } => "smith",
+        }
+    }
+
+    /// The synthesis model G0: B/A for neglect and smith, B·P(−s)/(A·P(s)) for pade.
+    pub fn synthesis_model(&self) -> Rational {
+        let b = self.plant.num.clone();
+        let a = self.plant.den.clone();
+        match self.scenario {
+            Scenario::Pade { order, .. } => {
+                let p = crate::model::pade::pade_denominator(order, self.plant.delay);
+                Rational::new(&b * &p.adjoint(), &a * &p)
+            }
+            _ => Rational::new(b, a),
+        }
+    }
+
+    /// The noise numerator C: as given, or the synthesis model's denominator.
+    pub fn noise_numerator(&self) -> Poly {
+        match &self.noise {
+            Some(c) => c.clone(),
+            None => self.synthesis_model().den,
+        }
+    }
+
+    /// K, s: the delay bound of the scenario's certificate.
+    pub fn delay_bound(&self) -> f64 {
+        match self.scenario {
+            Scenario::Neglect { delay_bound }
+            | Scenario::Pade { delay_bound, .. }
+            | Scenario::Smith { delay_bound, .. } => delay_bound,
+        }
+    }
+
+    /// The Smith predictor's model delay T2, s (smith only).
+    pub fn smith_model_delay(&self) -> Option<f64> {
+        match self.scenario {
+            Scenario::Smith { model_delay, .. } => Some(model_delay),
+            _ => None,
+        }
+    }
+
+    /// The same design with the M weight's numerator multiplied by `k`.
+    pub fn with_m_scale(&self, k: f64) -> Design {
+        let mut d = self.clone();
+        d.weights.m_num = d.weights.m_num.scale(k);
+        d
+    }
+
+    /// The design as a design file (every section written out, defaults
+    /// included): `Design::from_toml_str(&d.to_toml())` gives `d` back.
+    pub fn to_toml(&self) -> String {
+        design_toml(self)
+    }
+}
+
+fn toml_list(p: &Poly) -> String {
+    let items: Vec<String> = p.to_desc().iter().map(|c| format!("{c:?}")).collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// The design as a TOML design file (every section written out).
+fn design_toml(d: &Design) -> String {
+    let mut s = format!("name = {:?}\n\n[plant]\n", d.name);
+    let _ = writeln!(s, "num = {}", toml_list(&d.plant.num));
+    let _ = writeln!(s, "den = {}", toml_list(&d.plant.den));
+    let _ = writeln!(s, "delay = {:?}\n", d.plant.delay);
+    if let Some(c) = &d.noise {
+        let _ = writeln!(s, "[noise]\nnum = {}\n", toml_list(c));
+    }
+    let w = &d.weights;
+    let _ = writeln!(
+        s,
+        "[weights]\ns_num = {}\ns_den = {}\nm_num = {}\nm_den = {}\n",
+        toml_list(&w.s_num),
+        toml_list(&w.s_den),
+        toml_list(&w.m_num),
+        toml_list(&w.m_den)
+    );
+    match &d.scenario {
+        Scenario::Neglect { delay_bound } => {
+            let _ = writeln!(
+                s,
+                "[design]\nscenario = \"neglect\"\ndelay_bound = {delay_bound:?}\n"
+            );
+        }
+        Scenario::Pade { order, delay_bound } => {
+            let _ = writeln!(
+                s,
+                "[design]\nscenario = \"pade\"\npade_order = {order}\ndelay_bound = {delay_bound:?}\n"
+            );
+        }
+        Scenario::Smith {
+            model_delay,
+            delay_bound,
+        } => {
+            let _ = writeln!(
+                s,
+                "[design]\nscenario = \"smith\"\nmodel_delay = {model_delay:?}\ndelay_bound = {delay_bound:?}\n"
+            );
+        }
+    }
+    let method = match d.discrete.method {
+        Method::Tustin => "tustin",
+        Method::Zoh => "zoh",
+        Method::Matched => "matched",
+    };
+    let _ = writeln!(
+        s,
+        "[discrete]\nts = {:?}\nmethod = \"{method}\"",
+        d.discrete.ts
+    );
+    if let Some(w) = d.discrete.prewarp {
+        let _ = writeln!(s, "prewarp = {w:?}");
+    }
+    let format = match d.runtime.format {
+        Format::F32 => "f32",
+        Format::F64 => "f64",
+        Format::Q31 => "q31",
+    };
+    let _ = writeln!(
+        s,
+        "\n[runtime]\nformat = \"{format}\"\nu_min = {:?}\nu_max = {:?}\n",
+        d.runtime.u_min, d.runtime.u_max
+    );
+    let m = &d.sim;
+    let _ = writeln!(
+        s,
+        "[sim]\nt_end = {:?}\ndt = {:?}\nreference = {:?}\nload_step = {:?}\nload_time = {:?}\nnoise_std = {:?}\nseed = {}",
+        m.t_end, m.dt, m.reference, m.load_step, m.load_time, m.noise_std, m.seed
+    );
+    s
+}
+
+impl Default for DiscreteSpec {
+    fn default() -> Self {
+        DiscreteSpec {
+            ts: 0.05,
+            method: Method::Tustin,
+            prewarp: None,
+        }
+    }
+}
+
+impl Default for RuntimeSpec {
+    fn default() -> Self {
+        RuntimeSpec {
+            format: Format::F64,
+            u_min: -10.0,
+            u_max: 10.0,
+        }
+    }
+}
+
+impl Default for SimSpec {
+    fn default() -> Self {
+        SimSpec {
+            t_end: 60.0,
+            dt: 1e-3,
+            reference: 1.0,
+            load_step: 0.0,
+            load_time: 30.0,
+            noise_std: 0.0,
+            seed: 1,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn to_toml_round_trips_every_shipped_design() {
+        for (file, text) in crate::design::builtin::DESIGN_FILES {
+            let d = Design::from_toml_str(text).unwrap();
+            let back = Design::from_toml_str(&d.to_toml())
+                .unwrap_or_else(|e| panic!("{file}: {e}\n{}", d.to_toml()));
+            assert_eq!(back, d, "{file}");
+            let scaled = d.with_m_scale(2.3351);
+            assert_eq!(
+                Design::from_toml_str(&scaled.to_toml()).unwrap(),
+                scaled,
+                "{file}"
+            );
+        }
+    }
+
+    use super::*;
+
+    const PAPER: &str = r#"name = "x"
+[plant]
+num = [2.0]
+den = [1.0, 3.0, 2.0]
+delay = 3.0
+[weights]
+s_num = [1.0]
+s_den = [1.0, 0.0]
+m_num = [50.0, 0.0]
+m_den = [1.0]
+[design]
+scenario = "neglect"
+"#;
+
+    fn with_design(section: &str) -> Design {
+        let text = PAPER.replace("scenario = \"neglect\"\n", section);
+        Design::from_toml_str(&text).unwrap()
+    }
+
+    #[test]
+    fn delay_bound_defaults_follow_the_scenario() {
+        assert_eq!(with_design("scenario = \"neglect\"\n").delay_bound(), 3.0);
+        assert_eq!(with_design("scenario = \"pade\"\n").delay_bound(), 3.0);
+        let smith = with_design("scenario = \"smith\"\nmodel_delay = 3.5\n");
+        assert_eq!(smith.delay_bound(), 0.5);
+        assert_eq!(smith.smith_model_delay(), Some(3.5));
+        let given = with_design("scenario = \"smith\"\nmodel_delay = 3.5\ndelay_bound = 1.5\n");
+        assert_eq!(given.delay_bound(), 1.5);
+        assert_eq!(
+            with_design("scenario = \"neglect\"\n").smith_model_delay(),
+            None
+        );
+    }
+
+    #[test]
+    fn pade_model_and_default_noise() {
+        let d = with_design("scenario = \"pade\"\npade_order = 1\n");
+        let g0 = d.synthesis_model();
+        // B·P(−s) = 2(1 − 1.5 s), A·P(s) = (s² + 3s + 2)(1.5 s + 1).
+        assert_eq!(g0.num.to_desc(), vec![-3.0, 2.0]);
+        assert_eq!(g0.den.to_desc(), vec![1.5, 5.5, 6.0, 2.0]);
+        assert_eq!(d.noise_numerator(), g0.den);
+        let neglect = with_design("scenario = \"neglect\"\n");
+        assert_eq!(neglect.synthesis_model().den, neglect.plant.den);
+        assert_eq!(neglect.noise_numerator(), neglect.plant.den);
+    }
+
+    #[test]
+    fn m_scale_multiplies_the_m_numerator_only() {
+        let d = with_design("scenario = \"neglect\"\n").with_m_scale(2.0);
+        assert_eq!(d.weights.m_num.to_desc(), vec![100.0, 0.0]);
+        assert_eq!(d.weights.m_den.to_desc(), vec![1.0]);
+        assert_eq!(d.weights.s_num.to_desc(), vec![1.0]);
+    }
+
+    #[test]
+    fn optional_sections_default_and_validate() {
+        let d = with_design("scenario = \"neglect\"\n");
+        assert_eq!(d.discrete, DiscreteSpec::default());
+        assert_eq!(d.runtime, RuntimeSpec::default());
+        assert_eq!(d.sim, SimSpec::default());
+        let text = format!(
+            "{PAPER}[discrete]\nts = 0.01\nmethod = \"zoh\"\n[runtime]\nformat = \"q31\"\n"
+        );
+        let d = Design::from_toml_str(&text).unwrap();
+        assert_eq!((d.discrete.ts, d.discrete.method), (0.01, Method::Zoh));
+        assert_eq!(d.runtime.format, Format::Q31);
+        let bad = format!("{PAPER}[discrete]\nts = 0.0\n");
+        assert!(matches!(
+            Design::from_toml_str(&bad),
+            Err(DesignError::Value {
+                field: "discrete.ts",
+                ..
+            })
+        ));
+        let bad = format!("{PAPER}[runtime]\nu_min = 1.0\nu_max = -1.0\n");
+        assert!(matches!(
+            Design::from_toml_str(&bad),
+            Err(DesignError::Value { .. })
+        ));
+        let bad = format!("{PAPER}[discrete]\nmethod = \"zoh\"\nprewarp = 1.0\n");
+        assert!(matches!(
+            Design::from_toml_str(&bad),
+            Err(DesignError::Value { .. })
+        ));
+    }
+
+    #[test]
+    fn every_shipped_design_parses() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../designs");
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                Design::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            }
+        }
+    }
+}

@@ -1,0 +1,7 @@
+//! The synthesis: the paper's designs, typed errors, the Hankel-norm oracle of step 4, random plants, regressions.
+
+mod synth;
+mod synth_errors;
+mod synth_hankel;
+mod synth_prop;
+mod synth_regressions;

@@ -1,0 +1,443 @@
+//! Faults of the loop across processes, with real processes and `kill -9`:
+//! a dead plant, a dead controller and its replacement, incompatible peers,
+//! sequence gaps and duplicates. Detection times are asserted in periods.
+//!
+//! Every test synchronises on the processes' event lines; the durations below
+//! only bound a hang so that a broken build fails instead of hanging CI.
+
+use std::time::Duration;
+
+use hinf_wire::clock::Monotonic;
+use hinf_wire::transport::{self, ControllerPorts, PlantPorts, RunId};
+use hinf_wire::{Hello, Measurement, PROTOCOL_VERSION, hello_flags, plant_status};
+use integration_tests::{Proc, scratch_dir, unique_run_id, workspace_root};
+use serde_json::Value;
+
+/// Bounds a hang (a failure guard, not a synchronisation).
+const HANG_GUARD: Duration = Duration::from_secs(60);
+
+/// The design every fault test runs: ts = 0.05 s.
+const DESIGN: &str = "smith-k0.5";
+
+/// Its sample period, s (designs/smith-k0.5.toml).
+const TS: f64 = 0.05;
+
+/// The controller's own deadline on the plant (controller-node's default): it
+/// must notice a dead plant within two periods.
+const PLANT_LOSS_BOUND_PERIODS: f64 = 2.0;
+
+/// Missed answers after which the plant declares its controller lost
+/// (plant-sim's default).
+const CONTROLLER_LOSS_PERIODS: u64 = 2;
+
+/// How close a rejoining controller's first actuation comes to the held one,
+/// relative to max(1, |u|): Q31 output rounding (±10 full scale: 5e-9) and the
+/// preset's pin window, with margin. A restart from rest misses by O(0.1–1).
+const BUMP_TOL: f64 = 1e-6;
+
+fn design_file() -> String {
+    workspace_root()
+        .join("designs")
+        .join(format!("{DESIGN}.toml"))
+        .display()
+        .to_string()
+}
+
+fn args(list: &[&str]) -> Vec<String> {
+    list.iter().map(|s| s.to_string()).collect()
+}
+
+fn plant(run: &str, extra: &[&str]) -> Proc {
+    let mut a = args(&["--design", &design_file(), "--run-id", run]);
+    a.extend(args(extra));
+    Proc::spawn("plant-sim", &a)
+}
+
+fn controller(run: &str, extra: &[&str]) -> Proc {
+    let mut a = args(&["--design", DESIGN, "--run-id", run]);
+    a.extend(args(extra));
+    Proc::spawn("controller-node", &a)
+}
+
+fn json(line: &str) -> Value {
+    serde_json::from_str(line).unwrap_or_else(|e| panic!("not an event line ({e}): {line}"))
+}
+
+/// Wait for a `progress` event with k ≥ `k`.
+fn progressed(p: &mut Proc, k: u64) -> Value {
+    let line = p.wait_line(&format!("progress to k = {k}"), HANG_GUARD, |l| {
+        l.contains("\"event\":\"progress\"") && json(l)["k"].as_u64().is_some_and(|x| x >= k)
+    });
+    json(&line)
+}
+
+#[test]
+fn the_controller_notices_a_dead_plant_within_two_periods() {
+    let run = unique_run_id("plant-dies");
+    let mut p = plant(
+        &run,
+        &[
+            "--mode",
+            "realtime",
+            "--steps",
+            "100000",
+            "--progress-every",
+            "1",
+        ],
+    );
+    let mut c = controller(&run, &["--on-plant-lost", "exit"]);
+    c.wait_event("joined", HANG_GUARD);
+    progressed(&mut p, 10);
+    p.kill9();
+    let lost = json(&c.wait_event("plant_lost", HANG_GUARD));
+    let periods = lost["silent_periods"].as_f64().expect("silent_periods");
+    assert!(
+        periods <= PLANT_LOSS_BOUND_PERIODS,
+        "dead plant noticed after {periods} periods, bound {PLANT_LOSS_BOUND_PERIODS}"
+    );
+    // Not before its own deadline of 1.5 periods: silence of one period is normal.
+    assert!(
+        periods > 1.0,
+        "plant declared lost after only {periods} periods"
+    );
+    let status = c.wait_exit(HANG_GUARD);
+    assert_eq!(status.code(), Some(3), "stderr: {}", c.stderr());
+    assert!(c.stderr().contains("plant lost"), "stderr: {}", c.stderr());
+}
+
+#[test]
+fn a_controller_told_to_wait_serves_the_next_plant() {
+    let run = unique_run_id("plant-replaced");
+    let mut p1 = plant(
+        &run,
+        &[
+            "--mode",
+            "realtime",
+            "--steps",
+            "100000",
+            "--progress-every",
+            "1",
+        ],
+    );
+    let mut c = controller(&run, &["--on-plant-lost", "wait"]);
+    c.wait_event("joined", HANG_GUARD);
+    progressed(&mut p1, 5);
+    p1.kill9();
+    let lost = json(&c.wait_event("plant_lost", HANG_GUARD));
+    assert!(lost["silent_periods"].as_f64().unwrap() <= PLANT_LOSS_BOUND_PERIODS);
+    let steps = 30;
+    let mut p2 = plant(&run, &["--mode", "realtime", "--steps", &steps.to_string()]);
+    assert!(
+        p2.wait_exit(HANG_GUARD).success(),
+        "stderr: {}",
+        p2.stderr()
+    );
+    let summary = json(&p2.wait_event("summary", HANG_GUARD));
+    assert_eq!(summary["samples"], steps);
+    // The waiting controller answered the new plant (and ended with it: exit 0 below).
+    assert!(summary["answered"].as_u64().unwrap() > 0, "{summary}");
+    assert!(c.wait_exit(HANG_GUARD).success(), "stderr: {}", c.stderr());
+    let cs = json(&c.wait_event("summary", HANG_GUARD));
+    // At least the loss and the new plant (a stalled machine may add a false loss and rejoin).
+    assert!(cs["joins"].as_u64().unwrap() >= 2, "{cs}");
+    assert!(cs["plant_losses"].as_u64().unwrap() >= 1, "{cs}");
+}
+
+#[test]
+fn a_dead_controller_gets_the_safe_actuation_and_a_successor_reenters_without_a_bump() {
+    let run = unique_run_id("controller-dies");
+    let dir = scratch_dir(&run);
+    let records = dir.join("records.csv");
+    let steps = 80;
+    let mut p = plant(
+        &run,
+        &[
+            "--mode",
+            "realtime",
+            "--steps",
+            &steps.to_string(),
+            "--progress-every",
+            "1",
+            "--records",
+            &records.display().to_string(),
+        ],
+    );
+    let mut c1 = controller(&run, &[]);
+    c1.wait_event("joined", HANG_GUARD);
+    progressed(&mut p, 20);
+    c1.kill9();
+    let lost = json(&p.wait_event("controller_lost", HANG_GUARD));
+    let k_lost = lost["k"].as_u64().unwrap();
+    let last = lost["last_answered"].as_u64().unwrap();
+    assert!(
+        k_lost - last <= CONTROLLER_LOSS_PERIODS,
+        "controller loss noticed {} periods after its last answer (bound {CONTROLLER_LOSS_PERIODS})",
+        k_lost - last
+    );
+    // Not the subject here: a stall of the machine must not end the successor.
+    let mut c2 = controller(&run, &["--plant-timeout-periods", "10"]);
+    let joined = json(&p.wait_line("the successor's join", HANG_GUARD, |l| {
+        l.contains("\"event\":\"joined\"") && l.contains("\"resume\":true")
+    }));
+    let c2_joined = json(&c2.wait_event("joined", HANG_GUARD));
+    assert_eq!(c2_joined["preset"], true, "{c2_joined}");
+    assert!(p.wait_exit(HANG_GUARD).success(), "stderr: {}", p.stderr());
+    assert!(
+        c2.wait_exit(HANG_GUARD).success(),
+        "stderr: {}",
+        c2.stderr()
+    );
+
+    let rows = plant_sim::records::read(&records).unwrap();
+    assert_eq!(rows.len(), steps);
+    let held = lost["safe_u"].as_f64().unwrap();
+    let k_join = joined["k"].as_u64().unwrap();
+    assert_eq!(
+        joined["u_hold"].as_f64().unwrap(),
+        held,
+        "the held u is what the successor is told"
+    );
+    // From the first miss to the join, the plant holds the last u exactly.
+    for r in &rows[(last + 1) as usize..k_join as usize] {
+        assert_eq!(r.u, held, "k = {}: the safe actuation is the held u", r.k);
+        assert_ne!(r.status & plant_status::SAFE_ACTUATION, 0, "k = {}", r.k);
+    }
+    // The successor answers its first sample in time, continuing from the held u.
+    let first = &rows[k_join as usize];
+    assert_ne!(first.status & plant_status::RESUME, 0);
+    assert_eq!(
+        first.status & plant_status::SAFE_ACTUATION,
+        0,
+        "the successor's first answer was late"
+    );
+    assert!(
+        (first.u - held).abs() <= BUMP_TOL * held.abs().max(1.0),
+        "bump at re-entry: u[{k_join}] = {} after holding {held}",
+        first.u
+    );
+    let summary = json(&p.wait_event("summary", HANG_GUARD));
+    assert_eq!(summary["controller_losses"], 1, "{summary}");
+    assert_eq!(summary["joins"], 2, "{summary}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A fake controller speaking another protocol version is refused by the real plant.
+#[test]
+fn a_plant_refuses_a_controller_of_another_protocol_version() {
+    let run = unique_run_id("bad-controller");
+    let mut p = plant(&run, &["--mode", "lockstep", "--steps", "10"]);
+    // The plant's hello subscriber exists once it reports ready.
+    p.wait_event("ready", HANG_GUARD);
+    transport::quiet_iceoryx2_log();
+    let ports = ControllerPorts::open(&run.parse::<RunId>().unwrap()).unwrap();
+    let hello = Hello {
+        version: PROTOCOL_VERSION + 1,
+        flags: 0,
+        session: 7,
+        pid: 0,
+        reserved: 0,
+        ts: TS,
+    };
+    transport::publish(&ports.hellos, hello).unwrap();
+    p.wait_event("rejected", HANG_GUARD);
+    assert_eq!(p.wait_exit(HANG_GUARD).code(), Some(4));
+    let err = p.stderr();
+    assert!(
+        err.contains("incompatible wire protocol")
+            && err.contains(&format!("version {}", PROTOCOL_VERSION + 1))
+            && err.contains(&format!("version {PROTOCOL_VERSION}")),
+        "stderr: {err}"
+    );
+    // The refusal reached the controller's side as a measurement of its session.
+    let m = transport::take(&ports.measurements)
+        .unwrap()
+        .expect("a refusal");
+    assert_eq!(
+        (m.session, m.status & plant_status::REJECTED),
+        (7, plant_status::REJECTED)
+    );
+}
+
+/// Wait for a hello on the fake plant's ports (the controller repeats it).
+fn await_hello(ports: &PlantPorts) -> Hello {
+    let give_up = Monotonic::now().after(HANG_GUARD);
+    loop {
+        if let Some(h) = transport::take(&ports.hellos).unwrap() {
+            return h;
+        }
+        assert!(!give_up.has_passed(), "no hello from the controller");
+        std::thread::yield_now();
+    }
+}
+
+/// A fake plant speaking another protocol version is refused by the real controller.
+#[test]
+fn a_controller_refuses_a_plant_of_another_protocol_version() {
+    let run = unique_run_id("bad-plant");
+    transport::quiet_iceoryx2_log();
+    let ports = PlantPorts::open(&run.parse::<RunId>().unwrap()).unwrap();
+    let mut c = controller(&run, &[]);
+    let h = await_hello(&ports);
+    let m = Measurement {
+        version: PROTOCOL_VERSION + 1,
+        status: plant_status::LOCKSTEP,
+        session: h.session,
+        ts: TS,
+        ..Default::default()
+    };
+    transport::publish(&ports.measurements, m).unwrap();
+    transport::notify(&ports.y_ready, h.flags & hello_flags::EVENT_WAKE != 0).unwrap();
+    assert_eq!(
+        c.wait_exit(HANG_GUARD).code(),
+        Some(4),
+        "stderr: {}",
+        c.stderr()
+    );
+    let err = c.stderr();
+    assert!(
+        err.contains("the plant speaks version")
+            && err.contains(&format!("{}", PROTOCOL_VERSION + 1)),
+        "stderr: {err}"
+    );
+}
+
+/// A service of the run that carries another payload type: iceoryx2 refuses
+/// to connect, the plant names the problem.
+#[test]
+fn a_service_with_another_payload_type_is_a_clear_error() {
+    use hinf_wire::iceoryx2::prelude::*;
+    let run = unique_run_id("bad-type");
+    transport::quiet_iceoryx2_log();
+    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let name = ServiceName::new(&run.parse::<RunId>().unwrap().service("y")).unwrap();
+    let _other = node
+        .service_builder(&name)
+        .publish_subscribe::<[u64; 3]>()
+        .open_or_create()
+        .unwrap();
+    let mut p = plant(&run, &["--steps", "10"]);
+    assert_eq!(
+        p.wait_exit(HANG_GUARD).code(),
+        Some(4),
+        "stderr: {}",
+        p.stderr()
+    );
+    assert!(
+        p.stderr().contains("incompatible wire type"),
+        "stderr: {}",
+        p.stderr()
+    );
+}
+
+/// A fake plant skips one sequence number and repeats another: the real
+/// controller counts both and reports each as it happens.
+#[test]
+fn sequence_gaps_and_duplicates_are_counted_and_reported() {
+    let run = unique_run_id("gaps");
+    transport::quiet_iceoryx2_log();
+    let ports = PlantPorts::open(&run.parse::<RunId>().unwrap()).unwrap();
+    let mut c = controller(&run, &[]);
+    let h = await_hello(&ports);
+    let events = h.flags & hello_flags::EVENT_WAKE != 0;
+    let send = |seq: u64, status: u32| {
+        let m = Measurement {
+            version: PROTOCOL_VERSION,
+            status: plant_status::LOCKSTEP | status,
+            seq,
+            session: h.session,
+            t: seq as f64 * TS,
+            ts: TS,
+            y: 0.0,
+            r: 1.0,
+            u_applied: 0.0,
+        };
+        transport::publish(&ports.measurements, m).unwrap();
+        transport::notify(&ports.y_ready, events).unwrap();
+    };
+    let answer = |seq: u64| {
+        let give_up = Monotonic::now().after(HANG_GUARD);
+        loop {
+            if let Some(a) = transport::take(&ports.actuations).unwrap() {
+                assert_eq!(a.seq, seq);
+                return a;
+            }
+            assert!(!give_up.has_passed(), "no answer to {seq}");
+            std::thread::yield_now();
+        }
+    };
+    for seq in [0, 1] {
+        send(seq, 0);
+        answer(seq);
+    }
+    send(3, 0); // 2 is missing
+    answer(3);
+    let gap = json(&c.wait_line("a gap report", HANG_GUARD, |l| {
+        l.contains("\"kind\":\"gap\"")
+    }));
+    assert_eq!(
+        (gap["seq"].as_u64(), gap["missing"].as_u64()),
+        (Some(3), Some(1))
+    );
+    send(3, 0); // again
+    c.wait_line("a duplicate report", HANG_GUARD, |l| {
+        l.contains("\"kind\":\"duplicate\"")
+    });
+    send(4, 0);
+    answer(4);
+    send(5, plant_status::FINAL);
+    assert!(c.wait_exit(HANG_GUARD).success(), "stderr: {}", c.stderr());
+    let s = json(&c.wait_event("summary", HANG_GUARD));
+    assert_eq!(
+        (
+            s["samples"].as_u64(),
+            s["lost"].as_u64(),
+            s["duplicated"].as_u64()
+        ),
+        (Some(4), Some(1), Some(1))
+    );
+    assert_eq!(s["contiguous"], false);
+}
+
+/// With a configured safe actuation the plant applies that value, not the last u.
+#[test]
+fn a_configured_safe_actuation_replaces_a_dead_controller() {
+    let run = unique_run_id("safe-value");
+    let dir = scratch_dir(&run);
+    let records = dir.join("records.csv");
+    let safe = 0.25;
+    let steps = 40;
+    let mut p = plant(
+        &run,
+        &[
+            "--mode",
+            "realtime",
+            "--steps",
+            &steps.to_string(),
+            "--progress-every",
+            "1",
+            "--safe",
+            &safe.to_string(),
+            "--records",
+            &records.display().to_string(),
+        ],
+    );
+    let mut c = controller(&run, &[]);
+    c.wait_event("joined", HANG_GUARD);
+    progressed(&mut p, 10);
+    c.kill9();
+    let lost = json(&p.wait_event("controller_lost", HANG_GUARD));
+    assert_eq!(lost["safe_u"].as_f64(), Some(safe));
+    assert!(p.wait_exit(HANG_GUARD).success(), "stderr: {}", p.stderr());
+    let rows = plant_sim::records::read(&records).unwrap();
+    let last = lost["last_answered"].as_u64().unwrap() as usize;
+    assert!(
+        rows[..=last]
+            .iter()
+            .all(|r| r.status & plant_status::SAFE_ACTUATION == 0 || r.u == safe)
+    );
+    for r in &rows[last + 1..] {
+        assert_eq!(r.u, safe, "k = {}", r.k);
+        assert_ne!(r.status & plant_status::SAFE_ACTUATION, 0, "k = {}", r.k);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

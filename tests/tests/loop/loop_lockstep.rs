@@ -1,0 +1,157 @@
+//! The loop across two processes in lockstep equals the in-process discrete
+//! simulation (`hinf::sim::stepper`) bit for bit over the whole run: the paper's
+//! Smith design with T2 = 3.5 s, in f64 and in Q31, one with each wake-up
+//! strategy.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use controller_core::{CoefficientSet, NumberFormat};
+use hinf::design::{Design, Scenario};
+use hinf::sim::plant::{DiscretePlant, PlantOverrides};
+use hinf::sim::stepper::{self, RuntimeLaw};
+use integration_tests::{bin, scratch_dir, unique_run_id, workspace_root};
+
+/// The paper's Smith design.
+const DESIGN: &str = "smith-k0.5";
+
+/// The predictor's model delay the test pins, s (the paper's T2 = 3.5 s).
+const MODEL_DELAY: f64 = 3.5;
+
+/// The loop must track the unit step: final |r − y| below this (a check that
+/// the two runs compared are a real closed loop, not two idle ones).
+const TRACKING_TOL: f64 = 0.02;
+
+/// Stack of the thread that runs the in-process loop, bytes.
+const DSIM_STACK: usize = 64 << 20;
+
+/// A copy of the design in `format`.
+fn design_in(format: &str, dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(
+        workspace_root()
+            .join("designs")
+            .join(format!("{DESIGN}.toml")),
+    )
+    .expect("the design file");
+    let text = text.replace("format = \"q31\"", &format!("format = \"{format}\""));
+    let path = dir.join(format!("{DESIGN}-{format}.toml"));
+    std::fs::write(&path, text).expect("write the design copy");
+    path
+}
+
+fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
+    let run_id = unique_run_id(&format!("lockstep-{format}"));
+    let dir = scratch_dir(&run_id);
+    let file = design_in(format, &dir);
+    let mut design = Design::load(&file).unwrap();
+    assert!(
+        matches!(design.scenario, Scenario::Smith { model_delay, .. } if model_delay == MODEL_DELAY)
+    );
+    let mut extra = Vec::new();
+    if let Some(t2) = model_delay {
+        // hinf run generates the controller's blob for this T2.
+        extra = vec!["--model-delay".to_string(), t2.to_string()];
+        if let Scenario::Smith { model_delay, .. } = &mut design.scenario {
+            *model_delay = t2;
+        }
+    }
+    let out = dir.join("out");
+    let status = Command::new(bin("hinf"))
+        .args([
+            "run",
+            &file.display().to_string(),
+            "--mode",
+            "lockstep",
+            "--wait",
+            wait,
+        ])
+        .args(["--out", &out.display().to_string(), "--run-id", &run_id])
+        .args(&extra)
+        .status()
+        .expect("run hinf");
+    assert!(status.success(), "hinf run failed: {status}");
+    let rows = plant_sim::records::read(&out.join("run.csv")).unwrap();
+
+    // The same loop in one process, from the same design through the same code.
+    let generated = hinf::deploy::generate_design(&design).unwrap();
+    let set =
+        CoefficientSet::from_blob(&std::fs::read(out.join("controller.bin")).unwrap()).unwrap();
+    assert_eq!(
+        set, generated.set,
+        "the controller ran the set codegen makes"
+    );
+    let expected_format = if format == "f64" {
+        NumberFormat::F64
+    } else {
+        NumberFormat::Q31
+    };
+    assert_eq!(set.format, expected_format);
+    let t2 = model_delay.unwrap_or(MODEL_DELAY);
+    let delay = set.smith.as_ref().expect("a Smith model").delay_samples;
+    assert_eq!(
+        delay as f64,
+        (t2 / design.discrete.ts).round(),
+        "the predictor's delay is T2"
+    );
+    let steps = (design.sim.t_end / design.discrete.ts).round() as usize;
+    let reference = design.sim.reference;
+    let in_process = design.clone();
+    // dsim's runtime builds its delay line (MAX_DELAY_SAMPLES entries) on the
+    // stack first: more than a test thread's default stack in a debug build.
+    let expected = std::thread::Builder::new()
+        .stack_size(DSIM_STACK)
+        .spawn(move || {
+            let mut law = RuntimeLaw::new(&set).unwrap();
+            let mut plant =
+                DiscretePlant::from_design(&in_process, &PlantOverrides::default()).unwrap();
+            stepper::run(&mut plant, &mut law, |_| reference, steps)
+        })
+        .unwrap()
+        .join()
+        .unwrap();
+
+    assert_eq!(rows.len(), expected.len());
+    for (got, want) in rows.iter().zip(&expected) {
+        assert_eq!(got.k, want.k);
+        for (what, a, b) in [
+            ("t", got.t, want.t),
+            ("r", got.r, want.r),
+            ("y", got.y, want.y),
+            ("u", got.u, want.u),
+        ] {
+            assert_eq!(
+                a.to_bits(),
+                b.to_bits(),
+                "{format}: {what}[{}] = {a} across processes, {b} in process",
+                got.k
+            );
+        }
+    }
+    let last = rows.last().unwrap();
+    assert!(
+        (last.r - last.y).abs() < TRACKING_TOL,
+        "{format}: the loop does not track: y = {}",
+        last.y
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(summary["contiguous"], true, "{summary}");
+    assert_eq!(summary["lost"], 0);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn lockstep_across_processes_equals_the_in_process_loop_in_f64() {
+    lockstep_equals_dsim("f64", "poll", None);
+}
+
+#[test]
+fn lockstep_across_processes_equals_the_in_process_loop_in_q31() {
+    lockstep_equals_dsim("q31", "event", None);
+}
+
+/// The demo sweeps T2; `hinf run --model-delay` must run the law for that T2.
+#[test]
+fn lockstep_with_another_model_delay_equals_the_in_process_loop() {
+    lockstep_equals_dsim("q31", "event", Some(4.0));
+}
