@@ -3,46 +3,26 @@
 
 use std::time::Duration;
 
+use hinf_loop::args::OnPlantLost;
+use hinf_loop::event::{AnomalyLog, Event, Side, emit};
+use hinf_loop::exit::Exit;
+use hinf_loop::mode::Wait;
+use hinf_loop::summary::ControllerSummary;
 use hinf_wire::clock::Monotonic;
-use hinf_wire::report::{AnomalyLog, emit};
-use hinf_wire::transport::{
-    self, ControllerPorts, SeqCounter, SeqVerdict, TransportError, Waiter, WakeMode,
-};
+use hinf_wire::transport::{self, ControllerPorts, SeqCounter, SeqVerdict, TransportError, Waiter};
 use hinf_wire::{
     Actuation, Hello, Measurement, PROTOCOL_VERSION, controller_status, hello_flags, plant_status,
 };
-use serde::Serialize;
-use serde_json::json;
 
 use crate::law::Law;
-
-/// What the controller does when its plant goes silent.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum OnPlantLost {
-    /// Report and exit (status 3).
-    Exit,
-    /// Report, reset the law and wait for a new plant.
-    Wait,
-}
-
-impl std::str::FromStr for OnPlantLost {
-    type Err = String;
-    fn from_str(s: &str) -> Result<OnPlantLost, String> {
-        match s {
-            "exit" => Ok(OnPlantLost::Exit),
-            "wait" => Ok(OnPlantLost::Wait),
-            _ => Err(format!("on plant loss: \"exit\" or \"wait\", not {s:?}")),
-        }
-    }
-}
 
 /// Everything that configures the controller's exchange.
 #[derive(Clone, Debug)]
 pub struct ControllerConfig {
     /// The run id (service names).
-    pub run: hinf_wire::transport::RunId,
+    pub run: hinf_loop::run_id::RunId,
     /// How to wait for y\[k\].
-    pub wake: WakeMode,
+    pub wake: Wait,
     /// What to do when the plant goes silent.
     pub on_plant_lost: OnPlantLost,
     /// Realtime: periods of silence after the last measurement that mean the plant is gone.
@@ -52,16 +32,6 @@ pub struct ControllerConfig {
     /// How long to look for a plant before giving up.
     pub hello_timeout: Duration,
 }
-
-/// Default for [`ControllerConfig::plant_timeout_periods`]: half a period of
-/// slack after the expected sample, so a dead plant is noticed within two periods.
-pub const DEFAULT_PLANT_TIMEOUT_PERIODS: f64 = 1.5;
-
-/// Default for [`ControllerConfig::lockstep_timeout`].
-pub const DEFAULT_LOCKSTEP_TIMEOUT: Duration = Duration::from_secs(2);
-
-/// Default for [`ControllerConfig::hello_timeout`].
-pub const DEFAULT_HELLO_TIMEOUT: Duration = Duration::from_secs(20);
 
 /// How often a controller repeats its [`Hello`] until the plant answers (a
 /// hello sent before the plant's subscriber exists is lost).
@@ -76,27 +46,6 @@ const STARTUP_GRACE_S: f64 = 0.5;
 /// sample at which the controller stops sleeping and starts to spin (covers
 /// the plant's wake-up jitter, which is far below a quarter period).
 const POLL_LEAD: f64 = 0.25;
-
-/// The counters of a controller run (also its `summary` event).
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct ControllerSummary {
-    /// Measurements answered.
-    pub samples: u64,
-    /// Measurement sequence numbers that never arrived.
-    pub lost: u64,
-    /// Measurements received twice (not answered again).
-    pub duplicated: u64,
-    /// Actuations clipped to the limits.
-    pub saturated: u64,
-    /// Plants (or plant sessions) joined.
-    pub joins: u64,
-    /// Times the plant went silent.
-    pub plant_losses: u64,
-    /// Dead iceoryx2 nodes cleaned at start.
-    pub stale_nodes_cleaned: u64,
-    /// No gap and no duplicate over the whole run.
-    pub contiguous: bool,
-}
 
 /// What stops a controller run.
 #[derive(Debug, thiserror::Error)]
@@ -122,26 +71,20 @@ pub enum ControllerError {
 }
 
 impl ControllerError {
-    /// The process exit status: 4 incompatible peer, 3 peer lost, 1 otherwise.
-    pub fn exit_code(&self) -> u8 {
+    /// The process exit status: incompatible peer, peer lost, or failed.
+    pub fn exit(&self) -> Exit {
         match self {
             ControllerError::Transport(
                 TransportError::IncompatibleVersion { .. }
                 | TransportError::IncompatibleTypes { .. }
                 | TransportError::Iceoryx2VersionMismatch { .. }
                 | TransportError::PeriodMismatch { .. },
-            ) => EXIT_INCOMPATIBLE,
-            ControllerError::NoPlant(_) | ControllerError::PlantLost { .. } => EXIT_PEER_LOST,
-            _ => 1,
+            ) => Exit::Incompatible,
+            ControllerError::NoPlant(_) | ControllerError::PlantLost { .. } => Exit::PeerLost,
+            _ => Exit::Failed,
         }
     }
 }
-
-/// Exit status of a process whose peer was lost (or never came).
-pub const EXIT_PEER_LOST: u8 = 3;
-
-/// Exit status of a process whose peer is incompatible.
-pub const EXIT_INCOMPATIBLE: u8 = 4;
 
 /// A session number unique to this process instance, never 0.
 fn fresh_session() -> u64 {
@@ -178,7 +121,7 @@ fn handshake(
 ) -> Result<Measurement, ControllerError> {
     let hello = Hello {
         version: PROTOCOL_VERSION,
-        flags: if cfg.wake == WakeMode::Event {
+        flags: if cfg.wake == Wait::Event {
             hello_flags::EVENT_WAKE
         } else {
             0
@@ -237,13 +180,17 @@ pub fn run(
     };
     let ports = ControllerPorts::open(&cfg.run)?;
     let waiter = Waiter::new(cfg.wake, &ports.y_ready);
-    emit(
-        "ready",
-        json!({ "run": cfg.run.as_str(), "pid": std::process::id(), "wake": cfg.wake.name(), "ts": ts }),
-    );
+    emit(&Event::Ready {
+        run: cfg.run.to_string(),
+        pid: std::process::id(),
+        mode: None,
+        wake: cfg.wake,
+        ts,
+        steps: None,
+    });
     let mut seq = SeqCounter::default();
-    let mut anomalies = AnomalyLog::default();
-    let wake_bit = if cfg.wake == WakeMode::Event {
+    let mut anomalies = AnomalyLog::new(Side::Controller);
+    let wake_bit = if cfg.wake == Wait::Event {
         controller_status::EVENT_WAKE
     } else {
         0
@@ -262,10 +209,15 @@ pub fn run(
         }
         summary.joins += 1;
         seq.restart();
-        emit(
-            "joined",
-            json!({ "k": m.seq, "session": session, "resume": resume, "preset": preset, "u_hold": m.u_applied }),
-        );
+        emit(&Event::Joined {
+            k: m.seq,
+            session,
+            pid: None,
+            resume,
+            preset: Some(preset),
+            u_hold: m.u_applied,
+            wake: None,
+        });
         let mut first = true;
         let mut answered_here: u64 = 0;
         loop {
@@ -278,12 +230,8 @@ pub fn run(
             }
             let verdict = seq.accept(m.seq);
             match verdict {
-                SeqVerdict::Gap(n) => {
-                    anomalies.report("gap", m.seq, json!({ "missing": n, "side": "controller" }))
-                }
-                SeqVerdict::Duplicate => {
-                    anomalies.report("duplicate", m.seq, json!({ "side": "controller" }))
-                }
+                SeqVerdict::Gap(n) => anomalies.gap(m.seq, n),
+                SeqVerdict::Duplicate => anomalies.duplicate(m.seq),
                 SeqVerdict::InOrder => {}
             }
             if verdict != SeqVerdict::Duplicate {
@@ -315,7 +263,7 @@ pub fn run(
             let until = if m.status & plant_status::LOCKSTEP != 0 {
                 Monotonic::now().after(cfg.lockstep_timeout)
             } else {
-                if cfg.wake == WakeMode::Poll {
+                if cfg.wake == Wait::Poll {
                     // The plant paces on absolute deadlines, so y[k+1] comes no
                     // earlier than about ts after y[k]: sleep through most of the
                     // period and spin only near its end (a spinner that never
@@ -335,7 +283,7 @@ pub fn run(
             match waiter.wait_for(Some(until), || inbox(&ports, session))? {
                 Some(Inbox::Mine(next)) => m = next,
                 Some(Inbox::Dropped) => {
-                    emit("dropped", json!({ "last_k": seq.last }));
+                    emit(&Event::Dropped { last_k: seq.last });
                     eprintln!(
                         "controller-node: the plant declared this controller lost; announcing again"
                     );
@@ -349,10 +297,11 @@ pub fn run(
                     let last_k = m.seq;
                     let silent_periods = silent / ts;
                     summary.plant_losses += 1;
-                    emit(
-                        "plant_lost",
-                        json!({ "last_k": last_k, "silent_periods": silent_periods, "silent_s": silent }),
-                    );
+                    emit(&Event::PlantLost {
+                        last_k,
+                        silent_periods,
+                        silent_s: silent,
+                    });
                     summary.lost += seq.lost;
                     summary.duplicated += seq.duplicated;
                     seq = SeqCounter::default();

@@ -142,41 +142,6 @@ pub enum Placement {
     None,
 }
 
-/// Names of a closed set of values, for command lines and JSON alike.
-macro_rules! named_values {
-    ($t:ty, $what:literal, $($v:path => $n:literal),+ $(,)?) => {
-        impl $t {
-            /// Every accepted name, in order.
-            pub const NAMES: &'static [&'static str] = &[$($n),+];
-
-            /// The value's name (as serde writes it).
-            pub fn as_str(self) -> &'static str {
-                match self { $($v => $n),+ }
-            }
-        }
-
-        impl std::fmt::Display for $t {
-            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str(self.as_str())
-            }
-        }
-
-        impl std::str::FromStr for $t {
-            type Err = String;
-            fn from_str(s: &str) -> Result<Self, String> {
-                match s {
-                    $($n => Ok($v),)+
-                    other => Err(format!(
-                        "{} must be one of {}, not `{other}`",
-                        $what,
-                        Self::NAMES.join(", ")
-                    )),
-                }
-            }
-        }
-    };
-}
-
 named_values!(Placement, "the placement", Placement::Split => "split", Placement::Same => "same", Placement::None => "none");
 named_values!(SocketKind, "the socket kind", SocketKind::Uds => "uds", SocketKind::Udp => "udp");
 

@@ -15,7 +15,6 @@
 
 pub mod clock;
 pub mod pingpong;
-pub mod report;
 pub mod sched;
 pub mod transport;
 
@@ -153,6 +152,24 @@ pub fn check_version(peer: &'static str, version: u32) -> Result<(), transport::
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_records_status_bits_are_the_wire_bits() {
+        use hinf_loop::records::status;
+        let pairs = [
+            (status::LOCKSTEP, plant_status::LOCKSTEP),
+            (status::EVENT_WAKE, plant_status::EVENT_WAKE),
+            (status::RESUME, plant_status::RESUME),
+            (status::SAFE_ACTUATION, plant_status::SAFE_ACTUATION),
+            (status::CONTROLLER_LOST, plant_status::CONTROLLER_LOST),
+            (status::REJECTED, plant_status::REJECTED),
+            (status::FINAL, plant_status::FINAL),
+            (status::LATE_ACTUATION, plant_status::LATE_ACTUATION),
+        ];
+        for (record, wire) in pairs {
+            assert_eq!(record, wire);
+        }
+    }
 
     #[test]
     fn type_names_do_not_depend_on_the_crate_path() {

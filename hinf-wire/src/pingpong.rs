@@ -19,9 +19,9 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
 use crate::clock::Monotonic;
-use crate::transport::{
-    self, Ipc, MAX_EVENT_WAIT, RunId, SPIN_BEFORE_YIELD, TransportError, WakeMode,
-};
+use crate::transport::{self, Ipc, MAX_EVENT_WAIT, SPIN_BEFORE_YIELD, TransportError};
+use hinf_loop::mode::Wait;
+use hinf_loop::run_id::RunId;
 
 /// Bytes of a [`PingPayload`] (the size of one loop sample).
 pub const PING_PAYLOAD_BYTES: usize = 64;
@@ -58,7 +58,7 @@ pub struct PingConfig {
     /// The run id (service names).
     pub run: RunId,
     /// How each end waits for the other's sample.
-    pub wake: WakeMode,
+    pub wake: Wait,
     /// Longest the whole run may wait for its peer at any one point.
     pub peer_timeout: Duration,
 }
@@ -120,11 +120,7 @@ impl Ports {
     }
 
     /// The next sample, or `None` once `until` has passed.
-    fn recv(
-        &self,
-        wake: WakeMode,
-        until: Monotonic,
-    ) -> Result<Option<PingPayload>, TransportError> {
+    fn recv(&self, wake: Wait, until: Monotonic) -> Result<Option<PingPayload>, TransportError> {
         let mut spins = 0u32;
         loop {
             if let Some(p) = transport::take(&self.inbox)? {
@@ -135,12 +131,12 @@ impl Ports {
                 return Ok(None);
             }
             match wake {
-                WakeMode::Poll if spins < SPIN_BEFORE_YIELD => {
+                Wait::Poll if spins < SPIN_BEFORE_YIELD => {
                     spins += 1;
                     std::hint::spin_loop();
                 }
-                WakeMode::Poll => std::thread::yield_now(),
-                WakeMode::Event => {
+                Wait::Poll => std::thread::yield_now(),
+                Wait::Event => {
                     self.wake
                         .timed_wait(|_| {}, remaining.min(MAX_EVENT_WAIT))
                         .map_err(|e| transport::ipc_err("waiting for an event", e))?;
@@ -155,7 +151,7 @@ impl Ports {
 pub fn echo(cfg: &PingConfig) -> Result<u64, PingError> {
     transport::quiet_iceoryx2_log();
     let ports = open(&cfg.run, "echo", "raw-pong", "raw-ping")?;
-    let events = cfg.wake == WakeMode::Event;
+    let events = cfg.wake == Wait::Event;
     let mut answered = 0;
     loop {
         let until = Monotonic::now().after(cfg.peer_timeout);
@@ -182,7 +178,7 @@ pub fn ping(
 ) -> Result<(), PingError> {
     transport::quiet_iceoryx2_log();
     let ports = open(&cfg.run, "ping", "raw-ping", "raw-pong")?;
-    let events = cfg.wake == WakeMode::Event;
+    let events = cfg.wake == Wait::Event;
     // Handshake: repeat until the echo exists and answered.
     let give_up = Monotonic::now().after(cfg.peer_timeout);
     let hello = PingPayload {
@@ -237,7 +233,7 @@ mod tests {
 
     #[test]
     fn ping_and_echo_exchange_every_round_trip() {
-        for wake in [WakeMode::Poll, WakeMode::Event] {
+        for wake in [Wait::Poll, Wait::Event] {
             let cfg = PingConfig {
                 run: RunId::fresh(),
                 wake,

@@ -15,7 +15,6 @@
 //! up as a sequence gap, which the receiver counts.
 
 use std::fmt::Debug;
-use std::str::FromStr;
 use std::time::Duration;
 
 use iceoryx2::node::NodeState;
@@ -29,6 +28,10 @@ use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
 
+use hinf_loop::event::{Event, emit};
+use hinf_loop::mode::Wait;
+use hinf_loop::run_id::{InvalidRunId, RunId};
+
 use crate::clock::Monotonic;
 use crate::{Actuation, Hello, Measurement};
 
@@ -38,9 +41,6 @@ pub type Ipc = ipc::Service;
 /// The iceoryx2 version every process of a run must use (checked by
 /// iceoryx2 itself when a service is opened).
 pub const ICEORYX2_VERSION: &str = "0.10";
-
-/// Longest run id, characters (keeps service and node names short).
-pub const MAX_RUN_ID_LEN: usize = 48;
 
 /// Publishers or subscribers a service admits: one live peer plus one slot for
 /// a crashed one whose resources were not cleaned up yet (a rejoin must work).
@@ -77,10 +77,8 @@ pub(crate) const MAX_EVENT_WAIT: Duration = Duration::from_millis(100);
 #[derive(Debug, thiserror::Error)]
 pub enum TransportError {
     /// The run id has characters or a length iceoryx2 names do not take.
-    #[error(
-        "invalid run id {0:?}: use 1 to {MAX_RUN_ID_LEN} characters of A-Z, a-z, 0-9, '_' and '-'"
-    )]
-    InvalidRunId(String),
+    #[error(transparent)]
+    InvalidRunId(#[from] InvalidRunId),
     /// The peer's messages carry another protocol version.
     #[error(
         "incompatible wire protocol: the {peer} speaks version {theirs}, this process version {ours} (rebuild both from one workspace)"
@@ -145,81 +143,6 @@ pub fn quiet_iceoryx2_log() {
     set_log_level_from_env_or(LogLevel::Error);
 }
 
-/// The run a process belongs to: part of every service and node name, so
-/// parallel runs never collide.
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
-pub struct RunId(String);
-
-impl RunId {
-    /// A run id unique on this machine: process id and monotonic time.
-    pub fn fresh() -> RunId {
-        RunId(format!("r{}-{:x}", std::process::id(), Monotonic::now().0))
-    }
-
-    /// The id as text.
-    pub fn as_str(&self) -> &str {
-        &self.0
-    }
-
-    /// The full iceoryx2 service name of one of the run's services.
-    pub fn service(&self, what: &str) -> String {
-        format!("hinf/{}/{what}", self.0)
-    }
-}
-
-impl FromStr for RunId {
-    type Err = TransportError;
-    fn from_str(s: &str) -> Result<RunId, TransportError> {
-        let ok = !s.is_empty()
-            && s.len() <= MAX_RUN_ID_LEN
-            && s.chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
-        if ok {
-            Ok(RunId(s.to_string()))
-        } else {
-            Err(TransportError::InvalidRunId(s.to_string()))
-        }
-    }
-}
-
-impl std::fmt::Display for RunId {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-/// How a process waits for its peer's next sample.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum WakeMode {
-    /// Busy polling: lowest latency, needs a core of its own.
-    Poll,
-    /// Blocking on an iceoryx2 event the peer sends after each sample.
-    Event,
-}
-
-impl FromStr for WakeMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<WakeMode, String> {
-        match s {
-            "poll" => Ok(WakeMode::Poll),
-            "event" => Ok(WakeMode::Event),
-            _ => Err(format!(
-                "wake-up mode must be \"poll\" or \"event\", not {s:?}"
-            )),
-        }
-    }
-}
-
-impl WakeMode {
-    /// The flag's spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            WakeMode::Poll => "poll",
-            WakeMode::Event => "event",
-        }
-    }
-}
-
 /// What each process does before it opens its ports: quiet iceoryx2's log,
 /// remove the resources of dead nodes (a crashed earlier run) and report how
 /// many there were (`stale_cleaned` event). Returns that count.
@@ -227,7 +150,7 @@ pub fn clean_start() -> Result<u64, TransportError> {
     quiet_iceoryx2_log();
     let cleaned = remove_stale_nodes()? as u64;
     if cleaned > 0 {
-        crate::report::emit("stale_cleaned", serde_json::json!({ "nodes": cleaned }));
+        emit(&Event::StaleCleaned { nodes: cleaned });
     }
     Ok(cleaned)
 }
@@ -398,18 +321,18 @@ pub fn take<T: Debug + Copy + ZeroCopySend>(
 
 /// Waits for the peer's next sample, by busy polling or on an event.
 pub struct Waiter<'a> {
-    mode: WakeMode,
+    mode: Wait,
     listener: &'a Listener<Ipc>,
 }
 
 impl<'a> Waiter<'a> {
     /// A waiter in `mode` that blocks on `listener` in event mode.
-    pub fn new(mode: WakeMode, listener: &'a Listener<Ipc>) -> Waiter<'a> {
+    pub fn new(mode: Wait, listener: &'a Listener<Ipc>) -> Waiter<'a> {
         Waiter { mode, listener }
     }
 
     /// The wake-up mode.
-    pub fn mode(&self) -> WakeMode {
+    pub fn mode(&self) -> Wait {
         self.mode
     }
 
@@ -436,7 +359,7 @@ impl<'a> Waiter<'a> {
                 None => Duration::MAX,
             };
             match self.mode {
-                WakeMode::Poll => {
+                Wait::Poll => {
                     if spins < SPIN_BEFORE_YIELD {
                         spins += 1;
                         std::hint::spin_loop();
@@ -444,7 +367,7 @@ impl<'a> Waiter<'a> {
                         std::thread::yield_now();
                     }
                 }
-                WakeMode::Event => {
+                Wait::Event => {
                     // A notification sent between `poll` and here is pending in the
                     // listener, so this returns at once: no lost wake-up.
                     self.listener
@@ -642,13 +565,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn run_ids_are_checked() {
-        assert!("loop-test_1".parse::<RunId>().is_ok());
-        assert!("".parse::<RunId>().is_err());
-        assert!("a/b".parse::<RunId>().is_err());
-        assert!("x".repeat(MAX_RUN_ID_LEN + 1).parse::<RunId>().is_err());
-        let fresh = RunId::fresh();
-        assert_eq!(fresh.as_str().parse::<RunId>().unwrap(), fresh);
+    fn service_names_carry_the_run_id() {
         assert_eq!("abc".parse::<RunId>().unwrap().service("y"), "hinf/abc/y");
     }
 
@@ -696,7 +613,7 @@ mod tests {
         publish(&ctl.actuations, a2).unwrap();
         assert_eq!(take(&plant.actuations).unwrap(), Some(a2));
         assert_eq!(take(&plant.actuations).unwrap(), None);
-        let waiter = Waiter::new(WakeMode::Event, &ctl.y_ready);
+        let waiter = Waiter::new(Wait::Event, &ctl.y_ready);
         let got = waiter.wait_for(
             Some(Monotonic::now().after(Duration::from_millis(5))),
             || take(&ctl.measurements),

@@ -3,20 +3,20 @@
 
 use std::time::Duration;
 
+use hinf_loop::event::{AnomalyLog, Event, Side, emit};
+use hinf_loop::mode::Wait;
 use hinf_wire::clock::Monotonic;
-use hinf_wire::report::{AnomalyLog, emit};
-use hinf_wire::transport::{
-    self, PlantPorts, SeqCounter, SeqVerdict, TransportError, Waiter, WakeMode,
-};
+use hinf_wire::transport::{self, PlantPorts, SeqCounter, SeqVerdict, TransportError, Waiter};
 use hinf_wire::{Actuation, Hello, Measurement, PROTOCOL_VERSION, hello_flags, plant_status};
-use serde_json::json;
 
 use hinf_loop::latency::LatencyHistogram;
 
-use crate::records::{Record, RecordWriter};
-use crate::{
-    LATENCY_WARMUP, LoopPlant, Mode, PlantConfig, PlantSimError, PlantSummary, SafeActuation,
-};
+use hinf_loop::args::SafeActuation;
+use hinf_loop::mode::Mode;
+use hinf_loop::records::{Record, RecordWriter};
+use hinf_loop::summary::PlantSummary;
+
+use crate::{LATENCY_WARMUP, LoopPlant, PlantConfig, PlantSimError};
 
 /// How often the plant looks for a first controller's [`Hello`] while it has none
 /// (a poll interval for an event that has no iceoryx2 notification, not a synchronisation).
@@ -71,10 +71,11 @@ fn admit(
             transport::publish(&ports.measurements, reject)?;
             transport::notify(&ports.y_ready, h.flags & hello_flags::EVENT_WAKE != 0)?;
             summary.foreign += 1;
-            emit(
-                "rejected",
-                json!({ "session": h.session, "pid": h.pid, "reason": e.to_string() }),
-            );
+            emit(&Event::Rejected {
+                session: h.session,
+                pid: h.pid,
+                reason: e.to_string(),
+            });
             return Err(e.into());
         }
         return Ok(Some(h));
@@ -98,16 +99,16 @@ fn answer_for(
         }
         let verdict = seq.accept(a.seq);
         if let SeqVerdict::Gap(n) = verdict {
-            anomalies.report("gap", a.seq, json!({ "missing": n, "side": "plant" }));
+            anomalies.gap(a.seq, n);
         }
         match verdict {
             SeqVerdict::Duplicate => {
-                anomalies.report("duplicate", a.seq, json!({ "side": "plant" }));
+                anomalies.duplicate(a.seq);
                 continue;
             }
             SeqVerdict::InOrder | SeqVerdict::Gap(_) if a.seq < k => {
                 summary.late += 1;
-                anomalies.report("late", a.seq, json!({ "k": k, "side": "plant" }));
+                anomalies.late(a.seq, k);
                 continue;
             }
             _ => return Ok(Some(a)),
@@ -117,11 +118,19 @@ fn answer_for(
 }
 
 fn joined(h: &Hello, k: u64, resume: bool, u_hold: f64) {
-    emit(
-        "joined",
-        json!({ "k": k, "session": h.session, "pid": h.pid, "resume": resume, "u_hold": u_hold,
-                "wake": if h.flags & hello_flags::EVENT_WAKE != 0 { "event" } else { "poll" } }),
-    );
+    emit(&Event::Joined {
+        k,
+        session: h.session,
+        pid: Some(h.pid),
+        resume,
+        preset: None,
+        u_hold,
+        wake: Some(if h.flags & hello_flags::EVENT_WAKE != 0 {
+            Wait::Event
+        } else {
+            Wait::Poll
+        }),
+    });
 }
 
 /// Run the plant: wait for a controller, then `cfg.steps` periods.
@@ -138,11 +147,14 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         .as_deref()
         .map(RecordWriter::create)
         .transpose()?;
-    emit(
-        "ready",
-        json!({ "run": cfg.run.as_str(), "pid": std::process::id(), "mode": cfg.mode, "wake": cfg.wake.name(),
-                "ts": ts, "steps": cfg.steps }),
-    );
+    emit(&Event::Ready {
+        run: cfg.run.to_string(),
+        pid: std::process::id(),
+        mode: Some(cfg.mode),
+        wake: cfg.wake,
+        ts,
+        steps: Some(cfg.steps),
+    });
 
     let mut lost_sessions: Vec<u64> = Vec::new();
     let give_up = Monotonic::now().after(cfg.hello_timeout);
@@ -166,8 +178,8 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         Mode::Lockstep => plant_status::LOCKSTEP,
         Mode::Realtime => 0,
     } | match cfg.wake {
-        WakeMode::Event => plant_status::EVENT_WAKE,
-        WakeMode::Poll => 0,
+        Wait::Event => plant_status::EVENT_WAKE,
+        Wait::Poll => 0,
     };
     let period_ns = (ts * NANOS_PER_SEC).round() as u64;
     // Realtime pacing starts after the first exchange: sample 0 is answered like
@@ -177,7 +189,7 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
     let mut t0 = Monotonic::now();
     let deadline = |t0: Monotonic, k: u64| Monotonic(t0.0 + k * period_ns);
     let mut seq = SeqCounter::default();
-    let mut anomalies = AnomalyLog::default();
+    let mut anomalies = AnomalyLog::new(Side::Plant);
     let mut u_applied = 0.0;
     let mut flags_prev = 0;
     let mut resume = false;
@@ -298,11 +310,13 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
                         lost_sessions.push(l.session);
                         link = None;
                         let held = safe_value(cfg.safe, u_applied);
-                        emit(
-                            "controller_lost",
-                            json!({ "k": k, "last_answered": last_answered, "periods": misses_in_row,
-                                    "session": l.session, "safe_u": held }),
-                        );
+                        emit(&Event::ControllerLost {
+                            k,
+                            last_answered,
+                            periods: misses_in_row,
+                            session: l.session,
+                            safe_u: held,
+                        });
                         eprintln!(
                             "plant-sim: controller lost at k = {k} (no answer for {misses_in_row} periods); applying u = {held} until a controller joins"
                         );
@@ -332,10 +346,12 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         plant.apply(u);
         u_applied = u;
         if cfg.progress_every.is_some_and(|n| n > 0 && k % n == 0) {
-            emit(
-                "progress",
-                json!({ "k": k, "u": u, "y": s.y, "linked": link.is_some() }),
-            );
+            emit(&Event::Progress {
+                k,
+                u,
+                y: s.y,
+                linked: link.is_some(),
+            });
         }
     }
 

@@ -3,13 +3,13 @@
 //! and running them as child processes whose stdout lines a test waits on.
 #![deny(missing_docs)]
 
-use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::ExitStatus;
 use std::sync::atomic::{AtomicU32, Ordering};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use hinf_loop::event::Event;
+use hinf_loop::launch::{Launch, Running};
 
 /// The directory holding the workspace's built binaries (`target/<profile>/`),
 /// found from the running test executable (`target/<profile>/deps/<test>`).
@@ -59,68 +59,33 @@ pub fn scratch_dir(run_id: &str) -> PathBuf {
     dir
 }
 
-/// A child process whose stdout lines are collected as they come.
-pub struct Proc {
-    name: String,
-    child: Child,
-    lines: Receiver<String>,
-    seen: Vec<String>,
-    stderr: Arc<Mutex<String>>,
-    stderr_reader: Option<std::thread::JoinHandle<()>>,
-}
+/// A workspace binary run by a test: `hinf_loop::launch::Running` with its
+/// stderr captured, whose waits fail the test with the process's output.
+pub struct Proc(Running);
 
 impl Proc {
     /// Start workspace binary `name` with `args`; stdout and stderr are captured.
     pub fn spawn(name: &str, args: &[String]) -> Proc {
-        let mut child = Command::new(bin(name))
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
+        Launch::new(name, bin(name), args.to_vec())
+            .capturing_stderr()
             .spawn()
-            .unwrap_or_else(|e| panic!("starting {name}: {e}"));
-        let (tx, rx) = channel();
-        let out = child.stdout.take().expect("stdout is piped");
-        std::thread::spawn(move || {
-            for line in BufReader::new(out).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        let stderr = Arc::new(Mutex::new(String::new()));
-        let err = child.stderr.take().expect("stderr is piped");
-        let sink = Arc::clone(&stderr);
-        let stderr_reader = std::thread::spawn(move || {
-            for line in BufReader::new(err).lines().map_while(Result::ok) {
-                let mut s = sink.lock().expect("stderr buffer");
-                s.push_str(&line);
-                s.push('\n');
-            }
-        });
-        Proc {
-            name: name.to_string(),
-            child,
-            lines: rx,
-            seen: Vec::new(),
-            stderr,
-            stderr_reader: Some(stderr_reader),
-        }
+            .map(Proc)
+            .unwrap_or_else(|e| panic!("{e}"))
     }
 
     /// The process id.
     pub fn pid(&self) -> u32 {
-        self.child.id()
+        self.0.pid()
     }
 
     /// What the process wrote to stderr so far.
     pub fn stderr(&self) -> String {
-        self.stderr.lock().expect("stderr buffer").clone()
+        self.0.stderr()
     }
 
     /// Every stdout line read so far.
     pub fn lines(&self) -> &[String] {
-        &self.seen
+        self.0.lines()
     }
 
     /// Block until a stdout line satisfies `pred` and return it. `guard` only
@@ -132,30 +97,19 @@ impl Proc {
         guard: Duration,
         pred: impl Fn(&str) -> bool,
     ) -> String {
-        if let Some(l) = self.seen.iter().find(|l| pred(l)) {
-            return l.clone();
-        }
-        let end = Instant::now() + guard;
-        loop {
-            let left = end.saturating_duration_since(Instant::now());
-            match self.lines.recv_timeout(left) {
-                Ok(line) => {
-                    self.seen.push(line.clone());
-                    if pred(&line) {
-                        return line;
-                    }
-                }
-                Err(RecvTimeoutError::Timeout) | Err(RecvTimeoutError::Disconnected) => panic!(
-                    "{}: no {what} within {guard:?} (or it exited)\nstdout:\n{}\nstderr:\n{}",
-                    self.name,
-                    self.seen.join("\n"),
-                    self.stderr()
-                ),
-            }
-        }
+        self.0
+            .wait_line(what, guard, pred)
+            .unwrap_or_else(|e| panic!("{e}"))
     }
 
-    /// Block until the event line `"event":"NAME"` appears and return it.
+    /// Block until the event called `name` appears and return it, typed.
+    pub fn event(&mut self, name: &str, guard: Duration) -> Event {
+        self.0
+            .wait_event(&format!("event {name}"), guard, |e| e.name() == name)
+            .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Block until the event line `"event":"NAME"` appears and return the line.
     pub fn wait_event(&mut self, event: &str, guard: Duration) -> String {
         let needle = format!("\"event\":\"{event}\"");
         self.wait_line(&format!("event {event}"), guard, |l| l.contains(&needle))
@@ -163,49 +117,12 @@ impl Proc {
 
     /// Wait for the process to exit (`guard` bounds a hang), reading the rest of its stdout.
     pub fn wait_exit(&mut self, guard: Duration) -> ExitStatus {
-        let end = Instant::now() + guard;
-        loop {
-            if let Some(status) = self.child.try_wait().expect("try_wait") {
-                // The reader thread ends at EOF; collect what is left.
-                while let Ok(line) = self.lines.recv_timeout(Duration::from_secs(5)) {
-                    self.seen.push(line);
-                }
-                // All of stderr is read once its reader sees end-of-file.
-                if let Some(reader) = self.stderr_reader.take() {
-                    let _ = reader.join();
-                }
-                return status;
-            }
-            match self.lines.recv_timeout(Duration::from_millis(50)) {
-                Ok(line) => self.seen.push(line),
-                Err(_) if Instant::now() > end => {
-                    let _ = self.child.kill();
-                    panic!(
-                        "{}: did not exit within {guard:?}\nstdout:\n{}\nstderr:\n{}",
-                        self.name,
-                        self.seen.join("\n"),
-                        self.stderr()
-                    );
-                }
-                Err(_) => {}
-            }
-        }
+        self.0.wait_exit(guard).unwrap_or_else(|e| panic!("{e}"))
     }
 
     /// `kill -9` the process and reap it.
     pub fn kill9(&mut self) {
-        // Child::kill sends SIGKILL on Unix.
-        self.child.kill().expect("kill -9");
-        let _ = self.child.wait();
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        if matches!(self.child.try_wait(), Ok(None)) {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
+        self.0.kill();
     }
 }
 

@@ -9,10 +9,8 @@
 //! `hinf` itself with a re-spawned `hinf bench echo` as the peer. `hinf`
 //! never links iceoryx2: it starts the built binaries found next to it.
 
-use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdout, Command, Stdio};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
@@ -23,10 +21,16 @@ use crate::present::plot::{Legend, LinePlot, Series};
 use crate::{CmdResult, Failure};
 use hinf::design::Design;
 use hinf::sim::stepper::{DiscreteLaw, RuntimeLaw};
+use hinf_loop::args::{ControllerArgs, Law, PlantArgs};
+use hinf_loop::event::{Event, emit};
 use hinf_loop::latency::{
-    self, EchoSocket, LatencyDistribution, LatencyHistogram, LatencySummary, Placement, SocketKind,
-    WARMUP_ROUND_TRIPS,
+    self, EchoSocket, LatencyDistribution, LatencyHistogram, LatencySummary, Placement,
+    SOCKET_PEER_TIMEOUT, SocketKind, WARMUP_ROUND_TRIPS,
 };
+use hinf_loop::launch::{self, Launch, Running};
+use hinf_loop::mode::{Mode as Pacing, Wait};
+use hinf_loop::run_id::RunId;
+use hinf_loop::summary::{EchoSummary, PlantSummary, Summary};
 
 /// Arguments of `hinf bench`.
 #[derive(Debug, Args)]
@@ -77,8 +81,9 @@ pub struct PeriodicArgs {
     #[arg(long, default_value_t = 5.0)]
     pub seconds: f64,
     /// How the two processes wait for each other.
-    #[arg(long = "wait", value_enum, default_value_t = Wake::Event)]
-    pub wait: Wake,
+    #[arg(long = "wait", default_value_t = Wait::Event,
+          value_parser = PossibleValuesParser::new(Wait::NAMES).try_map(|s| s.parse::<Wait>()))]
+    pub wait: Wait,
     /// SCHED_FIFO priority asked for (1–99; refused without CAP_SYS_NICE, then reported).
     #[arg(long, default_value_t = DEFAULT_RT_PRIORITY)]
     pub rt_priority: i32,
@@ -96,24 +101,6 @@ pub struct EchoArgs {
     /// The UDS path to bind (UDS only).
     #[arg(long)]
     pub path: PathBuf,
-}
-
-/// How a process waits for its peer.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Wake {
-    /// Busy polling.
-    Poll,
-    /// iceoryx2 events.
-    Event,
-}
-
-impl Wake {
-    fn flag(self) -> &'static str {
-        match self {
-            Wake::Poll => "poll",
-            Wake::Event => "event",
-        }
-    }
 }
 
 /// Arguments of `hinf bench synth`.
@@ -205,19 +192,7 @@ fn print_summary(name: &str, s: &LatencySummary) {
 
 /// A binary built next to `hinf`.
 fn sibling(name: &str) -> anyhow::Result<PathBuf> {
-    let path = std::env::current_exe()
-        .context("locating the hinf executable")?
-        .parent()
-        .map(|d| d.join(name))
-        .ok_or_else(|| anyhow!("the hinf executable has no directory"))?;
-    if path.exists() {
-        Ok(path)
-    } else {
-        Err(anyhow!(
-            "{} not found: build the processes first (cargo build --release --workspace --bins)",
-            path.display()
-        ))
-    }
+    Ok(launch::sibling(name)?)
 }
 
 /// A scratch directory for one benchmark run (design copy, blob, socket paths).
@@ -250,113 +225,94 @@ fn bench_design_text() -> anyhow::Result<&'static str> {
         .ok_or_else(|| anyhow!("{file} is not built in"))
 }
 
-/// Start a child pinned to `cpu`, stdout piped (event lines), stderr inherited.
-fn start(path: &Path, args: &[String], cpu: Option<usize>) -> anyhow::Result<Child> {
-    let mut cmd = Command::new(path);
-    cmd.args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit());
-    latency::pin_command(&mut cmd, cpu);
-    cmd.spawn()
-        .with_context(|| format!("starting {}", path.display()))
+/// Longest a benchmark child may run before it counts as hung (the
+/// default runs take seconds; this only bounds a hang).
+const CHILD_HANG_GUARD: Duration = Duration::from_secs(600);
+
+/// Start a child pinned to `cpu`, stdout read as event lines, stderr inherited.
+fn start(path: &Path, args: &[String], cpu: Option<usize>) -> anyhow::Result<Running> {
+    let name = path
+        .file_name()
+        .map_or("child".into(), |n| n.to_string_lossy().into_owned());
+    Ok(Launch::new(name, path, args.to_vec()).pinned(cpu).spawn()?)
 }
 
-/// Wait for a child, drain its stdout and return its event lines; an error
-/// names the child and its last `error` event.
-fn finish(name: &str, mut child: Child) -> anyhow::Result<Vec<Value>> {
-    let mut text = String::new();
-    if let Some(mut out) = child.stdout.take() {
-        out.read_to_string(&mut text)
-            .with_context(|| format!("reading {name}'s output"))?;
-    }
-    let status = child
-        .wait()
-        .with_context(|| format!("waiting for {name}"))?;
-    let events: Vec<Value> = text
-        .lines()
-        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
-        .filter(|v| v.get("event").is_some())
-        .collect();
+/// Wait for a child and return its events; an error names the child and its
+/// last `error` event.
+fn finish(name: &str, mut child: Running) -> anyhow::Result<Vec<Event>> {
+    let status = child.wait_exit(CHILD_HANG_GUARD)?;
+    let events = child.events();
     if !status.success() {
-        let msg = events
-            .iter()
-            .rev()
-            .find(|v| v["event"] == "error")
-            .and_then(|v| v["message"].as_str())
-            .unwrap_or("no message");
+        let msg = launch::error_message(&events).unwrap_or_else(|| "no message".into());
         return Err(anyhow!("{name} failed ({status}): {msg}"));
     }
     Ok(events)
 }
 
-/// The last event called `name`.
-fn event<'a>(events: &'a [Value], name: &str) -> Option<&'a Value> {
-    events.iter().rev().find(|v| v["event"] == name)
+/// The plant's summary among its events.
+fn plant_summary(events: &[Event]) -> anyhow::Result<&PlantSummary> {
+    events
+        .iter()
+        .rev()
+        .find_map(|e| match e {
+            Event::Summary(Summary::Plant(p)) => Some(p.as_ref()),
+            _ => None,
+        })
+        .ok_or_else(|| anyhow!("plant-sim: no summary"))
 }
 
-fn distribution(v: &Value, what: &str) -> anyhow::Result<LatencyDistribution> {
-    serde_json::from_value(v.clone()).with_context(|| format!("reading the {what} distribution"))
+fn distribution(
+    d: &Option<LatencyDistribution>,
+    what: &str,
+) -> anyhow::Result<LatencyDistribution> {
+    d.clone()
+        .ok_or_else(|| anyhow!("the plant reported no {what} distribution"))
+}
+
+fn granted_fifo(events: &[Event]) -> bool {
+    events
+        .iter()
+        .any(|e| matches!(e, Event::RealtimeScheduling { .. }))
 }
 
 /// The project's loop in lockstep: plant-sim (measuring) and controller-node
 /// with the built-in Smith law, `samples` exchanges recorded.
 fn loop_mode(
     design_file: &Path,
-    wake: Wake,
+    wake: Wait,
     samples: usize,
     placement: Placement,
 ) -> anyhow::Result<LatencyDistribution> {
     let plant_bin = sibling("plant-sim")?;
     let ctl_bin = sibling("controller-node")?;
-    let run = run_id(&format!("loop-{}", wake.flag()));
+    let run = run_id(&format!("loop-{}", wake.as_str()));
     // plant-sim records after LATENCY_WARMUP (= WARMUP_ROUND_TRIPS) exchanges.
     let steps = samples + WARMUP_ROUND_TRIPS;
-    let plant_args: Vec<String> = [
-        "--design",
-        &design_file.display().to_string(),
-        "--run-id",
-        &run,
-        "--mode",
-        "lockstep",
-        "--steps",
-        &steps.to_string(),
-        "--wait",
-        wake.flag(),
-        "--latency",
-    ]
-    .map(String::from)
-    .to_vec();
-    let ctl_args: Vec<String> = [
-        "--design",
-        BENCH_DESIGN,
-        "--run-id",
-        &run,
-        "--wait",
-        wake.flag(),
-    ]
-    .map(String::from)
-    .to_vec();
-    let plant = start(&plant_bin, &plant_args, placement.cpu(0))?;
-    let ctl = start(&ctl_bin, &ctl_args, placement.cpu(1))?;
+    let run: RunId = run.parse()?;
+    let mut plant_args = PlantArgs::new(design_file, run.clone());
+    plant_args.steps = Some(steps as u64);
+    plant_args.wake = wake;
+    plant_args.latency = true;
+    let mut ctl_args = ControllerArgs::new(Law::Builtin(BENCH_DESIGN.into()), run);
+    ctl_args.wake = wake;
+    let plant = start(&plant_bin, &plant_args.to_args(), placement.cpu(0))?;
+    let ctl = start(&ctl_bin, &ctl_args.to_args(), placement.cpu(1))?;
     let plant_events = finish("plant-sim", plant);
     let ctl_events = finish("controller-node", ctl);
     let plant_events = plant_events?;
     ctl_events?;
-    let summary =
-        event(&plant_events, "summary").ok_or_else(|| anyhow!("plant-sim: no summary"))?;
-    distribution(&summary["rtt"], "loop round-trip")
+    distribution(&plant_summary(&plant_events)?.rtt, "loop round-trip")
 }
 
 /// The raw iceoryx2 ping-pong: two `iox2-pingpong` processes.
 fn raw_mode(
-    wake: Wake,
+    wake: Wait,
     samples: usize,
     placement: Placement,
 ) -> anyhow::Result<LatencyDistribution> {
     let bin = sibling("iox2-pingpong")?;
-    let run = run_id(&format!("raw-{}", wake.flag()));
-    let common = ["--run-id", &run, "--wait", wake.flag()].map(String::from);
+    let run = run_id(&format!("raw-{}", wake.as_str()));
+    let common = ["--run-id", &run, "--wait", wake.as_str()].map(String::from);
     let mut echo_args = vec!["echo".to_string()];
     echo_args.extend(common.iter().cloned());
     let mut ping_args = vec!["ping".to_string()];
@@ -373,8 +329,14 @@ fn raw_mode(
     let echo_events = finish("iox2-pingpong echo", echo);
     let ping_events = ping_events?;
     echo_events?;
-    let lat = event(&ping_events, "latency").ok_or_else(|| anyhow!("iox2-pingpong: no latency"))?;
-    distribution(lat, "raw iceoryx2")
+    ping_events
+        .into_iter()
+        .rev()
+        .find_map(|e| match e {
+            Event::Latency(d) => Some(d),
+            _ => None,
+        })
+        .ok_or_else(|| anyhow!("iox2-pingpong: no latency"))
 }
 
 /// A socket ping-pong across processes: `hinf bench echo` as the peer.
@@ -402,20 +364,12 @@ fn socket_mode(
     .map(String::from)
     .to_vec();
     let mut echo = start(&exe, &args, placement.cpu(1))?;
-    let mut out: BufReader<ChildStdout> = BufReader::new(
-        echo.stdout
-            .take()
-            .ok_or_else(|| anyhow!("hinf bench echo: no stdout"))?,
-    );
-    let mut line = String::new();
-    out.read_line(&mut line)
-        .context("reading the echo's address")?;
-    let ready: Value = serde_json::from_str(line.trim())
-        .map_err(|_| anyhow!("hinf bench echo did not start: {line:?}"))?;
-    let addr = ready["addr"]
-        .as_str()
-        .ok_or_else(|| anyhow!("hinf bench echo: no address in {line:?}"))?
-        .to_string();
+    let addr = match echo.wait_event("echo_ready", SOCKET_PEER_TIMEOUT, |e| {
+        matches!(e, Event::EchoReady { .. })
+    })? {
+        Event::EchoReady { addr } => addr,
+        other => return Err(anyhow!("hinf bench echo: unexpected {}", other.name())),
+    };
     // The measuring end on its own thread, pinned like the other modes' side 0
     // (hinf's main thread stays unpinned, so later children are not constrained).
     let hist = std::thread::scope(|s| {
@@ -429,9 +383,7 @@ fn socket_mode(
         .join()
         .map_err(|_| anyhow!("the {name} pinger panicked"))?
     });
-    let mut rest = String::new();
-    let _ = out.read_to_string(&mut rest);
-    let status = echo.wait().context("waiting for hinf bench echo")?;
+    let status = echo.wait_exit(CHILD_HANG_GUARD)?;
     let hist = hist?;
     if !status.success() {
         return Err(anyhow!("hinf bench echo failed ({status})"));
@@ -456,9 +408,9 @@ fn own_executable() -> anyhow::Result<PathBuf> {
 fn run_echo(a: EchoArgs) -> CmdResult {
     let (sock, addr) = EchoSocket::bind(a.kind, &a.path)
         .with_context(|| format!("binding the {:?} echo", a.kind))?;
-    println!("{}", json!({ "event": "ready", "addr": addr }));
+    emit(&Event::EchoReady { addr });
     let answered = sock.serve().context("echoing")?;
-    println!("{}", json!({ "event": "summary", "answered": answered }));
+    emit(&Event::Summary(Summary::Echo(EchoSummary { answered })));
     Ok(())
 }
 
@@ -504,10 +456,10 @@ fn run_loop(a: LoopArgs) -> CmdResult {
         }
         let (n, p) = (a.samples, a.placement);
         let d = match mode {
-            Mode::LoopPoll => loop_mode(&design_file, Wake::Poll, n, p),
-            Mode::LoopEvent => loop_mode(&design_file, Wake::Event, n, p),
-            Mode::RawPoll => raw_mode(Wake::Poll, n, p),
-            Mode::RawEvent => raw_mode(Wake::Event, n, p),
+            Mode::LoopPoll => loop_mode(&design_file, Wait::Poll, n, p),
+            Mode::LoopEvent => loop_mode(&design_file, Wait::Event, n, p),
+            Mode::RawPoll => raw_mode(Wait::Poll, n, p),
+            Mode::RawEvent => raw_mode(Wait::Event, n, p),
             Mode::Uds => socket_mode(SocketKind::Uds, n, p, &dir),
             Mode::Udp => socket_mode(SocketKind::Udp, n, p, &dir),
         }
@@ -710,43 +662,23 @@ fn run_periodic(a: PeriodicArgs) -> CmdResult {
 
     // 1. The realtime loop across processes, split over the two CPUs.
     let run = run_id("periodic");
-    let prio = a.rt_priority.to_string();
-    let plant_args: Vec<String> = [
-        "--design",
-        &design_file.display().to_string(),
-        "--ts",
-        &ts.to_string(),
-        "--run-id",
-        &run,
-        "--mode",
-        "realtime",
-        "--steps",
-        &periods.to_string(),
-        "--wait",
-        a.wait.flag(),
-        "--latency",
-        "--rt-priority",
-        &prio,
-        // Misses are what is measured here: never declare the controller lost.
-        "--controller-timeout",
-        &u32::MAX.to_string(),
-    ]
-    .map(String::from)
-    .to_vec();
-    let ctl_args: Vec<String> = [
-        "--blob",
-        &blob.display().to_string(),
-        "--run-id",
-        &run,
-        "--wait",
-        a.wait.flag(),
-        "--rt-priority",
-        &prio,
-        "--plant-timeout-periods",
-        &(PERIODIC_PLANT_SILENCE_S * a.rate).max(1.5).to_string(),
-    ]
-    .map(String::from)
-    .to_vec();
+    let run: RunId = run
+        .parse()
+        .map_err(|e: hinf_loop::run_id::InvalidRunId| Failure::Other(e.into()))?;
+    let mut plant_args = PlantArgs::new(&design_file, run.clone());
+    plant_args.ts = Some(ts);
+    plant_args.mode = Pacing::Realtime;
+    plant_args.steps = Some(periods);
+    plant_args.wake = a.wait;
+    plant_args.latency = true;
+    plant_args.rt_priority = Some(a.rt_priority);
+    // Misses are what is measured here: never declare the controller lost.
+    plant_args.controller_timeout = u32::MAX;
+    let mut ctl_args = ControllerArgs::new(Law::Blob(blob.clone()), run);
+    ctl_args.wake = a.wait;
+    ctl_args.rt_priority = Some(a.rt_priority);
+    ctl_args.plant_timeout_periods = (PERIODIC_PLANT_SILENCE_S * a.rate).max(1.5);
+    let (plant_args, ctl_args) = (plant_args.to_args(), ctl_args.to_args());
     let plant = start(&plant_bin, &plant_args, Placement::Split.cpu(0))?;
     let ctl = start(&ctl_bin, &ctl_args, Placement::Split.cpu(1))?;
     let plant_events = finish("plant-sim", plant);
@@ -754,12 +686,11 @@ fn run_periodic(a: PeriodicArgs) -> CmdResult {
     let plant_events = plant_events?;
     let ctl_events = ctl_events?;
     let _ = std::fs::remove_dir_all(&dir);
-    let summary =
-        event(&plant_events, "summary").ok_or_else(|| anyhow!("plant-sim: no summary"))?;
-    let wakeup = distribution(&summary["wakeup"], "wake-up")?;
-    let rtt = distribution(&summary["rtt"], "round-trip")?;
-    let fifo_plant = event(&plant_events, "realtime_scheduling").is_some();
-    let fifo_ctl = event(&ctl_events, "realtime_scheduling").is_some();
+    let summary = plant_summary(&plant_events)?.clone();
+    let wakeup = distribution(&summary.wakeup, "wake-up")?;
+    let rtt = distribution(&summary.rtt, "round-trip")?;
+    let fifo_plant = granted_fifo(&plant_events);
+    let fifo_ctl = granted_fifo(&ctl_events);
 
     // 2. The controller's compute time per step: the same law (controller-core's
     //    runtime from the same coefficient set), stepped in-process at the same
@@ -782,17 +713,17 @@ fn run_periodic(a: PeriodicArgs) -> CmdResult {
         "periods": periods,
         "design": BENCH_DESIGN,
         "format": format!("{:?}", generated.set.format),
-        "wait": a.wait.flag(),
+        "wait": a.wait.as_str(),
         "load_average": load_before,
         "loop": {
             "what": "plant-sim realtime (CPU 0) with controller-node (CPU 1) across processes",
             "wakeup": wakeup.summary,
             "round_trip": rtt.summary,
-            "deadline_misses": summary["deadline_misses"],
-            "overruns": summary["overruns"],
-            "behind_schedule": summary["behind_schedule"],
-            "answered": summary["answered"],
-            "samples": summary["samples"],
+            "deadline_misses": summary.deadline_misses,
+            "overruns": summary.overruns,
+            "behind_schedule": summary.behind_schedule,
+            "answered": summary.answered,
+            "samples": summary.samples,
             "sched_fifo": { "plant": fifo_plant, "controller": fifo_ctl },
         },
         "compute": {
@@ -814,7 +745,7 @@ fn run_periodic(a: PeriodicArgs) -> CmdResult {
             "periodic loop at {} Hz for {periods} periods ({BENCH_DESIGN}, {:?}, {} wake-ups); load average {}",
             a.rate,
             generated.set.format,
-            a.wait.flag(),
+            a.wait.as_str(),
             load_before.as_deref().unwrap_or("?")
         );
         println!(
@@ -831,10 +762,7 @@ fn run_periodic(a: PeriodicArgs) -> CmdResult {
         print_summary("  round trip", &rtt.summary);
         println!(
             "  deadline misses: {} of {} periods (overruns {}; periods started behind schedule, not in the wake-ups: {})",
-            summary["deadline_misses"],
-            summary["samples"],
-            summary["overruns"],
-            summary["behind_schedule"]
+            summary.deadline_misses, summary.samples, summary.overruns, summary.behind_schedule
         );
         println!("controller step in-process at the same rate:");
         print_summary("  compute", &in_process.compute);

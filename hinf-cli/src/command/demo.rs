@@ -16,15 +16,16 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, anyhow};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use serde_json::Value;
 
+use crate::command::run;
 use crate::{CmdResult, Failure};
 use hinf::analysis::certificate::Form;
+use hinf::analysis::simulate::StepMetrics;
 use hinf::analysis::{Analysis, analyze};
 use hinf::design::builtin;
 use hinf::design::{Design, Scenario};
 use hinf::synthesis::{Synthesis, synthesize};
-use hinf_loop::latency::LatencySummary;
+use hinf_loop::report::RunReport;
 
 /// Arguments of `hinf demo`.
 #[derive(Debug, Args)]
@@ -334,30 +335,26 @@ fn markdown_table(rows: &[Row]) -> String {
     t
 }
 
-/// Run `hinf run` (this executable) and return its run.json.
-fn hinf_run(design: &Path, extra: &[String], out: &Path) -> anyhow::Result<Value> {
-    let exe = std::env::current_exe().context("locating the hinf executable")?;
-    let mut args: Vec<String> = vec![
-        "run".into(),
-        design.display().to_string(),
-        "--json".into(),
-        "--out".into(),
-        out.display().to_string(),
-    ];
-    args.extend(extra.iter().cloned());
-    let o = Command::new(&exe)
-        .args(&args)
-        .output()
-        .with_context(|| format!("starting {}", exe.display()))?;
-    if !o.status.success() {
-        return Err(anyhow!(
-            "`hinf {}` failed ({}): {}",
-            args.join(" "),
-            o.status,
-            String::from_utf8_lossy(&o.stderr).trim()
-        ));
+/// `hinf run` with these arguments, in this process (it starts the two
+/// loop processes itself); its run.json.
+fn hinf_run(
+    design: &Path,
+    extra: &[String],
+    out: &Path,
+) -> Result<RunReport<StepMetrics>, Failure> {
+    #[derive(clap::Parser)]
+    struct RunCommand {
+        #[command(flatten)]
+        run: run::RunArgs,
     }
-    serde_json::from_slice(&o.stdout).context("parsing the run's JSON")
+    let argv = ["run".to_string(), design.display().to_string()]
+        .into_iter()
+        .chain(["--out".to_string(), out.display().to_string()])
+        .chain(extra.iter().cloned());
+    let args = <RunCommand as clap::Parser>::try_parse_from(argv)
+        .map_err(|e| Failure::Other(anyhow!("the demo's run arguments: {e}")))?
+        .run;
+    run::execute(&args)?.into_result()
 }
 
 /// The plant and controller binaries sit next to `hinf`; build them when a
@@ -389,11 +386,33 @@ fn ensure_loop_binaries() -> anyhow::Result<()> {
     Ok(())
 }
 
-fn metric(v: &Value, key: &str) -> String {
-    match v["step"][key].as_f64() {
-        Some(x) => format!("{x:.3}"),
-        None => "never".into(),
+/// The run's step metrics as the report's table shows them.
+struct RunMetrics {
+    overshoot: String,
+    settling: String,
+    iae: String,
+}
+
+fn metrics(v: &RunReport<StepMetrics>) -> RunMetrics {
+    match &v.step {
+        Some(m) => RunMetrics {
+            overshoot: format!("{:.3}", m.overshoot_pct),
+            settling: m
+                .settling_time_2pct
+                .map_or("never".into(), |t| format!("{t:.3}")),
+            iae: format!("{:.3}", m.iae),
+        },
+        None => RunMetrics {
+            overshoot: "n/a".into(),
+            settling: "n/a".into(),
+            iae: "n/a".into(),
+        },
     }
+}
+
+/// A count that a process may not have reported.
+fn count(x: Option<u64>) -> String {
+    x.map_or("n/a".into(), |v| v.to_string())
 }
 
 fn run_loops(out: &Path, tuned: &Path) -> Result<String, Failure> {
@@ -417,23 +436,24 @@ fn run_loops(out: &Path, tuned: &Path) -> Result<String, Failure> {
             ],
             &dir,
         )?;
+        let m = metrics(&v);
         println!(
             "lockstep T2 = {t2:.1} s: {} samples, lost {}, overshoot {} %, settling (2 %) {}, IAE {}",
-            v["samples"],
-            v["lost"],
-            metric(&v, "overshoot_pct"),
-            metric(&v, "settling_time_2pct"),
-            metric(&v, "iae")
+            count(v.samples),
+            v.lost,
+            m.overshoot,
+            m.settling,
+            m.iae
         );
         let _ = writeln!(
             md,
             "| lockstep | {t2} | {} | {} | {} | {} | {} | {} |",
-            v["samples"],
-            v["lost"],
-            v["duplicated"],
-            metric(&v, "overshoot_pct"),
-            metric(&v, "settling_time_2pct"),
-            metric(&v, "iae")
+            count(v.samples),
+            v.lost,
+            v.duplicated,
+            m.overshoot,
+            m.settling,
+            m.iae
         );
     }
     done(pb, "lockstep runs done".into());
@@ -452,18 +472,21 @@ fn run_loops(out: &Path, tuned: &Path) -> Result<String, Failure> {
     done(pb, "realtime run done".into());
     println!(
         "realtime: {} samples, lost {}, late {}, deadline misses {}",
-        v["samples"], v["lost"], v["late"], v["deadline_misses"]
+        count(v.samples),
+        v.lost,
+        count(v.late),
+        count(v.deadline_misses)
     );
     let _ = writeln!(
         md,
         "\nRealtime ({REALTIME_STEPS} samples at ts): {} samples, {} lost, {} late, {} deadline \
          misses.\n",
-        v["samples"], v["lost"], v["late"], v["deadline_misses"]
+        count(v.samples),
+        v.lost,
+        count(v.late),
+        count(v.deadline_misses)
     );
-    let round_trip = v
-        .get("round_trip")
-        .and_then(|r| serde_json::from_value::<LatencySummary>(r.clone()).ok());
-    if let Some(r) = round_trip {
+    if let Some(r) = &v.round_trip {
         let line = format!(
             "round trip (y published → u received) p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs over {} \
              exchanges",

@@ -7,40 +7,26 @@
 //! the design (with `--model-delay`, for that predictor delay), so any design
 //! file runs, not only the built-in ones.
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::mpsc::{Receiver, channel};
+use std::process::ExitStatus;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow};
-use clap::{Args, ValueEnum};
-use serde_json::{Value, json};
+use clap::Args;
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 
 use crate::present::plot::{LinePlot, Series};
 use crate::{CmdResult, Failure};
 use hinf::analysis::simulate::StepMetrics;
 use hinf::design::{Design, Scenario};
 use hinf::sim::stepper;
-use hinf_loop::latency::{LatencyDistribution, LatencySummary};
-
-/// How the loop is paced.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum RunMode {
-    /// Simulated time, as fast as the processes exchange; deterministic.
-    Lockstep,
-    /// Paced at ts on absolute monotonic deadlines.
-    Realtime,
-}
-
-/// How each process waits for its peer's sample.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum WaitMode {
-    /// Busy polling (needs a core per process).
-    Poll,
-    /// iceoryx2 events.
-    Event,
-}
+use hinf_loop::args::{ControllerArgs, Law, PlantArgs};
+use hinf_loop::event::Event;
+use hinf_loop::launch::{Pair, controller_summary, plant_summary, sibling};
+use hinf_loop::mode::{Mode, Wait};
+use hinf_loop::records;
+use hinf_loop::report::{ChildExit, Exits, RunReport};
+use hinf_loop::run_id::RunId;
 
 /// Arguments of `hinf run`.
 #[derive(Debug, Args)]
@@ -48,14 +34,16 @@ pub struct RunArgs {
     /// The design file.
     pub file: PathBuf,
     /// lockstep or realtime.
-    #[arg(long, value_enum, default_value = "lockstep")]
-    pub mode: RunMode,
+    #[arg(long, default_value_t = Mode::Lockstep,
+          value_parser = PossibleValuesParser::new(Mode::NAMES).try_map(|s| s.parse::<Mode>()))]
+    pub mode: Mode,
     /// Samples to run (default: the design's sim.t_end / ts).
     #[arg(long)]
     pub steps: Option<u64>,
     /// How the processes wait for each other's samples.
-    #[arg(long = "wait", value_enum, default_value = "event")]
-    pub wait: WaitMode,
+    #[arg(long = "wait", default_value_t = Wait::Event,
+          value_parser = PossibleValuesParser::new(Wait::NAMES).try_map(|s| s.parse::<Wait>()))]
+    pub wait: Wait,
     /// Output directory.
     #[arg(long, default_value = "out/run")]
     pub out: PathBuf,
@@ -93,91 +81,18 @@ pub struct RunArgs {
 /// stopped (it notices the loss itself within a few periods or its own timeout).
 const PEER_FAILURE_GRACE: Duration = Duration::from_secs(5);
 
-/// Interval at which the two children are checked for exit.
-const EXIT_POLL: Duration = Duration::from_millis(5);
-
-/// A started child with its stdout event lines.
-struct Child2 {
-    name: &'static str,
-    child: Child,
-    lines: Receiver<String>,
-    status: Option<ExitStatus>,
-}
-
-fn spawn(name: &'static str, path: &Path, args: &[String]) -> anyhow::Result<Child2> {
-    let mut child = Command::new(path)
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .with_context(|| format!("starting {}", path.display()))?;
-    let out = child
-        .stdout
-        .take()
-        .ok_or_else(|| anyhow!("{name}: no stdout"))?;
-    let (tx, rx) = channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(out).lines().map_while(Result::ok) {
-            if tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    Ok(Child2 {
-        name,
-        child,
-        lines: rx,
-        status: None,
+fn child_exit(s: Option<ExitStatus>) -> Option<ChildExit> {
+    s.map(|s| match s.code() {
+        Some(c) => ChildExit::Code(c),
+        None => ChildExit::Signal(format!("killed by signal ({s})")),
     })
 }
 
-/// The events an exited child printed: (name, object). Blocks until its
-/// stdout reader has seen end-of-file.
-fn events(c: &Child2) -> Vec<(String, Value)> {
-    c.lines
-        .iter()
-        .filter_map(|l| {
-            let v: Value = serde_json::from_str(&l).ok()?;
-            Some((v.get("event")?.as_str()?.to_string(), v))
-        })
-        .collect()
-}
-
-fn exit_json(s: Option<ExitStatus>) -> Value {
-    match s {
-        Some(s) => match s.code() {
-            Some(c) => json!(c),
-            None => json!(format!("killed by signal ({s})")),
-        },
-        None => Value::Null,
-    }
-}
-
-/// Wait for both children; a child whose peer failed gets a grace period, then is stopped.
-fn wait_both(children: &mut [Child2; 2]) -> anyhow::Result<()> {
-    let mut failed_at: Option<Instant> = None;
-    loop {
-        for c in children.iter_mut().filter(|c| c.status.is_none()) {
-            if let Some(s) = c.child.try_wait()? {
-                c.status = Some(s);
-                if !s.success() && failed_at.is_none() {
-                    failed_at = Some(Instant::now());
-                }
-            }
-        }
-        if children.iter().all(|c| c.status.is_some()) {
-            return Ok(());
-        }
-        if failed_at.is_some_and(|t| t.elapsed() > PEER_FAILURE_GRACE) {
-            for c in children.iter_mut().filter(|c| c.status.is_none()) {
-                eprintln!("hinf run: stopping {} (its peer failed)", c.name);
-                let _ = c.child.kill();
-                c.status = Some(c.child.wait()?);
-            }
-            return Ok(());
-        }
-        std::thread::sleep(EXIT_POLL);
+fn exit_text(e: &Option<ChildExit>) -> String {
+    match e {
+        Some(ChildExit::Code(c)) => c.to_string(),
+        Some(ChildExit::Signal(s)) => s.clone(),
+        None => "none".into(),
     }
 }
 
@@ -190,31 +105,13 @@ struct Records {
 }
 
 fn read_records(path: &Path) -> anyhow::Result<Records> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut rec = Records {
-        t: vec![],
-        r: vec![],
-        y: vec![],
-        u: vec![],
-    };
-    for (i, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        let num = |j: usize| -> anyhow::Result<f64> {
-            f.get(j).and_then(|s| s.parse().ok()).ok_or_else(|| {
-                anyhow!(
-                    "{} line {}: expected k,t,r,y,u,status",
-                    path.display(),
-                    i + 1
-                )
-            })
-        };
-        rec.t.push(num(1)?);
-        rec.r.push(num(2)?);
-        rec.y.push(num(3)?);
-        rec.u.push(num(4)?);
-    }
-    Ok(rec)
+    let rows = records::read(path).with_context(|| format!("{}", path.display()))?;
+    Ok(Records {
+        t: rows.iter().map(|r| r.t).collect(),
+        r: rows.iter().map(|r| r.r).collect(),
+        y: rows.iter().map(|r| r.y).collect(),
+        u: rows.iter().map(|r| r.u).collect(),
+    })
 }
 
 /// The step metrics of the run (`hinf::sim::stepper::metrics`, as `hinf simulate
@@ -294,13 +191,79 @@ fn controller_blob(
     Ok(path)
 }
 
-fn sum(a: &Value, b: &Value, key: &str) -> u64 {
-    a.get(key).and_then(Value::as_u64).unwrap_or(0)
-        + b.get(key).and_then(Value::as_u64).unwrap_or(0)
+/// A finished run: its report (as written to `run.json`) and where it is.
+pub struct RunOutcome {
+    /// `run.json`.
+    pub report: RunReport<StepMetrics>,
+    /// Its path.
+    pub json_path: PathBuf,
 }
 
-/// Run `hinf run`.
+impl RunOutcome {
+    /// Both processes exited with status 0.
+    pub fn completed(&self) -> bool {
+        let zero = |e: &Option<ChildExit>| matches!(e, Some(ChildExit::Code(0)));
+        zero(&self.report.exit_status.plant) && zero(&self.report.exit_status.controller)
+    }
+
+    /// `Ok` when the run completed, else the error naming both exits.
+    pub fn into_result(self) -> Result<RunReport<StepMetrics>, Failure> {
+        if self.completed() {
+            return Ok(self.report);
+        }
+        Err(Failure::Other(anyhow!(
+            "the loop did not complete: plant exit {}, controller exit {} (see {})",
+            exit_text(&self.report.exit_status.plant),
+            exit_text(&self.report.exit_status.controller),
+            self.json_path.display()
+        )))
+    }
+}
+
+/// Run `hinf run`: the loop, then its summary (or run.json) on stdout.
 pub fn run(args: RunArgs) -> CmdResult {
+    let outcome = execute(&args)?;
+    let report = &outcome.report;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(report).context("run.json")?
+        );
+    } else {
+        let n = |x: Option<u64>| x.map_or("none".to_string(), |v| v.to_string());
+        println!(
+            "hinf run: {} {}/{}: {} samples in {:.2} s, lost {}, duplicated {}, late {}, superseded {}, deadline misses {}, contiguous {}",
+            report.name,
+            report.mode,
+            report.wait,
+            n(report.samples),
+            report.wall_time_s,
+            report.lost,
+            report.duplicated,
+            n(report.late),
+            n(report.superseded),
+            n(report.deadline_misses),
+            report.contiguous,
+        );
+        if let Some(m) = &report.step {
+            println!(
+                "  step: overshoot {:.1} %, settling (2 %) {}, IAE {:.3}, final error {:.2e}, peak |u| {:.3}",
+                m.overshoot_pct,
+                m.settling_time_2pct
+                    .map_or("never".to_string(), |t| format!("{t:.2} s")),
+                m.iae,
+                m.steady_state_error,
+                m.peak_control
+            );
+        }
+        println!("  wrote {}", args.out.display());
+    }
+    outcome.into_result().map(|_| ())
+}
+
+/// The loop across processes: start both, wait for both, write run.csv,
+/// run.json and run.svg into `args.out`. Prints nothing on stdout.
+pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     let mut design = Design::load(&args.file)
         .map_err(|e| Failure::Invalid(format!("{}: {e}", args.file.display())))?;
     if let Some(t2) = args.model_delay {
@@ -325,107 +288,69 @@ pub fn run(args: RunArgs) -> CmdResult {
             "--true-delay must be a finite delay ≥ 0 s, not {t1}"
         )));
     }
-    let run_id = args.run_id.clone().unwrap_or_else(|| {
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos() as u64)
-            .unwrap_or(0);
-        format!("run-{}-{nanos:x}", std::process::id())
-    });
+    let run_id = match &args.run_id {
+        Some(r) => r
+            .parse::<RunId>()
+            .map_err(|e| Failure::Invalid(e.to_string()))?,
+        None => RunId::fresh(),
+    }
+    .to_string();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let bins = std::env::current_exe()
-        .context("locating the hinf executable")?
-        .parent()
-        .map(Path::to_path_buf)
-        .ok_or_else(|| anyhow!("the hinf executable has no directory"))?;
-    let plant_bin = bins.join("plant-sim");
-    let ctl_bin = bins.join("controller-node");
-    for b in [&plant_bin, &ctl_bin] {
-        if !b.exists() {
-            return Err(Failure::Other(anyhow!(
-                "{} not found: build the processes first (cargo build --release --workspace --bins)",
-                b.display()
-            )));
-        }
+    // Both processes must be there before anything is generated.
+    for name in ["plant-sim", "controller-node"] {
+        sibling(name).map_err(|e| Failure::Other(e.into()))?;
     }
     let blob = controller_blob(&design, &args.out, args.model_delay.is_some())?;
     let steps = args
         .steps
         .unwrap_or_else(|| (design.sim.t_end / design.discrete.ts).round() as u64);
-    let wait = match args.wait {
-        WaitMode::Poll => "poll",
-        WaitMode::Event => "event",
-    };
-    let mode = match args.mode {
-        RunMode::Lockstep => "lockstep",
-        RunMode::Realtime => "realtime",
-    };
+    let (mode, wait) = (args.mode, args.wait);
     let records = args.out.join("run.csv");
-    let mut plant_args: Vec<String> = vec![
-        "--design".into(),
-        args.file.display().to_string(),
-        "--run-id".into(),
-        run_id.clone(),
-        "--mode".into(),
-        mode.into(),
-        "--steps".into(),
-        steps.to_string(),
-        "--wait".into(),
-        wait.into(),
-    ];
-    if !args.soak {
-        plant_args.extend(["--records".into(), records.display().to_string()]);
-    }
-    if let Some(t1) = args.true_delay {
-        plant_args.extend(["--delay".into(), t1.to_string()]);
-    }
-    if args.mode == RunMode::Realtime {
-        // The round trip of every exchange goes into run.json (`round_trip`).
-        plant_args.push("--latency".into());
-    }
-    let mut ctl_args: Vec<String> = vec![
-        "--blob".into(),
-        blob.display().to_string(),
-        "--run-id".into(),
-        run_id.clone(),
-        "--wait".into(),
-        wait.into(),
-    ];
+    let run = run_id
+        .parse::<RunId>()
+        .map_err(|e| Failure::Invalid(e.to_string()))?;
+    let mut plant_args = PlantArgs::new(&args.file, run.clone());
+    plant_args.mode = mode;
+    plant_args.steps = Some(steps);
+    plant_args.wake = wait;
+    plant_args.records = (!args.soak).then(|| records.clone());
+    plant_args.delay = args.true_delay;
+    // The round trip of every exchange goes into run.json (`round_trip`).
+    plant_args.latency = mode == Mode::Realtime;
+    let mut ctl_args = ControllerArgs::new(Law::Blob(blob.clone()), run);
+    ctl_args.wake = wait;
     if let Some(n) = args.controller_timeout_periods {
-        plant_args.extend(["--controller-timeout".into(), n.to_string()]);
+        plant_args.controller_timeout = n;
     }
     if let Some(x) = args.plant_timeout_periods {
-        ctl_args.extend(["--plant-timeout-periods".into(), x.to_string()]);
+        ctl_args.plant_timeout_periods = x;
     }
-    if let (Some(prio), RunMode::Realtime) = (args.rt_priority, args.mode) {
-        for a in [&mut plant_args, &mut ctl_args] {
-            a.extend(["--rt-priority".into(), prio.to_string()]);
-        }
+    if mode == Mode::Realtime {
+        plant_args.rt_priority = args.rt_priority;
+        ctl_args.rt_priority = args.rt_priority;
     }
     let started = Instant::now();
-    let plant = spawn("plant-sim", &plant_bin, &plant_args)?;
-    let ctl = spawn("controller-node", &ctl_bin, &ctl_args)?;
-    let mut children = [plant, ctl];
-    wait_both(&mut children)?;
+    let pair = Pair::start(&plant_args, &ctl_args, [None, None])
+        .map_err(|e| Failure::Other(e.into()))?
+        .wait(PEER_FAILURE_GRACE)
+        .map_err(|e| Failure::Other(e.into()))?;
     let wall_s = started.elapsed().as_secs_f64();
-    let [plant, ctl] = children;
-    let plant_events = events(&plant);
-    let ctl_events = events(&ctl);
-    let find = |ev: &[(String, Value)], name: &str| {
-        ev.iter()
-            .rev()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| v.clone())
-            .unwrap_or(Value::Null)
-    };
-    let ps = find(&plant_events, "summary");
-    let cs = find(&ctl_events, "summary");
-    let errors: Vec<Value> = plant_events
+    let (plant, ctl) = (&pair.plant, &pair.controller);
+    let plant_events = plant.events();
+    let ctl_events = ctl.events();
+    let ps = plant_summary(&plant_events);
+    let cs = controller_summary(&ctl_events);
+    let faults: Vec<Event> = plant_events
         .iter()
         .chain(&ctl_events)
-        .filter(|(n, _)| n == "error" || n == "controller_lost" || n == "plant_lost")
-        .map(|(_, v)| v.clone())
+        .filter(|e| {
+            matches!(
+                e,
+                Event::Error { .. } | Event::ControllerLost { .. } | Event::PlantLost { .. }
+            )
+        })
+        .cloned()
         .collect();
 
     let recs = if args.soak {
@@ -438,85 +363,42 @@ pub fn run(args: RunArgs) -> CmdResult {
         let title = format!("{} across processes ({mode}, {wait})", design.name);
         plot(r, &title, &args.out.join("run.svg"))?;
     }
-    let contiguous = ps
-        .get("contiguous")
-        .and_then(Value::as_bool)
-        .unwrap_or(false)
-        && cs
-            .get("contiguous")
-            .and_then(Value::as_bool)
-            .unwrap_or(false);
-    // The plant's round trips (realtime), typed through hinf-loop's schema.
-    let round_trip: Option<LatencySummary> = ps
-        .get("rtt")
-        .and_then(|v| serde_json::from_value::<LatencyDistribution>(v.clone()).ok())
-        .map(|d| d.summary);
-    let report = json!({
-        "design": design.name,
-        "run_id": run_id,
-        "mode": mode,
-        "wait": wait,
-        "steps": steps,
-        "samples": ps.get("samples").cloned().unwrap_or(Value::Null),
-        // Samples that never reached the controller (its sequence gaps).
-        "lost": cs.get("lost").and_then(Value::as_u64).unwrap_or(0),
-        "superseded": ps.get("superseded").cloned().unwrap_or(Value::Null),
-        "duplicated": sum(&ps, &cs, "duplicated"),
-        "late": ps.get("late").cloned().unwrap_or(Value::Null),
-        "deadline_misses": ps.get("deadline_misses").cloned().unwrap_or(Value::Null),
-        "contiguous": contiguous,
-        "round_trip": round_trip,
-        "step": metrics,
-        "wall_time_s": wall_s,
-        "exit_status": { "plant": exit_json(plant.status), "controller": exit_json(ctl.status) },
-        "plant": ps,
-        "controller": cs,
-        "faults": errors,
-    });
+    let contiguous =
+        ps.as_ref().is_some_and(|p| p.contiguous) && cs.as_ref().is_some_and(|c| c.contiguous);
+    let report = RunReport {
+        name: design.name.clone(),
+        run_id: run_id.clone(),
+        mode,
+        wait,
+        steps,
+        samples: ps.as_ref().map(|p| p.samples),
+        lost: cs.as_ref().map_or(0, |c| c.lost),
+        superseded: ps.as_ref().map(|p| p.superseded),
+        duplicated: ps.as_ref().map_or(0, |p| p.duplicated)
+            + cs.as_ref().map_or(0, |c| c.duplicated),
+        late: ps.as_ref().map(|p| p.late),
+        deadline_misses: ps.as_ref().map(|p| p.deadline_misses),
+        contiguous,
+        // The plant's round trips (realtime, `--latency`).
+        round_trip: ps
+            .as_ref()
+            .and_then(|p| p.rtt.as_ref())
+            .map(|d| d.summary.clone()),
+        step: metrics,
+        wall_time_s: wall_s,
+        exit_status: Exits {
+            plant: child_exit(plant.status()),
+            controller: child_exit(ctl.status()),
+        },
+        plant: ps,
+        controller: cs,
+        faults,
+    };
     let json_path = args.out.join("run.json");
     std::fs::write(
         &json_path,
         serde_json::to_string_pretty(&report).context("run.json")? + "\n",
     )
     .with_context(|| format!("writing {}", json_path.display()))?;
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&report).context("run.json")?
-        );
-    } else {
-        println!(
-            "hinf run: {} {mode}/{wait}: {} samples in {wall_s:.2} s, lost {}, duplicated {}, late {}, superseded {}, deadline misses {}, contiguous {contiguous}",
-            design.name,
-            report["samples"],
-            report["lost"],
-            report["duplicated"],
-            report["late"],
-            report["superseded"],
-            report["deadline_misses"],
-        );
-        if let Some(m) = metrics {
-            println!(
-                "  step: overshoot {:.1} %, settling (2 %) {}, IAE {:.3}, final error {:.2e}, peak |u| {:.3}",
-                m.overshoot_pct,
-                m.settling_time_2pct
-                    .map_or("never".to_string(), |t| format!("{t:.2} s")),
-                m.iae,
-                m.steady_state_error,
-                m.peak_control
-            );
-        }
-        println!("  wrote {}", args.out.display());
-    }
-    let ok = plant.status.is_some_and(|s| s.success()) && ctl.status.is_some_and(|s| s.success());
-    if ok {
-        Ok(())
-    } else {
-        Err(Failure::Other(anyhow!(
-            "the loop did not complete: plant exit {}, controller exit {} (see {})",
-            exit_json(plant.status),
-            exit_json(ctl.status),
-            json_path.display()
-        )))
-    }
+    Ok(RunOutcome { report, json_path })
 }

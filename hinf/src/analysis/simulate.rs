@@ -8,7 +8,7 @@
 //! deterministic: `[sim] noise_std` is not applied here (the discrete plant
 //! of `hinf run` and `hinf simulate --discrete` carries the noise).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::design::{Scenario, SimSpec};
 use crate::model::rational::Rational;
@@ -90,7 +90,7 @@ impl From<&SimSpec> for SimOptions {
 }
 
 /// The step metrics.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StepMetrics {
     /// Overshoot of the reference step, % of the step.
     pub overshoot_pct: f64,

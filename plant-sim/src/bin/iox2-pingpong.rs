@@ -11,14 +11,13 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
+use hinf_loop::event::{Event, emit};
+use hinf_loop::exit::Exit;
 use hinf_loop::latency::{LatencyHistogram, WARMUP_ROUND_TRIPS};
+use hinf_loop::mode::Wait;
+use hinf_loop::run_id::RunId;
+use hinf_loop::summary::{EchoSummary, Summary};
 use hinf_wire::pingpong::{self, PingConfig, PingError};
-use hinf_wire::report::emit;
-use hinf_wire::transport::{RunId, WakeMode};
-use serde_json::json;
-
-/// Exit status when the peer did not answer.
-const EXIT_PEER_LOST: u8 = 3;
 
 /// Raw iceoryx2 ping-pong, one end per process.
 #[derive(Debug, Parser)]
@@ -32,7 +31,7 @@ struct Args {
     run_id: Option<RunId>,
     /// How each end waits: poll (busy) or event.
     #[arg(long = "wait", global = true, default_value = "poll")]
-    wake: WakeMode,
+    wake: Wait,
     /// Seconds either end waits for the other before giving up.
     #[arg(long, global = true, default_value_t = 20)]
     peer_timeout_s: u64,
@@ -53,23 +52,26 @@ enum End {
     },
 }
 
-fn fail(code: u8, message: String) -> ExitCode {
-    emit("error", json!({ "message": message, "exit_code": code }));
+fn fail(exit: Exit, message: String) -> ExitCode {
+    emit(&Event::Error {
+        message: message.clone(),
+        exit_code: exit.code(),
+    });
     eprintln!("iox2-pingpong: {message}");
-    ExitCode::from(code)
+    exit.into()
 }
 
-fn exit_code(e: &PingError) -> u8 {
+fn exit_code(e: &PingError) -> Exit {
     match e {
-        PingError::PeerLost(_) => EXIT_PEER_LOST,
-        PingError::Transport(_) => 1,
+        PingError::PeerLost(_) => Exit::PeerLost,
+        PingError::Transport(_) => Exit::Failed,
     }
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
     let Some(run) = args.run_id else {
-        return fail(2, "--run-id is required".into());
+        return fail(Exit::Invalid, "--run-id is required".into());
     };
     let cfg = PingConfig {
         run,
@@ -79,22 +81,19 @@ fn main() -> ExitCode {
     match args.end {
         End::Echo => match pingpong::echo(&cfg) {
             Ok(n) => {
-                emit("summary", json!({ "answered": n }));
+                emit(&Event::Summary(Summary::Echo(EchoSummary { answered: n })));
                 ExitCode::SUCCESS
             }
             Err(e) => fail(exit_code(&e), e.to_string()),
         },
         End::Ping { samples, warmup } => {
             if samples == 0 {
-                return fail(2, "--samples must be at least 1".into());
+                return fail(Exit::Invalid, "--samples must be at least 1".into());
             }
             let mut hist = LatencyHistogram::new();
             match pingpong::ping(&cfg, warmup, samples, |ns| hist.record_ns(ns)) {
                 Ok(()) => {
-                    emit(
-                        "latency",
-                        serde_json::to_value(hist.distribution()).unwrap_or_default(),
-                    );
+                    emit(&Event::Latency(hist.distribution()));
                     ExitCode::SUCCESS
                 }
                 Err(e) => fail(exit_code(&e), e.to_string()),

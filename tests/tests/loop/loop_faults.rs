@@ -7,8 +7,9 @@
 
 use std::time::Duration;
 
+use hinf_loop::run_id::RunId;
 use hinf_wire::clock::Monotonic;
-use hinf_wire::transport::{self, ControllerPorts, PlantPorts, RunId};
+use hinf_wire::transport::{self, ControllerPorts, PlantPorts};
 use hinf_wire::{Hello, Measurement, PROTOCOL_VERSION, hello_flags, plant_status};
 use integration_tests::{Proc, scratch_dir, unique_run_id, workspace_root};
 use serde_json::Value;
@@ -188,7 +189,7 @@ fn a_dead_controller_gets_the_safe_actuation_and_a_successor_reenters_without_a_
         c2.stderr()
     );
 
-    let rows = plant_sim::records::read(&records).unwrap();
+    let rows = hinf_loop::records::read(&records).unwrap();
     assert_eq!(rows.len(), steps);
     let held = lost["safe_u"].as_f64().unwrap();
     let k_join = joined["k"].as_u64().unwrap();
@@ -428,7 +429,7 @@ fn a_configured_safe_actuation_replaces_a_dead_controller() {
     let lost = json(&p.wait_event("controller_lost", HANG_GUARD));
     assert_eq!(lost["safe_u"].as_f64(), Some(safe));
     assert!(p.wait_exit(HANG_GUARD).success(), "stderr: {}", p.stderr());
-    let rows = plant_sim::records::read(&records).unwrap();
+    let rows = hinf_loop::records::read(&records).unwrap();
     let last = lost["last_answered"].as_u64().unwrap() as usize;
     assert!(
         rows[..=last]

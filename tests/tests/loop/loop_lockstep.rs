@@ -70,7 +70,7 @@ fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
         .status()
         .expect("run hinf");
     assert!(status.success(), "hinf run failed: {status}");
-    let rows = plant_sim::records::read(&out.join("run.csv")).unwrap();
+    let rows = hinf_loop::records::read(&out.join("run.csv")).unwrap();
 
     // The same loop in one process, from the same design through the same code.
     let generated = hinf::deploy::generate_design(&design).unwrap();

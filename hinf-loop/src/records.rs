@@ -1,6 +1,24 @@
-//! The plant's records of a run: one CSV row per period, `k,t,r,y,u,status`.
-//! Numbers are written in Rust's shortest round-trip form, so reading them
-//! back gives the same f64 bits (the lockstep test compares bit for bit).
+//! The plant's records of a run (`run.csv`): one CSV row per period,
+//! `k,t,r,y,u,status`. Numbers are written in Rust's shortest round-trip
+//! form, so reading them back gives the same f64 bits (the lockstep test
+//! compares bit for bit).
+//!
+//! `status` is the plant status word of the period's measurement
+//! (`hinf_wire::plant_status`), with one bit reused for the record:
+//!
+//! | bit | value | name | meaning in a record |
+//! |---|---|---|---|
+//! | 0 | 1 | `LOCKSTEP` | the run is in lockstep (every row of a lockstep run) |
+//! | 1 | 2 | `EVENT_WAKE` | the plant wakes on events (`--wait event`) |
+//! | 2 | 4 | `RESUME` | a controller is (re)joining: the held u is offered for a bumpless start |
+//! | 3 | 8 | `SAFE_ACTUATION` | this period's `u` is the safe actuation (no valid answer in time) |
+//! | 4 | 16 | `CONTROLLER_LOST` | the plant serves no controller in this period |
+//! | 5 | 32 | `REJECTED` | the plant refused a controller's hello |
+//! | 6 | 64 | `FINAL` | the last sample of the run |
+//! | 7 | 128 | `LATE_ACTUATION` | the previous period's answer came after its deadline |
+//!
+//! [`status`] names the bits; a test in `hinf-wire` holds them equal to the
+//! wire's.
 
 use std::io::{BufRead, BufWriter, Write};
 use std::path::Path;
@@ -21,9 +39,29 @@ pub struct Record {
     pub y: f64,
     /// The actuation applied over \[k, k+1).
     pub u: f64,
-    /// The plant status bits of the period's measurement ([`hinf_wire::plant_status`]),
+    /// The plant status bits of the period's measurement (see [`status`]),
     /// except that `SAFE_ACTUATION` marks that this period's `u` is the safe actuation.
     pub status: u32,
+}
+
+/// The status bits of a record (the wire's plant status bits, see the module docs).
+pub mod status {
+    /// The run is in lockstep.
+    pub const LOCKSTEP: u32 = 1 << 0;
+    /// The plant wakes on events.
+    pub const EVENT_WAKE: u32 = 1 << 1;
+    /// A controller is (re)joining; the held u is offered.
+    pub const RESUME: u32 = 1 << 2;
+    /// This period's `u` is the safe actuation.
+    pub const SAFE_ACTUATION: u32 = 1 << 3;
+    /// The plant serves no controller in this period.
+    pub const CONTROLLER_LOST: u32 = 1 << 4;
+    /// The plant refused a controller's hello.
+    pub const REJECTED: u32 = 1 << 5;
+    /// The last sample of the run.
+    pub const FINAL: u32 = 1 << 6;
+    /// The previous period's answer came after its deadline.
+    pub const LATE_ACTUATION: u32 = 1 << 7;
 }
 
 /// Writes records as they come.
@@ -107,7 +145,7 @@ mod tests {
 
     #[test]
     fn records_round_trip_bit_for_bit() {
-        let dir = std::env::temp_dir().join(format!("plant-sim-records-{}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!("hinf-loop-records-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("r.csv");
         let rows = [

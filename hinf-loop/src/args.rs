@@ -1,0 +1,367 @@
+//! The command lines of the two loop processes, defined once: each process
+//! parses its own with clap, and every launcher (`hinf run`, the benchmarks,
+//! the tests) builds it as a value and turns it into arguments with
+//! `to_args`, so a flag cannot be spelled differently in two places.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::Parser;
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+
+use crate::mode::{Mode, Wait};
+use crate::run_id::RunId;
+
+/// Realtime: consecutive missed answers after which the plant declares its
+/// controller lost (two: one late answer is jitter, two in a row is a loss).
+pub const DEFAULT_CONTROLLER_TIMEOUT_PERIODS: u32 = 2;
+
+/// Realtime: periods of silence after which the controller declares its
+/// plant lost (one and a half: the next sample is half a period late).
+pub const DEFAULT_PLANT_TIMEOUT_PERIODS: f64 = 1.5;
+
+/// Lockstep: how long either side waits for the other's next message (an
+/// answer takes microseconds; seconds mean the peer is gone).
+pub const DEFAULT_LOCKSTEP_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// How long either side waits for its first peer.
+pub const DEFAULT_HELLO_TIMEOUT: Duration = Duration::from_secs(20);
+
+/// What the plant applies when no valid actuation arrived in time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SafeActuation {
+    /// Hold the last applied u.
+    Hold,
+    /// A fixed value.
+    Value(f64),
+}
+
+impl std::str::FromStr for SafeActuation {
+    type Err = String;
+    fn from_str(s: &str) -> Result<SafeActuation, String> {
+        if s == "hold" {
+            return Ok(SafeActuation::Hold);
+        }
+        match s.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(SafeActuation::Value(v)),
+            _ => Err(format!(
+                "safe actuation must be \"hold\" or a finite number, not {s:?}"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for SafeActuation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SafeActuation::Hold => f.write_str("hold"),
+            // `{:?}` is the shortest text that parses back to the same f64.
+            SafeActuation::Value(v) => write!(f, "{v:?}"),
+        }
+    }
+}
+
+/// What the controller does when its plant goes silent.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OnPlantLost {
+    /// Report and exit (status 3).
+    Exit,
+    /// Report, reset the law and wait for a new plant.
+    Wait,
+}
+
+named_values!(OnPlantLost, "on plant loss", OnPlantLost::Exit => "exit", OnPlantLost::Wait => "wait");
+
+fn millis(d: Duration) -> u64 {
+    d.as_millis() as u64
+}
+
+/// `plant-sim`'s command line.
+#[derive(Clone, Debug, PartialEq, Parser)]
+#[command(
+    name = "plant-sim",
+    version,
+    about = "The simulated plant B/A·e^(−sT1) with C/A noise, as a process on iceoryx2"
+)]
+pub struct PlantArgs {
+    /// The design file (plant, noise, load, reference, ts).
+    #[arg(long)]
+    pub design: PathBuf,
+    /// The run id shared with the controller (part of the service names).
+    #[arg(long)]
+    pub run_id: RunId,
+    /// lockstep (simulated time) or realtime (paced at ts).
+    #[arg(long, default_value_t = Mode::Lockstep,
+          value_parser = PossibleValuesParser::new(Mode::NAMES).try_map(|s| s.parse::<Mode>()))]
+    pub mode: Mode,
+    /// Samples to run (default: the design's sim.t_end / ts).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// How to wait for u[k]: poll (busy) or event.
+    #[arg(long = "wait", default_value_t = Wait::Event,
+          value_parser = PossibleValuesParser::new(Wait::NAMES).try_map(|s| s.parse::<Wait>()))]
+    pub wake: Wait,
+    /// Write the records (k,t,r,y,u,status) to this CSV file.
+    #[arg(long)]
+    pub records: Option<PathBuf>,
+    /// The actuation without a valid answer: "hold" (the last u) or a value.
+    #[arg(long, default_value_t = SafeActuation::Hold)]
+    pub safe: SafeActuation,
+    /// Realtime: missed answers in a row after which the controller is declared lost.
+    #[arg(long, default_value_t = DEFAULT_CONTROLLER_TIMEOUT_PERIODS)]
+    pub controller_timeout: u32,
+    /// Lockstep: ms without an answer after which the controller is declared lost.
+    #[arg(long, default_value_t = millis(DEFAULT_LOCKSTEP_TIMEOUT))]
+    pub lockstep_timeout_ms: u64,
+    /// ms to wait for the first controller.
+    #[arg(long, default_value_t = millis(DEFAULT_HELLO_TIMEOUT))]
+    pub hello_timeout_ms: u64,
+    /// The true delay T1, s (default: the design's plant.delay).
+    #[arg(long)]
+    pub delay: Option<f64>,
+    /// Noise standard deviation (default: the design's sim.noise_std).
+    #[arg(long)]
+    pub noise_std: Option<f64>,
+    /// Realtime: run under SCHED_FIFO at this priority (1–99; needs CAP_SYS_NICE).
+    #[arg(long)]
+    pub rt_priority: Option<i32>,
+    /// Emit a `progress` event line every N samples.
+    #[arg(long)]
+    pub progress_every: Option<u64>,
+    /// Noise seed (default: the design's sim.seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Report the round trip of every exchange (and, realtime, the wake-up
+    /// lateness) in the summary.
+    #[arg(long)]
+    pub latency: bool,
+    /// Benchmark: run at this sample period, s, instead of the design's
+    /// (the controller must be discretised at the same one).
+    #[arg(long, hide = true)]
+    pub ts: Option<f64>,
+}
+
+impl PlantArgs {
+    /// The defaults for a design and a run id.
+    pub fn new(design: impl Into<PathBuf>, run_id: RunId) -> PlantArgs {
+        PlantArgs {
+            design: design.into(),
+            run_id,
+            mode: Mode::Lockstep,
+            steps: None,
+            wake: Wait::Event,
+            records: None,
+            safe: SafeActuation::Hold,
+            controller_timeout: DEFAULT_CONTROLLER_TIMEOUT_PERIODS,
+            lockstep_timeout_ms: millis(DEFAULT_LOCKSTEP_TIMEOUT),
+            hello_timeout_ms: millis(DEFAULT_HELLO_TIMEOUT),
+            delay: None,
+            noise_std: None,
+            rt_priority: None,
+            progress_every: None,
+            seed: None,
+            latency: false,
+            ts: None,
+        }
+    }
+
+    /// The arguments that [`PlantArgs::parse_from`] turns back into `self`.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = Args::default();
+        a.flag("--design", self.design.display());
+        a.flag("--run-id", &self.run_id);
+        a.flag("--mode", self.mode);
+        a.opt("--steps", self.steps);
+        a.flag("--wait", self.wake);
+        a.opt("--records", self.records.as_ref().map(|p| p.display()));
+        a.flag("--safe", self.safe);
+        a.flag("--controller-timeout", self.controller_timeout);
+        a.flag("--lockstep-timeout-ms", self.lockstep_timeout_ms);
+        a.flag("--hello-timeout-ms", self.hello_timeout_ms);
+        a.opt("--delay", self.delay.map(exact));
+        a.opt("--noise-std", self.noise_std.map(exact));
+        a.opt("--rt-priority", self.rt_priority);
+        a.opt("--progress-every", self.progress_every);
+        a.opt("--seed", self.seed);
+        a.switch("--latency", self.latency);
+        a.opt("--ts", self.ts.map(exact));
+        a.0
+    }
+}
+
+/// `controller-node`'s command line.
+#[derive(Clone, Debug, PartialEq, Parser)]
+#[command(
+    name = "controller-node",
+    version,
+    about = "The controller process: takes y[k], steps controller-core, publishes u[k]"
+)]
+pub struct ControllerArgs {
+    /// A built-in coefficient set, by design name (see --list).
+    #[arg(long, conflicts_with = "blob", required_unless_present_any = ["blob", "list"])]
+    pub design: Option<String>,
+    /// A coefficient blob file (from `hinf codegen`).
+    #[arg(long)]
+    pub blob: Option<PathBuf>,
+    /// List the built-in coefficient sets and exit.
+    #[arg(long)]
+    pub list: bool,
+    /// The run id shared with the plant (part of the service names).
+    #[arg(long, required_unless_present = "list")]
+    pub run_id: Option<RunId>,
+    /// How to wait for y[k]: poll (busy) or event.
+    #[arg(long = "wait", default_value_t = Wait::Event,
+          value_parser = PossibleValuesParser::new(Wait::NAMES).try_map(|s| s.parse::<Wait>()))]
+    pub wake: Wait,
+    /// When the plant goes silent: exit (status 3) or wait for a new plant.
+    #[arg(long, default_value_t = OnPlantLost::Exit,
+          value_parser = PossibleValuesParser::new(OnPlantLost::NAMES).try_map(|s| s.parse::<OnPlantLost>()))]
+    pub on_plant_lost: OnPlantLost,
+    /// Realtime: periods of silence after the last measurement that mean the plant is gone.
+    #[arg(long, default_value_t = DEFAULT_PLANT_TIMEOUT_PERIODS)]
+    pub plant_timeout_periods: f64,
+    /// Lockstep: ms of silence that mean the plant is gone.
+    #[arg(long, default_value_t = millis(DEFAULT_LOCKSTEP_TIMEOUT))]
+    pub lockstep_timeout_ms: u64,
+    /// Run under SCHED_FIFO at this priority (1–99; needs CAP_SYS_NICE).
+    #[arg(long)]
+    pub rt_priority: Option<i32>,
+    /// ms to look for a plant before giving up.
+    #[arg(long, default_value_t = millis(DEFAULT_HELLO_TIMEOUT))]
+    pub hello_timeout_ms: u64,
+}
+
+/// Where the controller's coefficient set comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Law {
+    /// A built-in set, by design name.
+    Builtin(String),
+    /// A blob file.
+    Blob(PathBuf),
+}
+
+impl ControllerArgs {
+    /// The defaults for a law and a run id.
+    pub fn new(law: Law, run_id: RunId) -> ControllerArgs {
+        let (design, blob) = match law {
+            Law::Builtin(n) => (Some(n), None),
+            Law::Blob(p) => (None, Some(p)),
+        };
+        ControllerArgs {
+            design,
+            blob,
+            list: false,
+            run_id: Some(run_id),
+            wake: Wait::Event,
+            on_plant_lost: OnPlantLost::Exit,
+            plant_timeout_periods: DEFAULT_PLANT_TIMEOUT_PERIODS,
+            lockstep_timeout_ms: millis(DEFAULT_LOCKSTEP_TIMEOUT),
+            rt_priority: None,
+            hello_timeout_ms: millis(DEFAULT_HELLO_TIMEOUT),
+        }
+    }
+
+    /// The arguments that [`ControllerArgs::parse_from`] turns back into `self`.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = Args::default();
+        a.opt("--design", self.design.as_ref());
+        a.opt("--blob", self.blob.as_ref().map(|p| p.display()));
+        a.switch("--list", self.list);
+        a.opt("--run-id", self.run_id.as_ref());
+        a.flag("--wait", self.wake);
+        a.flag("--on-plant-lost", self.on_plant_lost);
+        a.flag("--plant-timeout-periods", exact(self.plant_timeout_periods));
+        a.flag("--lockstep-timeout-ms", self.lockstep_timeout_ms);
+        a.opt("--rt-priority", self.rt_priority);
+        a.flag("--hello-timeout-ms", self.hello_timeout_ms);
+        a.0
+    }
+}
+
+/// An f64 as the shortest text that parses back to the same bits.
+fn exact(x: f64) -> String {
+    format!("{x:?}")
+}
+
+#[derive(Default)]
+struct Args(Vec<String>);
+
+impl Args {
+    /// `--name=value` in one word, so that a negative value is not read as a flag.
+    fn flag(&mut self, name: &str, value: impl std::fmt::Display) {
+        self.0.push(format!("{name}={value}"));
+    }
+    fn opt<T: std::fmt::Display>(&mut self, name: &str, value: Option<T>) {
+        if let Some(v) = value {
+            self.flag(name, v);
+        }
+    }
+    fn switch(&mut self, name: &str, on: bool) {
+        if on {
+            self.0.push(name.into());
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run() -> RunId {
+        "args-test".parse().unwrap()
+    }
+
+    #[test]
+    fn plant_args_round_trip_through_the_command_line() {
+        let default = PlantArgs::new("d.toml", run());
+        let mut all = default.clone();
+        all.mode = Mode::Realtime;
+        all.steps = Some(40);
+        all.wake = Wait::Poll;
+        all.records = Some("out/run.csv".into());
+        all.safe = SafeActuation::Value(-0.1);
+        all.controller_timeout = 7;
+        all.lockstep_timeout_ms = 3;
+        all.hello_timeout_ms = 4;
+        all.delay = Some(0.1 + 0.2);
+        all.noise_std = Some(1e-3);
+        all.rt_priority = Some(10);
+        all.progress_every = Some(100);
+        all.seed = Some(5);
+        all.latency = true;
+        all.ts = Some(0.001);
+        for a in [default, all] {
+            let argv = std::iter::once("plant-sim".to_string()).chain(a.to_args());
+            assert_eq!(PlantArgs::try_parse_from(argv).unwrap(), a);
+        }
+    }
+
+    #[test]
+    fn controller_args_round_trip_through_the_command_line() {
+        let builtin = ControllerArgs::new(Law::Builtin("smith-k0.5".into()), run());
+        let mut blob = ControllerArgs::new(Law::Blob("c.bin".into()), run());
+        blob.wake = Wait::Poll;
+        blob.on_plant_lost = OnPlantLost::Wait;
+        blob.plant_timeout_periods = 2.5;
+        blob.rt_priority = Some(3);
+        for a in [builtin, blob] {
+            let argv = std::iter::once("controller-node".to_string()).chain(a.to_args());
+            assert_eq!(ControllerArgs::try_parse_from(argv).unwrap(), a);
+        }
+    }
+
+    #[test]
+    fn the_parsers_name_the_violated_condition() {
+        let e = PlantArgs::try_parse_from(["plant-sim", "--design", "d", "--run-id", "a/b"])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("invalid run id"), "{e}");
+        assert!(
+            "NaN"
+                .parse::<SafeActuation>()
+                .unwrap_err()
+                .contains("finite")
+        );
+        assert_eq!("hold".parse::<SafeActuation>(), Ok(SafeActuation::Hold));
+    }
+}

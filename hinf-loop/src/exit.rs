@@ -1,0 +1,69 @@
+//! The exit statuses of the loop's processes (`plant-sim`, `controller-node`,
+//! `iox2-pingpong`). `hinf` itself uses 0, 1 and 2 with the same meanings.
+
+/// Why a process ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Exit {
+    /// 0: the run completed (the plant ran its steps; the controller saw the plant end the run).
+    Done = 0,
+    /// 1: anything else (transport failure, I/O).
+    Failed = 1,
+    /// 2: invalid input (design, blob, argument); nothing was run.
+    Invalid = 2,
+    /// 3: the peer was lost, or never came.
+    PeerLost = 3,
+    /// 4: the peer is incompatible (protocol version, types, iceoryx2 version, period).
+    Incompatible = 4,
+}
+
+impl Exit {
+    /// Every status, by code.
+    pub const ALL: [Exit; 5] = [
+        Exit::Done,
+        Exit::Failed,
+        Exit::Invalid,
+        Exit::PeerLost,
+        Exit::Incompatible,
+    ];
+
+    /// The process exit code.
+    pub const fn code(self) -> u8 {
+        self as u8
+    }
+
+    /// The status of an exit code, if it is one of ours.
+    pub fn from_code(code: i32) -> Option<Exit> {
+        Exit::ALL.into_iter().find(|e| i32::from(e.code()) == code)
+    }
+
+    /// What the status means, in words.
+    pub fn meaning(self) -> &'static str {
+        match self {
+            Exit::Done => "done",
+            Exit::Failed => "failed",
+            Exit::Invalid => "invalid input",
+            Exit::PeerLost => "peer lost or never came",
+            Exit::Incompatible => "incompatible peer",
+        }
+    }
+}
+
+impl From<Exit> for std::process::ExitCode {
+    fn from(e: Exit) -> Self {
+        std::process::ExitCode::from(e.code())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_are_distinct_and_map_back() {
+        for e in Exit::ALL {
+            assert_eq!(Exit::from_code(i32::from(e.code())), Some(e));
+        }
+        assert_eq!(Exit::from_code(101), None);
+    }
+}

@@ -1,0 +1,445 @@
+//! Starting the loop's processes and collecting what they say: one launcher
+//! for `hinf run`, the benchmarks and the tests.
+//!
+//! A [`Running`] process has its stdout read on a thread, line by line (the
+//! [`Event`] lines are the protocol, see [`crate::event`]); its stderr is
+//! inherited or captured. A [`Pair`] is a plant and a controller started
+//! together and waited for together: when one fails, the other gets a grace
+//! period to notice on its own, then is stopped with SIGTERM (SIGKILL if it
+//! ignores that).
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crate::args::{ControllerArgs, PlantArgs};
+use crate::event::Event;
+use crate::latency::pin_command;
+use crate::summary::{ControllerSummary, PlantSummary, Summary};
+
+/// How often [`Pair::wait`] and [`Running::wait_exit`] look for an exit
+/// between stdout lines (a poll interval, not a synchronisation: every line
+/// is still taken as it comes).
+const EXIT_POLL: Duration = Duration::from_millis(5);
+
+/// How long a process stopped with SIGTERM may take to flush and exit before
+/// it is killed.
+pub const TERM_GRACE: Duration = Duration::from_secs(2);
+
+/// What can go wrong launching or watching a process.
+#[derive(Debug, thiserror::Error)]
+pub enum LaunchError {
+    /// A sibling binary is missing.
+    #[error("{0} not found: build the processes first (cargo build --release --workspace --bins)")]
+    Missing(PathBuf),
+    /// The running executable's directory could not be found.
+    #[error("locating this executable: {0}")]
+    NoExe(std::io::Error),
+    /// Starting the process failed.
+    #[error("starting {path}: {source}")]
+    Spawn {
+        /// The program.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Waiting for the process failed.
+    #[error("waiting for {name}: {source}")]
+    Wait {
+        /// The process.
+        name: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A line, an event or an exit did not come in time.
+    #[error(
+        "{name}: no {what} within {guard:?} (or it exited)\nstdout:\n{stdout}\nstderr:\n{stderr}"
+    )]
+    Timeout {
+        /// The process.
+        name: String,
+        /// What was awaited.
+        what: String,
+        /// How long.
+        guard: Duration,
+        /// Its stdout so far.
+        stdout: String,
+        /// Its stderr so far (when captured).
+        stderr: String,
+    },
+}
+
+/// A binary next to the running executable (`target/<profile>/`; a test
+/// executable in `target/<profile>/deps/` looks one directory up).
+pub fn sibling(name: &str) -> Result<PathBuf, LaunchError> {
+    let exe = std::env::current_exe().map_err(LaunchError::NoExe)?;
+    let mut dir = exe
+        .parent()
+        .map(Path::to_path_buf)
+        .ok_or_else(|| LaunchError::Missing(exe.clone()))?;
+    if dir.file_name().is_some_and(|n| n == "deps") {
+        dir.pop();
+    }
+    let path = dir.join(name);
+    if path.exists() {
+        Ok(path)
+    } else {
+        Err(LaunchError::Missing(path))
+    }
+}
+
+/// How to start one process.
+#[derive(Clone, Debug)]
+pub struct Launch {
+    /// A name for messages.
+    pub name: String,
+    /// The program.
+    pub program: PathBuf,
+    /// Its arguments.
+    pub args: Vec<String>,
+    /// Pin it to this CPU.
+    pub cpu: Option<usize>,
+    /// Capture stderr (tests) instead of passing it through (the CLI).
+    pub capture_stderr: bool,
+}
+
+impl Launch {
+    /// A launch of `program` with `args`, unpinned, stderr passed through.
+    pub fn new(name: impl Into<String>, program: impl Into<PathBuf>, args: Vec<String>) -> Launch {
+        Launch {
+            name: name.into(),
+            program: program.into(),
+            args,
+            cpu: None,
+            capture_stderr: false,
+        }
+    }
+
+    /// Pinned to `cpu` (none: unpinned).
+    pub fn pinned(mut self, cpu: Option<usize>) -> Launch {
+        self.cpu = cpu;
+        self
+    }
+
+    /// With stderr captured.
+    pub fn capturing_stderr(mut self) -> Launch {
+        self.capture_stderr = true;
+        self
+    }
+
+    /// Start it.
+    pub fn spawn(self) -> Result<Running, LaunchError> {
+        let mut cmd = Command::new(&self.program);
+        cmd.args(&self.args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(if self.capture_stderr {
+                Stdio::piped()
+            } else {
+                Stdio::inherit()
+            });
+        pin_command(&mut cmd, self.cpu);
+        let mut child = cmd.spawn().map_err(|source| LaunchError::Spawn {
+            path: self.program.clone(),
+            source,
+        })?;
+        let (tx, lines) = channel();
+        let out = child.stdout.take();
+        let stdout_reader = out.map(|out| {
+            std::thread::spawn(move || {
+                for line in BufReader::new(out).lines().map_while(Result::ok) {
+                    if tx.send(line).is_err() {
+                        break;
+                    }
+                }
+            })
+        });
+        let stderr = Arc::new(Mutex::new(String::new()));
+        let stderr_reader = child.stderr.take().map(|err| {
+            let sink = Arc::clone(&stderr);
+            std::thread::spawn(move || {
+                for line in BufReader::new(err).lines().map_while(Result::ok) {
+                    if let Ok(mut s) = sink.lock() {
+                        s.push_str(&line);
+                        s.push('\n');
+                    }
+                }
+            })
+        });
+        Ok(Running {
+            name: self.name,
+            child,
+            lines,
+            seen: Vec::new(),
+            stderr,
+            readers: [stdout_reader, stderr_reader],
+            status: None,
+        })
+    }
+}
+
+/// A started process.
+pub struct Running {
+    name: String,
+    child: Child,
+    lines: Receiver<String>,
+    seen: Vec<String>,
+    stderr: Arc<Mutex<String>>,
+    readers: [Option<JoinHandle<()>>; 2],
+    status: Option<ExitStatus>,
+}
+
+impl Running {
+    /// The name given at launch.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Every stdout line read so far.
+    pub fn lines(&self) -> &[String] {
+        &self.seen
+    }
+
+    /// The events among the stdout lines read so far.
+    pub fn events(&self) -> Vec<Event> {
+        self.seen.iter().filter_map(|l| Event::parse(l)).collect()
+    }
+
+    /// Captured stderr so far (empty when passed through).
+    pub fn stderr(&self) -> String {
+        self.stderr.lock().map(|s| s.clone()).unwrap_or_default()
+    }
+
+    /// The exit status, once it has exited.
+    pub fn status(&self) -> Option<ExitStatus> {
+        self.status
+    }
+
+    fn timeout(&self, what: &str, guard: Duration) -> LaunchError {
+        LaunchError::Timeout {
+            name: self.name.clone(),
+            what: what.into(),
+            guard,
+            stdout: self.seen.join("\n"),
+            stderr: self.stderr(),
+        }
+    }
+
+    /// Block until a stdout line satisfies `pred` and return it. `guard` only
+    /// bounds a hang; the caller synchronises on the line.
+    pub fn wait_line(
+        &mut self,
+        what: &str,
+        guard: Duration,
+        pred: impl Fn(&str) -> bool,
+    ) -> Result<String, LaunchError> {
+        if let Some(l) = self.seen.iter().find(|l| pred(l)) {
+            return Ok(l.clone());
+        }
+        let end = Instant::now() + guard;
+        loop {
+            let left = end.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(line) => {
+                    self.seen.push(line.clone());
+                    if pred(&line) {
+                        return Ok(line);
+                    }
+                }
+                Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => {
+                    return Err(self.timeout(what, guard));
+                }
+            }
+        }
+    }
+
+    /// Block until an event satisfies `pred` and return it.
+    pub fn wait_event(
+        &mut self,
+        what: &str,
+        guard: Duration,
+        pred: impl Fn(&Event) -> bool,
+    ) -> Result<Event, LaunchError> {
+        let line = self.wait_line(what, guard, |l| Event::parse(l).is_some_and(|e| pred(&e)))?;
+        Event::parse(&line).ok_or_else(|| self.timeout(what, guard))
+    }
+
+    /// Has it exited? Records the status.
+    pub fn try_exit(&mut self) -> Result<Option<ExitStatus>, LaunchError> {
+        if self.status.is_none() {
+            self.status = self.child.try_wait().map_err(|source| LaunchError::Wait {
+                name: self.name.clone(),
+                source,
+            })?;
+        }
+        Ok(self.status)
+    }
+
+    /// Read what is left of its output once it has exited.
+    fn drain(&mut self) {
+        for r in self.readers.iter_mut() {
+            if let Some(h) = r.take() {
+                let _ = h.join();
+            }
+        }
+        while let Ok(line) = self.lines.try_recv() {
+            self.seen.push(line);
+        }
+    }
+
+    /// Wait for it to exit (`guard` bounds a hang: then it is killed), reading
+    /// the rest of its stdout.
+    pub fn wait_exit(&mut self, guard: Duration) -> Result<ExitStatus, LaunchError> {
+        let end = Instant::now() + guard;
+        loop {
+            if let Some(s) = self.try_exit()? {
+                self.drain();
+                return Ok(s);
+            }
+            if Instant::now() > end {
+                let e = self.timeout("exit", guard);
+                self.kill();
+                return Err(e);
+            }
+            if let Ok(line) = self.lines.recv_timeout(EXIT_POLL) {
+                self.seen.push(line);
+            }
+        }
+    }
+
+    /// Ask it to stop (SIGTERM), so it can flush what it holds; kill it if it
+    /// has not exited after [`TERM_GRACE`].
+    pub fn terminate(&mut self) -> Result<ExitStatus, LaunchError> {
+        if let Some(s) = self.try_exit()? {
+            self.drain();
+            return Ok(s);
+        }
+        if let Ok(pid) = libc::pid_t::try_from(self.child.id()) {
+            // SAFETY: kill(2) with a pid of our own child that has not been
+            // reaped (try_exit saw it running), so the pid is not reused.
+            unsafe {
+                libc::kill(pid, libc::SIGTERM);
+            }
+        }
+        match self.wait_exit(TERM_GRACE) {
+            Ok(s) => Ok(s),
+            Err(LaunchError::Timeout { .. }) => self.wait_exit(TERM_GRACE),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// `kill -9` it and reap it.
+    pub fn kill(&mut self) {
+        if matches!(self.try_exit(), Ok(None)) {
+            let _ = self.child.kill();
+            self.status = self.child.wait().ok();
+        }
+        self.drain();
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        if matches!(self.child.try_wait(), Ok(None)) {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// A plant and a controller, started together.
+pub struct Pair {
+    /// `plant-sim`.
+    pub plant: Running,
+    /// `controller-node`.
+    pub controller: Running,
+}
+
+impl Pair {
+    /// Start the sibling binaries `plant-sim` and `controller-node` with these
+    /// arguments, pinned to `cpus` (plant, controller).
+    pub fn start(
+        plant: &PlantArgs,
+        controller: &ControllerArgs,
+        cpus: [Option<usize>; 2],
+    ) -> Result<Pair, LaunchError> {
+        let plant = Launch::new("plant-sim", sibling("plant-sim")?, plant.to_args())
+            .pinned(cpus[0])
+            .spawn()?;
+        let controller = Launch::new(
+            "controller-node",
+            sibling("controller-node")?,
+            controller.to_args(),
+        )
+        .pinned(cpus[1])
+        .spawn()?;
+        Ok(Pair { plant, controller })
+    }
+
+    /// Wait for both. When one exits with a failure, the other has `grace`
+    /// to notice on its own, then is stopped with SIGTERM.
+    pub fn wait(mut self, grace: Duration) -> Result<Pair, LaunchError> {
+        let mut failed_at: Option<Instant> = None;
+        loop {
+            for r in [&mut self.plant, &mut self.controller] {
+                if r.status.is_none()
+                    && let Some(s) = r.try_exit()?
+                {
+                    r.drain();
+                    if !s.success() && failed_at.is_none() {
+                        failed_at = Some(Instant::now());
+                    }
+                }
+                while let Ok(line) = r.lines.try_recv() {
+                    r.seen.push(line);
+                }
+            }
+            if self.plant.status.is_some() && self.controller.status.is_some() {
+                return Ok(self);
+            }
+            if failed_at.is_some_and(|t| t.elapsed() > grace) {
+                for r in [&mut self.plant, &mut self.controller] {
+                    if r.status.is_none() {
+                        eprintln!("stopping {} (its peer failed)", r.name);
+                        r.terminate()?;
+                    }
+                }
+                return Ok(self);
+            }
+            std::thread::sleep(EXIT_POLL);
+        }
+    }
+}
+
+/// The plant's summary among events, if it reported one.
+pub fn plant_summary(events: &[Event]) -> Option<PlantSummary> {
+    events.iter().rev().find_map(|e| match e {
+        Event::Summary(Summary::Plant(p)) => Some((**p).clone()),
+        _ => None,
+    })
+}
+
+/// The controller's summary among events, if it reported one.
+pub fn controller_summary(events: &[Event]) -> Option<ControllerSummary> {
+    events.iter().rev().find_map(|e| match e {
+        Event::Summary(Summary::Controller(c)) => Some(c.clone()),
+        _ => None,
+    })
+}
+
+/// The message of the last `error` event, if any.
+pub fn error_message(events: &[Event]) -> Option<String> {
+    events.iter().rev().find_map(|e| match e {
+        Event::Error { message, .. } => Some(message.clone()),
+        _ => None,
+    })
+}

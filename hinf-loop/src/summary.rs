@@ -1,0 +1,91 @@
+//! The counters a process reports when its run ends (its `summary` event).
+
+use serde::{Deserialize, Serialize};
+
+use crate::latency::LatencyDistribution;
+
+/// The counters of a plant run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlantSummary {
+    /// Measurements published.
+    pub samples: u64,
+    /// Actuations applied in time.
+    pub answered: u64,
+    /// Actuation sequence numbers never received while a controller was
+    /// connected: an answer replaced in the one-slot mailbox by the next one
+    /// (it came after its deadline), or never sent (the controller did not get
+    /// that measurement; it counts that as lost on its side).
+    pub superseded: u64,
+    /// Actuations received twice.
+    pub duplicated: u64,
+    /// Actuations that arrived after their period's deadline (not applied).
+    pub late: u64,
+    /// Periods whose actuation was not there by the deadline (safe actuation applied).
+    pub deadline_misses: u64,
+    /// Periods in which the plant itself woke a whole period late.
+    pub overruns: u64,
+    /// Periods run with the safe actuation (misses and controller outages).
+    pub safe_periods: u64,
+    /// Times a controller was declared lost.
+    pub controller_losses: u64,
+    /// Controllers that joined (the first one included).
+    pub joins: u64,
+    /// Messages from other sessions or of another protocol version, ignored.
+    pub foreign: u64,
+    /// Dead iceoryx2 nodes cleaned at start.
+    pub stale_nodes_cleaned: u64,
+    /// Every applied actuation answered its own sample, in order, with no gap or duplicate.
+    pub contiguous: bool,
+    /// With latency measurement on: the round trips of the answered exchanges
+    /// (lockstep: after the warm-up exchanges; realtime: from k = 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rtt: Option<LatencyDistribution>,
+    /// Realtime: periods (k ≥ 1) whose deadline had already passed when the
+    /// plant went to sleep for it (it was catching up after a stall).
+    pub behind_schedule: u64,
+    /// With latency measurement on, realtime: how late the plant woke after
+    /// each absolute deadline it slept for (k ≥ 1, the periods behind
+    /// schedule left out: their lateness is the backlog, not a wake-up).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wakeup: Option<LatencyDistribution>,
+}
+
+/// The counters of a controller run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControllerSummary {
+    /// Measurements answered.
+    pub samples: u64,
+    /// Measurement sequence numbers that never arrived.
+    pub lost: u64,
+    /// Measurements received twice (not answered again).
+    pub duplicated: u64,
+    /// Actuations clipped to the limits.
+    pub saturated: u64,
+    /// Plants (or plant sessions) joined.
+    pub joins: u64,
+    /// Times the plant went silent.
+    pub plant_losses: u64,
+    /// Dead iceoryx2 nodes cleaned at start.
+    pub stale_nodes_cleaned: u64,
+    /// No gap and no duplicate over the whole run.
+    pub contiguous: bool,
+}
+
+/// The counters of the raw iceoryx2 echo (`iox2-pingpong echo`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EchoSummary {
+    /// Pings answered.
+    pub answered: u64,
+}
+
+/// Whichever process reported: the `summary` event's body.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Summary {
+    /// From `plant-sim` (boxed: its latency distributions make it the large one).
+    Plant(Box<PlantSummary>),
+    /// From `controller-node`.
+    Controller(ControllerSummary),
+    /// From `iox2-pingpong echo`.
+    Echo(EchoSummary),
+}
