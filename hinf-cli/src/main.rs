@@ -3,8 +3,11 @@
 //! `present/`. The numerics live in the `hinf` library, the loop's process
 //! contract in `hinf-loop`.
 //!
-//! Exit status: 0 on success, 2 for invalid input (one line on stderr naming
-//! the violated condition), 1 for anything else.
+//! Exit status, one per kind of error whatever the command: 0 on success, 2
+//! for invalid input (a design, a blob, an argument; one line on stderr
+//! naming the violated condition, and for a design file the file, and the
+//! line and column when known: `designs/x.toml:12:5: …`), 1 for anything else
+//! (a numerical or certificate failure, writing an output, a process).
 
 use std::process::ExitCode;
 
@@ -53,7 +56,8 @@ pub enum Command {
 /// A failed command: what `main` turns into an exit status.
 #[derive(Debug)]
 pub enum Failure {
-    /// Invalid input (a design, a blob, an argument): exit status 2.
+    /// Invalid input (a design, a blob, an argument; an input file that
+    /// cannot be read): exit status 2.
     Invalid(String),
     /// Anything else: exit status 1.
     Other(anyhow::Error),
@@ -63,6 +67,24 @@ impl From<anyhow::Error> for Failure {
     fn from(e: anyhow::Error) -> Self {
         Failure::Other(e)
     }
+}
+
+/// A design file that cannot be read or is invalid is invalid input; the
+/// message names the file (and the line and column when known).
+impl From<hinf::design::DesignError> for Failure {
+    fn from(e: hinf::design::DesignError) -> Self {
+        Failure::Invalid(e.to_string())
+    }
+}
+
+/// One line, whatever the message holds: its lines trimmed and joined by `; `.
+pub(crate) fn one_line(msg: impl std::fmt::Display) -> String {
+    msg.to_string()
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// What every command returns.
@@ -88,7 +110,7 @@ fn main() -> ExitCode {
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Invalid(msg)) => {
-            eprintln!("hinf: invalid input: {msg}");
+            eprintln!("hinf: invalid input: {}", one_line(msg));
             ExitCode::from(2)
         }
         Err(Failure::Other(e)) => {

@@ -86,6 +86,15 @@ impl fmt::Debug for CodegenError {
     }
 }
 
+/// `path: error`, or the error alone when it names the file itself (an
+/// invalid design file: `path:line:column: condition`).
+fn failure_text(d: &DesignFailure) -> String {
+    match &d.error {
+        DeployError::Design(e) if e.path().is_some() => e.to_string(),
+        e => format!("{}: {e}", d.path.display()),
+    }
+}
+
 fn failures_text(v: &[DesignFailure]) -> String {
     let mut s = format!(
         "{} design file{} failed:",
@@ -93,7 +102,7 @@ fn failures_text(v: &[DesignFailure]) -> String {
         if v.len() == 1 { "" } else { "s" }
     );
     for d in v {
-        let _ = write!(s, "\n  {}: {}", d.path.display(), d.error);
+        let _ = write!(s, "\n  {}", failure_text(d));
     }
     s
 }
@@ -196,10 +205,9 @@ pub fn fail_build(e: &CodegenError) -> ! {
     match e {
         CodegenError::Designs(v) => {
             for d in v {
-                let msg = format!("{}: {}", d.path.display(), d.error);
                 println!(
                     "cargo::error=coefficient generation failed: {}",
-                    one_line(&msg)
+                    one_line(&failure_text(d))
                 );
             }
         }

@@ -93,10 +93,8 @@ fn main() -> ExitCode {
     let design = match Design::load(&args.design) {
         Ok(d) => d,
         Err(e) => {
-            return fail(
-                EXIT_INVALID,
-                format!("invalid design {}: {e}", args.design.display()),
-            );
+            // The error names the file (and the line and column when known).
+            return fail(EXIT_INVALID, format!("invalid design: {e}"));
         }
     };
     let overrides = PlantOverrides {

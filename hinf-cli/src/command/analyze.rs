@@ -6,7 +6,7 @@ use clap::Args;
 
 use crate::{CmdResult, Failure};
 use hinf::analysis::certificate::Certificate;
-use hinf::analysis::{Analysis, analyze};
+use hinf::analysis::{Analysis, AnalysisError, analyze};
 use hinf::design::Design;
 use hinf::synthesis::synthesize;
 
@@ -20,11 +20,25 @@ pub struct AnalyzeArgs {
     pub json: bool,
 }
 
+/// Map an analysis error onto the exit-status classes: the step response's
+/// invalid settings (the design's `[sim]`) as `hinf simulate` does (exit 2),
+/// a certificate or Nyquist failure as a numerical one (exit 1).
+fn failure(e: AnalysisError) -> Failure {
+    match &e {
+        AnalysisError::Sim(s) if crate::simulate::sim_is_invalid(s) => {
+            Failure::Invalid(e.to_string())
+        }
+        AnalysisError::Sim(_) | AnalysisError::Certificate(_) | AnalysisError::Nyquist(_) => {
+            Failure::Other(anyhow::anyhow!("{e}"))
+        }
+    }
+}
+
 /// Load, synthesise and analyse a design file, with the CLI's error classes.
 pub(crate) fn load_and_analyze(file: &std::path::Path) -> Result<Analysis, Failure> {
-    let design = Design::load(file).map_err(|e| Failure::Invalid(e.to_string()))?;
+    let design = Design::load(file)?;
     let syn = synthesize(&design).map_err(crate::synth::failure)?;
-    analyze(&syn).map_err(|e| Failure::Other(anyhow::anyhow!("{e}")))
+    analyze(&syn).map_err(failure)
 }
 
 fn cert_line(label: &str, c: &Certificate) -> String {

@@ -21,15 +21,14 @@ pub struct CodegenArgs {
     pub json: bool,
 }
 
-/// Invalid designs and laws that fail a check are invalid input (exit 2);
-/// I/O and the rest are other failures.
-fn failure(e: DeployError) -> Failure {
-    match e {
-        DeployError::Io { .. } => Failure::Other(anyhow::anyhow!(e.to_string())),
-        DeployError::Synthesis { ref source, .. } if !source.is_invalid_design() => {
-            Failure::Other(anyhow::anyhow!(e.to_string()))
-        }
-        other => Failure::Invalid(other.to_string().lines().collect::<Vec<_>>().join("; ")),
+/// Invalid designs and laws that fail a check of the design's settings are
+/// invalid input (exit 2); numerical failures, blob encoding and I/O (writing
+/// `--out`) are other failures (exit 1). See [`DeployError::is_invalid_design`].
+pub(crate) fn failure(e: DeployError) -> Failure {
+    if e.is_invalid_design() {
+        Failure::Invalid(crate::one_line(e))
+    } else {
+        Failure::Other(anyhow::anyhow!(crate::one_line(e)))
     }
 }
 

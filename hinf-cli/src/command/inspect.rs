@@ -51,10 +51,15 @@ pub fn to_json(s: &CoefficientSet) -> serde_json::Value {
     })
 }
 
-/// Run `hinf inspect`: exit status 2 for a blob the decoder rejects.
+/// Run `hinf inspect`: exit status 2 for a blob the decoder rejects or that
+/// cannot be read (as for a design file).
 pub fn run(args: InspectArgs) -> CmdResult {
-    let bytes = std::fs::read(&args.blob)
-        .map_err(|e| Failure::Other(anyhow::anyhow!("cannot read {}: {e}", args.blob.display())))?;
+    let bytes = std::fs::read(&args.blob).map_err(|e| {
+        Failure::Invalid(format!(
+            "{}: cannot read the blob: {e}",
+            args.blob.display()
+        ))
+    })?;
     match CoefficientSet::from_blob(&bytes) {
         Ok(set) => {
             if args.json {

@@ -28,25 +28,35 @@ pub struct SimulateArgs {
     pub discrete: bool,
 }
 
-fn sim_failure(e: SimError) -> Failure {
+/// True for settings of the design that cannot be simulated (invalid input,
+/// exit 2); false for a block that cannot be realised (internal, exit 1).
+pub(crate) fn sim_is_invalid(e: &SimError) -> bool {
     match e {
-        SimError::Step { .. } | SimError::Delay { .. } | SimError::NotFinite(_) => {
-            Failure::Invalid(e.to_string())
-        }
-        SimError::Realisation { .. } => Failure::Other(anyhow::anyhow!("{e}")),
+        SimError::Step { .. } | SimError::Delay { .. } | SimError::NotFinite(_) => true,
+        SimError::Realisation { .. } => false,
+    }
+}
+
+fn sim_failure(e: SimError) -> Failure {
+    if sim_is_invalid(&e) {
+        Failure::Invalid(e.to_string())
+    } else {
+        Failure::Other(anyhow::anyhow!("{e}"))
     }
 }
 
 /// The deployed discrete law: the coefficient set codegen emits, stepped by
 /// controller-core's runtime against the exact ZOH plant with the true delay
-/// (the same stepper as the loop across processes).
+/// (the same stepper as the loop across processes). A design whose law
+/// codegen rejects is invalid input here too (exit 2), as is a plant that
+/// cannot be sampled at the design's ts.
 fn discrete_run(syn: &hinf::synthesis::Synthesis) -> Result<SimResult, Failure> {
-    let other = |e: &dyn std::fmt::Display| Failure::Other(anyhow::anyhow!("{e}"));
     let d = &syn.design;
-    let generated = hinf::deploy::generate_synthesis(syn).map_err(|e| other(&e))?;
-    let mut plant =
-        DiscretePlant::from_design(d, &PlantOverrides::default()).map_err(|e| other(&e))?;
-    let mut law = RuntimeLaw::new(&generated.set).map_err(|e| other(&e))?;
+    let generated = hinf::deploy::generate_synthesis(syn).map_err(crate::codegen::failure)?;
+    let mut plant = DiscretePlant::from_design(d, &PlantOverrides::default())
+        .map_err(|e| Failure::Invalid(format!("design `{}`: sampled plant: {e}", d.name)))?;
+    let mut law = RuntimeLaw::new(&generated.set)
+        .map_err(|e| Failure::Other(anyhow::anyhow!("the runtime refused the set: {e}")))?;
     let load_time = if d.sim.load_step != 0.0 {
         d.sim.load_time
     } else {
@@ -72,7 +82,7 @@ fn discrete_run(syn: &hinf::synthesis::Synthesis) -> Result<SimResult, Failure> 
 
 /// Run `hinf simulate`.
 pub fn run(args: SimulateArgs) -> CmdResult {
-    let design = Design::load(&args.file).map_err(|e| Failure::Invalid(e.to_string()))?;
+    let design = Design::load(&args.file)?;
     let syn = synthesize(&design).map_err(crate::synth::failure)?;
     let run: SimResult = if args.discrete {
         discrete_run(&syn)?

@@ -6,7 +6,7 @@ use clap::{Args, ValueEnum};
 use num_complex::Complex64;
 use serde_json::json;
 
-use crate::{CmdResult, Failure};
+use crate::{CmdResult, Failure, one_line};
 use hinf::design::Design;
 use hinf::synthesis::{SynthError, Synthesis, synthesize};
 
@@ -30,15 +30,6 @@ pub struct SynthArgs {
     /// Print the controller as a statement MATLAB or python-control accepts.
     #[arg(long, value_enum)]
     pub export: Option<Export>,
-}
-
-/// One line, whatever the error's text holds.
-fn one_line(msg: impl std::fmt::Display) -> String {
-    msg.to_string()
-        .lines()
-        .map(str::trim)
-        .collect::<Vec<_>>()
-        .join("; ")
 }
 
 /// Map a synthesis error onto the exit-status classes.
@@ -132,7 +123,7 @@ fn summary(s: &Synthesis) -> String {
 
 /// Run `hinf synth`.
 pub fn run(args: SynthArgs) -> CmdResult {
-    let design = Design::load(&args.file).map_err(|e| Failure::Invalid(one_line(e)))?;
+    let design = Design::load(&args.file)?;
     let s = synthesize(&design).map_err(failure)?;
     if args.json {
         println!("{}", to_json(&s));

@@ -80,7 +80,7 @@ fn summary(r: &TuneResult, file: &std::path::Path) -> String {
 
 /// Run `hinf tune`.
 pub fn run(args: TuneArgs) -> CmdResult {
-    let design = Design::load(&args.file).map_err(|e| Failure::Invalid(e.to_string()))?;
+    let design = Design::load(&args.file)?;
     let bar = if args.json || !std::io::stderr().is_terminal() {
         ProgressBar::hidden()
     } else {

@@ -1,5 +1,7 @@
-//! The `hinf` command line, run as a user would: synth, analyze, codegen and inspect.
+//! The `hinf` command line, run as a user would: synth, analyze, codegen and
+//! inspect, and the error reports and exit statuses they share.
 
 mod analysis_cli;
 mod codegen_cli;
+mod errors_cli;
 mod synth_cli;

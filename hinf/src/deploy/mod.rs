@@ -42,14 +42,9 @@ const BLOB_BUFFER: usize = controller_core::blob::MAX_BLOB_LEN;
 /// Why a design could not be turned into a coefficient set.
 #[derive(Debug, thiserror::Error)]
 pub enum DeployError {
-    /// The design file is invalid.
-    #[error("{path}: {source}")]
-    Design {
-        /// The file.
-        path: String,
-        /// The problem.
-        source: DesignError,
-    },
+    /// The design file is invalid (the error names the file).
+    #[error(transparent)]
+    Design(DesignError),
     /// Synthesis failed.
     #[error("design `{name}`: synthesis failed: {source}")]
     Synthesis {
@@ -118,6 +113,25 @@ pub enum DeployError {
         /// The I/O error.
         source: std::io::Error,
     },
+}
+
+impl DeployError {
+    /// True when the design is at fault (exit status 2): the file is invalid,
+    /// it violates an assumption of the synthesis, or its law fails a check of
+    /// its own settings (sampling, number format, section count). False for
+    /// numerical failures, blob encoding and I/O (exit status 1).
+    pub fn is_invalid_design(&self) -> bool {
+        match self {
+            DeployError::Design(_)
+            | DeployError::Discretise { .. }
+            | DeployError::Quantise { .. }
+            | DeployError::TooManySections { .. }
+            | DeployError::Set { .. } => true,
+            DeployError::Synthesis { source, .. } => source.is_invalid_design(),
+            DeployError::File { source, .. } => source.is_invalid_design(),
+            DeployError::Blob { .. } | DeployError::Io { .. } => false,
+        }
+    }
 }
 
 /// Everything generated for one design.
@@ -332,10 +346,7 @@ pub fn generate_design(design: &Design) -> Result<Generated, DeployError> {
 
 /// Generate everything for a design file.
 pub fn generate(design_path: &Path) -> Result<Generated, DeployError> {
-    let design = Design::load(design_path).map_err(|source| DeployError::Design {
-        path: design_path.display().to_string(),
-        source,
-    })?;
+    let design = Design::load(design_path).map_err(DeployError::Design)?;
     generate_design(&design)
 }
 

@@ -39,6 +39,7 @@
 pub mod builtin;
 
 use std::fmt::Write as _;
+use std::path::PathBuf;
 
 use crate::model::poly::Poly;
 use crate::model::rational::Rational;
@@ -178,23 +179,82 @@ pub struct Design {
 /// The largest Padé order accepted (the closed form is exact in f64 well past it).
 pub const MAX_PADE_ORDER: usize = 12;
 
+/// A place in a design's text: 1-based line and column (the column counts
+/// characters, not bytes). Displays as `line:column`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Location {
+    /// The line, from 1.
+    pub line: usize,
+    /// The column, from 1, in characters.
+    pub column: usize,
+}
+
+impl Location {
+    /// Where byte `offset` of `text` is. An offset past the end is the place
+    /// just after the last character; one inside a character is that character.
+    pub fn of_offset(text: &str, offset: usize) -> Location {
+        let mut offset = offset.min(text.len());
+        while !text.is_char_boundary(offset) {
+            offset -= 1;
+        }
+        let before = &text[..offset];
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        Location {
+            line: before.bytes().filter(|&b| b == b'\n').count() + 1,
+            column: before[line_start..].chars().count() + 1,
+        }
+    }
+}
+
+impl std::fmt::Display for Location {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}", self.line, self.column)
+    }
+}
+
 /// A problem with a design file: reading, TOML syntax, schema or values.
+///
+/// Every message is one line. [`Design::load`] wraps the problems found in
+/// the text in [`DesignError::File`], which prints
+/// `path:line:column: condition` when the place is known (TOML syntax and
+/// schema errors) and `path: condition` otherwise; [`DesignError::cause`]
+/// gives the condition itself, to match on.
 #[derive(Debug, thiserror::Error)]
 pub enum DesignError {
     /// The file could not be read.
-    #[error("cannot read design file {path}: {source}")]
+    #[error("{}: cannot read the design file: {source}", path.display())]
     Read {
         /// The path given.
-        path: String,
+        path: PathBuf,
         /// The I/O error.
         source: std::io::Error,
     },
     /// The text is not valid TOML.
-    #[error("TOML syntax: {0}")]
-    Syntax(String),
-    /// Valid TOML that does not fit the schema (unknown key, missing key, wrong type).
-    #[error("design schema: {0}")]
-    Schema(String),
+    #[error("{}TOML syntax: {message}", at_prefix(*at))]
+    Syntax {
+        /// Where toml's parser stopped, if it says.
+        at: Option<Location>,
+        /// What is wrong, one line (toml's message without its source snippet).
+        message: String,
+    },
+    /// Valid TOML that does not fit the schema (unknown key, missing key,
+    /// wrong type, a value outside a list of names).
+    #[error("{}design schema: {message}", at_prefix(*at))]
+    Schema {
+        /// The offending key or value, if toml says.
+        at: Option<Location>,
+        /// What is wrong, one line, after the key or table it is about when
+        /// toml names it.
+        message: String,
+    },
+    /// A problem in the text of a design file: the file, then the problem.
+    #[error("{}", in_file(path, error))]
+    File {
+        /// The design file.
+        path: PathBuf,
+        /// The problem (never another `File`, nor `Read`).
+        error: Box<DesignError>,
+    },
     /// A polynomial with no coefficients.
     #[error("`{field}` is an empty polynomial")]
     EmptyPolynomial {
@@ -245,6 +305,106 @@ pub enum DesignError {
         /// What is wrong with it.
         reason: String,
     },
+}
+
+/// `line L, column C: ` for a located error in a text without a file name.
+fn at_prefix(at: Option<Location>) -> String {
+    at.map_or(String::new(), |l| {
+        format!("line {}, column {}: ", l.line, l.column)
+    })
+}
+
+/// `path:line:column: condition`, or `path: condition` without a place.
+fn in_file(path: &std::path::Path, error: &DesignError) -> String {
+    match error.location() {
+        Some(l) => format!("{}:{l}: {}", path.display(), error.condition()),
+        None => format!("{}: {error}", path.display()),
+    }
+}
+
+/// One line, whatever the text holds.
+fn one_line(text: &str) -> String {
+    text.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// The dotted keys a schema error is about (`plant.delay`, or `plant` for an
+/// unknown or missing key of that table), if toml knows them. toml keeps them
+/// private; its Display shows them on the line after the message, as
+/// ``in `plant.delay` ``, when it has no input to quote a snippet from. Should
+/// that form change, the keys are left out (the place is still given).
+fn schema_keys(e: &toml::de::Error) -> Option<String> {
+    let mut bare = e.clone();
+    bare.set_input(None);
+    let shown = bare.to_string();
+    let keys = shown
+        .strip_prefix(e.message())?
+        .trim()
+        .strip_prefix("in `")?
+        .strip_suffix('`')?;
+    (!keys.is_empty() && !keys.contains('\n')).then(|| keys.to_string())
+}
+
+impl DesignError {
+    /// The design file the problem is in, when the design was loaded from one.
+    pub fn path(&self) -> Option<&std::path::Path> {
+        match self {
+            DesignError::Read { path, .. } | DesignError::File { path, .. } => Some(path),
+            _ => None,
+        }
+    }
+
+    /// Where in the text the problem is, when toml's error gives a span.
+    pub fn location(&self) -> Option<Location> {
+        match self {
+            DesignError::Syntax { at, .. } | DesignError::Schema { at, .. } => *at,
+            DesignError::File { error, .. } => error.location(),
+            _ => None,
+        }
+    }
+
+    /// The problem without the file it is in (what to match on): the error
+    /// inside [`DesignError::File`], any other error itself.
+    pub fn cause(&self) -> &DesignError {
+        match self {
+            DesignError::File { error, .. } => error.cause(),
+            other => other,
+        }
+    }
+
+    /// The violated condition alone: the message without the file or the place.
+    fn condition(&self) -> String {
+        match self {
+            DesignError::Syntax { message, .. } => format!("TOML syntax: {message}"),
+            DesignError::Schema { message, .. } => format!("design schema: {message}"),
+            DesignError::File { error, .. } => error.condition(),
+            other => other.to_string(),
+        }
+    }
+
+    /// A TOML syntax error of `text`, located by its span.
+    fn syntax(text: &str, e: &toml::de::Error) -> DesignError {
+        DesignError::Syntax {
+            at: e.span().map(|s| Location::of_offset(text, s.start)),
+            message: one_line(e.message()),
+        }
+    }
+
+    /// A schema error of `text`, located by its span and naming the key
+    /// (or table) toml says it is about.
+    fn schema(text: &str, e: &toml::de::Error) -> DesignError {
+        let message = one_line(e.message());
+        DesignError::Schema {
+            at: e.span().map(|s| Location::of_offset(text, s.start)),
+            message: match schema_keys(e) {
+                Some(keys) => format!("`{keys}`: {message}"),
+                None => message,
+            },
+        }
+    }
 }
 
 mod raw {
@@ -405,24 +565,27 @@ fn finite(field: &'static str, value: f64) -> Result<f64, DesignError> {
 }
 
 impl Design {
-    /// Parse and validate a design from TOML text.
+    /// Parse and validate a design from TOML text. A TOML syntax or schema
+    /// error carries its line and column in the text.
     pub fn from_toml_str(text: &str) -> Result<Design, DesignError> {
-        let table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| DesignError::Syntax(e.message().to_string()))?;
-        let file: raw::File = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| DesignError::Schema(e.message().to_string()))?;
+        use serde::Deserialize as _;
+        let de = toml::de::Deserializer::parse(text).map_err(|e| DesignError::syntax(text, &e))?;
+        let file = raw::File::deserialize(de).map_err(|e| DesignError::schema(text, &e))?;
         Design::from_raw(file)
     }
 
-    /// Read, parse and validate a design file.
+    /// Read, parse and validate a design file. Any error names the file
+    /// ([`DesignError::Read`], or [`DesignError::File`] around the problem
+    /// found in the text).
     pub fn load(path: &std::path::Path) -> Result<Design, DesignError> {
         let text = std::fs::read_to_string(path).map_err(|source| DesignError::Read {
-            path: path.display().to_string(),
+            path: path.to_path_buf(),
             source,
         })?;
-        Design::from_toml_str(&text)
+        Design::from_toml_str(&text).map_err(|error| DesignError::File {
+            path: path.to_path_buf(),
+            error: Box::new(error),
+        })
     }
 
     fn from_raw(f: raw::File) -> Result<Design, DesignError> {
@@ -916,5 +1079,162 @@ scenario = "neglect"
                 Design::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             }
         }
+    }
+
+    #[test]
+    fn location_counts_lines_and_characters_from_one() {
+        let text = "one\ntwo\nthree x\n";
+        let at = |needle: &str| Location::of_offset(text, text.find(needle).unwrap());
+        // `x` is the 7th character of the 3rd line.
+        assert_eq!(at("x"), Location { line: 3, column: 7 });
+        assert_eq!(at("one"), Location { line: 1, column: 1 });
+        assert_eq!(at("two"), Location { line: 2, column: 1 });
+        // The newline ending line 1 is its 4th column.
+        assert_eq!(
+            Location::of_offset(text, 3),
+            Location { line: 1, column: 4 }
+        );
+        // Past the end: just after the last character (the start of line 4).
+        assert_eq!(
+            Location::of_offset(text, text.len() + 5),
+            Location { line: 4, column: 1 }
+        );
+        assert_eq!(Location { line: 3, column: 7 }.to_string(), "3:7");
+    }
+
+    #[test]
+    fn location_columns_are_characters_not_bytes() {
+        // `é` and `ü` are two bytes each: `x` is byte 13 of line 2 but its 12th character.
+        let text = "é = 1\nname = \"ü\" x";
+        let x = text.find('x').unwrap();
+        assert_eq!(
+            Location::of_offset(text, x),
+            Location {
+                line: 2,
+                column: 12
+            }
+        );
+        // An offset inside `é` is `é`.
+        assert_eq!(
+            Location::of_offset(text, 1),
+            Location { line: 1, column: 1 }
+        );
+        // CRLF line ends: the `\r` ends line 1, `b` starts line 2.
+        let crlf = "a\r\nb";
+        assert_eq!(
+            Location::of_offset(crlf, crlf.find('b').unwrap()),
+            Location { line: 2, column: 1 }
+        );
+    }
+
+    #[test]
+    fn a_toml_syntax_error_carries_its_line_and_column() {
+        // Line 3, `num = @`: the bad value starts at column 7.
+        let text = "name = \"x\"\n[plant]\nnum = @\n";
+        let e = Design::from_toml_str(text).unwrap_err();
+        assert!(matches!(e, DesignError::Syntax { .. }), "{e:?}");
+        assert_eq!(e.location(), Some(Location { line: 3, column: 7 }), "{e}");
+        assert!(e.path().is_none());
+        let shown = e.to_string();
+        assert!(
+            shown.starts_with("line 3, column 7: TOML syntax: "),
+            "{shown}"
+        );
+        assert_eq!(shown.lines().count(), 1, "{shown}");
+        // An unclosed table header on line 2: toml stops at its end, column 7.
+        let e = Design::from_toml_str("name = \"x\"\n[plant\n").unwrap_err();
+        assert_eq!(e.location(), Some(Location { line: 2, column: 7 }), "{e}");
+        // A key given twice: the second one, line 6 column 1.
+        let twice = PAPER.replace("delay = 3.0\n", "delay = 3.0\ndelay = 2.0\n");
+        let e = Design::from_toml_str(&twice).unwrap_err();
+        assert_eq!(e.location(), Some(Location { line: 6, column: 1 }), "{e}");
+    }
+
+    #[test]
+    fn a_schema_error_carries_its_place_and_names_the_key() {
+        // PAPER line 3 is `num = [2.0]`: a number instead of a list, at column 7.
+        let e = Design::from_toml_str(&PAPER.replace("num = [2.0]", "num = 2.0")).unwrap_err();
+        assert!(
+            matches!(&e, DesignError::Schema { message, .. } if message.contains("`plant.num`")),
+            "{e:?}"
+        );
+        assert_eq!(e.location(), Some(Location { line: 3, column: 7 }), "{e}");
+        // Line 5 is `delay = 3.0`: a string at column 9.
+        let e = Design::from_toml_str(&PAPER.replace("delay = 3.0", "delay = \"3\"")).unwrap_err();
+        assert_eq!(e.location(), Some(Location { line: 5, column: 9 }), "{e}");
+        assert!(e.to_string().contains("`plant.delay`"), "{e}");
+        // An unknown key added as line 6: named, with its table.
+        let e = Design::from_toml_str(&PAPER.replace("delay = 3.0\n", "delay = 3.0\ngain = 1.0\n"))
+            .unwrap_err();
+        assert_eq!(e.location(), Some(Location { line: 6, column: 1 }), "{e}");
+        let shown = e.to_string();
+        assert!(
+            shown.contains("unknown field `gain`") && shown.contains("`plant`"),
+            "{shown}"
+        );
+        // A name outside the list (line 12, `scenario = "smyth"`, the value at column 12).
+        let e = Design::from_toml_str(&PAPER.replace("\"neglect\"", "\"smyth\"")).unwrap_err();
+        assert_eq!(
+            e.location(),
+            Some(Location {
+                line: 12,
+                column: 12
+            }),
+            "{e}"
+        );
+        assert!(e.to_string().contains("smyth"), "{e}");
+        // A missing key: located at its table's header, `[plant]` on line 2.
+        let e = Design::from_toml_str(&PAPER.replace("delay = 3.0\n", "")).unwrap_err();
+        assert_eq!(e.location(), Some(Location { line: 2, column: 1 }), "{e}");
+        assert!(e.to_string().contains("missing field `delay`"), "{e}");
+    }
+
+    #[test]
+    fn load_names_the_file_in_one_line() {
+        let dir = std::env::temp_dir().join(format!("hinf-design-errors-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // Syntax error on line 5 (`delay 3.0`: `=` expected at column 7).
+        let syntax = dir.join("syntax.toml");
+        std::fs::write(&syntax, PAPER.replace("delay = 3.0", "delay 3.0")).unwrap();
+        let e = Design::load(&syntax).unwrap_err();
+        assert_eq!(e.path(), Some(syntax.as_path()));
+        assert_eq!(e.location(), Some(Location { line: 5, column: 7 }));
+        assert!(matches!(e.cause(), DesignError::Syntax { .. }), "{e:?}");
+        let shown = e.to_string();
+        let prefix = format!("{}:5:7: TOML syntax: ", syntax.display());
+        assert!(shown.starts_with(&prefix), "{shown}");
+        assert_eq!(shown.lines().count(), 1, "{shown}");
+        // A value error has no place: `path: condition`.
+        let value = dir.join("value.toml");
+        std::fs::write(&value, PAPER.replace("delay = 3.0", "delay = -1.0")).unwrap();
+        let e = Design::load(&value).unwrap_err();
+        assert!(
+            matches!(
+                e.cause(),
+                DesignError::Delay {
+                    field: "plant.delay",
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert_eq!(e.location(), None);
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "{}: `plant.delay` = -1 must be a finite delay ≥ 0 s",
+                value.display()
+            )
+        );
+        // An unreadable file names itself.
+        let missing = dir.join("missing.toml");
+        let e = Design::load(&missing).unwrap_err();
+        assert_eq!(e.path(), Some(missing.as_path()));
+        assert!(
+            e.to_string()
+                .starts_with(&format!("{}: cannot read", missing.display())),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

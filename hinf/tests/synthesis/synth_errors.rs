@@ -53,7 +53,7 @@ fn unreadable_file() {
 fn toml_syntax() {
     assert!(matches!(
         design_err("name = \"t\"\n[plant\nnum = [2.0]"),
-        DesignError::Syntax(_)
+        DesignError::Syntax { .. }
     ));
 }
 
@@ -61,7 +61,7 @@ fn toml_syntax() {
 fn unknown_key() {
     let e = design_err(&edit(&[("delay = 3.0", "delay = 3.0\ngain = 1.0")]));
     assert!(
-        matches!(&e, DesignError::Schema(m) if m.contains("gain")),
+        matches!(&e, DesignError::Schema { message, .. } if message.contains("gain")),
         "{e}"
     );
 }
@@ -70,7 +70,7 @@ fn unknown_key() {
 fn missing_key() {
     let e = design_err(&edit(&[("delay = 3.0\n", "")]));
     assert!(
-        matches!(&e, DesignError::Schema(m) if m.contains("delay")),
+        matches!(&e, DesignError::Schema { message, .. } if message.contains("delay")),
         "{e}"
     );
 }
