@@ -264,8 +264,7 @@ pub fn run(args: RunArgs) -> CmdResult {
 /// The loop across processes: start both, wait for both, write run.csv,
 /// run.json and run.svg into `args.out`. Prints nothing on stdout.
 pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
-    let mut design = Design::load(&args.file)
-        .map_err(|e| Failure::Invalid(format!("{}: {e}", args.file.display())))?;
+    let mut design = Design::load(&args.file)?;
     if let Some(t2) = args.model_delay {
         match &mut design.scenario {
             Scenario::Smith { model_delay, .. } if t2.is_finite() && t2 >= 0.0 => *model_delay = t2,
