@@ -8,9 +8,9 @@
 //! | the plant model's algebra | [`model`] (`poly`, `roots`, `rational`, `pade`) | coefficients | polynomials, rational functions, Padé models |
 //! | the design file | [`design`] (`builtin`: the paper's designs) | TOML | [`design::Design`] |
 //! | the H∞ synthesis (the paper's steps 1–5) | [`synthesis`] (`spectral`, `diophantine`) | a design | [`synthesis::Synthesis`]: λ, bounds, C0(s), certificates |
-//! | robust stability and performance | [`analysis`] (`certificate`, `delay_nyquist`, `simulate`, `tune`) | a synthesis | [`analysis::Analysis`] |
+//! | robust stability and performance | [`analysis`] (`certificate`, `delay_nyquist`, `simulate`, `metrics`, `tune`) | a synthesis | [`analysis::Analysis`] |
 //! | deployment | [`deploy`] (`discretise`, `sections`, `quantise`, `emit_rust`) | a synthesis | [`deploy::Generated`]: the `controller_core` coefficient set, blob, Rust source, report |
-//! | discrete simulation | [`sim`] (`plant`, `stepper`) | a deployed law | trajectories and step metrics |
+//! | discrete simulation | [`sim`] (`plant`, `stepper`) | a deployed law | trajectories and step metrics ([`analysis::metrics`]) |
 //! | build scripts | [`codegen`] | a directory of design files | `OUT_DIR/all.rs` |
 //!
 //! Nothing here draws, parses a command line or talks to another process:

@@ -21,7 +21,6 @@ use crate::present::plot::{LinePlot, Series};
 use crate::{CmdResult, Failure};
 use hinf::analysis::simulate::StepMetrics;
 use hinf::design::{Design, Scenario};
-use hinf::sim::stepper;
 use hinf_loop::latency::{LatencyDistribution, LatencySummary};
 
 /// How the loop is paced.
@@ -217,33 +216,20 @@ fn read_records(path: &Path) -> anyhow::Result<Records> {
     Ok(rec)
 }
 
-/// The step metrics of the run (`hinf::sim::stepper::metrics`, as `hinf simulate
-/// --discrete`): settling is judged before the load step, if there is one.
+/// The step metrics of the run (`hinf::analysis::metrics::step_metrics`, as
+/// `hinf simulate --discrete`): settling is judged before the load step, if there is one.
 fn step_metrics(rec: &Records, design: &Design) -> Option<StepMetrics> {
+    use hinf::analysis::metrics::{self, LoadStep};
     if rec.y.is_empty() {
         return None;
     }
-    let rows: Vec<stepper::Record> = (0..rec.y.len())
-        .map(|i| stepper::Record {
-            k: i as u64,
-            t: rec.t[i],
-            r: rec.r[i],
-            y: rec.y[i],
-            u: rec.u[i],
-            saturated: false,
-            rejected: false,
-        })
-        .collect();
-    let load_time = if design.sim.load_step != 0.0 {
-        design.sim.load_time
-    } else {
-        f64::INFINITY
-    };
-    Some(stepper::metrics(
-        &rows,
+    Some(metrics::step_metrics(
+        &rec.t,
+        &rec.r,
+        &rec.y,
+        &rec.u,
         design.sim.reference,
-        design.discrete.ts,
-        load_time,
+        LoadStep::of(&design.sim),
     ))
 }
 

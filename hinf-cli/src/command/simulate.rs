@@ -47,18 +47,9 @@ fn discrete_run(syn: &hinf::synthesis::Synthesis) -> Result<SimResult, Failure> 
     let mut plant =
         DiscretePlant::from_design(d, &PlantOverrides::default()).map_err(|e| other(&e))?;
     let mut law = RuntimeLaw::new(&generated.set).map_err(|e| other(&e))?;
-    let load_time = if d.sim.load_step != 0.0 {
-        d.sim.load_time
-    } else {
-        f64::INFINITY
-    };
-    let res = step_response(
-        &mut plant,
-        &mut law,
-        d.sim.reference,
-        d.sim.t_end,
-        load_time,
-    );
+    // The library takes the load step from the plant: settling is judged
+    // before it (hinf::analysis::metrics).
+    let res = step_response(&mut plant, &mut law, d.sim.reference, d.sim.t_end);
     let col =
         |f: fn(&hinf::sim::stepper::Record) -> f64| res.records.iter().map(f).collect::<Vec<f64>>();
     Ok(SimResult {

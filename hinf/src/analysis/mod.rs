@@ -3,6 +3,7 @@
 
 pub mod certificate;
 pub mod delay_nyquist;
+pub mod metrics;
 pub mod simulate;
 pub mod tune;
 
@@ -13,7 +14,8 @@ use crate::analysis::delay_nyquist::{
     DelayLoop, GainCrossing, ModelDelayRange, NyquistError, NyquistReport, gain_crossings,
     model_delay_range, nyquist,
 };
-use crate::analysis::simulate::{SimError, StepMetrics, simulate};
+use crate::analysis::metrics::StepMetrics;
+use crate::analysis::simulate::{SimError, simulate};
 use crate::design::Scenario;
 use crate::synthesis::Synthesis;
 

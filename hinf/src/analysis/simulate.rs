@@ -6,21 +6,18 @@
 //! The delayed signals come from the recorded history by linear interpolation
 //! (exact when the delay is a multiple of the step). The run is
 //! deterministic: `[sim] noise_std` is not applied here (the discrete plant
-//! of `hinf run` and `hinf simulate --discrete` carries the noise).
+//! of `hinf run` and `hinf simulate --discrete` carries the noise). The
+//! samples are `t = k·dt`, `k = 0..=round(t_end/dt)`; their step metrics are
+//! [`crate::analysis::metrics::step_metrics`]'s, the same as a discrete run's.
 
-use serde::Serialize;
-
+use crate::analysis::metrics::{LoadStep, divergence_limit, sample_diverged, step_metrics};
 use crate::design::{Scenario, SimSpec};
 use crate::model::rational::Rational;
 use crate::synthesis::Synthesis;
 
-/// |y| beyond this many times the largest input amplitude counts as diverged.
-pub const DIVERGENCE_FACTOR: f64 = 1e3;
-/// The settling band, relative to the reference step (the "2 %" of the metric).
-pub const SETTLING_BAND: f64 = 0.02;
-/// A growing oscillation: the error envelope of the last fifth of the run is
-/// larger than this times that of the fifth before (a stable loop's decays).
-pub const GROWTH_FACTOR: f64 = 1.05;
+/// The metrics type, re-exported where it used to live (it is
+/// [`crate::analysis::metrics::StepMetrics`]).
+pub use crate::analysis::metrics::StepMetrics;
 
 /// Round-off allowance, in steps, when a delayed time falls on the grid
 /// (k·dt − T is off by a few ulp).
@@ -89,24 +86,6 @@ impl From<&SimSpec> for SimOptions {
     }
 }
 
-/// The step metrics.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct StepMetrics {
-    /// Overshoot of the reference step, % of the step.
-    pub overshoot_pct: f64,
-    /// Time after which y stays within 2 % of the reference (before any
-    /// load step), s; `None` when it never settles.
-    pub settling_time_2pct: Option<f64>,
-    /// ∫|r − y| dt over the run.
-    pub iae: f64,
-    /// r − y at the end of the run.
-    pub steady_state_error: f64,
-    /// max |u|.
-    pub peak_control: f64,
-    /// Non-finite, beyond [`DIVERGENCE_FACTOR`] or a growing oscillation.
-    pub diverged: bool,
-}
-
 /// A simulated run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimResult {
@@ -118,7 +97,7 @@ pub struct SimResult {
     pub y: Vec<f64>,
     /// Controller output.
     pub u: Vec<f64>,
-    /// Metrics.
+    /// Metrics ([`step_metrics`] of the samples).
     pub metrics: StepMetrics,
 }
 
@@ -328,8 +307,10 @@ pub fn simulate_loop(spec: &LoopSpec, o: &SimOptions) -> Result<SimResult, SimEr
         let e = r - fb;
         (y, c.output(&x[np..np + nc], e), yhat)
     };
-    let limit = DIVERGENCE_FACTOR * r.abs().max(o.load_step.abs()).max(1.0);
-    let mut diverged = false;
+    let load_step = LoadStep::new(o.load_step, o.load_time);
+    // The run stops at the first sample beyond the divergence bound; the
+    // metrics see that sample and call the run diverged.
+    let limit = divergence_limit(r, load_step);
     for k in 0..=n_steps {
         let t = k as f64 * o.dt;
         {
@@ -343,8 +324,7 @@ pub fn simulate_loop(spec: &LoopSpec, o: &SimOptions) -> Result<SimResult, SimEr
             y_rec.push(y);
             u_rec.push(u);
             yhat_rec.push(yhat);
-            if !y.is_finite() || !u.is_finite() || y.abs() > limit {
-                diverged = true;
+            if sample_diverged(y, u, limit) {
                 break;
             }
         }
@@ -403,7 +383,7 @@ pub fn simulate_loop(spec: &LoopSpec, o: &SimOptions) -> Result<SimResult, SimEr
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
     }
-    let metrics = metrics(&t_rec, r, &y_rec, &u_rec, o, diverged);
+    let metrics = step_metrics(&t_rec, &r_rec, &y_rec, &u_rec, r, load_step);
     Ok(SimResult {
         t: t_rec,
         r: r_rec,
@@ -411,47 +391,4 @@ pub fn simulate_loop(spec: &LoopSpec, o: &SimOptions) -> Result<SimResult, SimEr
         u: u_rec,
         metrics,
     })
-}
-
-fn metrics(t: &[f64], r: f64, y: &[f64], u: &[f64], o: &SimOptions, hard: bool) -> StepMetrics {
-    let n = y.len();
-    let ref_end = if o.load_step != 0.0 {
-        o.load_time
-    } else {
-        f64::INFINITY
-    };
-    let ref_phase: Vec<usize> = (0..n).filter(|&i| t[i] < ref_end).collect();
-    let overshoot_pct = if r != 0.0 {
-        ref_phase
-            .iter()
-            .map(|&i| (y[i] - r) / r.abs() * 100.0 * r.signum())
-            .fold(0.0, f64::max)
-    } else {
-        0.0
-    };
-    let band = SETTLING_BAND * r.abs();
-    let settling_time_2pct = match ref_phase.iter().rev().find(|&&i| (y[i] - r).abs() > band) {
-        None => Some(0.0),
-        Some(&i) if i + 1 < ref_phase.len() && !hard => Some(t[i + 1]),
-        Some(_) => None,
-    };
-    let iae = (1..n)
-        .map(|i| 0.5 * ((r - y[i]).abs() + (r - y[i - 1]).abs()) * (t[i] - t[i - 1]))
-        .sum();
-    let fifth = n / 5;
-    let envelope =
-        |range: std::ops::Range<usize>| range.map(|i| (r - y[i]).abs()).fold(0.0, f64::max);
-    let growing = fifth > 0 && {
-        let late = envelope(n - fifth..n);
-        let before = envelope(n - 2 * fifth..n - fifth);
-        late > GROWTH_FACTOR * before && late > band.max(f64::MIN_POSITIVE)
-    };
-    StepMetrics {
-        overshoot_pct,
-        settling_time_2pct,
-        iae,
-        steady_state_error: r - y[n - 1],
-        peak_control: u.iter().map(|v| v.abs()).fold(0.0, f64::max),
-        diverged: hard || growing,
-    }
 }

@@ -45,6 +45,7 @@ use rand::SeedableRng;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand_distr::{Distribution, Normal};
 
+use crate::analysis::metrics::LoadStep;
 use crate::design::Design;
 use crate::model::poly::Poly;
 use crate::model::rational::Rational;
@@ -506,6 +507,11 @@ impl DiscretePlant {
     /// Sample period, s.
     pub fn ts(&self) -> f64 {
         self.model.ts
+    }
+
+    /// The load step this plant applies (`None` when its amplitude is 0).
+    pub fn load(&self) -> Option<LoadStep> {
+        LoadStep::new(self.load_step, self.load_time)
     }
 
     /// The true delay in samples.

@@ -29,15 +29,9 @@ use serde::Serialize;
 
 use num_complex::Complex64;
 
-use crate::analysis::simulate::StepMetrics;
+use crate::analysis::metrics::{LoadStep, StepMetrics, step_metrics};
 use crate::deploy::discretise::{Discrete, ZTf};
 use crate::sim::plant::DiscretePlant;
-
-/// The settling band of the step metrics, fraction of the reference step.
-const SETTLING_BAND: f64 = 0.02;
-
-/// |y| beyond this many times max(1, |r|) counts as diverged.
-const DIVERGENCE_FACTOR: f64 = 1e6;
 
 /// A discrete control law stepped once per sample.
 pub trait DiscreteLaw {
@@ -355,46 +349,35 @@ pub fn run(
     out
 }
 
-/// A reference step of `amplitude` at t = 0, run for `t_end` seconds, with
-/// the metrics (`load_time`: settling is judged before it).
+/// A reference step of `amplitude` at t = 0 for `t_end` seconds, with the
+/// metrics (the plant's own load step, if any, bounds the setpoint window).
+///
+/// The run has `steps = round(t_end/ts)` samples, record `k` at `t = k·ts`
+/// for `k = 0..steps−1`: the same samples as `hinf run` (the plant process
+/// steps that many periods), so the two give the same metrics.
 pub fn step_response(
     plant: &mut DiscretePlant,
     law: &mut dyn DiscreteLaw,
     amplitude: f64,
     t_end: f64,
-    load_time: f64,
 ) -> DsimResult {
-    let steps = (t_end / plant.ts()).round().max(0.0) as usize + 1;
+    let steps = (t_end / plant.ts()).round().max(0.0) as usize;
+    let load = plant.load();
     let records = run(plant, law, |_| amplitude, steps);
-    let metrics = metrics(&records, amplitude, plant.ts(), load_time);
+    let metrics = metrics(&records, amplitude, load);
     DsimResult { records, metrics }
 }
 
-/// Step metrics of records of a reference step `r`.
-pub fn metrics(rec: &[Record], r: f64, ts: f64, load_time: f64) -> StepMetrics {
-    let scale = r.abs().max(f64::MIN_POSITIVE);
-    let y_max = rec
-        .iter()
-        .map(|x| x.y * r.signum())
-        .fold(f64::NEG_INFINITY, f64::max);
-    let overshoot_pct = ((y_max - r.abs()) / scale * 100.0).max(0.0);
-    let before_load: Vec<&Record> = rec.iter().filter(|x| x.t < load_time).collect();
-    let band = SETTLING_BAND * scale;
-    let settling_time_2pct = match before_load.iter().rposition(|x| (x.y - r).abs() > band) {
-        None => before_load.first().map(|x| x.t),
-        Some(i) if i + 1 < before_load.len() => Some(before_load[i + 1].t),
-        Some(_) => None,
-    };
-    let iae = rec.iter().map(|x| (x.r - x.y).abs() * ts).sum();
-    let diverged = rec.iter().any(|x| {
-        !x.y.is_finite() || !x.u.is_finite() || x.y.abs() > DIVERGENCE_FACTOR * r.abs().max(1.0)
-    });
-    StepMetrics {
-        overshoot_pct,
-        settling_time_2pct,
-        iae,
-        steady_state_error: rec.last().map_or(0.0, |x| x.r - x.y),
-        peak_control: rec.iter().map(|x| x.u.abs()).fold(0.0, f64::max),
-        diverged,
-    }
+/// Step metrics of records of a reference step of `reference`
+/// ([`step_metrics`] of their t, r, y, u columns).
+pub fn metrics(rec: &[Record], reference: f64, load: Option<LoadStep>) -> StepMetrics {
+    let col = |f: fn(&Record) -> f64| rec.iter().map(f).collect::<Vec<f64>>();
+    step_metrics(
+        &col(|x| x.t),
+        &col(|x| x.r),
+        &col(|x| x.y),
+        &col(|x| x.u),
+        reference,
+        load,
+    )
 }

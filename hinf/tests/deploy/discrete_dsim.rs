@@ -19,7 +19,7 @@ fn run(d: &Design, law: &mut dyn stepper::DiscreteLaw) -> Vec<Record> {
         ..Default::default()
     };
     let mut plant = DiscretePlant::from_design(d, &o).unwrap();
-    stepper::step_response(&mut plant, law, 1.0, 60.0, f64::INFINITY).records
+    stepper::step_response(&mut plant, law, 1.0, 60.0).records
 }
 
 #[test]
@@ -59,7 +59,7 @@ fn the_runtime_closed_loop_equals_the_host_law_and_settles() {
             &d,
             &mut RuntimeLaw::with_format(&g.set, NumberFormat::Q31).unwrap(),
         );
-        let m = stepper::metrics(&q, 1.0, d.discrete.ts, f64::INFINITY);
+        let m = stepper::metrics(&q, 1.0, None);
         assert!(!m.diverged, "{name}");
         // Unit step with 1 % noise: the last 10 s average within 1 % of r.
         let tail: Vec<f64> = q.iter().filter(|x| x.t >= 50.0).map(|x| x.y).collect();

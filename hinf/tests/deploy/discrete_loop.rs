@@ -100,13 +100,7 @@ fn tustin_step_response_converges_at_second_order() {
         d.discrete.ts = ts;
         let law = Discrete::new(&d, &c0).unwrap();
         let mut plant = DiscretePlant::from_design(&d, &PlantOverrides::default()).unwrap();
-        let res = stepper::step_response(
-            &mut plant,
-            &mut HostLaw::new(&law),
-            1.0,
-            T_END,
-            f64::INFINITY,
-        );
+        let res = stepper::step_response(&mut plant, &mut HostLaw::new(&law), 1.0, T_END);
         let shifted = continuous_step(&c0, &g, d.plant.delay + ts / 2.0, H, T_END + ts);
         let unshifted = continuous_step(&c0, &g, d.plant.delay, H, T_END + ts);
         let err = |yc: &[f64], lead: f64| {
