@@ -1,6 +1,7 @@
-//! The analysis: certificates, the exact delay Nyquist test, the continuous simulation, tuning.
+//! The analysis: certificates, the exact delay Nyquist test, the step metrics, the continuous simulation, tuning.
 
 mod analysis_certificates;
+mod analysis_metrics;
 mod analysis_nyquist;
 mod analysis_simulate;
 mod analysis_tune;

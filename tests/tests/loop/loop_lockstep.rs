@@ -1,12 +1,14 @@
 //! The loop across two processes in lockstep equals the in-process discrete
 //! simulation (`hinf::sim::stepper`) bit for bit over the whole run: the paper's
 //! Smith design with T2 = 3.5 s, in f64 and in Q31, one with each wake-up
-//! strategy.
+//! strategy; and `hinf run` reports the step metrics `hinf simulate
+//! --discrete` does (the same samples through the same rule).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use controller_core::{CoefficientSet, NumberFormat};
+use hinf::analysis::metrics::LoadStep;
 use hinf::design::{Design, Scenario};
 use hinf::sim::plant::{DiscretePlant, PlantOverrides};
 use hinf::sim::stepper::{self, RuntimeLaw};
@@ -137,6 +139,35 @@ fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
         serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
     assert_eq!(summary["contiguous"], true, "{summary}");
     assert_eq!(summary["lost"], 0);
+
+    // One vocabulary: the run's step metrics are those of the in-process
+    // samples and, for the design's own T2, `hinf simulate --discrete`'s.
+    // Through JSON text both ways: serde_json's default float parser is not
+    // exact, so the in-process metrics are printed and parsed like run.json.
+    let in_process_step = stepper::metrics(&expected, reference, LoadStep::of(&design.sim));
+    let in_process_step: serde_json::Value =
+        serde_json::from_str(&serde_json::to_string(&in_process_step).unwrap()).unwrap();
+    assert_eq!(
+        summary["step"], in_process_step,
+        "{format}: hinf run's step metrics"
+    );
+    if model_delay.is_none() {
+        let sim = Command::new(bin("hinf"))
+            .args([
+                "simulate",
+                &file.display().to_string(),
+                "--discrete",
+                "--json",
+            ])
+            .output()
+            .expect("run hinf simulate");
+        assert!(sim.status.success(), "hinf simulate failed: {}", sim.status);
+        let sim: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap();
+        assert_eq!(
+            summary["step"], sim["metrics"],
+            "{format}: hinf run and hinf simulate --discrete"
+        );
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 
