@@ -97,7 +97,7 @@ pub struct PlantArgs {
     /// Samples to run (default: the design's sim.t_end / ts).
     #[arg(long)]
     pub steps: Option<u64>,
-    /// How to wait for u[k]: poll (busy) or event.
+    /// How to wait for each actuation: poll (busy) or event.
     #[arg(long = "wait", default_value_t = Wait::Event,
           value_parser = PossibleValuesParser::new(Wait::NAMES).try_map(|s| s.parse::<Wait>()))]
     pub wake: Wait,
@@ -194,7 +194,7 @@ impl PlantArgs {
 #[command(
     name = "controller-node",
     version,
-    about = "The controller process: takes y[k], steps controller-core, publishes u[k]"
+    about = "The controller process: takes each measurement, steps controller-core, publishes the actuation"
 )]
 pub struct ControllerArgs {
     /// A built-in coefficient set, by design name (see --list).
@@ -209,7 +209,7 @@ pub struct ControllerArgs {
     /// The run id shared with the plant (part of the service names).
     #[arg(long, required_unless_present = "list")]
     pub run_id: Option<RunId>,
-    /// How to wait for y[k]: poll (busy) or event.
+    /// How to wait for each measurement: poll (busy) or event.
     #[arg(long = "wait", default_value_t = Wait::Event,
           value_parser = PossibleValuesParser::new(Wait::NAMES).try_map(|s| s.parse::<Wait>()))]
     pub wake: Wait,

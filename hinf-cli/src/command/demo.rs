@@ -20,7 +20,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use crate::command::run;
 use crate::{CmdResult, Failure};
 use hinf::analysis::certificate::Form;
-use hinf::analysis::simulate::StepMetrics;
+use hinf::analysis::metrics::StepMetrics;
 use hinf::analysis::{Analysis, analyze};
 use hinf::design::builtin;
 use hinf::design::{Design, Scenario};

@@ -57,18 +57,9 @@ fn discrete_run(syn: &hinf::synthesis::Synthesis) -> Result<SimResult, Failure> 
         .map_err(|e| Failure::Invalid(format!("design `{}`: sampled plant: {e}", d.name)))?;
     let mut law = RuntimeLaw::new(&generated.set)
         .map_err(|e| Failure::Other(anyhow::anyhow!("the runtime refused the set: {e}")))?;
-    let load_time = if d.sim.load_step != 0.0 {
-        d.sim.load_time
-    } else {
-        f64::INFINITY
-    };
-    let res = step_response(
-        &mut plant,
-        &mut law,
-        d.sim.reference,
-        d.sim.t_end,
-        load_time,
-    );
+    // The library takes the load step from the plant: settling is judged
+    // before it (hinf::analysis::metrics).
+    let res = step_response(&mut plant, &mut law, d.sim.reference, d.sim.t_end);
     let col =
         |f: fn(&hinf::sim::stepper::Record) -> f64| res.records.iter().map(f).collect::<Vec<f64>>();
     Ok(SimResult {
