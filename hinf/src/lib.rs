@@ -12,6 +12,7 @@
 //! | deployment | [`deploy`] (`discretise`, `sections`, `quantise`, `emit_rust`) | a synthesis | [`deploy::Generated`]: the `controller_core` coefficient set, blob, Rust source, report |
 //! | discrete simulation | [`sim`] (`plant`, `stepper`) | a deployed law | trajectories and step metrics ([`analysis::metrics`]) |
 //! | build scripts | [`codegen`] | a directory of design files | `OUT_DIR/all.rs` |
+//! | shared numerics | [`numeric`] (`grid`, `optimize`, `dd`) | — | frequency grids, golden section and Brent, double-double |
 //!
 //! Nothing here draws, parses a command line or talks to another process:
 //! the `hinf` CLI (package `hinf-cli`) and the loop's processes sit on top.
@@ -33,3 +34,5 @@ pub mod deploy;
 pub mod sim;
 
 pub mod codegen;
+
+pub mod numeric;

@@ -11,7 +11,7 @@ use controller_core::NumberFormat;
 use hinf::deploy::{self, Generated};
 use hinf::design::{Design, Scenario};
 use hinf::sim::plant::{DiscretePlant, PlantOverrides};
-use hinf::sim::stepper::{self, DiscreteLaw, HostLaw, RuntimeLaw};
+use hinf::sim::stepper::{self, ControlLaw, ReferenceLaw, RuntimeLaw};
 use hinf::synthesis;
 
 /// Samples compared: the report's error-bound horizon.
@@ -45,7 +45,7 @@ fn record(d: &Design, g: &Generated) -> Vec<(f64, f64, f64)> {
         ..Default::default()
     };
     let mut plant = DiscretePlant::from_design(d, &o).unwrap();
-    let mut law = HostLaw::new(&g.law);
+    let mut law = ReferenceLaw::new(&g.law);
     stepper::run(&mut plant, &mut law, |_| 1.0, STEPS)
         .iter()
         .map(|r| (r.r, r.y, r.u))

@@ -78,9 +78,9 @@ fn cert_line(label: &str, c: &Certificate) -> String {
 pub fn summary(a: &Analysis) -> String {
     let mut out = format!("design             {} (scenario {})\n", a.name, a.scenario);
     out += &format!("lambda             {:.8}\n", a.lambda);
-    out += &cert_line("paper certificate", &a.certificate);
+    out += &cert_line("paper certificate", &a.certificates.paper);
     out += "\n";
-    out += &cert_line("tight certificate", &a.tight_certificate);
+    out += &cert_line("tight certificate", &a.certificates.tight);
     out += "\n";
     out += &format!(
         "true delay         {} (Nyquist: P = {}, N = {}, Z = {})\n",

@@ -20,7 +20,7 @@ use serde_json::{Value, json};
 use crate::present::plot::{Legend, LinePlot, Series};
 use crate::{CmdResult, Failure};
 use hinf::design::Design;
-use hinf::sim::stepper::{DiscreteLaw, RuntimeLaw};
+use hinf::sim::stepper::{ControlLaw, RuntimeLaw};
 use hinf_loop::args::{ControllerArgs, Law, PlantArgs};
 use hinf_loop::event::{Event, emit};
 use hinf_loop::latency::{

@@ -283,8 +283,8 @@ fn cells(r: &Row) -> [String; 11] {
         format!("{:.5}", s.lambda),
         format!("{:.4} … {:.4}", s.lambda_lo, s.lambda_hi),
         s.controller.den.degree().to_string(),
-        cert_cell(a.certificate.holds, a.certificate.margin),
-        cert_cell(a.tight_certificate.holds, a.tight_certificate.margin),
+        cert_cell(a.certificates.paper.holds, a.certificates.paper.margin),
+        cert_cell(a.certificates.tight.holds, a.certificates.tight.margin),
         if a.stable_with_true_delay {
             "stable"
         } else {

@@ -104,7 +104,7 @@ pub fn run(args: SimulateArgs) -> CmdResult {
             "reference": o.reference,
             "load_step": o.load_step,
             "load_time": o.load_time,
-            "metrics": m,
+            "step": m,
         });
         println!("{v}");
     } else {

@@ -73,7 +73,7 @@ fn summary(r: &TuneResult, file: &std::path::Path) -> String {
         },
         r.bracket[0],
         r.bracket[1],
-        r.samples.len()
+        r.scan.len()
     );
     s
 }

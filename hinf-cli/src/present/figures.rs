@@ -12,10 +12,10 @@ use std::path::{Path, PathBuf};
 
 use crate::present::plot::{Legend, LinePlot, PlotError, Series};
 use hinf::analysis::certificate::{Bound, Form, certificate, complementary_sensitivity};
-use hinf::analysis::delay_nyquist::log_grid;
 use hinf::analysis::simulate::{LoopSpec, SimError, SimOptions, simulate_loop};
 use hinf::design::builtin::{SMITH_MODEL_DELAYS, SMITH_ROBUST_TOML};
 use hinf::design::{Design, DesignError};
+use hinf::numeric::grid::log_grid;
 use hinf::synthesis::{SynthError, Synthesis, synthesize};
 
 /// Spacing of the plotted step-response samples, s (the simulation runs at 1 ms).

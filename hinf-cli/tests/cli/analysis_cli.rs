@@ -23,15 +23,15 @@ fn json(args: &[&str]) -> serde_json::Value {
 #[test]
 fn analyze_json_has_the_issue_keys() {
     let v = json(&["analyze", "designs/fig5-k50.toml", "--json"]);
-    let c = &v["certificate"];
+    let c = &v["certificates"]["paper"];
     assert_eq!(c["kind"], "neglect");
     for k in ["holds", "margin", "worst_omega", "k1", "k2"] {
         assert!(c.get(k).is_some(), "certificate.{k}");
     }
     for k in ["holds", "margin", "worst_omega"] {
         assert!(
-            v["tight_certificate"].get(k).is_some(),
-            "tight_certificate.{k}"
+            v["certificates"]["tight"].get(k).is_some(),
+            "certificates.tight.{k}"
         );
     }
     assert_eq!(v["stable_with_true_delay"], true);
@@ -54,7 +54,8 @@ fn analyze_json_has_the_issue_keys() {
         "T2 = 4.5 s is unstable for 0.5·s"
     );
     let p = json(&["analyze", "designs/fig6-k10.toml", "--json"]);
-    assert!(p["certificate"]["k1"].is_f64() && p["certificate"]["k2"].is_f64());
+    let paper = &p["certificates"]["paper"];
+    assert!(paper["k1"].is_f64() && paper["k2"].is_f64());
 }
 
 #[test]
@@ -102,7 +103,7 @@ fn simulate_json_and_csv() {
         "--csv",
         csv.to_str().unwrap(),
     ]);
-    assert_eq!(v["metrics"]["diverged"], false);
+    assert_eq!(v["step"]["diverged"], false);
     let text = std::fs::read_to_string(&csv).unwrap();
     assert!(text.starts_with("t,r,y,u\n"));
     // 60 s at 1 ms: 60001 samples and the header.
@@ -151,10 +152,10 @@ fn discrete_simulation_tracks_the_continuous_one() {
         let c = json(&["simulate", f, "--json"]);
         let d = json(&["simulate", f, "--json", "--discrete"]);
         assert_eq!(d["controller"], "discrete");
-        assert_eq!(c["metrics"]["diverged"], d["metrics"]["diverged"]);
+        assert_eq!(c["step"]["diverged"], d["step"]["diverged"]);
         let (oc, od) = (
-            c["metrics"]["overshoot_pct"].as_f64().unwrap(),
-            d["metrics"]["overshoot_pct"].as_f64().unwrap(),
+            c["step"]["overshoot_pct"].as_f64().unwrap(),
+            d["step"]["overshoot_pct"].as_f64().unwrap(),
         );
         assert!((oc - od).abs() < OVERSHOOT_GAP_PCT, "{f}: {oc} vs {od}");
     }

@@ -18,10 +18,11 @@
 
 use serde::Serialize;
 
-use crate::analysis::delay_nyquist::log_grid;
 use crate::design::Scenario;
 use crate::model::pade::{PadeError, pade_denominator};
 use crate::model::rational::Rational;
+use crate::numeric::grid::log_grid;
+use crate::numeric::optimize::{golden_max_log, golden_min};
 use crate::synthesis::Synthesis;
 
 /// Lowest frequency of the certificate grid, rad/s.
@@ -141,6 +142,31 @@ pub struct PadeLines {
     pub certifying: &'static str,
 }
 
+/// Both certificates of a design, the paper's and the tight one: the one
+/// shape every JSON output uses (`"certificates": {"paper": …, "tight": …}`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Certificates {
+    /// The paper's sufficient condition.
+    pub paper: Certificate,
+    /// The tight version.
+    pub tight: Certificate,
+}
+
+impl Certificates {
+    /// Both certificates of a synthesis.
+    pub fn of(syn: &Synthesis) -> Result<Certificates, CertificateError> {
+        Ok(Certificates {
+            paper: certificate(syn, Form::Paper)?,
+            tight: certificate(syn, Form::Tight)?,
+        })
+    }
+
+    /// The two, paper first.
+    pub fn both(&self) -> [Certificate; 2] {
+        [self.paper, self.tight]
+    }
+}
+
 /// A certificate: holds / margin / worst frequency.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Certificate {
@@ -223,69 +249,13 @@ fn sup_from_values<F: Fn(f64) -> f64>(f: &F, grid: &[f64], vals: &[f64]) -> (f64
         let lo = grid[i.saturating_sub(1)];
         let hi = grid[(i + 1).min(n - 1)];
         if hi > lo {
-            let (w, v) = golden_max(f, lo, hi);
+            let (w, v) = golden_max_log(f, lo, hi, GOLDEN_ITERATIONS);
             if v > best.0 {
                 best = (v, w);
             }
         }
     }
     best
-}
-
-/// Golden-section search for the maximum of `f` on [lo, hi], in log ω.
-fn golden_max<F: Fn(f64) -> f64>(f: &F, lo: f64, hi: f64) -> (f64, f64) {
-    const INV_PHI: f64 = 0.618_033_988_749_894_8;
-    let (mut a, mut b) = (lo.ln(), hi.ln());
-    let mut c = b - INV_PHI * (b - a);
-    let mut d = a + INV_PHI * (b - a);
-    let (mut fc, mut fd) = (f(c.exp()), f(d.exp()));
-    for _ in 0..GOLDEN_ITERATIONS {
-        if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - INV_PHI * (b - a);
-            fc = f(c.exp());
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + INV_PHI * (b - a);
-            fd = f(d.exp());
-        }
-    }
-    let w = (0.5 * (a + b)).exp();
-    (w, f(w))
-}
-
-/// Golden-section search for the minimum of a convex `f` on [lo, hi] (linear).
-fn golden_min<F: Fn(f64) -> f64>(f: &F, lo: f64, hi: f64) -> f64 {
-    const INV_PHI: f64 = 0.618_033_988_749_894_8;
-    let (mut a, mut b) = (lo, hi);
-    let mut c = b - INV_PHI * (b - a);
-    let mut d = a + INV_PHI * (b - a);
-    let (mut fc, mut fd) = (f(c), f(d));
-    for _ in 0..GOLDEN_ITERATIONS {
-        if fc < fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - INV_PHI * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + INV_PHI * (b - a);
-            fd = f(d);
-        }
-    }
-    let x = 0.5 * (a + b);
-    // The ends can be optimal (e.g. k2 = T for the phase line).
-    [lo, x, hi]
-        .into_iter()
-        .min_by(|p, q| f(*p).total_cmp(&f(*q)))
-        .unwrap_or(x)
 }
 
 /// The complementary sensitivity T = G0·C0/(1 + G0·C0) of the design loop.
@@ -322,7 +292,7 @@ fn fit_line<C: Fn(f64) -> f64>(
             .map(|(w, t)| t * (k1 + k2 * w))
             .fold(0.0, f64::max)
     };
-    let k2 = golden_min(&coarse, k2_lo, k2_hi);
+    let k2 = golden_min(&coarse, k2_lo, k2_hi, GOLDEN_ITERATIONS);
     let k1 = k1_of(k2);
     let (margin, worst_omega) = sup_over_omega(&|w: f64| t_mag(w) * (k1 + k2 * w), grid);
     Line {

@@ -12,6 +12,8 @@
 //! semicircles to their right, so they are not counted in P.
 
 use num_complex::Complex64;
+
+use crate::numeric::grid::log_grid;
 use serde::Serialize;
 
 use crate::design::Scenario;
@@ -318,15 +320,6 @@ impl DelayLoop {
         g.dedup();
         g
     }
-}
-
-/// Points from `lo` to `hi` evenly spaced in log ω.
-pub fn log_grid(lo: f64, hi: f64, per_decade: f64) -> Vec<f64> {
-    let decades = (hi / lo).log10();
-    let n = (decades * per_decade).ceil().max(1.0) as usize;
-    (0..=n)
-        .map(|i| lo * 10f64.powf(decades * i as f64 / n as f64))
-        .collect()
 }
 
 /// The phase change of `f(path(t))` over consecutive parameters, subdividing

@@ -9,7 +9,7 @@ pub mod tune;
 
 use serde::Serialize;
 
-use crate::analysis::certificate::{Certificate, CertificateError, Form, certificate};
+use crate::analysis::certificate::{CertificateError, Certificates};
 use crate::analysis::delay_nyquist::{
     DelayLoop, GainCrossing, ModelDelayRange, NyquistError, NyquistReport, gain_crossings,
     model_delay_range, nyquist,
@@ -42,10 +42,8 @@ pub struct Analysis {
     pub scenario: &'static str,
     /// λ_opt of the synthesis.
     pub lambda: f64,
-    /// The paper's certificate (section 3).
-    pub certificate: Certificate,
-    /// The tight version.
-    pub tight_certificate: Certificate,
+    /// The paper's certificate (section 3) and the tight version.
+    pub certificates: Certificates,
     /// The Nyquist test of the real loop with the true delay.
     pub stable_with_true_delay: bool,
     /// The Nyquist counts behind it.
@@ -86,8 +84,7 @@ pub fn analyze(syn: &Synthesis) -> Result<Analysis, AnalysisError> {
         name: syn.design.name.clone(),
         scenario: syn.design.scenario_name(),
         lambda: syn.lambda,
-        certificate: certificate(syn, Form::Paper)?,
-        tight_certificate: certificate(syn, Form::Tight)?,
+        certificates: Certificates::of(syn)?,
         stable_with_true_delay: ny.stable,
         nyquist: ny,
         delay_margin,

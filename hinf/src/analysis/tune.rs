@@ -111,7 +111,7 @@ pub struct TuneResult {
     /// True when the margin fell monotonically with k over the bracket.
     pub monotone: bool,
     /// Every (k, margin) evaluated, sorted by k.
-    pub samples: Vec<TuneStep>,
+    pub scan: Vec<TuneStep>,
     /// The tuned design, `design.with_m_scale(k)`.
     #[serde(skip)]
     pub design: Design,
@@ -224,7 +224,7 @@ pub fn tune_with_progress(
         delay_margin: dm,
         bracket,
         monotone,
-        samples,
+        scan: samples,
         design: tuned,
     })
 }

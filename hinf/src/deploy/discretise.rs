@@ -353,7 +353,7 @@ pub fn controller(c0: &Rational, design: &Design) -> Result<ZTf, DiscretiseError
 
 /// The Smith predictor's internal model, discretised ZOH-exactly.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct SmithModel {
+pub struct SampledSmith {
     /// G0(z): ŷ = G0·u, strictly proper.
     pub g0: ZTf,
     /// H_f(z): ŷ_d = z^(−(d+1))·H_f·u, the modified z-transform of the
@@ -369,9 +369,9 @@ pub struct SmithModel {
     pub capacity: usize,
 }
 
-impl SmithModel {
+impl SampledSmith {
     /// The ZOH-exact model of `g` with model delay `t2` at `ts`.
-    pub fn new(g: &Rational, t2: f64, ts: f64) -> Result<SmithModel, DiscretiseError> {
+    pub fn new(g: &Rational, t2: f64, ts: f64) -> Result<SampledSmith, DiscretiseError> {
         let free = SampledModel::new(g, 0.0, ts, "Smith model B/A")?;
         if !g.num.is_zero() && g.num.degree() >= g.den.degree() {
             return Err(PlantError::NotStrictlyProper {
@@ -397,7 +397,7 @@ impl SmithModel {
             poles,
             gain: numd.leading(),
         };
-        Ok(SmithModel {
+        Ok(SampledSmith {
             g0,
             delayed,
             delay_samples: dm.delay.whole,
@@ -486,7 +486,7 @@ fn count_outside(roots: impl IntoIterator<Item = Complex64>, rho: f64) -> usize 
 /// (conjugate symmetry gives the rest), bisecting wherever it turns by more
 /// than `MAX_ARG_STEP` (0.5 rad), so thousands of samples of delay are resolved.
 /// Poles shared by several terms (one plant denominator) are counted once.
-pub fn nyquist(controller: &ZTf, terms: &[Lagged]) -> Result<LoopCheck, DiscretiseError> {
+pub fn sampled_nyquist(controller: &ZTf, terms: &[Lagged]) -> Result<LoopCheck, DiscretiseError> {
     let rho = NYQUIST_RADIUS;
     let open = count_outside(
         controller
@@ -560,7 +560,7 @@ pub fn nyquist(controller: &ZTf, terms: &[Lagged]) -> Result<LoopCheck, Discreti
 /// plus the Smith correction when there is a model.
 pub fn loop_terms(
     design: &Design,
-    smith: Option<&SmithModel>,
+    smith: Option<&SampledSmith>,
     t1: f64,
 ) -> Result<Vec<Lagged>, DiscretiseError> {
     let mut terms = vec![plant_term(design, t1)?];
@@ -579,7 +579,7 @@ pub struct Discrete {
     /// C0(z).
     pub controller: ZTf,
     /// The Smith model (scenario smith only).
-    pub smith: Option<SmithModel>,
+    pub smith: Option<SampledSmith>,
     /// The true delay T1 in samples.
     pub true_delay_samples: f64,
     /// The discrete Nyquist test with the true delay.
@@ -593,7 +593,7 @@ impl Discrete {
         let ts = design.discrete.ts;
         let controller = controller(c0, design)?;
         let smith = match design.scenario {
-            Scenario::Smith { model_delay, .. } => Some(SmithModel::new(
+            Scenario::Smith { model_delay, .. } => Some(SampledSmith::new(
                 &Rational::new(design.plant.num.clone(), design.plant.den.clone()),
                 model_delay,
                 ts,
@@ -602,7 +602,7 @@ impl Discrete {
         };
         let t1 = design.plant.delay;
         let terms = loop_terms(design, smith.as_ref(), t1)?;
-        let check = nyquist(&controller, &terms)?;
+        let check = sampled_nyquist(&controller, &terms)?;
         let true_delay_samples = SampleDelay::new(t1, ts)?.samples();
         if !check.stable() {
             return Err(DiscretiseError::Unstable {
@@ -754,7 +754,7 @@ mod tests {
                 lag: n,
                 sign: 1.0,
             };
-            let chk = nyquist(&c, &[term]).unwrap();
+            let chk = sampled_nyquist(&c, &[term]).unwrap();
             let mut coeffs = vec![0.0; n + 2];
             coeffs[n + 1] = 1.0;
             coeffs[n] = -p;

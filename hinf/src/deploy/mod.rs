@@ -30,7 +30,7 @@ use controller_core::coefficients::{
 use controller_core::{BlobError, CoefficientSet, SetError};
 use serde::Serialize;
 
-use crate::analysis::certificate::{self, Certificate, Form};
+use crate::analysis::certificate::{Certificate, Certificates};
 use crate::design::{Design, DesignError, Format};
 use crate::synthesis::{self, SynthError, Synthesis};
 use discretise::{Discrete, DiscretiseError};
@@ -158,7 +158,7 @@ pub struct Generated {
 /// The JSON report written next to the blob.
 #[derive(Serialize)]
 struct ReportFile<'a> {
-    design: &'a str,
+    name: &'a str,
     design_hash: String,
     scenario: &'static str,
     lambda: f64,
@@ -166,7 +166,7 @@ struct ReportFile<'a> {
     method: String,
     prewarp: Option<f64>,
     format: String,
-    certificates: Vec<Certificate>,
+    certificates: Option<Certificates>,
     discrete: &'a Discrete,
     quantisation: &'a quantise::Report,
 }
@@ -303,12 +303,11 @@ pub fn generate_synthesis(syn: &Synthesis) -> Result<Generated, DeployError> {
     })?;
     let set = coefficient_set(design, &law, &r)?;
     let blob = blob(&name, &set)?;
-    let certificates: Vec<Certificate> = [Form::Paper, Form::Tight]
-        .into_iter()
-        .filter_map(|f| certificate::certificate(syn, f).ok())
-        .collect();
+    // Computed where they can be (a design whose certificate cannot be
+    // evaluated still deploys; the report then has none).
+    let certificates = Certificates::of(syn).ok();
     let report = ReportFile {
-        design: &name,
+        name: &name,
         design_hash: format!("{:016x}", set.design_hash),
         scenario: design.scenario_name(),
         lambda: syn.lambda,
@@ -316,13 +315,14 @@ pub fn generate_synthesis(syn: &Synthesis) -> Result<Generated, DeployError> {
         method: format!("{:?}", design.discrete.method).to_lowercase(),
         prewarp: design.discrete.prewarp,
         format: set.format.to_string(),
-        certificates: certificates.clone(),
+        certificates,
         discrete: &law,
         quantisation: &r.report,
     };
     let report_json =
         serde_json::to_string_pretty(&report).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
-    let rust_source = emit_rust::rust_source(syn, &set, &r, &blob, &certificates);
+    let certs: Vec<Certificate> = certificates.iter().flat_map(Certificates::both).collect();
+    let rust_source = emit_rust::rust_source(syn, &set, &r, &blob, &certs);
     Ok(Generated {
         ident: ident(&name),
         name,

@@ -28,7 +28,7 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use crate::deploy::discretise::{
-    Discrete, DiscretiseError, Lagged, LoopCheck, SmithModel, ZTf, loop_terms, nyquist,
+    Discrete, DiscretiseError, Lagged, LoopCheck, SampledSmith, ZTf, loop_terms, sampled_nyquist,
 };
 use crate::deploy::sections::{self, SectionsError};
 use crate::design::Design;
@@ -358,7 +358,7 @@ fn has_zero_at_minus_one(s: &Section) -> bool {
 }
 
 /// `z⁻¹·H_f`: the delayed model in the runtime's form (fed with u delayed by d).
-fn delayed_runtime_form(m: &SmithModel) -> ZTf {
+fn delayed_runtime_form(m: &SampledSmith) -> ZTf {
     let mut tf = m.delayed.clone();
     tf.poles.push(Complex64::new(0.0, 0.0));
     tf
@@ -516,7 +516,7 @@ pub fn realise(
             }),
         }
     }
-    let loop_check = nyquist(&cq, &terms)?;
+    let loop_check = sampled_nyquist(&cq, &terms)?;
     if !loop_check.stable() {
         return Err(QuantiseError::UnstableLoop {
             int,
@@ -591,7 +591,7 @@ pub fn realise(
     Ok(r)
 }
 
-/// Which coefficients a [`LawSim`] runs.
+/// Which coefficients a [`ErrorSim`] runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Coefficients {
     /// The scaled float sections.
@@ -606,7 +606,7 @@ pub enum Coefficients {
 /// model run one sample ahead (`z·G0` fed with `u[k]` gives `ŷ[k+1]`),
 /// `ŷ_d[k] = ŷ[k−d]` (whole samples) or `(D·u)[k−d]` (fractional, D also one ahead).
 #[derive(Clone, Debug)]
-pub struct LawSim {
+pub struct ErrorSim {
     ctrl: Vec<Section>,
     model: Vec<Section>,
     delayed: Vec<Section>,
@@ -621,7 +621,7 @@ pub struct LawSim {
     in_fs: f64,
 }
 
-/// A node of a [`LawSim`]: (cascade 0 = controller, 1 = model, 2 = delayed model; section index).
+/// A node of a [`ErrorSim`]: (cascade 0 = controller, 1 = model, 2 = delayed model; section index).
 pub type Node = (usize, usize);
 
 fn df1(s: &Section, st: &mut [f64; 4], x: f64) -> f64 {
@@ -661,9 +661,9 @@ pub fn one_ahead(secs: &[Section]) -> Vec<Section> {
     out
 }
 
-impl LawSim {
+impl ErrorSim {
     /// The structure of a realisation with exact or rounded coefficients.
-    pub fn new(r: &Realisation, which: Coefficients) -> LawSim {
+    pub fn new(r: &Realisation, which: Coefficients) -> ErrorSim {
         let pick = |c: &ScaledCascade| match which {
             Coefficients::Exact => c.sections.clone(),
             Coefficients::Rounded => c.q31_as_float(r.frac_bits),
@@ -679,7 +679,7 @@ impl LawSim {
             .as_ref()
             .map(|m| one_ahead(&pick(m)))
             .unwrap_or_default();
-        LawSim {
+        ErrorSim {
             st: [
                 vec![[0.0; 4]; ctrl.len()],
                 vec![[0.0; 4]; model.len()],
@@ -738,8 +738,8 @@ impl LawSim {
 
 /// The output-error bound of a realisation over `horizon` samples (see [`ErrorBound`]).
 pub fn error_bound(r: &Realisation, horizon: usize) -> ErrorBound {
-    let mut exact = LawSim::new(r, Coefficients::Exact);
-    let mut rounded = LawSim::new(r, Coefficients::Rounded);
+    let mut exact = ErrorSim::new(r, Coefficients::Exact);
+    let mut rounded = ErrorSim::new(r, Coefficients::Rounded);
     let (mut coefficient_gain, mut input_gain) = (0.0, 0.0);
     for k in 0..horizon {
         let e = if k == 0 { 1.0 } else { 0.0 };
@@ -749,7 +749,7 @@ pub fn error_bound(r: &Realisation, horizon: usize) -> ErrorBound {
     }
     let mut rounding = 0.0;
     for node in rounded.nodes() {
-        let mut sim = LawSim::new(r, Coefficients::Rounded);
+        let mut sim = ErrorSim::new(r, Coefficients::Rounded);
         let mut sum = 0.0;
         for k in 0..horizon {
             let inj = match k {

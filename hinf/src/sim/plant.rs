@@ -175,7 +175,7 @@ fn check_ts(ts: f64) -> Result<(), PlantError> {
 /// A continuous state-space realisation `(A, B, C, D)` of a proper SISO
 /// rational in controllable canonical form.
 #[derive(Clone, Debug, PartialEq)]
-pub struct StateSpace {
+pub struct ContinuousModel {
     /// State matrix.
     pub a: DMatrix<f64>,
     /// Input vector.
@@ -186,7 +186,7 @@ pub struct StateSpace {
     pub d: f64,
 }
 
-impl StateSpace {
+impl ContinuousModel {
     /// The controllable canonical realisation of a proper `g`.
     pub fn from_rational(g: &Rational, what: &'static str) -> Result<Self, PlantError> {
         if g.den.is_zero() || !g.den.is_finite() || !g.num.is_finite() {
@@ -217,7 +217,7 @@ impl StateSpace {
             b[n - 1] = 1.0;
         }
         let c = DVector::from_iterator(n, (0..n).map(|j| num[j] - d * den[j]));
-        Ok(StateSpace { a, b, c, d })
+        Ok(ContinuousModel { a, b, c, d })
     }
 
     /// The state dimension.
@@ -265,7 +265,7 @@ impl SampledModel {
     /// The ZOH-exact sampled model of `g·e^(−s·delay)` at `ts`.
     pub fn new(g: &Rational, delay: f64, ts: f64, what: &'static str) -> Result<Self, PlantError> {
         let sd = SampleDelay::new(delay, ts)?;
-        let ss = StateSpace::from_rational(g, what)?;
+        let ss = ContinuousModel::from_rational(g, what)?;
         let f = sd.frac;
         let (phi, gamma) = ss.hold(ts);
         let (gamma_now, gamma_prev) = if f == 0.0 {

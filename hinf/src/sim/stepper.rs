@@ -1,6 +1,6 @@
 //! The discrete loop stepper shared by the in-process simulation and the plant process.
 //!
-//! [`run`] steps a [`DiscretePlant`] and a [`DiscreteLaw`] one sample at a
+//! [`run`] steps a [`DiscretePlant`] and a [`ControlLaw`] one sample at a
 //! time, in exactly the order two processes exchanging samples do:
 //!
 //! 1. the plant's `y[k]` is read ([`DiscretePlant::output`]) — the plant
@@ -15,7 +15,7 @@
 //! type with `as` (f32 for the f32 and Q31 kernels). So an in-process run and
 //! a lockstep run across processes give the same `u[k]` bit for bit.
 //!
-//! [`HostLaw`] is an independent implementation of the exact discrete law
+//! [`ReferenceLaw`] is an independent implementation of the exact discrete law
 //! (direct polynomial form of C0(z), G0(z) and the delayed model, expanded
 //! from their roots and run in double-double), the reference the runtime is
 //! tested against: its own error (≈1e-30) is far below the f64 runtime's.
@@ -29,12 +29,14 @@ use serde::Serialize;
 
 use num_complex::Complex64;
 
+use crate::numeric::dd::Dd;
+
 use crate::analysis::metrics::{LoadStep, StepMetrics, step_metrics};
 use crate::deploy::discretise::{Discrete, ZTf};
 use crate::sim::plant::DiscretePlant;
 
 /// A discrete control law stepped once per sample.
-pub trait DiscreteLaw {
+pub trait ControlLaw {
     /// `u[k]` from `r[k]` and `y[k]`.
     fn step(&mut self, r: f64, y: f64) -> f64;
     /// The runtime's counters (zero for laws without them).
@@ -60,59 +62,12 @@ impl RuntimeLaw {
     }
 }
 
-impl DiscreteLaw for RuntimeLaw {
+impl ControlLaw for RuntimeLaw {
     fn step(&mut self, r: f64, y: f64) -> f64 {
         self.0.step(r, y)
     }
     fn status(&self) -> Status {
         self.0.status()
-    }
-}
-
-/// A double-double number `hi + lo` (|lo| ≤ ulp(hi)/2): the reference law's
-/// signals, so that its own rounding (≈1e-32 relative) is far below the f64
-/// runtime's. A high-order direct form with poles near z = 1 amplifies the
-/// rounding of each output by up to 1/|A(1)|; in plain f64 that alone made
-/// the reference err by ≈1e-12 on the Padé designs.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-struct Dd {
-    hi: f64,
-    lo: f64,
-}
-
-impl Dd {
-    /// Knuth's TwoSum: a + b exactly as hi + lo.
-    fn two_sum(a: f64, b: f64) -> Self {
-        let hi = a + b;
-        let bb = hi - a;
-        Dd {
-            hi,
-            lo: (a - (hi - bb)) + (b - bb),
-        }
-    }
-
-    fn add(self, o: Dd) -> Dd {
-        let s = Dd::two_sum(self.hi, o.hi);
-        let lo = s.lo + self.lo + o.lo;
-        Dd::two_sum(s.hi, lo)
-    }
-
-    fn from_f64(x: f64) -> Self {
-        Dd { hi: x, lo: 0.0 }
-    }
-
-    fn neg(self) -> Dd {
-        Dd {
-            hi: -self.hi,
-            lo: -self.lo,
-        }
-    }
-
-    /// self·o (the leading product's error from a fused multiply-add).
-    fn mul(self, o: Dd) -> Dd {
-        let p = self.hi * o.hi;
-        let e = self.hi.mul_add(o.hi, -p) + (self.hi * o.lo + self.lo * o.hi);
-        Dd::two_sum(p, e)
     }
 }
 
@@ -126,7 +81,7 @@ fn expand(roots: &[Complex64]) -> Vec<Dd> {
         let mut out = vec![Dd::default(); p.len() + f.len() - 1];
         for (i, pi) in p.iter().enumerate() {
             for (j, fj) in f.iter().enumerate() {
-                out[i + j] = out[i + j].add(pi.mul(*fj));
+                out[i + j] = out[i + j].plus(pi.times(*fj));
             }
         }
         p = out;
@@ -136,7 +91,7 @@ fn expand(roots: &[Complex64]) -> Vec<Dd> {
             times(&[Dd::from_f64(1.0), Dd::from_f64(-r.re)]);
         } else if r.im > 0.0 {
             let (re, im) = (Dd::from_f64(r.re), Dd::from_f64(r.im));
-            let abs2 = re.mul(re).add(im.mul(im));
+            let abs2 = re.times(re).plus(im.times(im));
             times(&[Dd::from_f64(1.0), Dd::from_f64(-2.0 * r.re), abs2]);
         }
     }
@@ -153,7 +108,7 @@ fn difference_equation(tf: &ZTf) -> (Vec<Dd>, Vec<Dd>) {
     b.extend(
         expand(&tf.zeros)
             .iter()
-            .map(|c| c.mul(Dd::from_f64(tf.gain))),
+            .map(|c| c.times(Dd::from_f64(tf.gain))),
     );
     b.resize(a.len(), Dd::default());
     (b, a)
@@ -186,11 +141,11 @@ impl DirectForm {
         self.x.push_front(x);
         let mut acc = Dd::default();
         for (bi, xi) in self.b.iter().zip(&self.x) {
-            acc = acc.add(xi.mul(*bi));
+            acc = acc.plus(xi.times(*bi));
         }
         // y holds y[k−1], y[k−2], …: paired with a[1], a[2], …
         for i in 1..self.a.len() {
-            acc = acc.add(self.y[i - 1].mul(self.a[i]).neg());
+            acc = acc.plus(self.y[i - 1].times(self.a[i]).negated());
         }
         self.y.pop_back();
         self.y.push_front(acc);
@@ -207,7 +162,7 @@ impl DirectForm {
 /// direct form the rounded coefficients would move the integrator off z = 1
 /// by ~1e−13 and the output would drift from the exact law.
 #[derive(Clone, Debug)]
-pub struct HostLaw {
+pub struct ReferenceLaw {
     c: DirectForm,
     integrator: Option<Dd>,
     smith: Option<HostSmith>,
@@ -225,7 +180,7 @@ struct HostSmith {
     yhat: Dd,
 }
 
-impl HostLaw {
+impl ReferenceLaw {
     /// The law of a discretisation.
     pub fn new(law: &Discrete) -> Self {
         let smith = law.smith.as_ref().map(|m| {
@@ -248,7 +203,7 @@ impl HostLaw {
             c.poles.push(num_complex::Complex64::new(0.0, 0.0));
             Dd::default()
         });
-        HostLaw {
+        ReferenceLaw {
             c: DirectForm::new(difference_equation(&c)),
             integrator,
             smith,
@@ -260,14 +215,14 @@ impl HostLaw {
 fn integrate(integrator: &mut Option<Dd>, v: Dd) -> Dd {
     match integrator {
         Some(acc) => {
-            *acc = acc.add(v);
+            *acc = acc.plus(v);
             *acc
         }
         None => v,
     }
 }
 
-impl DiscreteLaw for HostLaw {
+impl ControlLaw for ReferenceLaw {
     fn step(&mut self, r: f64, y: f64) -> f64 {
         let e = Dd::two_sum(r, -y);
         match &mut self.smith {
@@ -279,7 +234,7 @@ impl DiscreteLaw for HostLaw {
                 // u_hist front = u[k−1]; u[k−d−1] is at index d.
                 let ud = s.u_hist[s.lag - 1];
                 let yd = s.delayed.step(ud);
-                let e = e.add(s.yhat.neg()).add(yd);
+                let e = e.plus(s.yhat.negated()).plus(yd);
                 let v = self.c.step(e);
                 let u = integrate(&mut self.integrator, v);
                 s.yhat = s.g0_ahead.step(u);
@@ -323,7 +278,7 @@ pub struct DsimResult {
 /// docs for the order of operations).
 pub fn run(
     plant: &mut DiscretePlant,
-    law: &mut dyn DiscreteLaw,
+    law: &mut dyn ControlLaw,
     reference: impl Fn(u64) -> f64,
     steps: usize,
 ) -> Vec<Record> {
@@ -357,7 +312,7 @@ pub fn run(
 /// steps that many periods), so the two give the same metrics.
 pub fn step_response(
     plant: &mut DiscretePlant,
-    law: &mut dyn DiscreteLaw,
+    law: &mut dyn ControlLaw,
     amplitude: f64,
     t_end: f64,
 ) -> DsimResult {

@@ -9,6 +9,8 @@ use num_complex::Complex64;
 use crate::design::{Design, DesignError};
 use crate::model::poly::Poly;
 use crate::model::rational::Rational;
+use crate::numeric::grid::geometric_points;
+use crate::numeric::optimize::{Bracket, brent_root};
 use crate::synthesis::diophantine::{
     DiophantineError, EXACT_DIVISION_TOL, conv_matrix, divide_dropping_remainder, divide_exact,
     exact_quotient, solve_bezout,
@@ -446,8 +448,8 @@ fn solve_lambda(
     hi: f64,
     seen: &mut Vec<(f64, Step4At)>,
 ) -> Result<f64, SynthError> {
-    let (mut a, mut b) = (lo, hi);
-    let (mut fa, mut fb) = (
+    let (a, b) = (lo, hi);
+    let (fa, fb) = (
         optimality_gap(step4, a, seen)?,
         optimality_gap(step4, b, seen)?,
     );
@@ -455,74 +457,19 @@ fn solve_lambda(
         // λ_hi is the H2 controller's cost, an upper bound: only rounding lands here.
         return Ok(hi);
     }
-    let tol = LAMBDA_REL_TOL * hi;
-    let (mut c, mut fc) = (b, fb);
-    let (mut d, mut e) = (b - a, b - a);
-    for _ in 0..MAX_LAMBDA_STEPS {
-        if (fb > 0.0) == (fc > 0.0) && fb != 0.0 {
-            (c, fc) = (a, fa);
-            d = b - a;
-            e = d;
-        }
-        if fc.abs() < fb.abs() {
-            (a, b, c) = (b, c, b);
-            (fa, fb, fc) = (fb, fc, fb);
-        }
-        let tol1 = 2.0 * f64::EPSILON * b.abs() + 0.5 * tol;
-        let xm = 0.5 * (c - b);
-        if xm.abs() <= tol1 || fb.abs() <= GAP_TOL {
-            return Ok(b);
-        }
-        if e.abs() >= tol1 && fa.abs() > fb.abs() {
-            let s = fb / fa;
-            let (mut p, mut q);
-            if a == c {
-                p = 2.0 * xm * s;
-                q = 1.0 - s;
-            } else {
-                let (qq, r) = (fa / fc, fb / fc);
-                p = s * (2.0 * xm * qq * (qq - r) - (b - a) * (r - 1.0));
-                q = (qq - 1.0) * (r - 1.0) * (s - 1.0);
-            }
-            if p > 0.0 {
-                q = -q;
-            }
-            p = p.abs();
-            let min1 = 3.0 * xm * q - (tol1 * q).abs();
-            let min2 = (e * q).abs();
-            if 2.0 * p < min1.min(min2) {
-                e = d;
-                d = p / q;
-                // The accepted interpolation puts the root within tol1
-                // of b: stop without the closing step of size tol1 that
-                // would only confirm the bracket.
-                if d.abs() <= tol1 {
-                    return Ok(b);
-                }
-            } else {
-                d = xm;
-                e = d;
-            }
-        } else {
-            d = xm;
-            e = d;
-        }
-        (a, fa) = (b, fb);
-        b += if d.abs() > tol1 { d } else { tol1.copysign(xm) };
-        fb = optimality_gap(step4, b, seen)?;
-    }
-    Ok(b)
+    brent_root(
+        |x| optimality_gap(step4, x, seen),
+        Bracket { a, fa, b, fb },
+        LAMBDA_REL_TOL * hi,
+        GAP_TOL,
+        MAX_LAMBDA_STEPS,
+    )
 }
 
-/// The log grid of the equalizing certificate.
+/// The log grid of the equalizing certificate: [`GRID_POINTS_PER_DECADE`]
+/// points a decade from [`GRID_OMEGA_MIN`] to [`GRID_OMEGA_MAX`].
 pub fn check_grid() -> impl Iterator<Item = f64> {
-    let decades = (GRID_OMEGA_MAX / GRID_OMEGA_MIN).log10();
-    let count = (decades * GRID_POINTS_PER_DECADE as f64).round() as usize;
-    let step = 10f64.powf(decades / count as f64);
-    (0..=count).scan(GRID_OMEGA_MIN / step, move |w, _| {
-        *w *= step;
-        Some(*w)
-    })
+    geometric_points(GRID_OMEGA_MIN, GRID_OMEGA_MAX, GRID_POINTS_PER_DECADE)
 }
 
 /// X(ω) for a controller num/den with den = Aq·den_q, as four polynomials.

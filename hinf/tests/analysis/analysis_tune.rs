@@ -30,7 +30,7 @@ fn check_edge(d: &Design, form: Form, threshold: f64) {
         d.name,
         BELOW * r.k
     );
-    assert!(r.monotone, "{}: {:?}", d.name, r.samples);
+    assert!(r.monotone, "{}: {:?}", d.name, r.scan);
     assert_eq!(r.margin, pass, "the same design gives the same margin");
     // The reported delay margin is that of the tuned design.
     let syn = synthesize(&r.design).unwrap();

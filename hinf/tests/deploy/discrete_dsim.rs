@@ -5,14 +5,14 @@ use controller_core::NumberFormat;
 use hinf::deploy;
 use hinf::design::Design;
 use hinf::sim::plant::{DiscretePlant, PlantOverrides};
-use hinf::sim::stepper::{self, HostLaw, Record, RuntimeLaw};
+use hinf::sim::stepper::{self, Record, ReferenceLaw, RuntimeLaw};
 
 fn design(name: &str) -> Design {
     Design::load(format!("{}/../designs/{name}.toml", env!("CARGO_MANIFEST_DIR")).as_ref()).unwrap()
 }
 
 /// 60 s of the loop at the design's ts, unit step, with noise.
-fn run(d: &Design, law: &mut dyn stepper::DiscreteLaw) -> Vec<Record> {
+fn run(d: &Design, law: &mut dyn stepper::ControlLaw) -> Vec<Record> {
     let o = PlantOverrides {
         noise_std: Some(0.01),
         seed: Some(3),
@@ -43,7 +43,7 @@ fn the_runtime_closed_loop_equals_the_host_law_and_settles() {
     for name in ["fig5-k50", "smith-k0.5"] {
         let d = design(name);
         let g = deploy::generate_design(&d).unwrap();
-        let host = run(&d, &mut HostLaw::new(&g.law));
+        let host = run(&d, &mut ReferenceLaw::new(&g.law));
         let rt = run(
             &d,
             &mut RuntimeLaw::with_format(&g.set, NumberFormat::F64).unwrap(),

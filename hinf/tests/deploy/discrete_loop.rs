@@ -3,12 +3,12 @@
 //! exact fractional model delay.
 
 use hinf::analysis::delay_nyquist::{self, DelayLoop};
-use hinf::deploy::discretise::{self, Discrete, DiscretiseError, SmithModel};
+use hinf::deploy::discretise::{self, Discrete, DiscretiseError, SampledSmith};
 use hinf::design::Design;
 use hinf::model::poly::Poly;
 use hinf::model::rational::Rational;
-use hinf::sim::plant::{DiscretePlant, PlantOverrides, StateSpace};
-use hinf::sim::stepper::{self, HostLaw};
+use hinf::sim::plant::{ContinuousModel, DiscretePlant, PlantOverrides};
+use hinf::sim::stepper::{self, ReferenceLaw};
 use nalgebra::DVector;
 
 fn design(name: &str) -> Design {
@@ -32,8 +32,8 @@ fn plant_of(d: &Design) -> Rational {
 /// Hermite interpolation of u and u̇ (O(h⁴), like RK4 itself). Returns y at
 /// every multiple of h.
 fn continuous_step(c0: &Rational, g: &Rational, delay: f64, h: f64, t_end: f64) -> Vec<f64> {
-    let p = StateSpace::from_rational(g, "g").unwrap();
-    let c = StateSpace::from_rational(c0, "c0").unwrap();
+    let p = ContinuousModel::from_rational(g, "g").unwrap();
+    let c = ContinuousModel::from_rational(c0, "c0").unwrap();
     let (np, nc) = (p.order(), c.order());
     let n = (t_end / h).round() as usize;
     let lag = (delay / h).round() as i64;
@@ -100,7 +100,7 @@ fn tustin_step_response_converges_at_second_order() {
         d.discrete.ts = ts;
         let law = Discrete::new(&d, &c0).unwrap();
         let mut plant = DiscretePlant::from_design(&d, &PlantOverrides::default()).unwrap();
-        let res = stepper::step_response(&mut plant, &mut HostLaw::new(&law), 1.0, T_END);
+        let res = stepper::step_response(&mut plant, &mut ReferenceLaw::new(&law), 1.0, T_END);
         let shifted = continuous_step(&c0, &g, d.plant.delay + ts / 2.0, H, T_END + ts);
         let unshifted = continuous_step(&c0, &g, d.plant.delay, H, T_END + ts);
         let err = |yc: &[f64], lead: f64| {
@@ -137,7 +137,7 @@ fn sampled_loop_stability_matches_the_characteristic_roots() {
         c.num = c.num.scale(k);
         let cz = discretise::controller(&c, &d).unwrap();
         let term = discretise::plant_term(&d, d.plant.delay).unwrap();
-        let chk = discretise::nyquist(&cz, std::slice::from_ref(&term)).unwrap();
+        let chk = discretise::sampled_nyquist(&cz, std::slice::from_ref(&term)).unwrap();
         let (nc, dc) = cz.polys();
         let (np, dp) = term.tf.polys();
         let chi = &(&Poly::monomial(term.lag, 1.0) * &(&dc * &dp)) + &(&nc * &np);
@@ -169,7 +169,7 @@ fn thousands_of_samples_of_delay_agree_with_the_continuous_test() {
         let cz = discretise::controller(&c, &d).unwrap();
         let term = discretise::plant_term(&d, d.plant.delay).unwrap();
         assert_eq!(term.lag, 3001);
-        let chk = discretise::nyquist(&cz, &[term]).unwrap();
+        let chk = discretise::sampled_nyquist(&cz, &[term]).unwrap();
         let cont = delay_nyquist::is_stable(&DelayLoop::plain(g.mul(&c), d.plant.delay)).unwrap();
         assert_eq!(chk.stable(), cont, "gain ×{k}: {chk:?}");
         outcomes.push(cont);
@@ -206,7 +206,7 @@ fn fractional_model_delay_is_exact() {
     let d = design("smith-k0.5");
     let ts = d.discrete.ts;
     for t2 in [3.52, 3.5 + 1e-6, 0.013] {
-        let m = SmithModel::new(&plant_of(&d), t2, ts).unwrap();
+        let m = SampledSmith::new(&plant_of(&d), t2, ts).unwrap();
         let samples = t2 / ts;
         assert_eq!(m.delay_samples, samples.floor() as usize);
         assert!(
@@ -253,7 +253,7 @@ fn fractional_model_delay_is_exact() {
 #[test]
 fn whole_sample_model_delay_is_recognised() {
     let d = design("smith-k0.5");
-    let m = SmithModel::new(&plant_of(&d), 3.5 + 1e-12, d.discrete.ts).unwrap();
+    let m = SampledSmith::new(&plant_of(&d), 3.5 + 1e-12, d.discrete.ts).unwrap();
     assert_eq!((m.delay_samples, m.delay_fraction), (70, 0.0));
     assert_eq!(m.capacity, 70, "whole samples: ŷ line of d");
     // H_f = z·G0 on the unit circle.

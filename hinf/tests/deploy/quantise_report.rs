@@ -3,7 +3,9 @@
 
 use controller_core::q31::{Q31Section, Q31State};
 use hinf::deploy::discretise::{self, Discrete, Lagged};
-use hinf::deploy::quantise::{self, Coefficients, LawSim, Q31_LSB, QuantiseError, QuantiseOptions};
+use hinf::deploy::quantise::{
+    self, Coefficients, ErrorSim, Q31_LSB, QuantiseError, QuantiseOptions,
+};
 use hinf::deploy::sections;
 use hinf::design::Design;
 use hinf::model::poly::Poly;
@@ -64,7 +66,7 @@ fn the_q31_response_stays_inside_the_reported_bound() {
         .map(|s| Q31Section::new(s, f))
         .collect();
     let mut states = vec![Q31State::default(); kernel.len()];
-    let mut exact = LawSim::new(&r, Coefficients::Exact);
+    let mut exact = ErrorSim::new(&r, Coefficients::Exact);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
     // |r − y| ≤ E: a random error signal of the size a unit step produces.
     const E: f64 = 1.0;

@@ -164,7 +164,7 @@ fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
         assert!(sim.status.success(), "hinf simulate failed: {}", sim.status);
         let sim: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap();
         assert_eq!(
-            summary["step"], sim["metrics"],
+            summary["step"], sim["step"],
             "{format}: hinf run and hinf simulate --discrete"
         );
     }
