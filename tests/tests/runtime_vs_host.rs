@@ -62,7 +62,7 @@ fn check(d: &Design) {
     let rec = record(d, &g);
     let u_peak = rec.iter().map(|x| x.2.abs()).fold(0.0, f64::max);
     assert!(
-        u_peak < d.runtime.u_max && u_peak > 0.1,
+        u_peak < d.deploy.runtime.u_max && u_peak > 0.1,
         "{}: u stays inside the limits",
         d.name
     );
@@ -132,7 +132,7 @@ fn every_design_runtime_matches_the_host_law() {
 #[test]
 fn fractional_smith_runtime_matches_the_host_law() {
     let mut d = design("smith-k0.5");
-    if let Scenario::Smith { model_delay, .. } = &mut d.scenario {
+    if let Scenario::Smith { model_delay, .. } = &mut d.problem.scenario {
         // 70.4 samples: the modified z-transform path.
         *model_delay = 3.52;
     }

@@ -613,7 +613,7 @@ fn law_step_mean_us(steps: usize) -> Result<f64, Failure> {
     let r = design.sim.reference;
     let t0 = Instant::now();
     for k in 0..steps {
-        let y = r * (1.0 - 1.0 / (1.0 + k as f64 * design.discrete.ts));
+        let y = r * (1.0 - 1.0 / (1.0 + k as f64 * design.deploy.discrete.ts));
         std::hint::black_box(law.step(r, std::hint::black_box(y)));
     }
     Ok(t0.elapsed().as_secs_f64() * 1e6 / steps as f64)
@@ -623,7 +623,7 @@ fn law_step_mean_us(steps: usize) -> Result<f64, Failure> {
 fn periodic_design(rate_hz: f64) -> Result<Design, Failure> {
     let mut d = Design::from_toml_str(bench_design_text()?)
         .map_err(|e| Failure::Other(anyhow!("{BENCH_DESIGN}: {e}")))?;
-    d.discrete.ts = 1.0 / rate_hz;
+    d.deploy.discrete.ts = 1.0 / rate_hz;
     Ok(d)
 }
 

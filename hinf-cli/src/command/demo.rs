@@ -242,7 +242,7 @@ fn analyse(design: Design) -> Result<Row, Failure> {
 
 fn with_delay_bound(d: &Design, k: f64) -> Design {
     let mut d = d.clone();
-    if let Scenario::Smith { delay_bound, .. } = &mut d.scenario {
+    if let Scenario::Smith { delay_bound, .. } = &mut d.problem.scenario {
         *delay_bound = k;
     }
     d

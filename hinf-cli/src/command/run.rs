@@ -157,15 +157,15 @@ fn controller_blob(
             source: source @ hinf::deploy::discretise::DiscretiseError::Unstable { .. },
             ..
         }) if model_delay_override => {
-            let Scenario::Smith { model_delay, .. } = design.scenario else {
+            let Scenario::Smith { model_delay, .. } = design.problem.scenario else {
                 return Err(Failure::Invalid(source.to_string()));
             };
             eprintln!(
                 "hinf run: warning: {source}; generating the law for the nominal loop (T1 = T2 = {model_delay} s), the plant keeps T1 = {} s",
-                design.plant.delay
+                design.problem.plant.delay
             );
             let mut nominal = design.clone();
-            nominal.plant.delay = model_delay;
+            nominal.problem.plant.delay = model_delay;
             hinf::deploy::generate_design(&nominal)
         }
         other => other,
@@ -252,7 +252,7 @@ pub fn run(args: RunArgs) -> CmdResult {
 pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     let mut design = Design::load(&args.file)?;
     if let Some(t2) = args.model_delay {
-        match &mut design.scenario {
+        match &mut design.problem.scenario {
             Scenario::Smith { model_delay, .. } if t2.is_finite() && t2 >= 0.0 => *model_delay = t2,
             Scenario::Smith { .. } => {
                 return Err(Failure::Invalid(format!(
@@ -289,7 +289,7 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     let blob = controller_blob(&design, &args.out, args.model_delay.is_some())?;
     let steps = args
         .steps
-        .unwrap_or_else(|| (design.sim.t_end / design.discrete.ts).round() as u64);
+        .unwrap_or_else(|| (design.sim.t_end / design.deploy.discrete.ts).round() as u64);
     let (mode, wait) = (args.mode, args.wait);
     let records = args.out.join("run.csv");
     let run = run_id

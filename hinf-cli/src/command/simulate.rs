@@ -91,7 +91,7 @@ pub fn run(args: SimulateArgs) -> CmdResult {
     }
     let mut o = SimOptions::from(&design.sim);
     if args.discrete {
-        o.dt = design.discrete.ts;
+        o.dt = design.deploy.discrete.ts;
     }
     let m = &run.metrics;
     if args.json {

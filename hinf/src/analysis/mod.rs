@@ -72,10 +72,10 @@ pub fn analyze(syn: &Synthesis) -> Result<Analysis, AnalysisError> {
     } else {
         0.0
     };
-    let model_delay_range = match syn.design.scenario {
+    let model_delay_range = match syn.design.problem.scenario {
         Scenario::Smith { model_delay, .. } => model_delay_range(
             &syn.g0.mul(&syn.controller),
-            syn.design.plant.delay,
+            syn.design.problem.plant.delay,
             model_delay,
         )?,
         _ => None,

@@ -220,10 +220,10 @@ impl LoopSpec {
     pub fn from_synthesis(syn: &Synthesis) -> Self {
         let d = &syn.design;
         LoopSpec {
-            plant: Rational::new(d.plant.num.clone(), d.plant.den.clone()),
-            delay: d.plant.delay,
+            plant: Rational::new(d.problem.plant.num.clone(), d.problem.plant.den.clone()),
+            delay: d.problem.plant.delay,
             controller: syn.controller.clone(),
-            smith: match d.scenario {
+            smith: match d.problem.scenario {
                 Scenario::Smith { model_delay, .. } => Some((syn.g0.clone(), model_delay)),
                 _ => None,
             },

@@ -217,7 +217,7 @@ pub fn tune_with_progress(
     Ok(TuneResult {
         k: k_pass,
         k_fail,
-        m_num: tuned.weights.m_num.to_desc(),
+        m_num: tuned.problem.weights.m_num.to_desc(),
         lambda: syn.lambda,
         margin: cert.margin,
         certificate: cert,

@@ -343,7 +343,7 @@ pub fn matched(c0: &Rational, ts: f64) -> Result<ZTf, DiscretiseError> {
 
 /// C0(s) → C0(z) by the method of a design's `[discrete]` section.
 pub fn controller(c0: &Rational, design: &Design) -> Result<ZTf, DiscretiseError> {
-    let d = &design.discrete;
+    let d = &design.deploy.discrete;
     match d.method {
         Method::Tustin => tustin(c0, d.ts, d.prewarp),
         Method::Zoh => zoh(c0, d.ts),
@@ -429,10 +429,13 @@ impl SampledSmith {
 
 /// The ZOH-exact plant `B/A·e^(−s·T1)` as a lagged discrete term.
 pub fn plant_term(design: &Design, t1: f64) -> Result<Lagged, DiscretiseError> {
-    let g = Rational::new(design.plant.num.clone(), design.plant.den.clone());
-    let m = SampledModel::new(&g, t1, design.discrete.ts, "plant B/A")?;
+    let g = Rational::new(
+        design.problem.plant.num.clone(),
+        design.problem.plant.den.clone(),
+    );
+    let m = SampledModel::new(&g, t1, design.deploy.discrete.ts, "plant B/A")?;
     let (num, den) = m.transfer();
-    let poles = map_roots(&g.den.roots(), |p| (p * design.discrete.ts).exp());
+    let poles = map_roots(&g.den.roots(), |p| (p * design.deploy.discrete.ts).exp());
     Ok(Lagged {
         tf: ZTf {
             zeros: num.roots(),
@@ -590,17 +593,20 @@ impl Discrete {
     /// Discretise `c0` for `design` and check the sampled loop with the
     /// design's true delay; an unstable sampled loop is an error.
     pub fn new(design: &Design, c0: &Rational) -> Result<Discrete, DiscretiseError> {
-        let ts = design.discrete.ts;
+        let ts = design.deploy.discrete.ts;
         let controller = controller(c0, design)?;
-        let smith = match design.scenario {
+        let smith = match design.problem.scenario {
             Scenario::Smith { model_delay, .. } => Some(SampledSmith::new(
-                &Rational::new(design.plant.num.clone(), design.plant.den.clone()),
+                &Rational::new(
+                    design.problem.plant.num.clone(),
+                    design.problem.plant.den.clone(),
+                ),
                 model_delay,
                 ts,
             )?),
             _ => None,
         };
-        let t1 = design.plant.delay;
+        let t1 = design.problem.plant.delay;
         let terms = loop_terms(design, smith.as_ref(), t1)?;
         let check = sampled_nyquist(&controller, &terms)?;
         let true_delay_samples = SampleDelay::new(t1, ts)?.samples();

@@ -195,7 +195,7 @@ pub fn rust_source(
             cert_text.join(", ")
         },
         set.ts,
-        format!("{:?}", d.discrete.method).to_lowercase(),
+        format!("{:?}", d.deploy.discrete.method).to_lowercase(),
         set.format,
         31 - r.frac_bits,
         r.frac_bits,

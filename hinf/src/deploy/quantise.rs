@@ -274,7 +274,7 @@ pub struct Report {
 
 /// Full scales for a design (see the module docs).
 pub fn full_scales(design: &Design, plant_l1: f64) -> Result<(f64, f64), QuantiseError> {
-    let (lo, hi) = (design.runtime.u_min, design.runtime.u_max);
+    let (lo, hi) = (design.deploy.runtime.u_min, design.deploy.runtime.u_max);
     if !(lo.is_finite() && hi.is_finite() && lo < hi) {
         return Err(QuantiseError::Limits {
             u_min: lo,
@@ -494,7 +494,7 @@ pub fn realise(
 
     // The quantised loop with the true delay.
     let cq = sections::to_ztf(&controller.q31_as_float(f), controller.physical_gain);
-    let mut terms = loop_terms(design, None, design.plant.delay)?;
+    let mut terms = loop_terms(design, None, design.problem.plant.delay)?;
     let d = law.smith.as_ref().map_or(0, |m| m.delay_samples);
     if let (Some(m), Some(sm)) = (&model, &law.smith) {
         let g0q = sections::to_ztf(&m.q31_as_float(f), m.physical_gain);

@@ -160,6 +160,17 @@ pub struct SimSpec {
 pub struct Design {
     /// The design's name.
     pub name: String,
+    /// What the synthesis and the analysis solve: plant, noise, weights, scenario.
+    pub problem: Problem,
+    /// How the law is deployed: sampling and number format.
+    pub deploy: DeploySpec,
+    /// Simulation settings.
+    pub sim: SimSpec,
+}
+
+/// The H∞ problem of a design: what the synthesis and the certificates take.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Problem {
     /// The real process.
     pub plant: Plant,
     /// C(s), if given; `None` means C = the synthesis model's denominator (C/A = 1).
@@ -168,12 +179,15 @@ pub struct Design {
     pub weights: Weights,
     /// The delay scenario.
     pub scenario: Scenario,
+}
+
+/// How a design's law is deployed: what discretisation and code generation take.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DeploySpec {
     /// Discretisation.
     pub discrete: DiscreteSpec,
     /// Runtime format and limits.
     pub runtime: RuntimeSpec,
-    /// Simulation settings.
-    pub sim: SimSpec,
 }
 
 /// The largest Padé order accepted (the closed form is exact in f64 well past it).
@@ -741,12 +755,13 @@ impl Design {
         };
         let design = Design {
             name: f.name,
-            plant,
-            noise,
-            weights,
-            scenario,
-            discrete,
-            runtime,
+            problem: Problem {
+                plant,
+                noise,
+                weights,
+                scenario,
+            },
+            deploy: DeploySpec { discrete, runtime },
             sim,
         };
         design.validate()?;
@@ -756,17 +771,17 @@ impl Design {
     /// Re-check the values a design built in code must satisfy (the same
     /// conditions the parser enforces on polynomials, delays and the Padé order).
     pub fn validate(&self) -> Result<(), DesignError> {
-        check_poly("plant.num", &self.plant.num)?;
-        check_poly("plant.den", &self.plant.den)?;
-        delay_field("plant.delay", self.plant.delay)?;
-        if let Some(c) = &self.noise {
+        check_poly("plant.num", &self.problem.plant.num)?;
+        check_poly("plant.den", &self.problem.plant.den)?;
+        delay_field("plant.delay", self.problem.plant.delay)?;
+        if let Some(c) = &self.problem.noise {
             check_poly("noise.num", c)?;
         }
-        check_poly("weights.s_num", &self.weights.s_num)?;
-        check_poly("weights.s_den", &self.weights.s_den)?;
-        check_poly("weights.m_num", &self.weights.m_num)?;
-        check_poly("weights.m_den", &self.weights.m_den)?;
-        match self.scenario {
+        check_poly("weights.s_num", &self.problem.weights.s_num)?;
+        check_poly("weights.s_den", &self.problem.weights.s_den)?;
+        check_poly("weights.m_num", &self.problem.weights.m_num)?;
+        check_poly("weights.m_den", &self.problem.weights.m_den)?;
+        match self.problem.scenario {
             Scenario::Neglect { delay_bound } => {
                 delay_field("design.delay_bound", delay_bound)?;
             }
@@ -792,7 +807,7 @@ impl Design {
 
     /// The scenario's name as written in the file.
     pub fn scenario_name(&self) -> &'static str {
-        match self.scenario {
+        match self.problem.scenario {
             Scenario::Neglect { .. } => "neglect",
             Scenario::Pade { .. } => "pade",
             Scenario::Smith { .. } => "smith",
@@ -801,11 +816,11 @@ impl Design {
 
     /// The synthesis model G0: B/A for neglect and smith, B·P(−s)/(A·P(s)) for pade.
     pub fn synthesis_model(&self) -> Rational {
-        let b = self.plant.num.clone();
-        let a = self.plant.den.clone();
-        match self.scenario {
+        let b = self.problem.plant.num.clone();
+        let a = self.problem.plant.den.clone();
+        match self.problem.scenario {
             Scenario::Pade { order, .. } => {
-                let p = crate::model::pade::pade_denominator(order, self.plant.delay);
+                let p = crate::model::pade::pade_denominator(order, self.problem.plant.delay);
                 Rational::new(&b * &p.adjoint(), &a * &p)
             }
             _ => Rational::new(b, a),
@@ -814,7 +829,7 @@ impl Design {
 
     /// The noise numerator C: as given, or the synthesis model's denominator.
     pub fn noise_numerator(&self) -> Poly {
-        match &self.noise {
+        match &self.problem.noise {
             Some(c) => c.clone(),
             None => self.synthesis_model().den,
         }
@@ -822,7 +837,7 @@ impl Design {
 
     /// K, s: the delay bound of the scenario's certificate.
     pub fn delay_bound(&self) -> f64 {
-        match self.scenario {
+        match self.problem.scenario {
             Scenario::Neglect { delay_bound }
             | Scenario::Pade { delay_bound, .. }
             | Scenario::Smith { delay_bound, .. } => delay_bound,
@@ -831,7 +846,7 @@ impl Design {
 
     /// The Smith predictor's model delay T2, s (smith only).
     pub fn smith_model_delay(&self) -> Option<f64> {
-        match self.scenario {
+        match self.problem.scenario {
             Scenario::Smith { model_delay, .. } => Some(model_delay),
             _ => None,
         }
@@ -840,7 +855,7 @@ impl Design {
     /// The same design with the M weight's numerator multiplied by `k`.
     pub fn with_m_scale(&self, k: f64) -> Design {
         let mut d = self.clone();
-        d.weights.m_num = d.weights.m_num.scale(k);
+        d.problem.weights.m_num = d.problem.weights.m_num.scale(k);
         d
     }
 
@@ -859,13 +874,13 @@ fn toml_list(p: &Poly) -> String {
 /// The design as a TOML design file (every section written out).
 fn design_toml(d: &Design) -> String {
     let mut s = format!("name = {:?}\n\n[plant]\n", d.name);
-    let _ = writeln!(s, "num = {}", toml_list(&d.plant.num));
-    let _ = writeln!(s, "den = {}", toml_list(&d.plant.den));
-    let _ = writeln!(s, "delay = {:?}\n", d.plant.delay);
-    if let Some(c) = &d.noise {
+    let _ = writeln!(s, "num = {}", toml_list(&d.problem.plant.num));
+    let _ = writeln!(s, "den = {}", toml_list(&d.problem.plant.den));
+    let _ = writeln!(s, "delay = {:?}\n", d.problem.plant.delay);
+    if let Some(c) = &d.problem.noise {
         let _ = writeln!(s, "[noise]\nnum = {}\n", toml_list(c));
     }
-    let w = &d.weights;
+    let w = &d.problem.weights;
     let _ = writeln!(
         s,
         "[weights]\ns_num = {}\ns_den = {}\nm_num = {}\nm_den = {}\n",
@@ -874,7 +889,7 @@ fn design_toml(d: &Design) -> String {
         toml_list(&w.m_num),
         toml_list(&w.m_den)
     );
-    match &d.scenario {
+    match &d.problem.scenario {
         Scenario::Neglect { delay_bound } => {
             let _ = writeln!(
                 s,
@@ -897,7 +912,7 @@ fn design_toml(d: &Design) -> String {
             );
         }
     }
-    let method = match d.discrete.method {
+    let method = match d.deploy.discrete.method {
         Method::Tustin => "tustin",
         Method::Zoh => "zoh",
         Method::Matched => "matched",
@@ -905,12 +920,12 @@ fn design_toml(d: &Design) -> String {
     let _ = writeln!(
         s,
         "[discrete]\nts = {:?}\nmethod = \"{method}\"",
-        d.discrete.ts
+        d.deploy.discrete.ts
     );
-    if let Some(w) = d.discrete.prewarp {
+    if let Some(w) = d.deploy.discrete.prewarp {
         let _ = writeln!(s, "prewarp = {w:?}");
     }
-    let format = match d.runtime.format {
+    let format = match d.deploy.runtime.format {
         Format::F32 => "f32",
         Format::F64 => "f64",
         Format::Q31 => "q31",
@@ -918,7 +933,7 @@ fn design_toml(d: &Design) -> String {
     let _ = writeln!(
         s,
         "\n[runtime]\nformat = \"{format}\"\nu_min = {:?}\nu_max = {:?}\n",
-        d.runtime.u_min, d.runtime.u_max
+        d.deploy.runtime.u_min, d.deploy.runtime.u_max
     );
     let m = &d.sim;
     let _ = writeln!(
@@ -1026,30 +1041,33 @@ scenario = "neglect"
         assert_eq!(g0.den.to_desc(), vec![1.5, 5.5, 6.0, 2.0]);
         assert_eq!(d.noise_numerator(), g0.den);
         let neglect = with_design("scenario = \"neglect\"\n");
-        assert_eq!(neglect.synthesis_model().den, neglect.plant.den);
-        assert_eq!(neglect.noise_numerator(), neglect.plant.den);
+        assert_eq!(neglect.synthesis_model().den, neglect.problem.plant.den);
+        assert_eq!(neglect.noise_numerator(), neglect.problem.plant.den);
     }
 
     #[test]
     fn m_scale_multiplies_the_m_numerator_only() {
         let d = with_design("scenario = \"neglect\"\n").with_m_scale(2.0);
-        assert_eq!(d.weights.m_num.to_desc(), vec![100.0, 0.0]);
-        assert_eq!(d.weights.m_den.to_desc(), vec![1.0]);
-        assert_eq!(d.weights.s_num.to_desc(), vec![1.0]);
+        assert_eq!(d.problem.weights.m_num.to_desc(), vec![100.0, 0.0]);
+        assert_eq!(d.problem.weights.m_den.to_desc(), vec![1.0]);
+        assert_eq!(d.problem.weights.s_num.to_desc(), vec![1.0]);
     }
 
     #[test]
     fn optional_sections_default_and_validate() {
         let d = with_design("scenario = \"neglect\"\n");
-        assert_eq!(d.discrete, DiscreteSpec::default());
-        assert_eq!(d.runtime, RuntimeSpec::default());
+        assert_eq!(d.deploy.discrete, DiscreteSpec::default());
+        assert_eq!(d.deploy.runtime, RuntimeSpec::default());
         assert_eq!(d.sim, SimSpec::default());
         let text = format!(
             "{PAPER}[discrete]\nts = 0.01\nmethod = \"zoh\"\n[runtime]\nformat = \"q31\"\n"
         );
         let d = Design::from_toml_str(&text).unwrap();
-        assert_eq!((d.discrete.ts, d.discrete.method), (0.01, Method::Zoh));
-        assert_eq!(d.runtime.format, Format::Q31);
+        assert_eq!(
+            (d.deploy.discrete.ts, d.deploy.discrete.method),
+            (0.01, Method::Zoh)
+        );
+        assert_eq!(d.deploy.runtime.format, Format::Q31);
         let bad = format!("{PAPER}[discrete]\nts = 0.0\n");
         assert!(matches!(
             Design::from_toml_str(&bad),

@@ -362,13 +362,17 @@ impl PlantSpec {
     /// The spec of a design's plant, with overrides applied.
     pub fn from_design(design: &Design, o: &PlantOverrides) -> Self {
         PlantSpec {
-            g: Rational::new(design.plant.num.clone(), design.plant.den.clone()),
-            delay: o.delay.unwrap_or(design.plant.delay),
-            ts: o.ts.unwrap_or(design.discrete.ts),
+            g: Rational::new(
+                design.problem.plant.num.clone(),
+                design.problem.plant.den.clone(),
+            ),
+            delay: o.delay.unwrap_or(design.problem.plant.delay),
+            ts: o.ts.unwrap_or(design.deploy.discrete.ts),
             noise_filter: design
+                .problem
                 .noise
                 .as_ref()
-                .map(|c| Rational::new(c.clone(), design.plant.den.clone())),
+                .map(|c| Rational::new(c.clone(), design.problem.plant.den.clone())),
             noise_std: o.noise_std.unwrap_or(design.sim.noise_std),
             seed: o.seed.unwrap_or(design.sim.seed),
             load_step: design.sim.load_step,

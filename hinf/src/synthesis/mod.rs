@@ -505,7 +505,7 @@ impl Cost {
 impl Synthesis {
     /// sqrt(X(ω)) of the returned controller on the synthesis model.
     pub fn cost_at(&self, omega: f64) -> f64 {
-        let w = &self.design.weights;
+        let w = &self.design.problem.weights;
         let (den_q, _) = exact_quotient(&self.controller.den, &w.s_den);
         let cost = Cost::new(
             w,
@@ -521,7 +521,12 @@ impl Synthesis {
     /// cost flat to [`EQUALIZING_TOL`], λ within its bounds, Aq in the
     /// controller denominator). `synthesize` runs the same checks.
     pub fn verify(&self) -> Result<(), SynthError> {
-        let (poles, eq) = measure(&self.g0, &self.c, &self.design.weights, &self.controller)?;
+        let (poles, eq) = measure(
+            &self.g0,
+            &self.c,
+            &self.design.problem.weights,
+            &self.controller,
+        )?;
         check(
             &poles,
             eq,
@@ -787,7 +792,7 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
     design.validate()?;
     let g0 = design.synthesis_model();
     let c = design.noise_numerator();
-    let w = &design.weights;
+    let w = &design.problem.weights;
     let a_aq_roots = check_assumptions(&g0.num, &g0.den, &c, w)?;
     let data = Data {
         b: g0.num.clone(),

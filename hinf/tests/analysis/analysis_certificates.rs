@@ -37,8 +37,8 @@ fn smith_robust() -> Design {
 
 fn with_delay(d: &Design, delay: f64) -> Design {
     let mut d = d.clone();
-    d.plant.delay = delay;
-    match &mut d.scenario {
+    d.problem.plant.delay = delay;
+    match &mut d.problem.scenario {
         Scenario::Neglect { delay_bound } | Scenario::Pade { delay_bound, .. } => {
             *delay_bound = delay
         }
@@ -112,8 +112,8 @@ fn smith_certificate_implies_exact_stability() {
     for scale in [0.5, 1.0, 2.0, 3.0, 6.0] {
         for k in [0.5, 1.5, 2.5] {
             let mut d = smith_k05().with_m_scale(scale);
-            d.scenario = Scenario::Smith {
-                model_delay: d.plant.delay,
+            d.problem.scenario = Scenario::Smith {
+                model_delay: d.problem.plant.delay,
                 delay_bound: k,
             };
             let syn = synthesize(&d).unwrap();
@@ -125,7 +125,7 @@ fn smith_certificate_implies_exact_stability() {
                 held += 1;
                 for f in COVERED_FRACTIONS {
                     for sign in [-1.0, 1.0] {
-                        let t2 = (d.plant.delay + sign * f * k).max(0.0);
+                        let t2 = (d.problem.plant.delay + sign * f * k).max(0.0);
                         let l = DelayLoop::from_synthesis_with_model_delay(&syn, Some(t2));
                         assert!(
                             nyquist(&l).unwrap().stable,
@@ -296,8 +296,8 @@ proptest::proptest! {
     ) {
         // M weight 50·e^(log_scale)·s: from 6e-3·s (aggressive) to 80·s.
         let mut d = with_delay(&builtin::design_i().with_m_scale(log_scale.exp()), delay);
-        d.plant.num = hinf::model::poly::Poly::from_desc(&[gain]);
-        d.plant.den = hinf::model::poly::Poly::from_desc(&[1.0, p1 + p2, p1 * p2]);
+        d.problem.plant.num = hinf::model::poly::Poly::from_desc(&[gain]);
+        d.problem.plant.den = hinf::model::poly::Poly::from_desc(&[1.0, p1 + p2, p1 * p2]);
         let Ok(syn) = synthesize(&d) else {
             // A numerically degenerate draw is not what this property is about.
             return Ok(());

@@ -89,7 +89,7 @@ fn continuous_and_discrete_runs_report_the_metrics_of_their_samples() {
 fn the_discrete_simulation_has_the_samples_of_a_run() {
     for name in ["fig5-k50", "smith-k0.5"] {
         let d = design(name);
-        let ts = d.discrete.ts;
+        let ts = d.deploy.discrete.ts;
         let sim = discrete(&d);
         // What plant-sim and `hinf run` step by default.
         let steps = (d.sim.t_end / ts).round() as usize;

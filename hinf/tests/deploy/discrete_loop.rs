@@ -24,7 +24,7 @@ fn design_i() -> Rational {
 }
 
 fn plant_of(d: &Design) -> Rational {
-    Rational::new(d.plant.num.clone(), d.plant.den.clone())
+    Rational::new(d.problem.plant.num.clone(), d.problem.plant.den.clone())
 }
 
 /// The closed-loop step response of `C0·G·e^(−s·delay)` by RK4 with step `h`
@@ -97,12 +97,12 @@ fn tustin_step_response_converges_at_second_order() {
     let (mut corrected, mut plain) = (Vec::new(), Vec::new());
     for ts in [0.04, 0.02, 0.01] {
         let mut d = base.clone();
-        d.discrete.ts = ts;
+        d.deploy.discrete.ts = ts;
         let law = Discrete::new(&d, &c0).unwrap();
         let mut plant = DiscretePlant::from_design(&d, &PlantOverrides::default()).unwrap();
         let res = stepper::step_response(&mut plant, &mut ReferenceLaw::new(&law), 1.0, T_END);
-        let shifted = continuous_step(&c0, &g, d.plant.delay + ts / 2.0, H, T_END + ts);
-        let unshifted = continuous_step(&c0, &g, d.plant.delay, H, T_END + ts);
+        let shifted = continuous_step(&c0, &g, d.problem.plant.delay + ts / 2.0, H, T_END + ts);
+        let unshifted = continuous_step(&c0, &g, d.problem.plant.delay, H, T_END + ts);
         let err = |yc: &[f64], lead: f64| {
             res.records
                 .iter()
@@ -136,7 +136,7 @@ fn sampled_loop_stability_matches_the_characteristic_roots() {
         let mut c = design_i();
         c.num = c.num.scale(k);
         let cz = discretise::controller(&c, &d).unwrap();
-        let term = discretise::plant_term(&d, d.plant.delay).unwrap();
+        let term = discretise::plant_term(&d, d.problem.plant.delay).unwrap();
         let chk = discretise::sampled_nyquist(&cz, std::slice::from_ref(&term)).unwrap();
         let (nc, dc) = cz.polys();
         let (np, dp) = term.tf.polys();
@@ -160,17 +160,18 @@ fn sampled_loop_stability_matches_the_characteristic_roots() {
 #[test]
 fn thousands_of_samples_of_delay_agree_with_the_continuous_test() {
     let mut d = design("fig5-k50");
-    d.discrete.ts = 1e-3;
+    d.deploy.discrete.ts = 1e-3;
     let g = plant_of(&d);
     let mut outcomes = Vec::new();
     for k in [1.0, 6.0] {
         let mut c = design_i();
         c.num = c.num.scale(k);
         let cz = discretise::controller(&c, &d).unwrap();
-        let term = discretise::plant_term(&d, d.plant.delay).unwrap();
+        let term = discretise::plant_term(&d, d.problem.plant.delay).unwrap();
         assert_eq!(term.lag, 3001);
         let chk = discretise::sampled_nyquist(&cz, &[term]).unwrap();
-        let cont = delay_nyquist::is_stable(&DelayLoop::plain(g.mul(&c), d.plant.delay)).unwrap();
+        let cont =
+            delay_nyquist::is_stable(&DelayLoop::plain(g.mul(&c), d.problem.plant.delay)).unwrap();
         assert_eq!(chk.stable(), cont, "gain ×{k}: {chk:?}");
         outcomes.push(cont);
     }
@@ -204,7 +205,7 @@ fn plant_step(t: f64) -> f64 {
 #[test]
 fn fractional_model_delay_is_exact() {
     let d = design("smith-k0.5");
-    let ts = d.discrete.ts;
+    let ts = d.deploy.discrete.ts;
     for t2 in [3.52, 3.5 + 1e-6, 0.013] {
         let m = SampledSmith::new(&plant_of(&d), t2, ts).unwrap();
         let samples = t2 / ts;
@@ -253,7 +254,7 @@ fn fractional_model_delay_is_exact() {
 #[test]
 fn whole_sample_model_delay_is_recognised() {
     let d = design("smith-k0.5");
-    let m = SampledSmith::new(&plant_of(&d), 3.5 + 1e-12, d.discrete.ts).unwrap();
+    let m = SampledSmith::new(&plant_of(&d), 3.5 + 1e-12, d.deploy.discrete.ts).unwrap();
     assert_eq!((m.delay_samples, m.delay_fraction), (70, 0.0));
     assert_eq!(m.capacity, 70, "whole samples: ŷ line of d");
     // H_f = z·G0 on the unit circle.

@@ -142,7 +142,7 @@ fn an_unstable_quantised_loop_is_an_error() {
         })
         .collect();
     let cz = sections::to_ztf(&q, out / inp);
-    let term: Lagged = discretise::plant_term(&d, d.plant.delay).unwrap();
+    let term: Lagged = discretise::plant_term(&d, d.problem.plant.delay).unwrap();
     let (nc, dc) = cz.polys();
     let (np, dp) = term.tf.polys();
     let chi = &(&Poly::monomial(term.lag, 1.0) * &(&dc * &dp)) + &(&nc * &np);

@@ -30,7 +30,11 @@ fn assert_certified(s: &Synthesis) {
         "{}: closed loop not Hurwitz",
         s.design.name
     );
-    let (_, rem) = s.controller.den.div_rem(&s.design.weights.s_den).unwrap();
+    let (_, rem) = s
+        .controller
+        .den
+        .div_rem(&s.design.problem.weights.s_den)
+        .unwrap();
     assert!(
         rem.norm_inf() <= 1e-10 * s.controller.den.norm_inf(),
         "{}: Aq lost",

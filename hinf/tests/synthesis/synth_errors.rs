@@ -157,7 +157,7 @@ fn pade_order_out_of_range() {
     }
     // Built in code, past the parser: synthesize re-validates.
     let mut d = Design::from_toml_str(BASE).unwrap();
-    d.scenario = hinf::design::Scenario::Pade {
+    d.problem.scenario = hinf::design::Scenario::Pade {
         order: 40,
         delay_bound: 3.0,
     };

@@ -69,7 +69,7 @@ fn a_sigma(s: &Synthesis, lambda: f64) -> Poly {
 
 fn check(name: &str, s: &Synthesis) {
     let p = &s.parts;
-    let w = &s.design.weights;
+    let w = &s.design.problem.weights;
     // Steps 1 and 2 by direct polynomial products.
     let e = &(&p.a2 * &p.a2.adjoint()) + &(&p.b2 * &p.b2.adjoint());
     assert!(
@@ -115,7 +115,7 @@ fn check(name: &str, s: &Synthesis) {
 
 /// sqrt(X(ω)) of an arbitrary controller num/den on the synthesis model.
 fn cost(s: &Synthesis, num: &Poly, den: &Poly, omega: f64) -> f64 {
-    let w = &s.design.weights;
+    let w = &s.design.problem.weights;
     let jw = |p: &Poly| p.eval_jw(omega);
     let sens = jw(&s.g0.den) * jw(den) / (jw(&s.g0.den) * jw(den) + jw(&s.g0.num) * jw(num));
     let noise = jw(&s.c) / jw(&s.g0.den);
@@ -145,7 +145,7 @@ fn refined_max(grid: &[f64], f: impl Fn(f64) -> f64) -> f64 {
 /// close to it. λ_hi is the cost of the H2 controller Ar·G/(Aq·H).
 fn check_bounds(name: &str, s: &Synthesis) {
     let p = &s.parts;
-    let w = &s.design.weights;
+    let w = &s.design.problem.weights;
     let grid: Vec<f64> = std::iter::once(0.0)
         .chain((0..=56_000).map(|i| 10f64.powf(-7.0 + 14.0 * i as f64 / 56_000.0)))
         .collect();

@@ -2,7 +2,9 @@
 //! random weights of the paper's forms, white or coloured noise: either a
 //! typed error or a result that passes every certificate; never a panic.
 
-use hinf::design::{Design, DiscreteSpec, Plant, RuntimeSpec, Scenario, SimSpec, Weights};
+use hinf::design::{
+    DeploySpec, Design, DiscreteSpec, Plant, Problem, RuntimeSpec, Scenario, SimSpec, Weights,
+};
 use hinf::model::poly::Poly;
 use hinf::synthesis::synthesize;
 use num_complex::Complex64;
@@ -139,17 +141,21 @@ prop_compose! {
         };
         Design {
             name: "prop".into(),
-            plant: Plant { num, den, delay },
-            noise,
-            weights: Weights {
-                s_num: Poly::one(),
-                s_den: Poly::from_desc(&[1.0, 0.0]),
-                m_num,
-                m_den: Poly::one(),
+            problem: Problem {
+                plant: Plant { num, den, delay },
+                noise,
+                weights: Weights {
+                    s_num: Poly::one(),
+                    s_den: Poly::from_desc(&[1.0, 0.0]),
+                    m_num,
+                    m_den: Poly::one(),
+                },
+                scenario,
             },
-            scenario,
-            discrete: DiscreteSpec::default(),
-            runtime: RuntimeSpec::default(),
+            deploy: DeploySpec {
+                discrete: DiscreteSpec::default(),
+                runtime: RuntimeSpec::default(),
+            },
             sim: SimSpec::default(),
         }
     }

@@ -47,13 +47,13 @@ fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
     let file = design_in(format, &dir);
     let mut design = Design::load(&file).unwrap();
     assert!(
-        matches!(design.scenario, Scenario::Smith { model_delay, .. } if model_delay == MODEL_DELAY)
+        matches!(design.problem.scenario, Scenario::Smith { model_delay, .. } if model_delay == MODEL_DELAY)
     );
     let mut extra = Vec::new();
     if let Some(t2) = model_delay {
         // hinf run generates the controller's blob for this T2.
         extra = vec!["--model-delay".to_string(), t2.to_string()];
-        if let Scenario::Smith { model_delay, .. } = &mut design.scenario {
+        if let Scenario::Smith { model_delay, .. } = &mut design.problem.scenario {
             *model_delay = t2;
         }
     }
@@ -92,10 +92,10 @@ fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
     let delay = set.smith.as_ref().expect("a Smith model").delay_samples;
     assert_eq!(
         delay as f64,
-        (t2 / design.discrete.ts).round(),
+        (t2 / design.deploy.discrete.ts).round(),
         "the predictor's delay is T2"
     );
-    let steps = (design.sim.t_end / design.discrete.ts).round() as usize;
+    let steps = (design.sim.t_end / design.deploy.discrete.ts).round() as usize;
     let reference = design.sim.reference;
     let in_process = design.clone();
     // dsim's runtime builds its delay line (MAX_DELAY_SAMPLES entries) on the
