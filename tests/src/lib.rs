@@ -1,15 +1,21 @@
 //! Cross-crate and cross-process integration tests live in `tests/`.
 //! This library holds what they share: finding the workspace's built binaries,
-//! and running them as child processes whose stdout lines a test waits on.
+//! running them as child processes whose events a test waits on, and reading
+//! what they write. Everything the processes say is read through the typed
+//! contract of `hinf-loop` ([`Event`], [`PlantSummary`], [`RunReport`]), never
+//! by JSON key.
 #![deny(missing_docs)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitStatus;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
 
+use hinf::analysis::metrics::StepMetrics;
 use hinf_loop::event::Event;
 use hinf_loop::launch::{Launch, Running};
+use hinf_loop::report::RunReport;
+use hinf_loop::summary::{ControllerSummary, PlantSummary, Summary};
 
 /// The directory holding the workspace's built binaries (`target/<profile>/`),
 /// found from the running test executable (`target/<profile>/deps/<test>`).
@@ -88,31 +94,55 @@ impl Proc {
         self.0.lines()
     }
 
-    /// Block until a stdout line satisfies `pred` and return it. `guard` only
-    /// bounds a hang (the test fails with the process's output), it is not
-    /// what the test synchronises on.
-    pub fn wait_line(
+    /// Block until the event called `name` appears and return it, typed.
+    pub fn event(&mut self, name: &str, guard: Duration) -> Event {
+        self.wait_for(&format!("event {name}"), guard, |e| e.name() == name)
+    }
+
+    /// Block until an event satisfies `pred` and return it (`what` names it
+    /// in the failure message). Events already read count: the first match
+    /// since the start is returned. `guard` only bounds a hang (the test
+    /// fails with the process's output), it is not what the test
+    /// synchronises on.
+    pub fn wait_for(
         &mut self,
         what: &str,
         guard: Duration,
-        pred: impl Fn(&str) -> bool,
-    ) -> String {
+        pred: impl Fn(&Event) -> bool,
+    ) -> Event {
         self.0
-            .wait_line(what, guard, pred)
+            .wait_event(what, guard, pred)
             .unwrap_or_else(|e| panic!("{e}"))
     }
 
-    /// Block until the event called `name` appears and return it, typed.
-    pub fn event(&mut self, name: &str, guard: Duration) -> Event {
-        self.0
-            .wait_event(&format!("event {name}"), guard, |e| e.name() == name)
-            .unwrap_or_else(|e| panic!("{e}"))
+    /// Block until a `progress` event with k ≥ `k` appears; its k.
+    pub fn progressed(&mut self, k: u64, guard: Duration) -> u64 {
+        match self.wait_for(
+            &format!("progress to k = {k}"),
+            guard,
+            |e| matches!(e, Event::Progress { k: at, .. } if *at >= k),
+        ) {
+            Event::Progress { k, .. } => k,
+            other => unreachable!("not a progress event: {other:?}"),
+        }
     }
 
-    /// Block until the event line `"event":"NAME"` appears and return the line.
-    pub fn wait_event(&mut self, event: &str, guard: Duration) -> String {
-        let needle = format!("\"event\":\"{event}\"");
-        self.wait_line(&format!("event {event}"), guard, |l| l.contains(&needle))
+    /// Block until the `summary` event appears; the plant's counters (the
+    /// test fails if it is another process's summary).
+    pub fn plant_summary(&mut self, guard: Duration) -> PlantSummary {
+        match self.event("summary", guard) {
+            Event::Summary(Summary::Plant(p)) => *p,
+            other => panic!("expected a plant summary, got {other:?}"),
+        }
+    }
+
+    /// Block until the `summary` event appears; the controller's counters
+    /// (the test fails if it is another process's summary).
+    pub fn controller_summary(&mut self, guard: Duration) -> ControllerSummary {
+        match self.event("summary", guard) {
+            Event::Summary(Summary::Controller(c)) => c,
+            other => panic!("expected a controller summary, got {other:?}"),
+        }
     }
 
     /// Wait for the process to exit (`guard` bounds a hang), reading the rest of its stdout.
@@ -124,6 +154,20 @@ impl Proc {
     pub fn kill9(&mut self) {
         self.0.kill();
     }
+}
+
+/// `DIR/run.json`, the report `hinf run --out DIR` writes, typed (the test
+/// fails with the file's text when it does not parse).
+///
+/// Its floats are read by serde_json's default parser, which is not exact
+/// (it may miss the written f64 by an ulp): compare them bit for bit only with
+/// values that went through JSON text the same way.
+pub fn read_run_json(dir: &Path) -> RunReport<StepMetrics> {
+    let path = dir.join("run.json");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+    serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{} is not a run report ({e}):\n{text}", path.display()))
 }
 
 /// Tests that want both cores (busy-polling pairs, benchmarks) take turns

@@ -7,12 +7,12 @@
 
 use std::time::Duration;
 
+use hinf_loop::event::Event;
 use hinf_loop::run_id::RunId;
 use hinf_wire::clock::Monotonic;
 use hinf_wire::transport::{self, ControllerPorts, PlantPorts};
 use hinf_wire::{Hello, Measurement, PROTOCOL_VERSION, hello_flags, plant_status};
 use integration_tests::{Proc, scratch_dir, unique_run_id, workspace_root};
-use serde_json::Value;
 
 /// Bounds a hang (a failure guard, not a synchronisation).
 const HANG_GUARD: Duration = Duration::from_secs(60);
@@ -60,18 +60,6 @@ fn controller(run: &str, extra: &[&str]) -> Proc {
     Proc::spawn("controller-node", &a)
 }
 
-fn json(line: &str) -> Value {
-    serde_json::from_str(line).unwrap_or_else(|e| panic!("not an event line ({e}): {line}"))
-}
-
-/// Wait for a `progress` event with k ≥ `k`.
-fn progressed(p: &mut Proc, k: u64) -> Value {
-    let line = p.wait_line(&format!("progress to k = {k}"), HANG_GUARD, |l| {
-        l.contains("\"event\":\"progress\"") && json(l)["k"].as_u64().is_some_and(|x| x >= k)
-    });
-    json(&line)
-}
-
 #[test]
 fn the_controller_notices_a_dead_plant_within_two_periods() {
     let run = unique_run_id("plant-dies");
@@ -87,11 +75,16 @@ fn the_controller_notices_a_dead_plant_within_two_periods() {
         ],
     );
     let mut c = controller(&run, &["--on-plant-lost", "exit"]);
-    c.wait_event("joined", HANG_GUARD);
-    progressed(&mut p, 10);
+    c.event("joined", HANG_GUARD);
+    p.progressed(10, HANG_GUARD);
     p.kill9();
-    let lost = json(&c.wait_event("plant_lost", HANG_GUARD));
-    let periods = lost["silent_periods"].as_f64().expect("silent_periods");
+    let Event::PlantLost {
+        silent_periods: periods,
+        ..
+    } = c.event("plant_lost", HANG_GUARD)
+    else {
+        unreachable!("event() returns the event named")
+    };
     assert!(
         periods <= PLANT_LOSS_BOUND_PERIODS,
         "dead plant noticed after {periods} periods, bound {PLANT_LOSS_BOUND_PERIODS}"
@@ -121,11 +114,13 @@ fn a_controller_told_to_wait_serves_the_next_plant() {
         ],
     );
     let mut c = controller(&run, &["--on-plant-lost", "wait"]);
-    c.wait_event("joined", HANG_GUARD);
-    progressed(&mut p1, 5);
+    c.event("joined", HANG_GUARD);
+    p1.progressed(5, HANG_GUARD);
     p1.kill9();
-    let lost = json(&c.wait_event("plant_lost", HANG_GUARD));
-    assert!(lost["silent_periods"].as_f64().unwrap() <= PLANT_LOSS_BOUND_PERIODS);
+    let Event::PlantLost { silent_periods, .. } = c.event("plant_lost", HANG_GUARD) else {
+        unreachable!("event() returns the event named")
+    };
+    assert!(silent_periods <= PLANT_LOSS_BOUND_PERIODS);
     let steps = 30;
     let mut p2 = plant(&run, &["--mode", "realtime", "--steps", &steps.to_string()]);
     assert!(
@@ -133,15 +128,15 @@ fn a_controller_told_to_wait_serves_the_next_plant() {
         "stderr: {}",
         p2.stderr()
     );
-    let summary = json(&p2.wait_event("summary", HANG_GUARD));
-    assert_eq!(summary["samples"], steps);
+    let summary = p2.plant_summary(HANG_GUARD);
+    assert_eq!(summary.samples, steps);
     // The waiting controller answered the new plant (and ended with it: exit 0 below).
-    assert!(summary["answered"].as_u64().unwrap() > 0, "{summary}");
+    assert!(summary.answered > 0, "{summary:?}");
     assert!(c.wait_exit(HANG_GUARD).success(), "stderr: {}", c.stderr());
-    let cs = json(&c.wait_event("summary", HANG_GUARD));
+    let cs = c.controller_summary(HANG_GUARD);
     // At least the loss and the new plant (a stalled machine may add a false loss and rejoin).
-    assert!(cs["joins"].as_u64().unwrap() >= 2, "{cs}");
-    assert!(cs["plant_losses"].as_u64().unwrap() >= 1, "{cs}");
+    assert!(cs.joins >= 2, "{cs:?}");
+    assert!(cs.plant_losses >= 1, "{cs:?}");
 }
 
 #[test]
@@ -164,12 +159,19 @@ fn a_dead_controller_gets_the_safe_actuation_and_a_successor_reenters_without_a_
         ],
     );
     let mut c1 = controller(&run, &[]);
-    c1.wait_event("joined", HANG_GUARD);
-    progressed(&mut p, 20);
+    c1.event("joined", HANG_GUARD);
+    p.progressed(20, HANG_GUARD);
     c1.kill9();
-    let lost = json(&p.wait_event("controller_lost", HANG_GUARD));
-    let k_lost = lost["k"].as_u64().unwrap();
-    let last = lost["last_answered"].as_u64().unwrap();
+    let Event::ControllerLost {
+        k: k_lost,
+        last_answered,
+        safe_u: held,
+        ..
+    } = p.event("controller_lost", HANG_GUARD)
+    else {
+        unreachable!("event() returns the event named")
+    };
+    let last = last_answered.expect("the lost controller had answered");
     assert!(
         k_lost - last <= CONTROLLER_LOSS_PERIODS,
         "controller loss noticed {} periods after its last answer (bound {CONTROLLER_LOSS_PERIODS})",
@@ -177,11 +179,25 @@ fn a_dead_controller_gets_the_safe_actuation_and_a_successor_reenters_without_a_
     );
     // Not the subject here: a stall of the machine must not end the successor.
     let mut c2 = controller(&run, &["--plant-timeout-periods", "10"]);
-    let joined = json(&p.wait_line("the successor's join", HANG_GUARD, |l| {
-        l.contains("\"event\":\"joined\"") && l.contains("\"resume\":true")
-    }));
-    let c2_joined = json(&c2.wait_event("joined", HANG_GUARD));
-    assert_eq!(c2_joined["preset"], true, "{c2_joined}");
+    let Event::Joined {
+        k: k_join, u_hold, ..
+    } = p.wait_for("the successor's join", HANG_GUARD, |e| {
+        matches!(e, Event::Joined { resume: true, .. })
+    })
+    else {
+        unreachable!("wait_for returns a join")
+    };
+    let c2_joined = c2.event("joined", HANG_GUARD);
+    assert!(
+        matches!(
+            c2_joined,
+            Event::Joined {
+                preset: Some(true),
+                ..
+            }
+        ),
+        "{c2_joined:?}"
+    );
     assert!(p.wait_exit(HANG_GUARD).success(), "stderr: {}", p.stderr());
     assert!(
         c2.wait_exit(HANG_GUARD).success(),
@@ -191,13 +207,7 @@ fn a_dead_controller_gets_the_safe_actuation_and_a_successor_reenters_without_a_
 
     let rows = hinf_loop::records::read(&records).unwrap();
     assert_eq!(rows.len(), steps);
-    let held = lost["safe_u"].as_f64().unwrap();
-    let k_join = joined["k"].as_u64().unwrap();
-    assert_eq!(
-        joined["u_hold"].as_f64().unwrap(),
-        held,
-        "the held u is what the successor is told"
-    );
+    assert_eq!(u_hold, held, "the held u is what the successor is told");
     // From the first miss to the join, the plant holds the last u exactly.
     for r in &rows[(last + 1) as usize..k_join as usize] {
         assert_eq!(r.u, held, "k = {}: the safe actuation is the held u", r.k);
@@ -216,9 +226,9 @@ fn a_dead_controller_gets_the_safe_actuation_and_a_successor_reenters_without_a_
         "bump at re-entry: u[{k_join}] = {} after holding {held}",
         first.u
     );
-    let summary = json(&p.wait_event("summary", HANG_GUARD));
-    assert_eq!(summary["controller_losses"], 1, "{summary}");
-    assert_eq!(summary["joins"], 2, "{summary}");
+    let summary = p.plant_summary(HANG_GUARD);
+    assert_eq!(summary.controller_losses, 1, "{summary:?}");
+    assert_eq!(summary.joins, 2, "{summary:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -228,7 +238,7 @@ fn a_plant_refuses_a_controller_of_another_protocol_version() {
     let run = unique_run_id("bad-controller");
     let mut p = plant(&run, &["--mode", "lockstep", "--steps", "10"]);
     // The plant's hello subscriber exists once it reports ready.
-    p.wait_event("ready", HANG_GUARD);
+    p.event("ready", HANG_GUARD);
     transport::quiet_iceoryx2_log();
     let ports = ControllerPorts::open(&run.parse::<RunId>().unwrap()).unwrap();
     let hello = Hello {
@@ -240,7 +250,7 @@ fn a_plant_refuses_a_controller_of_another_protocol_version() {
         ts: TS,
     };
     transport::publish(&ports.hellos, hello).unwrap();
-    p.wait_event("rejected", HANG_GUARD);
+    p.event("rejected", HANG_GUARD);
     assert_eq!(p.wait_exit(HANG_GUARD).code(), Some(4));
     let err = p.stderr();
     assert!(
@@ -372,31 +382,27 @@ fn sequence_gaps_and_duplicates_are_counted_and_reported() {
     }
     send(3, 0); // 2 is missing
     answer(3);
-    let gap = json(&c.wait_line("a gap report", HANG_GUARD, |l| {
-        l.contains("\"kind\":\"gap\"")
-    }));
-    assert_eq!(
-        (gap["seq"].as_u64(), gap["missing"].as_u64()),
-        (Some(3), Some(1))
-    );
+    let Event::Anomaly { seq, missing, .. } = c.wait_for(
+        "a gap report",
+        HANG_GUARD,
+        |e| matches!(e, Event::Anomaly { kind, .. } if kind == "gap"),
+    ) else {
+        unreachable!("wait_for returns an anomaly")
+    };
+    assert_eq!((seq, missing), (3, Some(1)));
     send(3, 0); // again
-    c.wait_line("a duplicate report", HANG_GUARD, |l| {
-        l.contains("\"kind\":\"duplicate\"")
-    });
+    c.wait_for(
+        "a duplicate report",
+        HANG_GUARD,
+        |e| matches!(e, Event::Anomaly { kind, .. } if kind == "duplicate"),
+    );
     send(4, 0);
     answer(4);
     send(5, plant_status::FINAL);
     assert!(c.wait_exit(HANG_GUARD).success(), "stderr: {}", c.stderr());
-    let s = json(&c.wait_event("summary", HANG_GUARD));
-    assert_eq!(
-        (
-            s["samples"].as_u64(),
-            s["lost"].as_u64(),
-            s["duplicated"].as_u64()
-        ),
-        (Some(4), Some(1), Some(1))
-    );
-    assert_eq!(s["contiguous"], false);
+    let s = c.controller_summary(HANG_GUARD);
+    assert_eq!((s.samples, s.lost, s.duplicated), (4, 1, 1), "{s:?}");
+    assert!(!s.contiguous, "{s:?}");
 }
 
 /// With a configured safe actuation the plant applies that value, not the last u.
@@ -423,14 +429,21 @@ fn a_configured_safe_actuation_replaces_a_dead_controller() {
         ],
     );
     let mut c = controller(&run, &[]);
-    c.wait_event("joined", HANG_GUARD);
-    progressed(&mut p, 10);
+    c.event("joined", HANG_GUARD);
+    p.progressed(10, HANG_GUARD);
     c.kill9();
-    let lost = json(&p.wait_event("controller_lost", HANG_GUARD));
-    assert_eq!(lost["safe_u"].as_f64(), Some(safe));
+    let Event::ControllerLost {
+        last_answered,
+        safe_u,
+        ..
+    } = p.event("controller_lost", HANG_GUARD)
+    else {
+        unreachable!("event() returns the event named")
+    };
+    assert_eq!(safe_u, safe);
     assert!(p.wait_exit(HANG_GUARD).success(), "stderr: {}", p.stderr());
     let rows = hinf_loop::records::read(&records).unwrap();
-    let last = lost["last_answered"].as_u64().unwrap() as usize;
+    let last = last_answered.expect("the lost controller had answered") as usize;
     assert!(
         rows[..=last]
             .iter()

@@ -8,11 +8,11 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use controller_core::{CoefficientSet, NumberFormat};
-use hinf::analysis::metrics::LoadStep;
+use hinf::analysis::metrics::{LoadStep, StepMetrics};
 use hinf::design::{Design, Scenario};
 use hinf::sim::plant::{DiscretePlant, PlantOverrides};
 use hinf::sim::stepper::{self, RuntimeLaw};
-use integration_tests::{bin, scratch_dir, unique_run_id, workspace_root};
+use integration_tests::{bin, read_run_json, scratch_dir, unique_run_id, workspace_root};
 
 /// The paper's Smith design.
 const DESIGN: &str = "smith-k0.5";
@@ -26,6 +26,36 @@ const TRACKING_TOL: f64 = 0.02;
 
 /// Stack of the thread that runs the in-process loop, bytes.
 const DSIM_STACK: usize = 64 << 20;
+
+/// What `hinf simulate --json` prints, as far as this test reads it (the
+/// object is the CLI's own output, not a `hinf-loop` type; other keys are
+/// ignored).
+#[derive(serde::Deserialize)]
+struct SimulateOutput {
+    /// The step metrics of the run.
+    metrics: StepMetrics,
+}
+
+/// Every field of step metrics, the floats as their bits: equal only for
+/// identical metrics. Exhaustive, so that a new field cannot be left out.
+fn bits(m: &StepMetrics) -> (u64, Option<u64>, u64, u64, u64, bool) {
+    let StepMetrics {
+        overshoot_pct,
+        settling_time_2pct,
+        iae,
+        steady_state_error,
+        peak_control,
+        diverged,
+    } = *m;
+    (
+        overshoot_pct.to_bits(),
+        settling_time_2pct.map(f64::to_bits),
+        iae.to_bits(),
+        steady_state_error.to_bits(),
+        peak_control.to_bits(),
+        diverged,
+    )
+}
 
 /// A copy of the design in `format`.
 fn design_in(format: &str, dir: &Path) -> PathBuf {
@@ -135,21 +165,25 @@ fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
         "{format}: the loop does not track: y = {}",
         last.y
     );
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
-    assert_eq!(summary["contiguous"], true, "{summary}");
-    assert_eq!(summary["lost"], 0);
+    let summary = read_run_json(&out);
+    assert!(summary.contiguous, "{summary:?}");
+    assert_eq!(summary.lost, 0);
+    let run_step = summary.step.as_ref().map(bits);
 
     // One vocabulary: the run's step metrics are those of the in-process
-    // samples and, for the design's own T2, `hinf simulate --discrete`'s.
-    // Through JSON text both ways: serde_json's default float parser is not
-    // exact, so the in-process metrics are printed and parsed like run.json.
+    // samples and, for the design's own T2, `hinf simulate --discrete`'s,
+    // bit for bit. Through JSON text on every side: serde_json's default
+    // float parser is not exact (it may miss the printed f64 by an ulp), so
+    // the in-process metrics are printed and parsed like run.json, and the
+    // parsed f64s are compared bit for bit.
     let in_process_step = stepper::metrics(&expected, reference, LoadStep::of(&design.sim));
-    let in_process_step: serde_json::Value =
+    let in_process_step: StepMetrics =
         serde_json::from_str(&serde_json::to_string(&in_process_step).unwrap()).unwrap();
     assert_eq!(
-        summary["step"], in_process_step,
-        "{format}: hinf run's step metrics"
+        run_step,
+        Some(bits(&in_process_step)),
+        "{format}: hinf run's step metrics {:?}, in process {in_process_step:?}",
+        summary.step
     );
     if model_delay.is_none() {
         let sim = Command::new(bin("hinf"))
@@ -162,10 +196,18 @@ fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
             .output()
             .expect("run hinf simulate");
         assert!(sim.status.success(), "hinf simulate failed: {}", sim.status);
-        let sim: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap();
+        let sim: SimulateOutput = serde_json::from_slice(&sim.stdout).unwrap_or_else(|e| {
+            panic!(
+                "hinf simulate --json ({e}): {}",
+                String::from_utf8_lossy(&sim.stdout)
+            )
+        });
         assert_eq!(
-            summary["step"], sim["metrics"],
-            "{format}: hinf run and hinf simulate --discrete"
+            run_step,
+            Some(bits(&sim.metrics)),
+            "{format}: hinf run's step metrics {:?}, hinf simulate --discrete's {:?}",
+            summary.step,
+            sim.metrics
         );
     }
     std::fs::remove_dir_all(&dir).ok();

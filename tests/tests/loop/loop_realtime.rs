@@ -3,8 +3,9 @@
 
 use std::process::Command;
 
-use integration_tests::{bin, scratch_dir, unique_run_id, workspace_root};
-use serde_json::Value;
+use hinf::analysis::metrics::StepMetrics;
+use hinf_loop::report::{ChildExit, RunReport};
+use integration_tests::{bin, read_run_json, scratch_dir, unique_run_id, workspace_root};
 
 /// The design (its ts is replaced by 10 ms).
 const DESIGN: &str = "smith-k0.5";
@@ -21,7 +22,7 @@ const STEPS: u64 = 200;
 /// tests check the default bounds.
 const LOSS_TIMEOUT_PERIODS: &str = "50";
 
-fn realtime_run(wait: &str) -> Value {
+fn realtime_run(wait: &str) -> RunReport<StepMetrics> {
     // A busy-polling pair wants both cores.
     let _turn = integration_tests::both_cores();
     let run_id = unique_run_id(&format!("realtime-{wait}"));
@@ -53,31 +54,42 @@ fn realtime_run(wait: &str) -> Value {
         .status()
         .expect("run hinf");
     assert!(status.success(), "hinf run failed: {status}");
-    let report: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    let report = read_run_json(&out);
     std::fs::remove_dir_all(&dir).ok();
     report
 }
 
-fn no_sample_lost(report: &Value) {
-    assert_eq!(report["exit_status"]["plant"], 0, "{report}");
-    assert_eq!(report["exit_status"]["controller"], 0, "{report}");
-    assert_eq!(report["samples"], STEPS, "{report}");
-    assert_eq!(report["lost"], 0, "{report}");
-    assert_eq!(report["duplicated"], 0, "{report}");
+fn no_sample_lost(report: &RunReport<StepMetrics>) {
+    assert_eq!(
+        report.exit_status.plant,
+        Some(ChildExit::Code(0)),
+        "{report:?}"
+    );
+    assert_eq!(
+        report.exit_status.controller,
+        Some(ChildExit::Code(0)),
+        "{report:?}"
+    );
+    assert_eq!(report.samples, Some(STEPS), "{report:?}");
+    assert_eq!(report.lost, 0, "{report:?}");
+    assert_eq!(report.duplicated, 0, "{report:?}");
     // The controller got every sample and answered each; answers after their
     // deadline are counted (late, superseded, deadline misses), not lost.
-    let plant = &report["plant"];
-    assert_eq!(plant["controller_losses"], 0, "{report}");
-    assert_eq!(report["controller"]["samples"], STEPS, "{report}");
+    let plant = report.plant.as_ref().expect("the plant's counters");
+    assert_eq!(plant.controller_losses, 0, "{report:?}");
+    let controller = report
+        .controller
+        .as_ref()
+        .expect("the controller's counters");
+    assert_eq!(controller.samples, STEPS, "{report:?}");
     // The round trips the demo reports: one per answered exchange from k = 1
     // (k = 0 may or may not be among the answered), in increasing percentiles.
-    let rt = &report["round_trip"];
-    let answered = plant["answered"].as_u64().expect("answered is counted");
-    let n = rt["samples"].as_u64().expect("round_trip.samples");
-    assert!(n + 1 >= answered && n <= answered && n > 0, "{report}");
-    let p = ["p50_us", "p99_us", "max_us"].map(|k| rt[k].as_f64().unwrap_or(f64::NAN));
-    assert!(p[0] > 0.0 && p[0] <= p[1] && p[1] <= p[2], "{report}");
+    let rt = report.round_trip.as_ref().expect("the round trips");
+    let answered = plant.answered;
+    let n = rt.samples;
+    assert!(n + 1 >= answered && n <= answered && n > 0, "{report:?}");
+    let p = [rt.p50_us, rt.p99_us, rt.max_us];
+    assert!(p[0] > 0.0 && p[0] <= p[1] && p[1] <= p[2], "{report:?}");
 }
 
 #[test]

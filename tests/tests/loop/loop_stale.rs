@@ -7,7 +7,6 @@
 use std::time::Duration;
 
 use integration_tests::{Proc, unique_run_id, workspace_root};
-use serde_json::Value;
 
 /// Bounds a hang (a failure guard, not a synchronisation).
 const HANG_GUARD: Duration = Duration::from_secs(60);
@@ -35,10 +34,6 @@ fn controller(run: &str) -> Proc {
     )
 }
 
-fn json(line: &str) -> Value {
-    serde_json::from_str(line).expect("an event line")
-}
-
 #[test]
 fn a_run_after_kill_9_cleans_the_stale_resources_and_works() {
     hinf_wire::transport::quiet_iceoryx2_log();
@@ -58,9 +53,8 @@ fn a_run_after_kill_9_cleans_the_stale_resources_and_works() {
         ),
     );
     let mut c = controller(&run);
-    p.wait_line("a few periods", HANG_GUARD, |l| {
-        l.contains("\"event\":\"progress\"") && json(l)["k"].as_u64().is_some_and(|k| k >= 5)
-    });
+    // A few periods.
+    p.progressed(5, HANG_GUARD);
     c.kill9();
     p.kill9();
     assert_eq!(
@@ -86,14 +80,16 @@ fn a_run_after_kill_9_cleans_the_stale_resources_and_works() {
         "stderr: {}",
         c2.stderr()
     );
-    let ps = json(&p2.wait_event("summary", HANG_GUARD));
-    let cs = json(&c2.wait_event("summary", HANG_GUARD));
+    let ps = p2.plant_summary(HANG_GUARD);
+    let cs = c2.controller_summary(HANG_GUARD);
     // The plant starts first and removes both dead nodes before it opens the services.
-    let cleaned =
-        ps["stale_nodes_cleaned"].as_u64().unwrap() + cs["stale_nodes_cleaned"].as_u64().unwrap();
-    assert_eq!(cleaned, NODES_PER_RUN as u64, "plant {ps}, controller {cs}");
-    assert_eq!(ps["samples"], steps);
-    assert_eq!(ps["contiguous"], true, "{ps}");
-    assert_eq!(cs["contiguous"], true, "{cs}");
+    let cleaned = ps.stale_nodes_cleaned + cs.stale_nodes_cleaned;
+    assert_eq!(
+        cleaned, NODES_PER_RUN as u64,
+        "plant {ps:?}, controller {cs:?}"
+    );
+    assert_eq!(ps.samples, steps);
+    assert!(ps.contiguous, "{ps:?}");
+    assert!(cs.contiguous, "{cs:?}");
     assert_eq!(hinf_wire::transport::dead_nodes_named(&run).unwrap(), 0);
 }
