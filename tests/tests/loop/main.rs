@@ -1,8 +1,7 @@
-//! The loop across processes: the CLI, lockstep bit-exactness, realtime, faults, stale peers, and the loop benchmarks.
+//! The loop across processes: the CLI, lockstep bit-exactness, realtime, faults, and the loop benchmarks (the stale-node test is a binary of its own, `loop_stale`).
 
 mod bench_cli;
 mod loop_cli;
 mod loop_faults;
 mod loop_lockstep;
 mod loop_realtime;
-mod loop_stale;
