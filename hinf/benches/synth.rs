@@ -17,7 +17,7 @@ fn bench(c: &mut Criterion) {
     for name in ["fig5-k50", "fig6-k10"] {
         let design = load(name);
         c.bench_function(&format!("synthesize/{name}"), |b| {
-            b.iter(|| synthesize(black_box(&design)).expect("synthesis"))
+            b.iter(|| synthesize(black_box(&design.problem)).expect("synthesis"))
         });
     }
 }

@@ -34,7 +34,7 @@ fn design(name: &str) -> Design {
 }
 
 fn generated(d: &Design) -> Generated {
-    deploy::generate_synthesis(&synthesis::synthesize(d).unwrap()).unwrap()
+    deploy::generate_synthesis(d, &synthesis::synthesize(&d.problem).unwrap()).unwrap()
 }
 
 /// (r, y, u_host) of a closed-loop run of the host law with noise.

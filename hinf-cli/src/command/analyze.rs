@@ -35,10 +35,19 @@ fn failure(e: AnalysisError) -> Failure {
 }
 
 /// Load, synthesise and analyse a design file, with the CLI's error classes.
-pub(crate) fn load_and_analyze(file: &std::path::Path) -> Result<Analysis, Failure> {
+pub(crate) fn load_and_analyze(file: &std::path::Path) -> Result<(Design, Analysis), Failure> {
     let design = Design::load(file)?;
-    let syn = synthesize(&design).map_err(crate::synth::failure)?;
-    analyze(&syn).map_err(failure)
+    let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
+    let a = analyze(&syn, &design.sim).map_err(failure)?;
+    Ok((design, a))
+}
+
+/// `--json`: the analysis under the design's name.
+#[derive(serde::Serialize)]
+struct Named<'a> {
+    name: &'a str,
+    #[serde(flatten)]
+    analysis: &'a Analysis,
 }
 
 fn cert_line(label: &str, c: &Certificate) -> String {
@@ -75,8 +84,8 @@ fn cert_line(label: &str, c: &Certificate) -> String {
 }
 
 /// The readable report.
-pub fn summary(a: &Analysis) -> String {
-    let mut out = format!("design             {} (scenario {})\n", a.name, a.scenario);
+pub fn summary(name: &str, a: &Analysis) -> String {
+    let mut out = format!("design             {name} (scenario {})\n", a.scenario);
     out += &format!("lambda             {:.8}\n", a.lambda);
     out += &cert_line("paper certificate", &a.certificates.paper);
     out += "\n";
@@ -131,12 +140,16 @@ pub fn summary(a: &Analysis) -> String {
 
 /// Run `hinf analyze`.
 pub fn run(args: AnalyzeArgs) -> CmdResult {
-    let a = load_and_analyze(&args.file)?;
+    let (design, a) = load_and_analyze(&args.file)?;
     if args.json {
-        let v = serde_json::to_value(&a).map_err(|e| Failure::Other(e.into()))?;
+        let named = Named {
+            name: &design.name,
+            analysis: &a,
+        };
+        let v = serde_json::to_value(&named).map_err(|e| Failure::Other(e.into()))?;
         println!("{v}");
     } else {
-        print!("{}", summary(&a));
+        print!("{}", summary(&design.name, &a));
     }
     Ok(())
 }

@@ -791,12 +791,13 @@ fn run_synth(a: SynthArgs) -> CmdResult {
     let mut rows = Vec::new();
     for d in &designs {
         // One untimed run to fail early (and warm caches).
-        hinf::synthesis::synthesize(d).map_err(|e| Failure::Invalid(format!("{}: {e}", d.name)))?;
+        hinf::synthesis::synthesize(&d.problem)
+            .map_err(|e| Failure::Invalid(format!("{}: {e}", d.name)))?;
         let mut times_us = Vec::new();
         let t_start = Instant::now();
         while times_us.len() < MIN_SYNTH_RUNS || t_start.elapsed().as_secs_f64() < a.seconds {
             let t0 = Instant::now();
-            let s = hinf::synthesis::synthesize(d);
+            let s = hinf::synthesis::synthesize(&d.problem);
             let dt = t0.elapsed();
             std::hint::black_box(&s);
             times_us.push(dt.as_secs_f64() * 1e6);

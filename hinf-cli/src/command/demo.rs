@@ -63,6 +63,7 @@ const REALTIME_STEPS: u64 = 40;
 const TUNED_NAME: &str = "smith-tuned";
 
 struct Row {
+    design: Design,
     syn: Synthesis,
     analysis: Analysis,
 }
@@ -171,8 +172,8 @@ pub fn run(args: DemoArgs) -> CmdResult {
     let coeff_dir = out.join("coefficients");
     let mut generated = Vec::new();
     for row in rows.iter().chain(std::iter::once(&tuned_row)) {
-        let g = hinf::deploy::generate_synthesis(&row.syn)
-            .map_err(|e| anyhow!("{}: {e}", row.syn.design.name))?;
+        let g = hinf::deploy::generate_synthesis(&row.design, &row.syn)
+            .map_err(|e| anyhow!("{}: {e}", row.design.name))?;
         hinf::deploy::write(&g, &coeff_dir).map_err(|e| anyhow!("{e}"))?;
         generated.push((g.name.clone(), g.blob.len(), g.set.format));
     }
@@ -235,9 +236,14 @@ pub fn run(args: DemoArgs) -> CmdResult {
 
 fn analyse(design: Design) -> Result<Row, Failure> {
     let name = design.name.clone();
-    let syn = synthesize(&design).map_err(|e| Failure::Other(anyhow!("{name}: {e}")))?;
-    let analysis = analyze(&syn).map_err(|e| Failure::Other(anyhow!("{name}: {e}")))?;
-    Ok(Row { syn, analysis })
+    let syn = synthesize(&design.problem).map_err(|e| Failure::Other(anyhow!("{name}: {e}")))?;
+    let analysis =
+        analyze(&syn, &design.sim).map_err(|e| Failure::Other(anyhow!("{name}: {e}")))?;
+    Ok(Row {
+        design,
+        syn,
+        analysis,
+    })
 }
 
 fn with_delay_bound(d: &Design, k: f64) -> Design {
@@ -278,7 +284,7 @@ fn cells(r: &Row) -> [String; 11] {
     let a = &r.analysis;
     let s = &r.syn;
     [
-        s.design.name.clone(),
+        r.design.name.clone(),
         a.scenario.to_string(),
         format!("{:.5}", s.lambda),
         format!("{:.4} … {:.4}", s.lambda_lo, s.lambda_hi),

@@ -50,9 +50,8 @@ fn sim_failure(e: SimError) -> Failure {
 /// (the same stepper as the loop across processes). A design whose law
 /// codegen rejects is invalid input here too (exit 2), as is a plant that
 /// cannot be sampled at the design's ts.
-fn discrete_run(syn: &hinf::synthesis::Synthesis) -> Result<SimResult, Failure> {
-    let d = &syn.design;
-    let generated = hinf::deploy::generate_synthesis(syn).map_err(crate::codegen::failure)?;
+fn discrete_run(d: &Design, syn: &hinf::synthesis::Synthesis) -> Result<SimResult, Failure> {
+    let generated = hinf::deploy::generate_synthesis(d, syn).map_err(crate::codegen::failure)?;
     let mut plant = DiscretePlant::from_design(d, &PlantOverrides::default())
         .map_err(|e| Failure::Invalid(format!("design `{}`: sampled plant: {e}", d.name)))?;
     let mut law = RuntimeLaw::new(&generated.set)
@@ -74,11 +73,11 @@ fn discrete_run(syn: &hinf::synthesis::Synthesis) -> Result<SimResult, Failure> 
 /// Run `hinf simulate`.
 pub fn run(args: SimulateArgs) -> CmdResult {
     let design = Design::load(&args.file)?;
-    let syn = synthesize(&design).map_err(crate::synth::failure)?;
+    let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
     let run: SimResult = if args.discrete {
-        discrete_run(&syn)?
+        discrete_run(&design, &syn)?
     } else {
-        simulate(&syn).map_err(sim_failure)?
+        simulate(&syn, &design.sim).map_err(sim_failure)?
     };
     let kind = if args.discrete {
         "discrete (controller-core runtime, quantised coefficients)"
@@ -97,7 +96,7 @@ pub fn run(args: SimulateArgs) -> CmdResult {
     if args.json {
         let v = json!({
             "name": design.name,
-            "scenario": design.scenario_name(),
+            "scenario": design.problem.scenario_name(),
             "controller": if args.discrete { "discrete" } else { "continuous" },
             "t_end": o.t_end,
             "dt": o.dt,
@@ -111,7 +110,7 @@ pub fn run(args: SimulateArgs) -> CmdResult {
         println!(
             "design             {} (scenario {}, {kind} controller)",
             design.name,
-            design.scenario_name()
+            design.problem.scenario_name()
         );
         println!(
             "run                {} s at dt = {} s, reference {}, load {} at {} s",

@@ -46,10 +46,10 @@ fn pairs(roots: &[Complex64]) -> Vec<[f64; 2]> {
 }
 
 /// The JSON object of `--json`.
-pub fn to_json(s: &Synthesis) -> serde_json::Value {
+pub fn to_json(name: &str, s: &Synthesis) -> serde_json::Value {
     json!({
-        "name": s.design.name,
-        "scenario": s.design.scenario_name(),
+        "name": name,
+        "scenario": s.problem.scenario_name(),
         "lambda": s.lambda,
         "lambda_lo": s.lambda_lo,
         "lambda_hi": s.lambda_hi,
@@ -79,7 +79,7 @@ pub fn export_statement(s: &Synthesis, tool: Export) -> String {
     }
 }
 
-fn summary(s: &Synthesis) -> String {
+fn summary(name: &str, s: &Synthesis) -> String {
     let mut out = String::new();
     let roots = |r: &[Complex64]| {
         r.iter()
@@ -89,8 +89,8 @@ fn summary(s: &Synthesis) -> String {
     };
     out += &format!(
         "design      {} (scenario {})\n",
-        s.design.name,
-        s.design.scenario_name()
+        name,
+        s.problem.scenario_name()
     );
     out += &format!("G0          ({}) / ({})\n", s.g0.num, s.g0.den);
     out += &format!("lambda      {:.10}\n", s.lambda);
@@ -124,13 +124,13 @@ fn summary(s: &Synthesis) -> String {
 /// Run `hinf synth`.
 pub fn run(args: SynthArgs) -> CmdResult {
     let design = Design::load(&args.file)?;
-    let s = synthesize(&design).map_err(failure)?;
+    let s = synthesize(&design.problem).map_err(failure)?;
     if args.json {
-        println!("{}", to_json(&s));
+        println!("{}", to_json(&design.name, &s));
     } else if let Some(tool) = args.export {
         println!("{}", export_statement(&s, tool));
     } else {
-        print!("{}", summary(&s));
+        print!("{}", summary(&design.name, &s));
     }
     Ok(())
 }

@@ -98,12 +98,13 @@ fn builtin(name: &str) -> Result<Design, FigureError> {
     }
 }
 
-fn synth(name: &str) -> Result<Synthesis, FigureError> {
+fn synth(name: &str) -> Result<(Design, Synthesis), FigureError> {
     let d = builtin(name)?;
-    synthesize(&d).map_err(|source| FigureError::Synth {
+    let syn = synthesize(&d.problem).map_err(|source| FigureError::Synth {
         name: name.into(),
         source,
-    })
+    })?;
+    Ok((d, syn))
 }
 
 /// The step response of a loop as a series sampled every [`PLOT_SAMPLE`].
@@ -130,8 +131,8 @@ fn step_plot(title: &str) -> LinePlot {
 pub fn step_figure(title: &str, designs: &[(&str, &str)]) -> Result<LinePlot, FigureError> {
     let mut p = step_plot(title);
     for (name, label) in designs {
-        let syn = synth(name)?;
-        let o = SimOptions::from(&syn.design.sim);
+        let (design, syn) = synth(name)?;
+        let o = SimOptions::from(&design.sim);
         p = p.with_series(step_series(label, &LoopSpec::from_synthesis(&syn), &o)?);
     }
     Ok(p)
@@ -139,8 +140,8 @@ pub fn step_figure(title: &str, designs: &[(&str, &str)]) -> Result<LinePlot, Fi
 
 /// A figure of Smith predictor step responses for several model delays T2.
 pub fn smith_figure(title: &str, name: &str, t2s: &[f64]) -> Result<LinePlot, FigureError> {
-    let syn = synth(name)?;
-    let o = SimOptions::from(&syn.design.sim);
+    let (design, syn) = synth(name)?;
+    let o = SimOptions::from(&design.sim);
     let mut p = step_plot(title);
     for &t2 in t2s {
         let mut spec = LoopSpec::from_synthesis(&syn);
@@ -196,8 +197,8 @@ pub fn bound_neglect() -> Result<LinePlot, FigureError> {
     let mut p = bound_plot("Delay neglected: |T(jω)| of design (i) against 1/b(ω), K = 3 s");
     let mut k_bound = 0.0;
     for k in [50, 70, 80, 100] {
-        let syn = synth(&format!("fig5-k{k}"))?;
-        k_bound = syn.design.delay_bound();
+        let (_, syn) = synth(&format!("fig5-k{k}"))?;
+        k_bound = syn.problem.delay_bound();
         p = p.with_series(t_series(&format!("|T|, M weight {k}·s"), &syn, &w));
     }
     p = p.with_series(inverse_bound(
@@ -221,7 +222,7 @@ pub fn bound_pade() -> Result<LinePlot, FigureError> {
     let mut residual = None;
     for k in [5, 10, 20] {
         let name = format!("fig6-k{k}");
-        let syn = synth(&name)?;
+        let (_, syn) = synth(&name)?;
         p = p.with_series(t_series(
             &format!("|T|, M weight {k}·(1 + (π/3)s)"),
             &syn,
@@ -277,8 +278,8 @@ pub fn bound_smith() -> Result<LinePlot, FigureError> {
         ("smith-k0.5", "|T|, M weight 0.5·s (not robust)"),
         ("smith-robust", "|T|, M weight 1.17·s (tuned)"),
     ] {
-        let syn = synth(name)?;
-        k_bound = syn.design.delay_bound();
+        let (_, syn) = synth(name)?;
+        k_bound = syn.problem.delay_bound();
         p = p.with_series(t_series(label, &syn, &w));
     }
     p = p.with_series(inverse_bound(

@@ -305,20 +305,20 @@ fn fit_line<C: Fn(f64) -> f64>(
 
 /// The certificate of a synthesis in the given form.
 pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, CertificateError> {
-    let d = &syn.design;
+    let p = &syn.problem;
     let t = complementary_sensitivity(syn);
     let t_mag = |w: f64| t.eval_jw(w).norm();
-    let (kind, delay_bound) = match d.problem.scenario {
+    let (kind, delay_bound) = match p.scenario {
         Scenario::Neglect { delay_bound } => (Kind::Neglect, delay_bound),
         Scenario::Smith { delay_bound, .. } => (Kind::Smith, delay_bound),
-        Scenario::Pade { .. } => (Kind::Pade, d.problem.plant.delay),
+        Scenario::Pade { .. } => (Kind::Pade, p.plant.delay),
     };
-    let covers_true_delay = match d.problem.scenario {
-        Scenario::Neglect { delay_bound } => delay_bound >= d.problem.plant.delay,
+    let covers_true_delay = match p.scenario {
+        Scenario::Neglect { delay_bound } => delay_bound >= p.plant.delay,
         Scenario::Smith {
             model_delay,
             delay_bound,
-        } => delay_bound >= (d.problem.plant.delay - model_delay).abs(),
+        } => delay_bound >= (p.plant.delay - model_delay).abs(),
         Scenario::Pade { .. } => true,
     };
     let finish = |bound: Bound, margin: f64, worst_omega: f64, lines: Option<PadeLines>| {
@@ -357,12 +357,12 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
             Ok(finish(bound, m, w, None))
         }
         (Kind::Pade, _) => {
-            let Scenario::Pade { order, .. } = d.problem.scenario else {
+            let Scenario::Pade { order, .. } = p.scenario else {
                 unreachable!("kind is pade")
             };
             // Validates the order and the delay.
-            crate::model::pade::pade(order, d.problem.plant.delay)?;
-            let big_t = d.problem.plant.delay;
+            crate::model::pade::pade(order, p.plant.delay)?;
+            let big_t = p.plant.delay;
             let grid = certificate_grid(big_t, &[]);
             match form {
                 Form::Tight => {

@@ -171,15 +171,15 @@ impl DelayLoop {
 
     /// As [`DelayLoop::from_synthesis`], with the Smith model delay replaced by `t2`.
     pub fn from_synthesis_with_model_delay(syn: &Synthesis, t2: Option<f64>) -> Self {
-        let d = &syn.design;
-        let plant = Rational::new(d.problem.plant.num.clone(), d.problem.plant.den.clone());
-        match d.problem.scenario {
+        let p = &syn.problem;
+        let plant = Rational::new(p.plant.num.clone(), p.plant.den.clone());
+        match p.scenario {
             Scenario::Smith { model_delay, .. } => DelayLoop::smith(
                 syn.g0.mul(&syn.controller),
-                d.problem.plant.delay,
+                p.plant.delay,
                 t2.unwrap_or(model_delay),
             ),
-            _ => DelayLoop::plain(plant.mul(&syn.controller), d.problem.plant.delay),
+            _ => DelayLoop::plain(plant.mul(&syn.controller), p.plant.delay),
         }
     }
 

@@ -16,7 +16,7 @@ use crate::analysis::delay_nyquist::{
 };
 use crate::analysis::metrics::StepMetrics;
 use crate::analysis::simulate::{SimError, simulate};
-use crate::design::Scenario;
+use crate::design::{Scenario, SimSpec};
 use crate::synthesis::Synthesis;
 
 /// What can fail in an analysis.
@@ -36,8 +36,6 @@ pub enum AnalysisError {
 /// The analysis of one synthesis: a plain value the later stages take.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Analysis {
-    /// The design's name.
-    pub name: String,
     /// "neglect", "pade" or "smith".
     pub scenario: &'static str,
     /// λ_opt of the synthesis.
@@ -59,8 +57,8 @@ pub struct Analysis {
     pub step: StepMetrics,
 }
 
-/// Analyse a synthesis.
-pub fn analyze(syn: &Synthesis) -> Result<Analysis, AnalysisError> {
+/// Analyse a synthesis; the step response runs with the design's `[sim]` settings.
+pub fn analyze(syn: &Synthesis, sim: &SimSpec) -> Result<Analysis, AnalysisError> {
     let real = DelayLoop::from_synthesis(syn);
     let ny = nyquist(&real)?;
     let crossings = gain_crossings(&real)?;
@@ -72,17 +70,16 @@ pub fn analyze(syn: &Synthesis) -> Result<Analysis, AnalysisError> {
     } else {
         0.0
     };
-    let model_delay_range = match syn.design.problem.scenario {
+    let model_delay_range = match syn.problem.scenario {
         Scenario::Smith { model_delay, .. } => model_delay_range(
             &syn.g0.mul(&syn.controller),
-            syn.design.problem.plant.delay,
+            syn.problem.plant.delay,
             model_delay,
         )?,
         _ => None,
     };
     Ok(Analysis {
-        name: syn.design.name.clone(),
-        scenario: syn.design.scenario_name(),
+        scenario: syn.problem.scenario_name(),
         lambda: syn.lambda,
         certificates: Certificates::of(syn)?,
         stable_with_true_delay: ny.stable,
@@ -90,6 +87,6 @@ pub fn analyze(syn: &Synthesis) -> Result<Analysis, AnalysisError> {
         delay_margin,
         gain_crossings: crossings,
         model_delay_range,
-        step: simulate(syn)?.metrics,
+        step: simulate(syn, sim)?.metrics,
     })
 }

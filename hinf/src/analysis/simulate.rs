@@ -218,12 +218,12 @@ pub struct LoopSpec {
 impl LoopSpec {
     /// The real loop of a synthesis (the design's own T2 for smith).
     pub fn from_synthesis(syn: &Synthesis) -> Self {
-        let d = &syn.design;
+        let p = &syn.problem;
         LoopSpec {
-            plant: Rational::new(d.problem.plant.num.clone(), d.problem.plant.den.clone()),
-            delay: d.problem.plant.delay,
+            plant: Rational::new(p.plant.num.clone(), p.plant.den.clone()),
+            delay: p.plant.delay,
             controller: syn.controller.clone(),
-            smith: match d.problem.scenario {
+            smith: match p.scenario {
                 Scenario::Smith { model_delay, .. } => Some((syn.g0.clone(), model_delay)),
                 _ => None,
             },
@@ -231,12 +231,9 @@ impl LoopSpec {
     }
 }
 
-/// Simulate the step response of a synthesis with its `[sim]` settings.
-pub fn simulate(syn: &Synthesis) -> Result<SimResult, SimError> {
-    simulate_loop(
-        &LoopSpec::from_synthesis(syn),
-        &SimOptions::from(&syn.design.sim),
-    )
+/// Simulate the step response of a synthesis with a design's `[sim]` settings.
+pub fn simulate(syn: &Synthesis, sim: &SimSpec) -> Result<SimResult, SimError> {
+    simulate_loop(&LoopSpec::from_synthesis(syn), &SimOptions::from(sim))
 }
 
 /// Simulate a loop: unit-step reference scaled by `reference` at t = 0 and the

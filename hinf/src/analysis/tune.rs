@@ -118,8 +118,8 @@ pub struct TuneResult {
 }
 
 fn evaluate(design: &Design, form: Form, k: f64) -> Result<(Certificate, f64), TuneError> {
-    let syn =
-        synthesize(&design.with_m_scale(k)).map_err(|source| TuneError::Synth { k, source })?;
+    let syn = synthesize(&design.with_m_scale(k).problem)
+        .map_err(|source| TuneError::Synth { k, source })?;
     let c = certificate(&syn, form).map_err(|source| TuneError::Certificate { k, source })?;
     Ok((c, syn.lambda))
 }
@@ -210,7 +210,8 @@ pub fn tune_with_progress(
         .windows(2)
         .all(|w| w[1].margin <= w[0].margin * (1.0 + MONOTONE_REL_TOL));
     let tuned = design.with_m_scale(k_pass);
-    let syn = synthesize(&tuned).map_err(|source| TuneError::Synth { k: k_pass, source })?;
+    let syn =
+        synthesize(&tuned.problem).map_err(|source| TuneError::Synth { k: k_pass, source })?;
     let cert =
         certificate(&syn, form).map_err(|source| TuneError::Certificate { k: k_pass, source })?;
     let dm = delay_margin(&DelayLoop::from_synthesis(&syn))?;

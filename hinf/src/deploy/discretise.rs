@@ -625,9 +625,9 @@ impl Discrete {
         })
     }
 
-    /// [`Discrete::new`] from a synthesis.
-    pub fn from_synthesis(s: &Synthesis) -> Result<Discrete, DiscretiseError> {
-        Discrete::new(&s.design, &s.controller)
+    /// [`Discrete::new`] for the controller of a synthesis of `design`.
+    pub fn from_synthesis(design: &Design, s: &Synthesis) -> Result<Discrete, DiscretiseError> {
+        Discrete::new(design, &s.controller)
     }
 }
 

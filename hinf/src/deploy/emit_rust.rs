@@ -10,6 +10,7 @@ use controller_core::coefficients::{Cascade, Section, SectionQ31};
 
 use crate::analysis::certificate::Certificate;
 use crate::deploy::quantise::Realisation;
+use crate::design::Design;
 use crate::synthesis::Synthesis;
 
 fn lit(x: f64) -> String {
@@ -111,13 +112,14 @@ fn tables(s: &mut String, prefix: &str, what: &str, c: &Cascade, q: &[SectionQ31
 
 /// The module body for one design (const items; see the module docs).
 pub fn rust_source(
+    design: &Design,
     syn: &Synthesis,
     set: &CoefficientSet,
     r: &Realisation,
     blob: &[u8],
     certs: &[Certificate],
 ) -> String {
-    let d = &syn.design;
+    let d = design;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -185,7 +187,7 @@ pub fn rust_source(
         s,
         "    /// Design `{}` (scenario {}): λ = {:.6} (bounds {:.6} … {:.6}); certificates: {}; ts = {} s; {} discretisation; runtime format {}, Q{}.{} tables; u ∈ [{}, {}].",
         d.name,
-        d.scenario_name(),
+        d.problem.scenario_name(),
         syn.lambda,
         syn.lambda_lo,
         syn.lambda_hi,

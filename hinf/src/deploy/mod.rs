@@ -287,11 +287,11 @@ pub fn blob(name: &str, set: &CoefficientSet) -> Result<Vec<u8>, DeployError> {
     Ok(used.to_vec())
 }
 
-/// Generate everything for a synthesised design.
-pub fn generate_synthesis(syn: &Synthesis) -> Result<Generated, DeployError> {
-    let design = &syn.design;
+/// Generate everything for `syn`, a synthesis of `design` (whose problem,
+/// deployment spec and name the set carries).
+pub fn generate_synthesis(design: &Design, syn: &Synthesis) -> Result<Generated, DeployError> {
     let name = design.name.clone();
-    let law = Discrete::from_synthesis(syn).map_err(|source| DeployError::Discretise {
+    let law = Discrete::from_synthesis(design, syn).map_err(|source| DeployError::Discretise {
         name: name.clone(),
         source,
     })?;
@@ -309,7 +309,7 @@ pub fn generate_synthesis(syn: &Synthesis) -> Result<Generated, DeployError> {
     let report = ReportFile {
         name: &name,
         design_hash: format!("{:016x}", set.design_hash),
-        scenario: design.scenario_name(),
+        scenario: design.problem.scenario_name(),
         lambda: syn.lambda,
         ts: law.ts,
         method: format!("{:?}", design.deploy.discrete.method).to_lowercase(),
@@ -322,7 +322,7 @@ pub fn generate_synthesis(syn: &Synthesis) -> Result<Generated, DeployError> {
     let report_json =
         serde_json::to_string_pretty(&report).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
     let certs: Vec<Certificate> = certificates.iter().flat_map(Certificates::both).collect();
-    let rust_source = emit_rust::rust_source(syn, &set, &r, &blob, &certs);
+    let rust_source = emit_rust::rust_source(design, syn, &set, &r, &blob, &certs);
     Ok(Generated {
         ident: ident(&name),
         name,
@@ -337,11 +337,11 @@ pub fn generate_synthesis(syn: &Synthesis) -> Result<Generated, DeployError> {
 
 /// Generate everything for a design.
 pub fn generate_design(design: &Design) -> Result<Generated, DeployError> {
-    let syn = synthesis::synthesize(design).map_err(|source| DeployError::Synthesis {
+    let syn = synthesis::synthesize(&design.problem).map_err(|source| DeployError::Synthesis {
         name: design.name.clone(),
         source,
     })?;
-    generate_synthesis(&syn)
+    generate_synthesis(design, &syn)
 }
 
 /// Generate everything for a design file.

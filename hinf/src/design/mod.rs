@@ -771,17 +771,38 @@ impl Design {
     /// Re-check the values a design built in code must satisfy (the same
     /// conditions the parser enforces on polynomials, delays and the Padé order).
     pub fn validate(&self) -> Result<(), DesignError> {
-        check_poly("plant.num", &self.problem.plant.num)?;
-        check_poly("plant.den", &self.problem.plant.den)?;
-        delay_field("plant.delay", self.problem.plant.delay)?;
-        if let Some(c) = &self.problem.noise {
+        self.problem.validate()
+    }
+
+    /// The same design with the M weight's numerator multiplied by `k`.
+    pub fn with_m_scale(&self, k: f64) -> Design {
+        let mut d = self.clone();
+        d.problem.weights.m_num = d.problem.weights.m_num.scale(k);
+        d
+    }
+
+    /// The design as a design file (every section written out, defaults
+    /// included): `Design::from_toml_str(&d.to_toml())` gives `d` back.
+    pub fn to_toml(&self) -> String {
+        design_toml(self)
+    }
+}
+
+impl Problem {
+    /// Re-check the values a design built in code must satisfy (the same
+    /// conditions the parser enforces on polynomials, delays and the Padé order).
+    pub fn validate(&self) -> Result<(), DesignError> {
+        check_poly("plant.num", &self.plant.num)?;
+        check_poly("plant.den", &self.plant.den)?;
+        delay_field("plant.delay", self.plant.delay)?;
+        if let Some(c) = &self.noise {
             check_poly("noise.num", c)?;
         }
-        check_poly("weights.s_num", &self.problem.weights.s_num)?;
-        check_poly("weights.s_den", &self.problem.weights.s_den)?;
-        check_poly("weights.m_num", &self.problem.weights.m_num)?;
-        check_poly("weights.m_den", &self.problem.weights.m_den)?;
-        match self.problem.scenario {
+        check_poly("weights.s_num", &self.weights.s_num)?;
+        check_poly("weights.s_den", &self.weights.s_den)?;
+        check_poly("weights.m_num", &self.weights.m_num)?;
+        check_poly("weights.m_den", &self.weights.m_den)?;
+        match self.scenario {
             Scenario::Neglect { delay_bound } => {
                 delay_field("design.delay_bound", delay_bound)?;
             }
@@ -807,7 +828,7 @@ impl Design {
 
     /// The scenario's name as written in the file.
     pub fn scenario_name(&self) -> &'static str {
-        match self.problem.scenario {
+        match self.scenario {
             Scenario::Neglect { .. } => "neglect",
             Scenario::Pade { .. } => "pade",
             Scenario::Smith { .. } => "smith",
@@ -816,11 +837,11 @@ impl Design {
 
     /// The synthesis model G0: B/A for neglect and smith, B·P(−s)/(A·P(s)) for pade.
     pub fn synthesis_model(&self) -> Rational {
-        let b = self.problem.plant.num.clone();
-        let a = self.problem.plant.den.clone();
-        match self.problem.scenario {
+        let b = self.plant.num.clone();
+        let a = self.plant.den.clone();
+        match self.scenario {
             Scenario::Pade { order, .. } => {
-                let p = crate::model::pade::pade_denominator(order, self.problem.plant.delay);
+                let p = crate::model::pade::pade_denominator(order, self.plant.delay);
                 Rational::new(&b * &p.adjoint(), &a * &p)
             }
             _ => Rational::new(b, a),
@@ -829,7 +850,7 @@ impl Design {
 
     /// The noise numerator C: as given, or the synthesis model's denominator.
     pub fn noise_numerator(&self) -> Poly {
-        match &self.problem.noise {
+        match &self.noise {
             Some(c) => c.clone(),
             None => self.synthesis_model().den,
         }
@@ -837,7 +858,7 @@ impl Design {
 
     /// K, s: the delay bound of the scenario's certificate.
     pub fn delay_bound(&self) -> f64 {
-        match self.problem.scenario {
+        match self.scenario {
             Scenario::Neglect { delay_bound }
             | Scenario::Pade { delay_bound, .. }
             | Scenario::Smith { delay_bound, .. } => delay_bound,
@@ -846,23 +867,10 @@ impl Design {
 
     /// The Smith predictor's model delay T2, s (smith only).
     pub fn smith_model_delay(&self) -> Option<f64> {
-        match self.problem.scenario {
+        match self.scenario {
             Scenario::Smith { model_delay, .. } => Some(model_delay),
             _ => None,
         }
-    }
-
-    /// The same design with the M weight's numerator multiplied by `k`.
-    pub fn with_m_scale(&self, k: f64) -> Design {
-        let mut d = self.clone();
-        d.problem.weights.m_num = d.problem.weights.m_num.scale(k);
-        d
-    }
-
-    /// The design as a design file (every section written out, defaults
-    /// included): `Design::from_toml_str(&d.to_toml())` gives `d` back.
-    pub fn to_toml(&self) -> String {
-        design_toml(self)
     }
 }
 
@@ -1019,15 +1027,25 @@ scenario = "neglect"
 
     #[test]
     fn delay_bound_defaults_follow_the_scenario() {
-        assert_eq!(with_design("scenario = \"neglect\"\n").delay_bound(), 3.0);
-        assert_eq!(with_design("scenario = \"pade\"\n").delay_bound(), 3.0);
-        let smith = with_design("scenario = \"smith\"\nmodel_delay = 3.5\n");
-        assert_eq!(smith.delay_bound(), 0.5);
-        assert_eq!(smith.smith_model_delay(), Some(3.5));
-        let given = with_design("scenario = \"smith\"\nmodel_delay = 3.5\ndelay_bound = 1.5\n");
-        assert_eq!(given.delay_bound(), 1.5);
         assert_eq!(
-            with_design("scenario = \"neglect\"\n").smith_model_delay(),
+            with_design("scenario = \"neglect\"\n")
+                .problem
+                .delay_bound(),
+            3.0
+        );
+        assert_eq!(
+            with_design("scenario = \"pade\"\n").problem.delay_bound(),
+            3.0
+        );
+        let smith = with_design("scenario = \"smith\"\nmodel_delay = 3.5\n");
+        assert_eq!(smith.problem.delay_bound(), 0.5);
+        assert_eq!(smith.problem.smith_model_delay(), Some(3.5));
+        let given = with_design("scenario = \"smith\"\nmodel_delay = 3.5\ndelay_bound = 1.5\n");
+        assert_eq!(given.problem.delay_bound(), 1.5);
+        assert_eq!(
+            with_design("scenario = \"neglect\"\n")
+                .problem
+                .smith_model_delay(),
             None
         );
     }
@@ -1035,14 +1053,17 @@ scenario = "neglect"
     #[test]
     fn pade_model_and_default_noise() {
         let d = with_design("scenario = \"pade\"\npade_order = 1\n");
-        let g0 = d.synthesis_model();
+        let g0 = d.problem.synthesis_model();
         // B·P(−s) = 2(1 − 1.5 s), A·P(s) = (s² + 3s + 2)(1.5 s + 1).
         assert_eq!(g0.num.to_desc(), vec![-3.0, 2.0]);
         assert_eq!(g0.den.to_desc(), vec![1.5, 5.5, 6.0, 2.0]);
-        assert_eq!(d.noise_numerator(), g0.den);
+        assert_eq!(d.problem.noise_numerator(), g0.den);
         let neglect = with_design("scenario = \"neglect\"\n");
-        assert_eq!(neglect.synthesis_model().den, neglect.problem.plant.den);
-        assert_eq!(neglect.noise_numerator(), neglect.problem.plant.den);
+        assert_eq!(
+            neglect.problem.synthesis_model().den,
+            neglect.problem.plant.den
+        );
+        assert_eq!(neglect.problem.noise_numerator(), neglect.problem.plant.den);
     }
 
     #[test]

@@ -6,7 +6,7 @@ pub mod spectral;
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
-use crate::design::{Design, DesignError};
+use crate::design::{DesignError, Problem};
 use crate::model::poly::Poly;
 use crate::model::rational::Rational;
 use crate::numeric::grid::geometric_points;
@@ -35,8 +35,8 @@ pub struct Equalizing {
 /// A verified synthesis result: everything downstream takes this.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Synthesis {
-    /// The design it was computed from.
-    pub design: Design,
+    /// The problem it solves.
+    pub problem: Problem,
     /// The synthesis model G0 = B/A (neglect, smith) or B·P(−s)/(A·P(s)) (pade).
     pub g0: Rational,
     /// The noise colouring numerator C used.
@@ -505,7 +505,7 @@ impl Cost {
 impl Synthesis {
     /// sqrt(X(ω)) of the returned controller on the synthesis model.
     pub fn cost_at(&self, omega: f64) -> f64 {
-        let w = &self.design.problem.weights;
+        let w = &self.problem.weights;
         let (den_q, _) = exact_quotient(&self.controller.den, &w.s_den);
         let cost = Cost::new(
             w,
@@ -521,12 +521,7 @@ impl Synthesis {
     /// cost flat to [`EQUALIZING_TOL`], λ within its bounds, Aq in the
     /// controller denominator). `synthesize` runs the same checks.
     pub fn verify(&self) -> Result<(), SynthError> {
-        let (poles, eq) = measure(
-            &self.g0,
-            &self.c,
-            &self.design.problem.weights,
-            &self.controller,
-        )?;
+        let (poles, eq) = measure(&self.g0, &self.c, &self.problem.weights, &self.controller)?;
         check(
             &poles,
             eq,
@@ -788,11 +783,11 @@ fn unscale_error(e: SynthError, sigma: f64) -> SynthError {
 /// geometric mean of the magnitudes of Dc's roots (the H∞ problem is
 /// invariant under it); the controller is scaled back and every
 /// certificate is checked in s.
-pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
-    design.validate()?;
-    let g0 = design.synthesis_model();
-    let c = design.noise_numerator();
-    let w = &design.problem.weights;
+pub fn synthesize(problem: &Problem) -> Result<Synthesis, SynthError> {
+    problem.validate()?;
+    let g0 = problem.synthesis_model();
+    let c = problem.noise_numerator();
+    let w = &problem.weights;
     let a_aq_roots = check_assumptions(&g0.num, &g0.den, &c, w)?;
     let data = Data {
         b: g0.num.clone(),
@@ -834,7 +829,7 @@ pub fn synthesize(design: &Design) -> Result<Synthesis, SynthError> {
         core.generic,
     )?;
     Ok(Synthesis {
-        design: design.clone(),
+        problem: problem.clone(),
         g0,
         c,
         lambda: core.lambda,

@@ -55,7 +55,7 @@ fn neglect_certificate_implies_exact_stability() {
     for scale in [0.02, 0.1, 0.3, 1.0, 2.0] {
         for delay in [0.5, 1.0, 3.0, 6.0] {
             let d = with_delay(&builtin::design_i().with_m_scale(scale), delay);
-            let syn = synthesize(&d).unwrap();
+            let syn = synthesize(&d.problem).unwrap();
             for form in [Form::Paper, Form::Tight] {
                 let c = certificate(&syn, form).unwrap();
                 if !c.holds {
@@ -88,7 +88,7 @@ fn pade_certificate_implies_exact_stability() {
     for scale in [0.05, 0.2, 1.0, 2.0] {
         for delay in [1.0, 3.0, 5.0] {
             let d = with_delay(&builtin::design_ii().with_m_scale(scale), delay);
-            let syn = synthesize(&d).unwrap();
+            let syn = synthesize(&d.problem).unwrap();
             for form in [Form::Paper, Form::Tight] {
                 let c = certificate(&syn, form).unwrap();
                 if c.holds {
@@ -116,7 +116,7 @@ fn smith_certificate_implies_exact_stability() {
                 model_delay: d.problem.plant.delay,
                 delay_bound: k,
             };
-            let syn = synthesize(&d).unwrap();
+            let syn = synthesize(&d.problem).unwrap();
             for form in [Form::Paper, Form::Tight] {
                 if !certificate(&syn, form).unwrap().holds {
                     failed += 1;
@@ -148,7 +148,7 @@ fn tight_margin_never_exceeds_paper_margin() {
         smith_k05(),
         smith_robust(),
     ] {
-        let syn = synthesize(&d).unwrap();
+        let syn = synthesize(&d.problem).unwrap();
         let p = certificate(&syn, Form::Paper).unwrap();
         let t = certificate(&syn, Form::Tight).unwrap();
         assert!(
@@ -166,7 +166,7 @@ fn tight_margin_never_exceeds_paper_margin() {
 #[test]
 fn margin_matches_dense_grid_maximum() {
     const DENSE_STEP: f64 = 2e-5; // rad/s
-    let syn = synthesize(&builtin::design_i()).unwrap();
+    let syn = synthesize(&builtin::design_i().problem).unwrap();
     let c = certificate(&syn, Form::Paper).unwrap();
     let t = complementary_sensitivity(&syn);
     let f = |w: f64| t.eval_jw(w).norm() * w * 3.0;
@@ -211,7 +211,7 @@ fn pade_residual_and_lines_are_consistent() {
         builtin::design_ii(),
         builtin::design("fig6-k5").unwrap().unwrap(),
     ] {
-        let syn = synthesize(&d).unwrap();
+        let syn = synthesize(&d.problem).unwrap();
         let c = certificate(&syn, Form::Paper).unwrap();
         let l = c.pade_lines.unwrap();
         for &x in &w {
@@ -259,22 +259,26 @@ fn pade_phase_error_shrinks_with_order() {
 /// continuous simulation agrees with the exact test.
 #[test]
 fn smith_non_robust_fails_at_4_5_and_tuned_is_stable() {
-    let weak = synthesize(&smith_k05()).unwrap();
-    let robust = synthesize(&smith_robust()).unwrap();
+    let (weak_design, robust_design) = (smith_k05(), smith_robust());
+    let weak = synthesize(&weak_design.problem).unwrap();
+    let robust = synthesize(&robust_design.problem).unwrap();
     assert!(!certificate(&weak, Form::Paper).unwrap().holds);
     assert!(certificate(&robust, Form::Paper).unwrap().holds);
     for t2 in hinf::design::builtin::SMITH_MODEL_DELAYS {
-        for (syn, expect_stable) in [(&weak, t2 < 4.5), (&robust, true)] {
+        for (design, syn, expect_stable) in [
+            (&weak_design, &weak, t2 < 4.5),
+            (&robust_design, &robust, true),
+        ] {
             let l = DelayLoop::from_synthesis_with_model_delay(syn, Some(t2));
             let stable = nyquist(&l).unwrap().stable;
-            assert_eq!(stable, expect_stable, "{} T2 = {t2}", syn.design.name);
+            assert_eq!(stable, expect_stable, "{} T2 = {t2}", design.name);
             let mut spec = LoopSpec::from_synthesis(syn);
             spec.smith = Some((syn.g0.clone(), t2));
-            let run = simulate_loop(&spec, &SimOptions::from(&syn.design.sim)).unwrap();
+            let run = simulate_loop(&spec, &SimOptions::from(&design.sim)).unwrap();
             assert_eq!(
                 run.metrics.diverged, !stable,
                 "{} T2 = {t2}: {:?}",
-                syn.design.name, run.metrics
+                design.name, run.metrics
             );
         }
     }
@@ -298,7 +302,7 @@ proptest::proptest! {
         let mut d = with_delay(&builtin::design_i().with_m_scale(log_scale.exp()), delay);
         d.problem.plant.num = hinf::model::poly::Poly::from_desc(&[gain]);
         d.problem.plant.den = hinf::model::poly::Poly::from_desc(&[1.0, p1 + p2, p1 * p2]);
-        let Ok(syn) = synthesize(&d) else {
+        let Ok(syn) = synthesize(&d.problem) else {
             // A numerically degenerate draw is not what this property is about.
             return Ok(());
         };

@@ -27,7 +27,7 @@ fn with_load(d: &Design, amplitude: f64, time: f64) -> Design {
 
 /// The continuous loop of a design with its `[sim]` settings.
 fn continuous(d: &Design) -> SimResult {
-    simulate(&synthesize(d).unwrap()).unwrap()
+    simulate(&synthesize(&d.problem).unwrap(), &d.sim).unwrap()
 }
 
 /// The deployed discrete law against the exact plant, as `hinf simulate --discrete`.

@@ -11,7 +11,9 @@ use hinf::synthesis::synthesize;
 const BELOW: f64 = 0.99;
 
 fn margin(d: &Design, form: Form) -> f64 {
-    certificate(&synthesize(d).unwrap(), form).unwrap().margin
+    certificate(&synthesize(&d.problem).unwrap(), form)
+        .unwrap()
+        .margin
 }
 
 fn check_edge(d: &Design, form: Form, threshold: f64) {
@@ -33,7 +35,7 @@ fn check_edge(d: &Design, form: Form, threshold: f64) {
     assert!(r.monotone, "{}: {:?}", d.name, r.scan);
     assert_eq!(r.margin, pass, "the same design gives the same margin");
     // The reported delay margin is that of the tuned design.
-    let syn = synthesize(&r.design).unwrap();
+    let syn = synthesize(&r.design.problem).unwrap();
     let dm = delay_margin(&DelayLoop::from_synthesis(&syn)).unwrap();
     assert_eq!(dm, r.delay_margin);
     assert_eq!(syn.lambda, r.lambda);

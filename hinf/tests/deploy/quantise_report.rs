@@ -18,7 +18,7 @@ fn design(name: &str) -> Design {
 }
 
 fn law(d: &Design) -> Discrete {
-    Discrete::from_synthesis(&synthesis::synthesize(d).unwrap()).unwrap()
+    Discrete::from_synthesis(d, &synthesis::synthesize(&d.problem).unwrap()).unwrap()
 }
 
 #[test]

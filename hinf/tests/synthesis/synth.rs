@@ -23,27 +23,23 @@ fn close(got: f64, want: f64, rel: f64) -> bool {
 }
 
 /// Every certificate, re-checked independently of `synthesize`'s own checks.
-fn assert_certified(s: &Synthesis) {
+fn assert_certified(name: &str, s: &Synthesis) {
     let cl = s.closed_loop_polynomial();
     assert!(
         cl.roots().iter().all(|r| r.re < 0.0),
         "{}: closed loop not Hurwitz",
-        s.design.name
+        name
     );
-    let (_, rem) = s
-        .controller
-        .den
-        .div_rem(&s.design.problem.weights.s_den)
-        .unwrap();
+    let (_, rem) = s.controller.den.div_rem(&s.problem.weights.s_den).unwrap();
     assert!(
         rem.norm_inf() <= 1e-10 * s.controller.den.norm_inf(),
         "{}: Aq lost",
-        s.design.name
+        name
     );
     assert!(
         s.lambda_lo <= s.lambda && s.lambda <= s.lambda_hi,
         "{}: bounds",
-        s.design.name
+        name
     );
     // Flat cost on a grid other than the certificate's, beyond its ends.
     for i in 0..=300 {
@@ -52,7 +48,7 @@ fn assert_certified(s: &Synthesis) {
         assert!(
             close(x, s.lambda, 1e-8),
             "{}: sqrt X({w}) = {x} vs λ = {}",
-            s.design.name,
+            name,
             s.lambda
         );
     }
@@ -60,7 +56,7 @@ fn assert_certified(s: &Synthesis) {
 
 #[test]
 fn design_i_k50_matches_the_check_values() {
-    let s = synthesize(&load("fig5-k50")).unwrap();
+    let s = synthesize(&load("fig5-k50").problem).unwrap();
     assert!(close(s.lambda, 7.84496312, CHECK_REL), "λ = {}", s.lambda);
     assert!(
         close(s.lambda_lo, 5.03089078, CHECK_REL),
@@ -88,12 +84,12 @@ fn design_i_k50_matches_the_check_values() {
             "den {i}"
         );
     }
-    assert_certified(&s);
+    assert_certified("fig5-k50", &s);
 }
 
 #[test]
 fn design_ii_k10_matches_the_check_values() {
-    let s = synthesize(&load("fig6-k10")).unwrap();
+    let s = synthesize(&load("fig6-k10").problem).unwrap();
     assert!(close(s.lambda, 11.3042125, CHECK_REL), "λ = {}", s.lambda);
     assert!(
         close(s.lambda_lo, 10.0, CHECK_REL),
@@ -102,7 +98,7 @@ fn design_ii_k10_matches_the_check_values() {
     );
     assert!(s.generic);
     assert_eq!(s.controller.den.degree(), 4, "4th order");
-    assert_certified(&s);
+    assert_certified("fig6-k10", &s);
 }
 
 #[test]
@@ -116,8 +112,8 @@ fn the_papers_designs_pass_every_certificate() {
         "fig6-k10",
         "fig6-k20",
     ] {
-        let s = synthesize(&load(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_certified(&s);
+        let s = synthesize(&load(name).problem).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_certified(name, &s);
     }
 }
 
@@ -126,8 +122,8 @@ fn the_smith_family_passes_every_certificate() {
     let base = load("smith-k0.5");
     for k in [0.5, 1.0, 2.0, 3.0, 5.0, 7.5, 10.0] {
         let d = base.with_m_scale(k / 0.5);
-        let s = synthesize(&d).unwrap_or_else(|e| panic!("k = {k}: {e}"));
-        assert_certified(&s);
+        let s = synthesize(&d.problem).unwrap_or_else(|e| panic!("k = {k}: {e}"));
+        assert_certified(&format!("smith k = {k}"), &s);
     }
 }
 
@@ -135,10 +131,11 @@ fn the_smith_family_passes_every_certificate() {
 fn near_non_generic_pade_designs_converge() {
     let base = load("fig6-k10");
     for k in [300.0, 1000.0] {
-        let s = synthesize(&base.with_m_scale(k / 10.0)).unwrap_or_else(|e| panic!("k = {k}: {e}"));
+        let s = synthesize(&base.with_m_scale(k / 10.0).problem)
+            .unwrap_or_else(|e| panic!("k = {k}: {e}"));
         assert!(s.generic, "k = {k}");
         assert!(s.lambda > s.lambda_lo, "k = {k}");
-        assert_certified(&s);
+        assert_certified(&format!("fig6 k = {k}"), &s);
     }
 }
 
@@ -148,7 +145,7 @@ const NON_GENERIC: &str = include_str!("../data/non-generic.toml");
 
 #[test]
 fn non_generic_design_is_detected_and_reported() {
-    let s = synthesize(&Design::from_toml_str(NON_GENERIC).unwrap()).unwrap();
+    let s = synthesize(&Design::from_toml_str(NON_GENERIC).unwrap().problem).unwrap();
     assert!(!s.generic);
     assert!(
         close(s.lambda, s.lambda_lo * (1.0 + 1e-8), 1e-14),

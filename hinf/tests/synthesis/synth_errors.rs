@@ -33,14 +33,14 @@ fn design_err(text: &str) -> DesignError {
 
 fn synth_err(text: &str) -> SynthError {
     let d = Design::from_toml_str(text).unwrap_or_else(|e| panic!("parse: {e}"));
-    let e = synthesize(&d).expect_err("synthesis must be refused");
+    let e = synthesize(&d.problem).expect_err("synthesis must be refused");
     assert!(!e.to_string().contains('\n'), "one line: {e}");
     e
 }
 
 #[test]
 fn the_template_itself_synthesises() {
-    synthesize(&Design::from_toml_str(BASE).unwrap()).unwrap();
+    synthesize(&Design::from_toml_str(BASE).unwrap().problem).unwrap();
 }
 
 #[test]
@@ -162,7 +162,7 @@ fn pade_order_out_of_range() {
         delay_bound: 3.0,
     };
     assert!(matches!(
-        synthesize(&d),
+        synthesize(&d.problem),
         Err(SynthError::Design(DesignError::PadeOrder { .. }))
     ));
 }
@@ -292,7 +292,7 @@ fn a_aq_and_dc_adjoint_not_coprime() {
 
 #[test]
 fn tampered_results_fail_their_certificates() {
-    let good = synthesize(&Design::from_toml_str(BASE).unwrap()).unwrap();
+    let good = synthesize(&Design::from_toml_str(BASE).unwrap().problem).unwrap();
     good.verify().unwrap();
 
     let mut s = good.clone();

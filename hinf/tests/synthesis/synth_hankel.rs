@@ -69,7 +69,7 @@ fn a_sigma(s: &Synthesis, lambda: f64) -> Poly {
 
 fn check(name: &str, s: &Synthesis) {
     let p = &s.parts;
-    let w = &s.design.problem.weights;
+    let w = &s.problem.weights;
     // Steps 1 and 2 by direct polynomial products.
     let e = &(&p.a2 * &p.a2.adjoint()) + &(&p.b2 * &p.b2.adjoint());
     assert!(
@@ -115,7 +115,7 @@ fn check(name: &str, s: &Synthesis) {
 
 /// sqrt(X(ω)) of an arbitrary controller num/den on the synthesis model.
 fn cost(s: &Synthesis, num: &Poly, den: &Poly, omega: f64) -> f64 {
-    let w = &s.design.problem.weights;
+    let w = &s.problem.weights;
     let jw = |p: &Poly| p.eval_jw(omega);
     let sens = jw(&s.g0.den) * jw(den) / (jw(&s.g0.den) * jw(den) + jw(&s.g0.num) * jw(num));
     let noise = jw(&s.c) / jw(&s.g0.den);
@@ -145,7 +145,7 @@ fn refined_max(grid: &[f64], f: impl Fn(f64) -> f64) -> f64 {
 /// close to it. λ_hi is the cost of the H2 controller Ar·G/(Aq·H).
 fn check_bounds(name: &str, s: &Synthesis) {
     let p = &s.parts;
-    let w = &s.design.problem.weights;
+    let w = &s.problem.weights;
     let grid: Vec<f64> = std::iter::once(0.0)
         .chain((0..=56_000).map(|i| 10f64.powf(-7.0 + 14.0 * i as f64 / 56_000.0)))
         .collect();
@@ -173,7 +173,7 @@ fn step_4_agrees_with_the_hankel_norm_on_the_papers_designs() {
         "fig6-k20",
         "smith-k0.5",
     ] {
-        let s = synthesize(&load(name)).unwrap();
+        let s = synthesize(&load(name).problem).unwrap();
         check(name, &s);
         check_bounds(name, &s);
     }
@@ -185,7 +185,7 @@ const NON_GENERIC: &str = include_str!("../data/non-generic.toml");
 
 #[test]
 fn the_non_generic_optimum_is_at_the_lower_bound() {
-    let s = synthesize(&Design::from_toml_str(NON_GENERIC).unwrap()).unwrap();
+    let s = synthesize(&Design::from_toml_str(NON_GENERIC).unwrap().problem).unwrap();
     assert!(!s.generic);
     // Just above λ_lo the Hankel norm is already below λ: no λ in between
     // is optimal, so λ_opt = λ_lo.

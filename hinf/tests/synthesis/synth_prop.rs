@@ -165,7 +165,7 @@ prop_compose! {
 /// hold when re-checked and whose cost is flat at λ off the check grid too.
 /// Returns whether a certified result came back.
 fn certified_or_typed(design: &Design) -> Result<bool, TestCaseError> {
-    match synthesize(design) {
+    match synthesize(&design.problem) {
         Ok(s) => {
             prop_assert!(s.verify().is_ok(), "{:?}", s.verify());
             prop_assert!(s.closed_loop_polynomial().is_hurwitz());
@@ -265,7 +265,7 @@ fn scan() {
     let mut counts: BTreeMap<String, usize> = BTreeMap::new();
     for i in 0..n {
         let design = strategy.new_tree(&mut runner).unwrap().current();
-        let key = match synthesize(&design) {
+        let key = match synthesize(&design.problem) {
             Ok(_) => "ok".to_string(),
             Err(hinf::synthesis::SynthError::NotEqualizing { spread, .. }) => {
                 if verbose {

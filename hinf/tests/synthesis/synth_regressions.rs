@@ -48,7 +48,7 @@ fn certified(name: &str) -> Synthesis {
         env!("CARGO_MANIFEST_DIR")
     );
     let design = Design::load(path.as_ref()).unwrap();
-    let s = synthesize(&design).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let s = synthesize(&design.problem).unwrap_or_else(|e| panic!("{name}: {e}"));
     assert!(s.generic, "{name}");
     assert!(s.closed_loop_polynomial().is_hurwitz(), "{name}");
     assert!(s.lambda_lo <= s.lambda && s.lambda <= s.lambda_hi);
