@@ -2,11 +2,12 @@
 //! and publishes u\[k\].
 //!
 //! - [`law`]: the [`Law`](law::Law) trait the exchange steps, over controller-core's runtime;
-//! - [`exchange`]: the controller's side of the per-period exchange (handshake,
-//!   answers, its own deadline on the plant);
+//! - [`controller_side`]: the controller's side of the protocol (handshake,
+//!   answers, its own deadline on the plant); the plant's side is
+//!   `plant_sim::plant_side`, the shared rules are in `hinf-wire`;
 //! - [`designs`]: the coefficient sets generated at build time from `designs/*.toml`.
 #![deny(missing_docs)]
 
+pub mod controller_side;
 pub mod designs;
-pub mod exchange;
 pub mod law;

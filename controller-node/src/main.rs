@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use clap::Parser;
 use controller_core::CoefficientSet;
-use controller_node::exchange::{self, ControllerConfig};
+use controller_node::controller_side::{self, ControllerConfig};
 use controller_node::law::{self, Law, LawError};
 use hinf_loop::args::ControllerArgs;
 use hinf_loop::event::{Event, emit};
@@ -72,7 +72,7 @@ fn main() -> ExitCode {
             }
         }
     }
-    match exchange::run(&cfg, law.as_mut()) {
+    match controller_side::run(&cfg, law.as_mut()) {
         Ok(summary) => {
             emit(&Event::Summary(Summary::Controller(summary)));
             Exit::Done.into()

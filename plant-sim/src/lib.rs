@@ -9,9 +9,15 @@
 //! deadline, declares the controller lost after a number of misses and accepts
 //! a new controller that announces itself, telling it the held actuation so it
 //! re-enters without a bump.
+//!
+//! - [`plant_side`]: the plant's side of the protocol (admission, pacing, the
+//!   safe actuation, losing and re-admitting a controller); the controller's
+//!   side is `controller_node::controller_side`;
+//! - [`DesignPlant`]: the design's sampled plant behind the [`LoopPlant`] trait;
+//! - [`PlantConfig`]: what configures a run (built from `hinf_loop::args::PlantArgs`).
 #![deny(missing_docs)]
 
-pub mod exchange;
+pub mod plant_side;
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -149,7 +155,7 @@ impl PlantSimError {
     }
 }
 
-pub use exchange::run;
+pub use plant_side::run;
 
 #[cfg(test)]
 mod tests {
