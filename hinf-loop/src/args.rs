@@ -279,24 +279,27 @@ impl ControllerArgs {
 }
 
 /// An f64 as the shortest text that parses back to the same bits.
-fn exact(x: f64) -> String {
+pub(crate) fn exact(x: f64) -> String {
     format!("{x:?}")
 }
 
+/// A command line under construction (`to_args` of the processes and the benchmarks).
 #[derive(Default)]
-struct Args(Vec<String>);
+pub(crate) struct Args(pub(crate) Vec<String>);
 
 impl Args {
     /// `--name=value` in one word, so that a negative value is not read as a flag.
-    fn flag(&mut self, name: &str, value: impl std::fmt::Display) {
+    pub(crate) fn flag(&mut self, name: &str, value: impl std::fmt::Display) {
         self.0.push(format!("{name}={value}"));
     }
-    fn opt<T: std::fmt::Display>(&mut self, name: &str, value: Option<T>) {
+    /// `--name=value` when there is a value.
+    pub(crate) fn opt<T: std::fmt::Display>(&mut self, name: &str, value: Option<T>) {
         if let Some(v) = value {
             self.flag(name, v);
         }
     }
-    fn switch(&mut self, name: &str, on: bool) {
+    /// `--name` when on.
+    pub(crate) fn switch(&mut self, name: &str, on: bool) {
         if on {
             self.0.push(name.into());
         }

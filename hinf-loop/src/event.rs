@@ -15,7 +15,7 @@
 //! | `stale_cleaned` | both | dead iceoryx2 nodes of earlier runs were removed at start |
 //! | `realtime_scheduling` | both | SCHED_FIFO was granted |
 //! | `latency` | `iox2-pingpong ping` | the round-trip distribution |
-//! | `echo_ready` | `hinf bench echo` | the socket echo is bound, at this address |
+//! | `echo_ready` | `loopbench echo` | the socket echo is bound, at this address |
 //! | `summary` | every process | the run's counters ([`Summary`]) as it ends with status 0 |
 //! | `error` | every process | why it ends with a non-zero status |
 
@@ -150,7 +150,7 @@ pub enum Event {
     },
     /// The round-trip distribution of a ping run.
     Latency(LatencyDistribution),
-    /// A socket echo (`hinf bench echo`) is bound and waits for pings.
+    /// A socket echo (`loopbench echo`) is bound and waits for pings.
     EchoReady {
         /// The address the pinger sends to.
         addr: String,

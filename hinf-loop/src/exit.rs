@@ -1,5 +1,5 @@
 //! The exit statuses of the loop's processes (`plant-sim`, `controller-node`,
-//! `iox2-pingpong`). `hinf` itself uses 0, 1 and 2 with the same meanings.
+//! `iox2-pingpong`). `hinf` and `loopbench` use 0, 1 and 2 with the same meanings.
 
 /// Why a process ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -105,6 +105,9 @@ pub struct Launch {
     pub cpu: Option<usize>,
     /// Capture stderr (tests) instead of passing it through (the CLI).
     pub capture_stderr: bool,
+    /// Pass stdout through instead of reading it as event lines (a command
+    /// handing over to a sibling binary; then no lines or events are read).
+    pub pass_stdout: bool,
 }
 
 impl Launch {
@@ -116,6 +119,7 @@ impl Launch {
             args,
             cpu: None,
             capture_stderr: false,
+            pass_stdout: false,
         }
     }
 
@@ -131,12 +135,22 @@ impl Launch {
         self
     }
 
+    /// With stdout passed through (not read as events).
+    pub fn passing_stdout(mut self) -> Launch {
+        self.pass_stdout = true;
+        self
+    }
+
     /// Start it.
     pub fn spawn(self) -> Result<Running, LaunchError> {
         let mut cmd = Command::new(&self.program);
         cmd.args(&self.args)
             .stdin(Stdio::null())
-            .stdout(Stdio::piped())
+            .stdout(if self.pass_stdout {
+                Stdio::inherit()
+            } else {
+                Stdio::piped()
+            })
             .stderr(if self.capture_stderr {
                 Stdio::piped()
             } else {
@@ -310,8 +324,11 @@ impl Running {
                 self.kill();
                 return Err(e);
             }
-            if let Ok(line) = self.lines.recv_timeout(EXIT_POLL) {
-                self.seen.push(line);
+            match self.lines.recv_timeout(EXIT_POLL) {
+                Ok(line) => self.seen.push(line),
+                Err(RecvTimeoutError::Timeout) => {}
+                // Stdout closed or passed through: nothing to read, just wait.
+                Err(RecvTimeoutError::Disconnected) => std::thread::sleep(EXIT_POLL),
             }
         }
     }

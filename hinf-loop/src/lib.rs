@@ -13,10 +13,12 @@
 //! | [`records`] | the plant's per-period records file (`run.csv`) and its status bits |
 //! | [`report`] | `run.json`, what `hinf run` writes ([`report::RunReport`]) |
 //! | [`launch`] | starting the processes and collecting their events: [`launch::Running`], [`launch::Pair`] |
-//! | [`latency`] | latency histograms and their summaries, CPU placement, the socket ping-pong baselines, the periodic scheduler of `hinf bench periodic` |
+//! | [`latency`] | latency histograms and their summaries, CPU placement |
+//! | [`bench`](mod@bench) | the command lines of `loopbench loop` and `loopbench periodic` (forwarded by `hinf bench`) and their typed reports ([`bench::LoopReport`], [`bench::PeriodicReport`]) |
 //!
-//! It links no iceoryx2: `hinf run` and the benchmarks read the contract
-//! without the transport.
+//! It links no iceoryx2: `hinf run` and `hinf bench` read the contract
+//! without the transport. The benchmarks' measuring code (socket baselines,
+//! the periodic scheduler, the alternating rounds) is in `loopbench`.
 #![deny(missing_docs)]
 
 /// `NAMES`, `as_str`, `Display` and `FromStr` for a closed set of values, so
@@ -56,6 +58,7 @@ macro_rules! named_values {
 }
 
 pub mod args;
+pub mod bench;
 pub mod event;
 pub mod exit;
 pub mod latency;

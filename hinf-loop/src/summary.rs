@@ -71,7 +71,7 @@ pub struct ControllerSummary {
     pub contiguous: bool,
 }
 
-/// The counters of the raw iceoryx2 echo (`iox2-pingpong echo`).
+/// The counters of an echo end (`iox2-pingpong echo`, `loopbench echo`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct EchoSummary {
     /// Pings answered.
@@ -86,6 +86,6 @@ pub enum Summary {
     Plant(Box<PlantSummary>),
     /// From `controller-node`.
     Controller(ControllerSummary),
-    /// From `iox2-pingpong echo`.
+    /// From `iox2-pingpong echo` or `loopbench echo`.
     Echo(EchoSummary),
 }

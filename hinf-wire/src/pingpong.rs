@@ -1,5 +1,6 @@
 //! A raw iceoryx2 ping-pong with no controller: the baseline the loop's round
-//! trip is compared with (`hinf bench loop`, modes `raw_poll` and `raw_event`).
+//! trip is compared with (`loopbench loop`, modes `raw_poll` and `raw_event`;
+//! the binary `iox2-pingpong` of loopbench runs one end per process).
 //!
 //! Same mailbox settings as the loop ([`crate::transport`]): one
 //! slot, no history, safe overflow; a 64-byte [`PingPayload`]; the same

@@ -1,4 +1,4 @@
-//! `iox2-pingpong`: the raw iceoryx2 ping-pong baseline of `hinf bench loop`
+//! `iox2-pingpong`: the raw iceoryx2 ping-pong baseline of `loopbench loop`
 //! (no controller, 64-byte samples), one process per end.
 //!
 //! `iox2-pingpong echo --run-id R --wait poll|event` answers pings until the
