@@ -53,9 +53,6 @@ const SMITH_DESIGN: &str = "smith-k0.5";
 /// The delay error the tuned Smith design must tolerate, s (the paper's K).
 const SMITH_DELAY_ERROR: f64 = 1.5;
 
-/// The predictor delays of the paper's Figures 7 and 8, s.
-const MODEL_DELAYS: [f64; 4] = [3.0, 3.5, 4.0, 4.5];
-
 /// Samples of the short realtime run (2 s at the designs' ts = 0.05 s).
 const REALTIME_STEPS: u64 = 40;
 
@@ -430,7 +427,7 @@ fn run_loops(out: &Path, tuned: &Path) -> Result<String, Failure> {
          |---|---|---|---|---|---|---|---|\n",
     );
     let pb = spinner("lockstep runs across processes, T2 = 3, 3.5, 4, 4.5 s");
-    for t2 in MODEL_DELAYS {
+    for t2 in builtin::SMITH_MODEL_DELAYS {
         let dir = out.join(format!("run/lockstep-T2-{t2}"));
         let v = hinf_run(
             tuned,

@@ -8,8 +8,7 @@ use serde_json::json;
 use crate::{CmdResult, Failure};
 use hinf::analysis::simulate::{SimError, SimOptions, SimResult, simulate};
 use hinf::design::Design;
-use hinf::sim::plant::{DiscretePlant, PlantOverrides};
-use hinf::sim::stepper::{RuntimeLaw, step_response};
+use hinf::sim::stepper::{DeployedRunError, deployed_step_response};
 use hinf::synthesis::synthesize;
 
 /// Arguments of `hinf simulate`.
@@ -52,13 +51,10 @@ fn sim_failure(e: SimError) -> Failure {
 /// cannot be sampled at the design's ts.
 fn discrete_run(d: &Design, syn: &hinf::synthesis::Synthesis) -> Result<SimResult, Failure> {
     let generated = hinf::deploy::generate_synthesis(d, syn).map_err(crate::codegen::failure)?;
-    let mut plant = DiscretePlant::from_design(d, &PlantOverrides::default())
-        .map_err(|e| Failure::Invalid(format!("design `{}`: sampled plant: {e}", d.name)))?;
-    let mut law = RuntimeLaw::new(&generated.set)
-        .map_err(|e| Failure::Other(anyhow::anyhow!("the runtime refused the set: {e}")))?;
-    // The library takes the load step from the plant: settling is judged
-    // before it (hinf::analysis::metrics).
-    let res = step_response(&mut plant, &mut law, d.sim.reference, d.sim.t_end);
+    let res = deployed_step_response(d, &generated.set).map_err(|e| match e {
+        DeployedRunError::Plant(_) => Failure::Invalid(format!("design `{}`: {e}", d.name)),
+        DeployedRunError::Runtime(_) => Failure::Other(anyhow::anyhow!("{e}")),
+    })?;
     let col =
         |f: fn(&hinf::sim::stepper::Record) -> f64| res.records.iter().map(f).collect::<Vec<f64>>();
     Ok(SimResult {

@@ -24,14 +24,12 @@ pub mod emit_rust;
 
 use std::path::{Path, PathBuf};
 
-use controller_core::coefficients::{
-    Cascade, FORMAT_VERSION, MAX_SECTIONS, NumberFormat, Q31Tables, SmithModel,
-};
+use controller_core::coefficients::{Cascade, FORMAT_VERSION, MAX_SECTIONS, Q31Tables, SmithModel};
 use controller_core::{BlobError, CoefficientSet, SetError};
 use serde::Serialize;
 
 use crate::analysis::certificate::{Certificate, Certificates};
-use crate::design::{Design, DesignError, Format};
+use crate::design::{Design, DesignError};
 use crate::synthesis::{self, SynthError, Synthesis};
 use discretise::{Discrete, DiscretiseError};
 use quantise::{QuantiseError, QuantiseOptions, Realisation, ScaledCascade};
@@ -199,14 +197,6 @@ pub fn ident(name: &str) -> String {
     s
 }
 
-fn runtime_format(f: Format) -> NumberFormat {
-    match f {
-        Format::F32 => NumberFormat::F32,
-        Format::F64 => NumberFormat::F64,
-        Format::Q31 => NumberFormat::Q31,
-    }
-}
-
 fn heap<T: Copy>(
     name: &str,
     cascade: &'static str,
@@ -263,7 +253,7 @@ pub fn coefficient_set(
         version: FORMAT_VERSION,
         design_hash: design_hash(design),
         ts: law.ts,
-        format: runtime_format(design.deploy.runtime.format),
+        format: design.deploy.runtime.format,
         controller: cascade(name, "controller", &r.controller)?,
         smith,
         u_min: design.deploy.runtime.u_min,

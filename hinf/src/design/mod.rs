@@ -41,6 +41,8 @@ pub mod builtin;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+use controller_core::NumberFormat;
+
 use crate::model::poly::Poly;
 use crate::model::rational::Rational;
 
@@ -114,22 +116,11 @@ pub struct DiscreteSpec {
     pub prewarp: Option<f64>,
 }
 
-/// The runtime's number format.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Format {
-    /// f32 sections.
-    F32,
-    /// f64 sections.
-    F64,
-    /// Q31 sections with an i64 accumulator and error feedback.
-    Q31,
-}
-
 /// The `[runtime]` section.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RuntimeSpec {
     /// Number format (default f64).
-    pub format: Format,
+    pub format: NumberFormat,
     /// Lower actuator limit (default −10).
     pub u_min: f64,
     /// Upper actuator limit (default 10).
@@ -712,9 +703,9 @@ impl Design {
                 let def = RuntimeSpec::default();
                 let format = match r.format {
                     None => def.format,
-                    Some(raw::Format::F32) => Format::F32,
-                    Some(raw::Format::F64) => Format::F64,
-                    Some(raw::Format::Q31) => Format::Q31,
+                    Some(raw::Format::F32) => NumberFormat::F32,
+                    Some(raw::Format::F64) => NumberFormat::F64,
+                    Some(raw::Format::Q31) => NumberFormat::Q31,
                 };
                 let u_min = finite("runtime.u_min", r.u_min.unwrap_or(def.u_min))?;
                 let u_max = finite("runtime.u_max", r.u_max.unwrap_or(def.u_max))?;
@@ -934,9 +925,9 @@ fn design_toml(d: &Design) -> String {
         let _ = writeln!(s, "prewarp = {w:?}");
     }
     let format = match d.deploy.runtime.format {
-        Format::F32 => "f32",
-        Format::F64 => "f64",
-        Format::Q31 => "q31",
+        NumberFormat::F32 => "f32",
+        NumberFormat::F64 => "f64",
+        NumberFormat::Q31 => "q31",
     };
     let _ = writeln!(
         s,
@@ -965,7 +956,7 @@ impl Default for DiscreteSpec {
 impl Default for RuntimeSpec {
     fn default() -> Self {
         RuntimeSpec {
-            format: Format::F64,
+            format: NumberFormat::F64,
             u_min: -10.0,
             u_max: 10.0,
         }
@@ -1088,7 +1079,7 @@ scenario = "neglect"
             (d.deploy.discrete.ts, d.deploy.discrete.method),
             (0.01, Method::Zoh)
         );
-        assert_eq!(d.deploy.runtime.format, Format::Q31);
+        assert_eq!(d.deploy.runtime.format, NumberFormat::Q31);
         let bad = format!("{PAPER}[discrete]\nts = 0.0\n");
         assert!(matches!(
             Design::from_toml_str(&bad),

@@ -33,7 +33,8 @@ use crate::numeric::dd::Dd;
 
 use crate::analysis::metrics::{LoadStep, StepMetrics, step_metrics};
 use crate::deploy::discretise::{Discrete, ZTf};
-use crate::sim::plant::DiscretePlant;
+use crate::design::Design;
+use crate::sim::plant::{DiscretePlant, PlantError, PlantOverrides};
 
 /// A discrete control law stepped once per sample.
 pub trait ControlLaw {
@@ -321,6 +322,35 @@ pub fn step_response(
     let records = run(plant, law, |_| amplitude, steps);
     let metrics = metrics(&records, amplitude, load);
     DsimResult { records, metrics }
+}
+
+/// What stops a run of a deployed set against its design's plant.
+#[derive(Debug, thiserror::Error)]
+pub enum DeployedRunError {
+    /// The design's plant cannot be sampled at the set's period.
+    #[error("sampled plant: {0}")]
+    Plant(#[from] PlantError),
+    /// controller-core refused the set.
+    #[error("the runtime refused the set: {0:?}")]
+    Runtime(ConfigError),
+}
+
+/// The deployed law's step response: `set` (what code generation emits for
+/// `design`) stepped by controller-core's runtime against the design's exact
+/// ZOH plant with the true delay, for the design's `[sim]` reference and
+/// `t_end` — the same stepper as the loop across processes.
+pub fn deployed_step_response(
+    design: &Design,
+    set: &CoefficientSet,
+) -> Result<DsimResult, DeployedRunError> {
+    let mut plant = DiscretePlant::from_design(design, &PlantOverrides::default())?;
+    let mut law = RuntimeLaw::new(set).map_err(DeployedRunError::Runtime)?;
+    Ok(step_response(
+        &mut plant,
+        &mut law,
+        design.sim.reference,
+        design.sim.t_end,
+    ))
 }
 
 /// Step metrics of records of a reference step of `reference`
