@@ -15,16 +15,20 @@ pub enum Exit {
     PeerLost = 3,
     /// 4: the peer is incompatible (protocol version, types, iceoryx2 version, period).
     Incompatible = 4,
+    /// 5: stopped on request (SIGTERM) before the run's end; the plant's
+    /// records and summary are complete up to that period.
+    Stopped = 5,
 }
 
 impl Exit {
     /// Every status, by code.
-    pub const ALL: [Exit; 5] = [
+    pub const ALL: [Exit; 6] = [
         Exit::Done,
         Exit::Failed,
         Exit::Invalid,
         Exit::PeerLost,
         Exit::Incompatible,
+        Exit::Stopped,
     ];
 
     /// The process exit code.
@@ -45,6 +49,7 @@ impl Exit {
             Exit::Invalid => "invalid input",
             Exit::PeerLost => "peer lost or never came",
             Exit::Incompatible => "incompatible peer",
+            Exit::Stopped => "stopped on request",
         }
     }
 }

@@ -27,8 +27,9 @@ use crate::summary::{ControllerSummary, PlantSummary, Summary};
 const EXIT_POLL: Duration = Duration::from_millis(5);
 
 /// How long a process stopped with SIGTERM may take to flush and exit before
-/// it is killed.
-pub const TERM_GRACE: Duration = Duration::from_secs(2);
+/// it is killed: the plant ends at its next period, which in lockstep can
+/// wait up to the lockstep timeout (2 s by default) for an answer.
+pub const TERM_GRACE: Duration = Duration::from_secs(5);
 
 /// What can go wrong launching or watching a process.
 #[derive(Debug, thiserror::Error)]
@@ -157,6 +158,7 @@ impl Launch {
                 Stdio::inherit()
             });
         pin_command(&mut cmd, self.cpu);
+        stop_with_parent(&mut cmd);
         let mut child = cmd.spawn().map_err(|source| LaunchError::Spawn {
             path: self.program.clone(),
             source,
@@ -192,7 +194,30 @@ impl Launch {
             stderr,
             readers: [stdout_reader, stderr_reader],
             status: None,
+            stopped: false,
         })
+    }
+}
+
+/// The child gets SIGTERM when the thread that started it ends (its parent
+/// killed, even with SIGKILL): no loop process outlives `hinf run`.
+fn stop_with_parent(cmd: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    let parent = libc::pid_t::try_from(std::process::id()).unwrap_or(0);
+    // SAFETY: between fork and exec the closure makes only the prctl and
+    // getppid syscalls and builds an io::Error from an errno (no allocation),
+    // as pre_exec requires.
+    unsafe {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The parent may have died before prctl: then nobody would stop us.
+            if libc::getppid() != parent {
+                return Err(std::io::Error::from_raw_os_error(libc::ESRCH));
+            }
+            Ok(())
+        });
     }
 }
 
@@ -205,6 +230,7 @@ pub struct Running {
     stderr: Arc<Mutex<String>>,
     readers: [Option<JoinHandle<()>>; 2],
     status: Option<ExitStatus>,
+    stopped: bool,
 }
 
 impl Running {
@@ -236,6 +262,12 @@ impl Running {
     /// The exit status, once it has exited.
     pub fn status(&self) -> Option<ExitStatus> {
         self.status
+    }
+
+    /// It was stopped by [`Running::terminate`] (SIGTERM, or SIGKILL after
+    /// [`TERM_GRACE`]) rather than exiting on its own.
+    pub fn was_stopped(&self) -> bool {
+        self.stopped
     }
 
     fn timeout(&self, what: &str, guard: Duration) -> LaunchError {
@@ -340,6 +372,7 @@ impl Running {
             self.drain();
             return Ok(s);
         }
+        self.stopped = true;
         if let Ok(pid) = libc::pid_t::try_from(self.child.id()) {
             // SAFETY: kill(2) with a pid of our own child that has not been
             // reaped (try_exit saw it running), so the pid is not reused.

@@ -13,6 +13,7 @@
 //! | [`records`] | the plant's per-period records file (`run.csv`) and its status bits |
 //! | [`report`] | `run.json`, what `hinf run` writes ([`report::RunReport`]) |
 //! | [`launch`] | starting the processes and collecting their events: [`launch::Running`], [`launch::Pair`] |
+//! | [`stop`] | the SIGTERM stop request the processes honour at the next period |
 //! | [`latency`] | latency histograms and their summaries, CPU placement |
 //! | [`bench`](mod@bench) | the command lines of `loopbench loop` and `loopbench periodic` (forwarded by `hinf bench`) and their typed reports ([`bench::LoopReport`], [`bench::PeriodicReport`]) |
 //!
@@ -67,4 +68,5 @@ pub mod mode;
 pub mod records;
 pub mod report;
 pub mod run_id;
+pub mod stop;
 pub mod summary;

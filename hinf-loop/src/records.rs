@@ -64,9 +64,18 @@ pub mod status {
     pub const LATE_ACTUATION: u32 = 1 << 7;
 }
 
-/// Writes records as they come.
+/// Rows between two flushes to the file: a process killed with SIGKILL loses
+/// at most this many rows minus one (one second of a 20 Hz run), and a
+/// lockstep run of 1200 samples pays 60 small writes for it.
+pub const FLUSH_EVERY_ROWS: u64 = 20;
+
+/// Writes records as they come, whole rows only: a row is formatted first
+/// and handed to the buffer in one write, and the buffer is flushed every
+/// [`FLUSH_EVERY_ROWS`] rows, so the file always ends with a whole row.
 pub struct RecordWriter {
     out: BufWriter<std::fs::File>,
+    rows: u64,
+    line: String,
 }
 
 impl RecordWriter {
@@ -74,16 +83,29 @@ impl RecordWriter {
     pub fn create(path: &Path) -> std::io::Result<RecordWriter> {
         let mut out = BufWriter::new(std::fs::File::create(path)?);
         writeln!(out, "{HEADER}")?;
-        Ok(RecordWriter { out })
+        out.flush()?;
+        Ok(RecordWriter {
+            out,
+            rows: 0,
+            line: String::new(),
+        })
     }
 
     /// Append one record.
     pub fn write(&mut self, r: &Record) -> std::io::Result<()> {
-        writeln!(
-            self.out,
+        use std::fmt::Write as _;
+        self.line.clear();
+        let _ = writeln!(
+            self.line,
             "{},{},{},{},{},{}",
             r.k, r.t, r.r, r.y, r.u, r.status
-        )
+        );
+        self.out.write_all(self.line.as_bytes())?;
+        self.rows += 1;
+        if self.rows.is_multiple_of(FLUSH_EVERY_ROWS) {
+            self.out.flush()?;
+        }
+        Ok(())
     }
 
     /// Flush to disk.

@@ -13,8 +13,11 @@ use crate::summary::{ControllerSummary, PlantSummary};
 pub enum ChildExit {
     /// Its exit code (see [`crate::exit::Exit`]).
     Code(i32),
-    /// Ended by a signal, in words.
-    Signal(String),
+    /// Ended by a signal: `{"signal": 9}`.
+    Signal {
+        /// The signal number.
+        signal: i32,
+    },
 }
 
 /// Both children's exits.
@@ -24,6 +27,26 @@ pub struct Exits {
     pub plant: Option<ChildExit>,
     /// `controller-node`.
     pub controller: Option<ChildExit>,
+}
+
+/// How much of the run the records file holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RecordsExtent {
+    /// Rows in `run.csv`.
+    pub rows: u64,
+    /// The last sample recorded (none: no row).
+    pub last_k: Option<u64>,
+}
+
+/// How the run ended, as `hinf run` saw it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Both processes exited with status 0.
+    Completed,
+    /// A process failed or was stopped; `exit_status`, `stopped_by_hinf`
+    /// and `faults` say which and why.
+    Failed,
 }
 
 /// `run.json`. `Step` is the step-metrics type of the caller (the `hinf`
@@ -69,4 +92,12 @@ pub struct RunReport<Step> {
     /// The `error`, `controller_lost` and `plant_lost` events of both sides,
     /// as printed.
     pub faults: Vec<crate::event::Event>,
+    /// Completed, or not.
+    pub outcome: Outcome,
+    /// The processes `hinf run` stopped (SIGTERM) after their peer failed.
+    pub stopped_by_hinf: Vec<String>,
+    /// How far `run.csv` goes (none in a soak or when it could not be read).
+    pub records: Option<RecordsExtent>,
+    /// What `hinf run` itself could not do (read the records, draw the plot).
+    pub problems: Vec<String>,
 }

@@ -48,6 +48,10 @@ pub struct PlantSummary {
     /// schedule left out: their lateness is the backlog, not a wake-up).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wakeup: Option<LatencyDistribution>,
+    /// A stop request (SIGTERM) ended the run before this period; the
+    /// records and counters cover the periods before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped_at: Option<u64>,
 }
 
 /// The counters of a controller run.

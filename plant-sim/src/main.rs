@@ -28,6 +28,8 @@ fn fail(exit: Exit, message: String) -> ExitCode {
 
 fn main() -> ExitCode {
     let args = PlantArgs::parse();
+    // `hinf run` stops a plant with SIGTERM: end at the next period, flush.
+    hinf_loop::stop::install_sigterm_handler();
     let design = match Design::load(&args.design) {
         Ok(d) => d,
         Err(e) => {
@@ -80,8 +82,15 @@ fn main() -> ExitCode {
     }
     match plant_sim::run(&cfg, &mut plant) {
         Ok(summary) => {
+            let stopped = summary.stopped_at;
             emit(&Event::Summary(Summary::Plant(Box::new(summary))));
-            Exit::Done.into()
+            match stopped {
+                Some(k) => fail(
+                    Exit::Stopped,
+                    format!("stopped by SIGTERM before k = {k} (records and summary up to there)"),
+                ),
+                None => Exit::Done.into(),
+            }
         }
         Err(e) => fail(e.exit(), e.to_string()),
     }

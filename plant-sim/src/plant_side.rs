@@ -203,6 +203,10 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
     };
 
     for k in 0..cfg.steps {
+        if hinf_loop::stop::requested() {
+            summary.stopped_at = Some(k);
+            break;
+        }
         if cfg.mode == Mode::Realtime && k > 0 {
             let due = deadline(t0, k);
             let behind = due.has_passed();

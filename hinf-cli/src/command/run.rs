@@ -24,7 +24,7 @@ use hinf_loop::event::Event;
 use hinf_loop::launch::{Pair, controller_summary, plant_summary, sibling};
 use hinf_loop::mode::{Mode, Wait};
 use hinf_loop::records;
-use hinf_loop::report::{ChildExit, Exits, RunReport};
+use hinf_loop::report::{ChildExit, Exits, Outcome, RecordsExtent, RunReport};
 use hinf_loop::run_id::RunId;
 
 /// Arguments of `hinf run`.
@@ -81,22 +81,65 @@ pub struct RunArgs {
 const PEER_FAILURE_GRACE: Duration = Duration::from_secs(5);
 
 fn child_exit(s: Option<ExitStatus>) -> Option<ChildExit> {
-    s.map(|s| match s.code() {
-        Some(c) => ChildExit::Code(c),
-        None => ChildExit::Signal(format!("killed by signal ({s})")),
+    use std::os::unix::process::ExitStatusExt;
+    s.map(|s| match (s.code(), s.signal()) {
+        (Some(c), _) => ChildExit::Code(c),
+        (None, Some(signal)) => ChildExit::Signal { signal },
+        // Neither a code nor a signal does not happen on Unix; say so if it does.
+        (None, None) => ChildExit::Code(-1),
     })
 }
 
 fn exit_text(e: &Option<ChildExit>) -> String {
     match e {
         Some(ChildExit::Code(c)) => c.to_string(),
-        Some(ChildExit::Signal(s)) => s.clone(),
+        Some(ChildExit::Signal { signal }) => format!("killed by signal {signal}"),
         None => "none".into(),
     }
 }
 
-/// The records the plant wrote: (t, r, y, u) columns.
+/// The files of a run in `--out`.
+const RUN_CSV: &str = "run.csv";
+/// `run.json`.
+const RUN_JSON: &str = "run.json";
+/// `run.svg`.
+const RUN_SVG: &str = "run.svg";
+/// The controller's coefficient blob.
+const CONTROLLER_BLOB: &str = "controller.bin";
+/// The lock file that marks an `--out` in use.
+const LOCK_FILE: &str = ".hinf-run.lock";
+
+/// Hold an exclusive lock on `DIR/.hinf-run.lock` for the run: a second
+/// `hinf run` on the same `--out` is refused. flock(2) locks belong to the
+/// open file, so a holder killed with SIGKILL leaves nothing stuck.
+fn lock_out_dir(dir: &Path) -> Result<std::fs::File, Failure> {
+    use std::os::fd::AsRawFd;
+    let path = dir.join(LOCK_FILE);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    // SAFETY: flock on a descriptor we own, kept open for the lock's life.
+    let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
+    if rc != 0 {
+        let e = std::io::Error::last_os_error();
+        return Err(if e.raw_os_error() == Some(libc::EWOULDBLOCK) {
+            Failure::Invalid(format!(
+                "--out {} is in use by another hinf run (it holds {LOCK_FILE})",
+                dir.display()
+            ))
+        } else {
+            Failure::Other(anyhow!("locking {}: {e}", path.display()))
+        });
+    }
+    Ok(file)
+}
+
+/// The records the plant wrote: (k, t, r, y, u) columns.
 struct Records {
+    k: Vec<u64>,
     t: Vec<f64>,
     r: Vec<f64>,
     y: Vec<f64>,
@@ -106,6 +149,7 @@ struct Records {
 fn read_records(path: &Path) -> anyhow::Result<Records> {
     let rows = records::read(path).with_context(|| format!("{}", path.display()))?;
     Ok(Records {
+        k: rows.iter().map(|r| r.k).collect(),
         t: rows.iter().map(|r| r.t).collect(),
         r: rows.iter().map(|r| r.r).collect(),
         y: rows.iter().map(|r| r.y).collect(),
@@ -171,7 +215,7 @@ fn controller_blob(
         other => other,
     }
     .map_err(|e| Failure::Invalid(e.to_string()))?;
-    let path = out.join("controller.bin");
+    let path = out.join(CONTROLLER_BLOB);
     std::fs::write(&path, &generated.blob)
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(path)
@@ -282,6 +326,20 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     .to_string();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
+    // One run per --out at a time; a lock the kernel drops with its holder.
+    let _lock = lock_out_dir(&args.out)?;
+    // Nothing of an earlier run may pass as this run's.
+    for f in [RUN_CSV, RUN_JSON, RUN_SVG, CONTROLLER_BLOB] {
+        match std::fs::remove_file(args.out.join(f)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(Failure::Other(anyhow!(
+                    "removing the earlier {f} in {}: {e}",
+                    args.out.display()
+                )));
+            }
+            _ => {}
+        }
+    }
     // Both processes must be there before anything is generated.
     for name in ["plant-sim", "controller-node"] {
         sibling(name).map_err(|e| Failure::Other(e.into()))?;
@@ -291,7 +349,7 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
         .steps
         .unwrap_or_else(|| (design.sim.t_end / design.deploy.discrete.ts).round() as u64);
     let (mode, wait) = (args.mode, args.wait);
-    let records = args.out.join("run.csv");
+    let records = args.out.join(RUN_CSV);
     let run = run_id
         .parse::<RunId>()
         .map_err(|e| Failure::Invalid(e.to_string()))?;
@@ -338,16 +396,39 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
         .cloned()
         .collect();
 
+    // From here on nothing returns early: run.json is written whatever
+    // happened, and says it.
+    let mut problems = Vec::new();
     let recs = if args.soak {
         None
     } else {
-        read_records(&records).ok()
+        read_records(&records)
+            .map_err(|e| problems.push(format!("reading the records: {e:#}")))
+            .ok()
     };
-    let metrics = recs.as_ref().and_then(|r| step_metrics(r, &design));
-    if let Some(r) = &recs {
+    let completed = [plant.status(), ctl.status()]
+        .iter()
+        .all(|s| s.is_some_and(|s| s.success()));
+    // Step metrics of a run cut short would describe another experiment.
+    let metrics = recs
+        .as_ref()
+        .filter(|_| completed)
+        .and_then(|r| step_metrics(r, &design));
+    if let Some(r) = recs.as_ref().filter(|r| !r.t.is_empty()) {
         let title = format!("{} across processes ({mode}, {wait})", design.name);
-        plot(r, &title, &args.out.join("run.svg"))?;
+        if let Err(e) = plot(r, &title, &args.out.join(RUN_SVG)) {
+            problems.push(format!("drawing {RUN_SVG}: {e:#}"));
+        }
     }
+    let extent = recs.as_ref().map(|r| RecordsExtent {
+        rows: r.t.len() as u64,
+        last_k: r.k.last().copied(),
+    });
+    let stopped_by_hinf: Vec<String> = [plant, ctl]
+        .iter()
+        .filter(|r| r.was_stopped())
+        .map(|r| r.name().to_string())
+        .collect();
     let contiguous =
         ps.as_ref().is_some_and(|p| p.contiguous) && cs.as_ref().is_some_and(|c| c.contiguous);
     let report = RunReport {
@@ -378,8 +459,16 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
         plant: ps,
         controller: cs,
         faults,
+        outcome: if completed {
+            Outcome::Completed
+        } else {
+            Outcome::Failed
+        },
+        stopped_by_hinf,
+        records: extent,
+        problems,
     };
-    let json_path = args.out.join("run.json");
+    let json_path = args.out.join(RUN_JSON);
     std::fs::write(
         &json_path,
         serde_json::to_string_pretty(&report).context("run.json")? + "\n",

@@ -5,3 +5,4 @@ mod loop_cli;
 mod loop_faults;
 mod loop_lockstep;
 mod loop_realtime;
+mod run_faults;
