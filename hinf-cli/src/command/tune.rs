@@ -106,7 +106,18 @@ pub fn run(args: TuneArgs) -> CmdResult {
         }
     })?;
     if args.json {
-        let v = serde_json::to_value(&r).map_err(|e| Failure::Other(e.into()))?;
+        /// `--json`: the result under the design's name, as every command's JSON.
+        #[derive(serde::Serialize)]
+        struct Named<'a, T> {
+            name: &'a str,
+            #[serde(flatten)]
+            result: &'a T,
+        }
+        let named = Named {
+            name: &design.name,
+            result: &r,
+        };
+        let v = serde_json::to_value(&named).map_err(|e| Failure::Other(e.into()))?;
         println!("{v}");
     } else {
         print!("{}", summary(&r, &args.file));

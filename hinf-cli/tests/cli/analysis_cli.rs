@@ -160,3 +160,48 @@ fn discrete_simulation_tracks_the_continuous_one() {
         assert!((oc - od).abs() < OVERSHOOT_GAP_PCT, "{f}: {oc} vs {od}");
     }
 }
+
+/// One vocabulary across the commands: the design name is `name`, the step
+/// metrics are `step`, and the certificates are `{"paper": …, "tight": …}`
+/// wherever they appear.
+#[test]
+fn every_json_output_speaks_one_vocabulary() {
+    let file = "designs/smith-k0.5.toml";
+    for args in [
+        vec!["synth", file, "--json"],
+        vec!["analyze", file, "--json"],
+        vec!["tune", file, "--json"],
+        vec!["simulate", file, "--json"],
+        vec!["simulate", file, "--json", "--discrete"],
+    ] {
+        let v = json(&args);
+        assert_eq!(v["name"], "smith-k0.5", "{args:?}: {v}");
+        assert!(v.get("design").is_none(), "{args:?}: `design` is `name`");
+        assert!(v.get("metrics").is_none(), "{args:?}: `metrics` is `step`");
+    }
+    for args in [
+        vec!["analyze", file, "--json"],
+        vec!["simulate", file, "--json"],
+    ] {
+        let v = json(&args);
+        assert!(v["step"]["overshoot_pct"].is_f64(), "{args:?}: {v}");
+    }
+    let a = json(&["analyze", file, "--json"]);
+    let out = std::env::temp_dir().join(format!("hinf-vocab-{}", std::process::id()));
+    let g = hinf(&["codegen", file, "--out", out.to_str().unwrap()]);
+    assert!(g.status.success(), "{}", String::from_utf8_lossy(&g.stderr));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("smith-k0.5.report.json")).unwrap())
+            .unwrap();
+    assert_eq!(report["name"], "smith-k0.5");
+    for v in [&a, &report] {
+        for form in ["paper", "tight"] {
+            let c = &v["certificates"][form];
+            assert!(
+                c["holds"].is_boolean() && c["margin"].is_f64(),
+                "{form}: {v}"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
