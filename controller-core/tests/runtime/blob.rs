@@ -273,21 +273,108 @@ fn a_small_output_buffer_is_an_error() {
     );
 }
 
+/// The CRC is compared in all 32 bits: a CRC that differs from the right one in any single
+/// byte (every other value of that byte, the high byte included) is rejected, for the blob as
+/// written and for a body changed under a recomputed CRC.
+#[test]
+fn the_crc_is_compared_in_full() {
+    for set in fixtures() {
+        let good = encode(&set);
+        // A changed body (a flipped bit in the last byte of the set, a coefficient or a full
+        // scale) with its own CRC: accepted or refused on its contents, never a CRC mismatch.
+        let n = good.len() - 4;
+        let mut changed = good.clone();
+        changed[n - 1] ^= 0x01;
+        let crc = controller_core::blob::BLOB_CRC.checksum(&changed[..n]);
+        changed[n..].copy_from_slice(&crc.to_le_bytes());
+        assert_ne!(
+            CoefficientSet::from_blob(&changed),
+            Err(BlobError::CrcMismatch)
+        );
+        for blob in [good, changed] {
+            for byte in n..n + 4 {
+                for value in 0..=255u8 {
+                    if value == blob[byte] {
+                        continue;
+                    }
+                    let mut bad = blob.clone();
+                    bad[byte] = value;
+                    assert_eq!(
+                        CoefficientSet::from_blob(&bad),
+                        Err(BlobError::CrcMismatch),
+                        "CRC byte {} set to {value:#04x}",
+                        byte - n
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Re-encodes `bytes` with a varint of `at` written one byte longer (`0x80 | low bits`, then
+/// the rest), and the CRC recomputed.
+fn overlong_at(blob: &[u8], at: usize) -> Vec<u8> {
+    let n = blob.len() - 4;
+    assert!(blob[at] < 0x80, "a one-byte varint");
+    let mut body = blob[..at].to_vec();
+    body.extend_from_slice(&[0x80 | blob[at], 0x00]);
+    body.extend_from_slice(&blob[at + 1..n]);
+    let crc = controller_core::blob::BLOB_CRC.checksum(&body);
+    body.extend_from_slice(&crc.to_le_bytes());
+    body
+}
+
+/// The codec is not canonical: postcard's decoder accepts an overlong varint (here the format
+/// version 1 written as `81 00`), so two blobs of one set can differ. The encoder writes the
+/// shortest form, so re-encoding an accepted blob gives the canonical blob of its set. (The
+/// other fields leave no freedom: floats are their 8 or 4 bytes, option tags and bools must be
+/// 0 or 1.)
+#[test]
+fn an_overlong_varint_is_accepted_and_re_encodes_canonically() {
+    for set in fixtures() {
+        let blob = encode(&set);
+        let long = overlong_at(&blob, MAGIC.len());
+        assert_eq!(long.len(), blob.len() + 1);
+        let decoded = CoefficientSet::from_blob(&long).expect("accepted");
+        assert_eq!(decoded, set);
+        assert_eq!(encode(&decoded), blob);
+    }
+}
+
+/// What an accepted blob must satisfy: its set re-encodes to the canonical blob, which decodes
+/// to the same set; that blob is the input itself unless the input used longer varints than
+/// needed (the only freedom the format has, see above), which only makes it longer.
+fn accepted_blob_re_encodes(bytes: &[u8], set: &CoefficientSet) -> Result<(), TestCaseError> {
+    prop_assert_eq!(set.validate(), Ok(()));
+    let re = encode(set);
+    prop_assert_eq!(CoefficientSet::from_blob(&re), Ok(set.clone()));
+    if re.len() == bytes.len() {
+        prop_assert_eq!(&re[..], bytes);
+    } else {
+        prop_assert!(re.len() < bytes.len(), "{} vs {}", re.len(), bytes.len());
+    }
+    Ok(())
+}
+
 proptest! {
     // Modest in CI; see the module docs for a million.
     #![proptest_config(ProptestConfig { cases: proptest_cases(256), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
-        let _ = CoefficientSet::from_blob(&bytes);
+        if let Ok(set) = CoefficientSet::from_blob(&bytes) {
+            accepted_blob_re_encodes(&bytes, &set)?;
+        }
         // Also with the right magic in front, so the decoder gets past the first check.
         let mut framed = MAGIC.to_vec();
         framed.extend_from_slice(&bytes);
-        let _ = CoefficientSet::from_blob(&framed);
+        if let Ok(set) = CoefficientSet::from_blob(&framed) {
+            accepted_blob_re_encodes(&framed, &set)?;
+        }
     }
 
     #[test]
-    fn mutated_blobs_never_panic_and_valid_ones_revalidate(
+    fn mutated_blobs_never_panic_and_accepted_ones_re_encode(
         which in 0usize..5,
         edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..8),
         fix_crc in any::<bool>(),
@@ -304,7 +391,7 @@ proptest! {
             blob[n..].copy_from_slice(&crc.to_le_bytes());
         }
         if let Ok(set) = CoefficientSet::from_blob(&blob) {
-            prop_assert_eq!(set.validate(), Ok(()));
+            accepted_blob_re_encodes(&blob, &set)?;
         }
     }
 }

@@ -1,7 +1,8 @@
 //! The Q31 section kernel against an independent `i128` reference: every variant (run-time
 //! shift, compile-time shift, chained input history) gives the floor of the accumulator
 //! shifted by f, saturated, and keeps the shifted-out bits, for any coefficients within the
-//! validated bound and any signals.
+//! validated bound and any signals. And the conversion of physical values to Q31: round half
+//! away from zero, saturated, against `f64::round`.
 
 use crate::common;
 
@@ -142,6 +143,73 @@ fn check_cascade<const F: u32>(
     prop_assert_eq!(q31::cascade_fixed::<3, 0>(&secs, &mut own, x), v);
     prop_assert_eq!(own, expected);
     Ok(())
+}
+
+/// `from_phys` by its definition: the f32 product `x·scale` rounded half away from zero
+/// (`f64::round`, exact on an f32 value), saturated to `i32`; NaN is 0.
+fn from_phys_reference(x: f32, scale: f32) -> i32 {
+    let v = f64::from(x * scale);
+    if v.is_nan() {
+        0
+    } else {
+        v.round().clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32
+    }
+}
+
+/// Ties, exactly representable in f32 (|n| < 2^23), round away from zero, and the f32 just
+/// inside a tie rounds towards it; at scale 1 and at the power-of-two scale of the fixture
+/// (full scale 16: 2^27, so the product is exact).
+#[test]
+fn q31_ties_round_half_away_from_zero() {
+    let mut n = 0i32;
+    let mut checked = 0;
+    while n < (1 << 23) {
+        for scale in [1.0f32, (1u32 << 27) as f32] {
+            let tie = (n as f32 + 0.5) / scale;
+            assert_eq!(tie * scale, n as f32 + 0.5, "n = {n}: the tie is exact");
+            assert_eq!(q31::from_phys(tie, scale), n + 1, "+{n}.5 at scale {scale}");
+            assert_eq!(
+                q31::from_phys(-tie, scale),
+                -(n + 1),
+                "-{n}.5 at scale {scale}"
+            );
+            let inside = (n as f32 + 0.5).next_down() / scale;
+            assert_eq!(q31::from_phys(inside, scale), n, "below +{n}.5");
+            assert_eq!(q31::from_phys(-inside, scale), -n, "above -{n}.5");
+            checked += 1;
+        }
+        n = n * 3 + 1;
+    }
+    assert!(checked > 20);
+    // The rails: 2^31 − 0.5 is not an f32, 2^31 is and saturates; −2^31 is exactly i32::MIN.
+    assert_eq!(q31::from_phys(2_147_483_648.0, 1.0), i32::MAX);
+    assert_eq!(q31::from_phys(-2_147_483_648.0, 1.0), i32::MIN);
+    assert_eq!(q31::from_phys(-2_147_483_904.0, 1.0), i32::MIN);
+    assert_eq!(q31::from_phys(f32::NAN, 1.0), 0);
+}
+
+/// Any finite or infinite f32 with any scale of the range full scales give.
+fn phys() -> impl Strategy<Value = f32> {
+    prop_oneof![
+        3 => any::<f32>(),
+        2 => (-8_388_608i32..8_388_608).prop_map(|n| n as f32 + 0.5),
+        1 => -2.0f32..2.0,
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: proptest_cases(512), failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn from_phys_rounds_half_away_from_zero_and_saturates(
+        x in phys(),
+        scale_exp in -20i32..40,
+        mantissa in 1.0f32..2.0,
+    ) {
+        for scale in [1.0f32, 2f32.powi(scale_exp), mantissa * 2f32.powi(scale_exp)] {
+            prop_assert_eq!(q31::from_phys(x, scale), from_phys_reference(x, scale), "x = {}, scale = {}", x, scale);
+        }
+    }
 }
 
 proptest! {
