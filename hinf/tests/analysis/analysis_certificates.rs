@@ -284,36 +284,90 @@ fn smith_non_robust_fails_at_4_5_and_tuned_is_stable() {
     }
 }
 
-proptest::proptest! {
-    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+/// Cases of the random-design property below (a fixed seed, so the counts repeat; about
+/// 0.2 s in release).
+const RANDOM_CASES: u32 = 96;
 
-    /// Random stable second-order plants, delays and weight scales: whenever
-    /// the neglect certificate holds (paper or tight), the real loop is stable
-    /// for every sampled delay in [0, K].
-    #[test]
-    fn random_designs_certificate_implies_exact(
-        p1 in 0.2f64..5.0,
-        p2 in 0.2f64..5.0,
-        gain in 0.2f64..10.0,
-        delay in 0.1f64..6.0,
-        log_scale in -9.0f64..0.5,
-    ) {
+/// Least number of the [`RANDOM_CASES`] draws whose certificate (paper or tight) held, so the
+/// implication is tested on certified designs and not only vacuously (a certificate that
+/// never holds, or a synthesis that refuses everything, passes "certificate implies stable").
+/// Measured: 47 of 96 held (the weight scale spans aggressive designs that no certificate
+/// covers); 35 leaves room for small numerical changes.
+const MIN_RANDOM_HELD: usize = 35;
+
+/// Most draws the synthesis may refuse: none are refused today (second-order plants with
+/// the paper's weights are all regular problems).
+const MAX_RANDOM_REFUSED: usize = 5;
+
+/// Random stable second-order plants, delays and weight scales: whenever the neglect
+/// certificate holds (paper or tight), the real loop is stable for every sampled delay in
+/// [0, K]; and it holds often enough.
+#[test]
+fn random_designs_certificate_implies_exact() {
+    use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+    use std::cell::Cell;
+    let held = Cell::new(0usize);
+    let degenerate = Cell::new(0usize);
+    let mut runner = TestRunner::new_with_rng(
+        Config {
+            cases: RANDOM_CASES,
+            failure_persistence: None,
+            ..Config::default()
+        },
+        TestRng::deterministic_rng(RngAlgorithm::ChaCha),
+    );
+    let strategy = (
+        0.2f64..5.0,
+        0.2f64..5.0,
+        0.2f64..10.0,
+        0.1f64..6.0,
+        -9.0f64..0.5,
+    );
+    let result = runner.run(&strategy, |(p1, p2, gain, delay, log_scale)| {
         // M weight 50·e^(log_scale)·s: from 6e-3·s (aggressive) to 80·s.
         let mut d = with_delay(&builtin::design_i().with_m_scale(log_scale.exp()), delay);
         d.problem.plant.num = hinf::model::poly::Poly::from_desc(&[gain]);
         d.problem.plant.den = hinf::model::poly::Poly::from_desc(&[1.0, p1 + p2, p1 * p2]);
         let Ok(syn) = synthesize(&d.problem) else {
             // A numerically degenerate draw is not what this property is about.
+            degenerate.set(degenerate.get() + 1);
             return Ok(());
         };
+        let mut any = false;
         for form in [Form::Paper, Form::Tight] {
             if certificate(&syn, form).unwrap().holds {
+                any = true;
                 for f in COVERED_FRACTIONS {
                     let mut l = DelayLoop::from_synthesis(&syn);
                     l.terms[0].delay = f * delay;
-                    proptest::prop_assert!(nyquist(&l).unwrap().stable, "{form:?}, τ = {}", f * delay);
+                    proptest::prop_assert!(
+                        nyquist(&l).unwrap().stable,
+                        "{form:?}, τ = {}",
+                        f * delay
+                    );
                 }
             }
         }
+        held.set(held.get() + usize::from(any));
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{e}");
     }
+    eprintln!(
+        "{} of {RANDOM_CASES} certified, {} refused by the synthesis",
+        held.get(),
+        degenerate.get()
+    );
+    assert!(
+        degenerate.get() <= MAX_RANDOM_REFUSED,
+        "the synthesis refused {} of {RANDOM_CASES} regular designs",
+        degenerate.get()
+    );
+    assert!(
+        held.get() >= MIN_RANDOM_HELD,
+        "a certificate held in only {} of {RANDOM_CASES} cases ({} refused by the synthesis)",
+        held.get(),
+        degenerate.get()
+    );
 }

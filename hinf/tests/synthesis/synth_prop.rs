@@ -212,17 +212,13 @@ proptest! {
 /// Designs drawn from a fixed seed, so the count is reproducible.
 const SAMPLE: usize = 200;
 
-/// Least share of certified results on the paper-like sample: all 200
-/// certify now (0.02 % failures in the seeded scan of 5000); before the
-/// fix three of these 200 failed (#11, #34, #84), below this share.
-const MIN_CERTIFIED: f64 = 0.99;
-
-#[test]
-fn paper_like_designs_are_nearly_all_certified() {
+/// How many of the [`SAMPLE`] designs drawn from `ranges` with the deterministic seed come back
+/// certified (each outcome checked by [`certified_or_typed`]).
+fn certified_count(ranges: Ranges) -> usize {
     use proptest::strategy::ValueTree;
     use proptest::test_runner::TestRunner;
     let mut runner = TestRunner::deterministic();
-    let strategy = design_strategy(PAPER_LIKE);
+    let strategy = design_strategy(ranges);
     let mut certified = 0;
     for _ in 0..SAMPLE {
         let design = strategy.new_tree(&mut runner).unwrap().current();
@@ -230,9 +226,40 @@ fn paper_like_designs_are_nearly_all_certified() {
             certified += 1;
         }
     }
+    certified
+}
+
+/// Least share of certified results on the paper-like sample: all 200
+/// certify now (0.02 % failures in the seeded scan of 5000); before the
+/// fix three of these 200 failed (#11, #34, #84), below this share.
+const MIN_CERTIFIED: f64 = 0.99;
+
+/// Least share of certified results on the wide sample. The seeded scan of
+/// 5000 certifies 97.06 % (see [`WIDE`]) and this sample of 200 certifies
+/// 194 (97 %); 90 % leaves room for a few more refusals (three binomial
+/// standard deviations at 97 % are ±3.6 %), while a synthesis that refuses
+/// what it should solve fails it: with a loosened λ stopping rule 56 of 200
+/// designs were refused (72 %), and "certified or a typed error" alone
+/// passed.
+const MIN_CERTIFIED_WIDE: f64 = 0.90;
+
+#[test]
+fn paper_like_designs_are_nearly_all_certified() {
+    let certified = certified_count(PAPER_LIKE);
     let share = certified as f64 / SAMPLE as f64;
     assert!(
         share >= MIN_CERTIFIED,
+        "only {certified} of {SAMPLE} certified"
+    );
+}
+
+#[test]
+fn wide_designs_are_mostly_certified() {
+    let certified = certified_count(WIDE);
+    let share = certified as f64 / SAMPLE as f64;
+    eprintln!("wide: {certified} of {SAMPLE} certified");
+    assert!(
+        share >= MIN_CERTIFIED_WIDE,
         "only {certified} of {SAMPLE} certified"
     );
 }
