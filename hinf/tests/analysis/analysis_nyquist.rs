@@ -162,6 +162,46 @@ fn delay_margin_takes_every_crossing() {
     );
 }
 
+/// Two gain crossings, the second binding, in closed form: L = k·s/(s+1)²·e^(−sT0) has
+/// |L| = kω/(1 + ω²), which crosses 1 at ω₁,₂ = (k ∓ √(k² − 4))/2 (ω₁ω₂ = 1), and
+/// arg L = π/2 − 2·atan ω − ωT0. The extra lag that puts L on −1 is φ = arg L + π:
+/// φ₁ = 3π/2 − 2·atan ω₁ − ω₁T0 at the slow crossing, φ₂ = π/2 + 2·atan ω₁ − ω₂T0 at the fast
+/// one (atan ω₂ = π/2 − atan ω₁). The delay margin is the smaller φᵢ/ωᵢ, the second's; the
+/// first is many times larger, so a margin taken from the first crossing alone (or from the
+/// largest) fails here.
+#[test]
+fn delay_margin_is_the_smaller_of_two_crossings() {
+    use std::f64::consts::PI;
+    for (k, t0) in [(3.0_f64, 0.0), (3.0, 0.3), (5.0, 0.1)] {
+        let l = DelayLoop::plain(tf(&[k, 0.0], &[1.0, 2.0, 1.0]), t0);
+        let root = (k * k - 4.0).sqrt();
+        let (w1, w2) = ((k - root) / 2.0, (k + root) / 2.0);
+        let dm1 = (1.5 * PI - 2.0 * w1.atan() - w1 * t0) / w1;
+        let dm2 = (0.5 * PI + 2.0 * w1.atan() - w2 * t0) / w2;
+        assert!(dm2 > 0.0 && dm1 > 5.0 * dm2, "k = {k}: {dm1} vs {dm2}");
+        let cs = gain_crossings(&l).unwrap();
+        assert_eq!(cs.len(), 2, "k = {k}: {cs:?}");
+        for (c, (w, dm)) in cs.iter().zip([(w1, dm1), (w2, dm2)]) {
+            assert!(
+                (c.omega - w).abs() < CROSSING_AGREEMENT * w,
+                "{c:?} vs ω = {w}"
+            );
+            assert!(
+                (c.delay_margin - dm).abs() < CROSSING_AGREEMENT * dm,
+                "{c:?} vs {dm}"
+            );
+        }
+        let margin = delay_margin(&l).unwrap();
+        assert!(
+            (margin - dm2).abs() < CROSSING_AGREEMENT * dm2,
+            "k = {k}, T0 = {t0}: {margin} vs {dm2} (first crossing {dm1})"
+        );
+        // The exact test flips there.
+        let stable = |d: f64| nyquist(&l.with_extra_delay(d)).unwrap().stable;
+        assert!(stable(0.999 * dm2) && !stable(1.001 * dm2), "k = {k}");
+    }
+}
+
 /// Design (i) with k = 50 is conservative, as the paper says: stable with
 /// the true 3 s delay and tolerating more than as much again.
 #[test]

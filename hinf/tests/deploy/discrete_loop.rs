@@ -10,6 +10,7 @@ use hinf::model::rational::Rational;
 use hinf::sim::plant::{ContinuousModel, DiscretePlant, PlantOverrides};
 use hinf::sim::stepper::{self, ReferenceLaw};
 use nalgebra::DVector;
+use num_complex::Complex64;
 
 fn design(name: &str) -> Design {
     Design::load(format!("{}/../designs/{name}.toml", env!("CARGO_MANIFEST_DIR")).as_ref()).unwrap()
@@ -262,5 +263,60 @@ fn whole_sample_model_delay_is_recognised() {
         let z = num_complex::Complex64::from_polar(1.0, th);
         let diff = m.delayed.eval(z) - z * m.g0.eval(z);
         assert!(diff.norm() < 1e-12 * m.g0.eval(z).norm(), "θ = {th}");
+    }
+}
+
+/// The frequency response of a deployed cascade at `theta` rad/sample: gain·Π sections, each
+/// (b0 + b1 z⁻¹ + b2 z⁻²)/(1 + a1 z⁻¹ + a2 z⁻²) at z = e^(jθ).
+fn cascade_response(c: &controller_core::coefficients::Cascade, theta: f64) -> Complex64 {
+    let zi = Complex64::from_polar(1.0, -theta);
+    c.sections
+        .iter()
+        .map(|s| (s.b0 + s.b1 * zi + s.b2 * zi * zi) / (1.0 + s.a1 * zi + s.a2 * zi * zi))
+        .product::<Complex64>()
+        * c.gain
+}
+
+/// The deployed law's sections reproduce C0(jω) at the relative accuracy of the pole-zero
+/// grouping and the f64 sections (the roots of C0 are found, mapped and multiplied out).
+const DEPLOYED_RESPONSE_REL: f64 = 1e-9;
+
+/// A prewarped Tustin law, as deployed (the coefficient set's sections), matches the
+/// continuous C0(jω₀) at the prewarp frequency ω₀, for several ω₀ up to half of Nyquist,
+/// while the plain Tustin law is off there by the frequency warping
+/// (2/ts)·tan(ω₀ts/2) ≠ ω₀.
+#[test]
+fn a_prewarped_law_matches_c0_at_the_prewarp_frequency() {
+    for name in ["fig5-k50", "fig6-k10", "smith-robust"] {
+        let base = design(name);
+        let syn = hinf::synthesis::synthesize(&base.problem).unwrap();
+        let ts = base.deploy.discrete.ts;
+        let nyquist = std::f64::consts::PI / ts;
+        for w0 in [0.3, 2.0, 0.5 * nyquist] {
+            let want = syn.controller.eval_jw(w0);
+            let deployed = |prewarp: Option<f64>| {
+                let mut d = base.clone();
+                d.deploy.discrete.method = hinf::design::Method::Tustin;
+                d.deploy.discrete.prewarp = prewarp;
+                let g = hinf::deploy::generate_synthesis(&d, &syn).unwrap();
+                cascade_response(&g.set.controller, w0 * ts)
+            };
+            let pre = deployed(Some(w0));
+            let rel = (pre - want).norm() / want.norm();
+            assert!(
+                rel < DEPLOYED_RESPONSE_REL,
+                "{name}, ω₀ = {w0}: prewarped {pre} vs C0(jω₀) {want} ({rel:.1e})"
+            );
+            // Without the prewarp the law is evaluated at the warped frequency: visibly off.
+            let plain = deployed(None);
+            let warped = 2.0 / ts * (w0 * ts / 2.0).tan();
+            let rel_plain = (plain - want).norm() / want.norm();
+            let rel_warped = (plain - syn.controller.eval_jw(warped)).norm() / want.norm();
+            assert!(rel_warped < DEPLOYED_RESPONSE_REL, "{name}: plain Tustin");
+            assert!(
+                rel_plain > 1e3 * DEPLOYED_RESPONSE_REL,
+                "{name}, ω₀ = {w0}: the warping ({rel_plain:.1e}) must show"
+            );
+        }
     }
 }
