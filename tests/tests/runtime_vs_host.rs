@@ -6,6 +6,9 @@
 //! The inputs are a realistic (r, y) record: a closed-loop run of the host law
 //! on the exact discrete plant with measurement noise; both laws are then fed
 //! the same record, so their outputs are comparable sample by sample.
+//!
+//! Both of those laws come from the same discretisation, so the last test checks the deployed
+//! law against a Tustin discretisation of C0(s) done here by hand.
 
 use controller_core::NumberFormat;
 use hinf::deploy::{self, Generated};
@@ -13,6 +16,7 @@ use hinf::design::{Design, Scenario};
 use hinf::sim::plant::{DiscretePlant, PlantOverrides};
 use hinf::sim::stepper::{self, ControlLaw, ReferenceLaw, RuntimeLaw};
 use hinf::synthesis;
+use num_complex::Complex64;
 
 /// Samples compared: the report's error-bound horizon.
 const STEPS: usize = hinf::deploy::quantise::DEFAULT_HORIZON;
@@ -139,4 +143,166 @@ fn fractional_smith_runtime_matches_the_host_law() {
     let g = generated(&d);
     assert!(g.set.smith.as_ref().unwrap().delayed_model.is_some());
     check(&d);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The deployed law against an independent discretisation. Both sides above come from the same
+// code generation (C0(z) from `hinf::deploy::discretise`), so a discretisation bug would show
+// on neither; here C0(z) is computed by hand from C0(s) with plain polynomial arithmetic.
+
+/// a·b, coefficients lowest power first.
+fn poly_mul(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            out[i + j] += x * y;
+        }
+    }
+    out
+}
+
+/// Σₖ pₖ·cᵏ·(z − 1)ᵏ·(z + 1)ⁿ⁻ᵏ: p(s) under s = c·(z − 1)/(z + 1), times (z + 1)ⁿ.
+fn bilinear(p: &[f64], c: f64, n: usize) -> Vec<f64> {
+    let mut out = vec![0.0; n + 1];
+    for (k, &pk) in p.iter().enumerate() {
+        let mut term = vec![pk * c.powi(k as i32)];
+        for _ in 0..k {
+            term = poly_mul(&term, &[-1.0, 1.0]);
+        }
+        for _ in k..n {
+            term = poly_mul(&term, &[1.0, 1.0]);
+        }
+        for (o, t) in out.iter_mut().zip(&term) {
+            *o += t;
+        }
+    }
+    out
+}
+
+/// C0(z) = B(z)/A(z) by Tustin (prewarped at ω when given), lowest power of z first.
+fn tustin_by_hand(
+    c0: &hinf::model::rational::Rational,
+    ts: f64,
+    prewarp: Option<f64>,
+) -> (Vec<f64>, Vec<f64>) {
+    let c = match prewarp {
+        None => 2.0 / ts,
+        Some(w) => w / (w * ts / 2.0).tan(),
+    };
+    let n = c0.den.degree();
+    (
+        bilinear(c0.num.coeffs(), c, n),
+        bilinear(c0.den.coeffs(), c, n),
+    )
+}
+
+fn eval(p: &[f64], z: Complex64) -> Complex64 {
+    p.iter()
+        .rev()
+        .fold(Complex64::new(0.0, 0.0), |acc, &c| acc * z + c)
+}
+
+/// The deployed cascade gain·Π (b0 + b1 z⁻¹ + b2 z⁻²)/(1 + a1 z⁻¹ + a2 z⁻²) at z.
+fn cascade_at(c: &controller_core::coefficients::Cascade, z: Complex64) -> Complex64 {
+    let zi = 1.0 / z;
+    c.sections
+        .iter()
+        .map(|s| (s.b0 + s.b1 * zi + s.b2 * zi * zi) / (1.0 + s.a1 * zi + s.a2 * zi * zi))
+        .product::<Complex64>()
+        * c.gain
+}
+
+/// The impulse response of B(z)/A(z) (lowest power first) by its difference equation.
+fn impulse_by_hand(b: &[f64], a: &[f64], steps: usize) -> Vec<f64> {
+    let n = a.len() - 1;
+    let lead = a[n];
+    let mut u = vec![0.0; steps];
+    for k in 0..steps {
+        // z⁻ⁱ has coefficient b[n − i] (a[n − i]) after dividing by zⁿ; the input is δ[k].
+        let mut acc = if k <= n { b[n - k] } else { 0.0 };
+        for i in 1..=n.min(k) {
+            acc -= a[n - i] * u[k - i];
+        }
+        u[k] = acc / lead;
+    }
+    u
+}
+
+/// Frequency-response agreement of the deployed sections with the hand-made C0(z): the roots
+/// of C0 are found, mapped, grouped and multiplied out on one side, the polynomials expanded
+/// on the other.
+const INDEPENDENT_FREQ_REL: f64 = 1e-9;
+/// The f64 runtime's impulse response against the hand-made difference equation, relative to
+/// its peak (the direct form of a 4th-order law near z = 1 loses a few digits).
+const INDEPENDENT_IMPULSE_REL: f64 = 1e-8;
+/// 20 s at ts = 0.05 s: past every transient of the paper's laws.
+const IMPULSE_STEPS: usize = 400;
+
+fn check_against_hand_tustin(d: &Design) {
+    let syn = synthesis::synthesize(&d.problem).unwrap();
+    let g = deploy::generate_synthesis(d, &syn).unwrap();
+    let spec = &d.deploy.discrete;
+    assert_eq!(spec.method, hinf::design::Method::Tustin, "{}", d.name);
+    let ts = spec.ts;
+    let (b, a) = tustin_by_hand(&syn.controller, ts, spec.prewarp);
+    // Frequency response, from below the law's corners to 0.9 of Nyquist. (Not much lower:
+    // the expanded polynomials cancel near their root z = 1, about 1e-11/|z − 1| relative.)
+    for w in [
+        0.03,
+        0.1,
+        0.3,
+        1.0,
+        5.0,
+        20.0,
+        0.9 * std::f64::consts::PI / ts,
+    ] {
+        let z = Complex64::from_polar(1.0, w * ts);
+        let want = eval(&b, z) / eval(&a, z);
+        let got = cascade_at(&g.set.controller, z);
+        let rel = (got - want).norm() / want.norm();
+        assert!(
+            rel < INDEPENDENT_FREQ_REL,
+            "{}: at ω = {w} the deployed law gives {got}, Tustin by hand {want} ({rel:.1e})",
+            d.name
+        );
+    }
+    // The f64 runtime (anti-windup form, sections in increment form) driven by an impulse
+    // in r, with y = 0: its output is C0(z)'s impulse response (unsaturated).
+    use controller_core::controller::{Controller, ControllerState, Options};
+    let c = Controller::<controller_core::kernel::F64, 8>::new(&g.set, Options::default()).unwrap();
+    let mut s = ControllerState::new(&c);
+    let want = impulse_by_hand(&b, &a, IMPULSE_STEPS);
+    let peak = want.iter().fold(0.0f64, |m, u| m.max(u.abs()));
+    assert!(
+        peak > 0.0 && peak < d.deploy.runtime.u_max,
+        "{}: unsaturated",
+        d.name
+    );
+    let worst = want
+        .iter()
+        .enumerate()
+        .map(|(k, w)| (c.step(&mut s, if k == 0 { 1.0 } else { 0.0 }, 0.0) - w).abs())
+        .fold(0.0f64, f64::max);
+    eprintln!(
+        "{}: runtime vs hand-made Tustin impulse response: {:.1e} of peak",
+        d.name,
+        worst / peak
+    );
+    assert!(
+        worst <= INDEPENDENT_IMPULSE_REL * peak,
+        "{}: runtime impulse response off by {worst:e} (peak {peak})",
+        d.name
+    );
+    assert_eq!(s.status().saturated, 0);
+}
+
+/// Every kind of design (neglect, Padé, Smith) and a prewarped Tustin law.
+#[test]
+fn the_deployed_law_matches_an_independent_tustin_discretisation() {
+    for name in ["fig5-k50", "fig6-k10", "smith-robust"] {
+        check_against_hand_tustin(&design(name));
+    }
+    let mut d = design("fig6-k5");
+    d.deploy.discrete.prewarp = Some(2.0);
+    check_against_hand_tustin(&d);
 }
