@@ -70,7 +70,9 @@
 //! Signals (r, y, ŷ, u and every node between sections) are Q31: an `i32` `q` stands for
 //! `q / 2^31` of a full-scale value, so the range is `[−1, 1 − 2⁻³¹]`. Physical signals map to
 //! Q31 through [`Q31Tables::input_full_scale`] (r, y and the model outputs) and
-//! [`Q31Tables::output_full_scale`] (u). Coefficients are `i32` with
+//! [`Q31Tables::output_full_scale`] (u); physical values are `f32`, so both full scales must
+//! lie in [`Q31_FULL_SCALE_MIN`]`..=`[`Q31_FULL_SCALE_MAX`] (validated), which keeps every
+//! conversion finite: a Q31 output never becomes ±∞ or NaN. Coefficients are `i32` with
 //! [`Q31Tables::coeff_frac_bits`] = `f` fractional bits: Q(31−f).f, e.g. `f = 29` is Q2.29 with
 //! range `[−4, 4)`, enough for `a1 ≈ −2`.
 //!
@@ -126,6 +128,25 @@ pub const Q31_FRAC_BITS_RANGE: core::ops::RangeInclusive<u8> = 1..=30;
 /// Bound on `|b0|+|b1|+|b2|+|a1|+|a2|` of a Q31 section (exclusive), so that the `i64`
 /// accumulator `Σ cᵢ·xᵢ` with `|xᵢ| ≤ 2^31` plus the fed-back error `< 2^f` stays below `2^63`.
 pub const Q31_COEFF_ABS_SUM_LIMIT: i64 = 1 << 32;
+
+/// 2^31, the Q31 full scale as an integer count, as a float.
+const Q31_COUNTS: f64 = 2_147_483_648.0;
+
+/// The largest accepted Q31 full-scale value ([`Q31Tables::input_full_scale`],
+/// [`Q31Tables::output_full_scale`]): `f32::MAX`.
+///
+/// The Q31 runtime's physical type is `f32`, so a full-scale signal must be a finite `f32`;
+/// then the scale factors `full_scale / 2^31` and `2^31 / full_scale` are finite normal
+/// `f32`s too, and every Q31 value converts back to a finite physical value (the largest,
+/// `±2^31 · (full_scale / 2^31)`, is at most `f32::MAX`). A larger full scale makes
+/// `full_scale / 2^31` overflow to infinity in `f32`, and the output conversion turns every
+/// u into ±∞ or, for u = 0, NaN.
+pub const Q31_FULL_SCALE_MAX: f64 = f32::MAX as f64;
+
+/// The smallest accepted Q31 full-scale value: `2^31 · f32::MIN_POSITIVE` (≈ 2.5e-29), so
+/// that one LSB, `full_scale / 2^31`, is a normal `f32` (a subnormal scale factor keeps only
+/// a few significant bits) and `2^31 / full_scale` is finite.
+pub const Q31_FULL_SCALE_MIN: f64 = Q31_COUNTS * f32::MIN_POSITIVE as f64;
 
 /// The number format the runtime should execute the set in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -409,6 +430,10 @@ pub enum SetError {
     FracBitsOutOfRange(u8),
     /// A full-scale value is not positive.
     NonPositiveFullScale,
+    /// A full-scale value (the field named) is outside
+    /// [`Q31_FULL_SCALE_MIN`]`..=`[`Q31_FULL_SCALE_MAX`]: the Q31 runtime's `f32` physical
+    /// units cannot carry it.
+    FullScaleOutOfRange(&'static str),
     /// A Q31 section's coefficient magnitudes sum to [`Q31_COEFF_ABS_SUM_LIMIT`] or more.
     Q31AccumulatorOverflow {
         /// The cascade.
@@ -464,6 +489,12 @@ impl fmt::Display for SetError {
                 Q31_FRAC_BITS_RANGE.end()
             ),
             SetError::NonPositiveFullScale => f.write_str("Q31 full-scale values must be positive"),
+            SetError::FullScaleOutOfRange(field) => write!(
+                f,
+                "{field} is outside {Q31_FULL_SCALE_MIN:.3e}..={Q31_FULL_SCALE_MAX:.3e}: the Q31 \
+                 runtime's physical type is f32, so a full-scale value must be a finite f32 and \
+                 one LSB (full scale / 2^31) a normal one"
+            ),
             SetError::Q31AccumulatorOverflow { cascade, index } => write!(
                 f,
                 "{cascade} Q31 section {index}: coefficient magnitudes sum to 2^32 or more"
@@ -482,6 +513,14 @@ fn check_finite(x: f64, field: &'static str) -> Result<(), SetError> {
         Ok(())
     } else {
         Err(SetError::NonFinite(field))
+    }
+}
+
+fn check_full_scale(x: f64, field: &'static str) -> Result<(), SetError> {
+    if (Q31_FULL_SCALE_MIN..=Q31_FULL_SCALE_MAX).contains(&x) {
+        Ok(())
+    } else {
+        Err(SetError::FullScaleOutOfRange(field))
     }
 }
 
@@ -564,8 +603,9 @@ impl CoefficientSet {
     /// `u_min < u_max`; non-empty cascades; every section stable except one controller
     /// integrator at exactly z = 1; the model strictly proper; the delay line the model needs
     /// (see [`SmithModel::delay_line_len`]) at most `capacity` entries; and, when the Q31 tables
-    /// are present (required for [`NumberFormat::Q31`]), their frac bits, full scales,
-    /// accumulator bound, stability and structure.
+    /// are present (required for [`NumberFormat::Q31`]), their frac bits, full scales
+    /// (positive, within [`Q31_FULL_SCALE_MIN`]`..=`[`Q31_FULL_SCALE_MAX`]), accumulator
+    /// bound, stability and structure.
     pub fn validate_with_capacity(&self, capacity: u32) -> Result<(), SetError> {
         if self.version != FORMAT_VERSION {
             return Err(SetError::UnsupportedVersion(self.version));
@@ -609,6 +649,8 @@ impl CoefficientSet {
         if q.input_full_scale <= 0.0 || q.output_full_scale <= 0.0 {
             return Err(SetError::NonPositiveFullScale);
         }
+        check_full_scale(q.input_full_scale, "input_full_scale")?;
+        check_full_scale(q.output_full_scale, "output_full_scale")?;
         let f = q.coeff_frac_bits;
         check_q31_cascade(&q.controller, CascadeKind::Controller, f)?;
         match &self.smith {

@@ -8,7 +8,11 @@
 //! edges of [`crate::controller::SmithPredictor::step`] and
 //! [`crate::controller::Controller::step`]. r and y are multiplied by
 //! `2^31 / input_full_scale`, rounded half away from zero and saturated; u is multiplied by
-//! `output_full_scale / 2^31`. Everything between runs in Q31.
+//! `output_full_scale / 2^31`. Everything between runs in Q31. Set validation bounds both
+//! full scales ([`Q31_FULL_SCALE_MAX`](crate::coefficients::Q31_FULL_SCALE_MAX)), so the
+//! factors are finite normal `f32`s and u in physical units is always finite; without the
+//! bound, a full scale above `f32::MAX·2^31` made `output_full_scale / 2^31` infinite and
+//! every u ±∞ or NaN (0·∞).
 
 use core::fmt::Debug;
 
@@ -152,7 +156,8 @@ pub trait Kernel: sealed::Sealed + Copy + Debug + 'static {
     fn clamp(v: Self::Signal, lo: Self::Signal, hi: Self::Signal) -> (Self::Signal, bool);
     /// Physical sample to signal; `None` for NaN or infinity.
     fn input(scale: &Self::Scale, x: Self::Phys) -> Option<Self::Signal>;
-    /// Signal to physical.
+    /// Signal to physical (finite for every signal of a validated set: float signals are
+    /// finite after the clamp, Q31 scales are bounded by validation).
     fn output(scale: &Self::Scale, s: Self::Signal) -> Self::Phys;
     /// The pass-through section.
     fn identity(tables_frac_bits: u32) -> Self::Section;
@@ -190,6 +195,33 @@ pub struct Q31Scale {
 
 /// 2^31 as a float.
 const Q31_ONE: f64 = 2_147_483_648.0;
+
+impl Q31Scale {
+    /// The scale factors of the full scales `input_full_scale` (r, y) and
+    /// `output_full_scale` (u), as [`Q31`]'s [`Kernel::tables`] computes them for a set.
+    ///
+    /// For full scales within [`Q31_FULL_SCALE_MIN`](crate::coefficients::Q31_FULL_SCALE_MIN)
+    /// `..=` [`Q31_FULL_SCALE_MAX`](crate::coefficients::Q31_FULL_SCALE_MAX) (what set
+    /// validation accepts) every factor is a finite normal `f32` and every Q31 value converts
+    /// to a finite physical one.
+    pub fn new(input_full_scale: f64, output_full_scale: f64) -> Q31Scale {
+        Q31Scale {
+            input: (Q31_ONE / input_full_scale) as f32,
+            output: (output_full_scale / Q31_ONE) as f32,
+            output_inv: (Q31_ONE / output_full_scale) as f32,
+        }
+    }
+
+    /// One Q31 LSB of r and y in physical units, as the runtime resolves them (`1/input`).
+    pub fn input_lsb(&self) -> f64 {
+        1.0 / f64::from(self.input)
+    }
+
+    /// One Q31 LSB of u in physical units, as the runtime converts it (`output`).
+    pub fn output_lsb(&self) -> f64 {
+        f64::from(self.output)
+    }
+}
 
 /// The controller with the integrator pole moved to ρ (f64 sections), and whether one was found.
 fn float_controller(c: &Cascade, rho: f64) -> (Vec<Section, MAX_SECTIONS>, bool) {
@@ -645,11 +677,7 @@ impl Kernel for Q31 {
                 (conv(&advance_q31(&q.model)), delayed, len)
             }
         };
-        let scale = Q31Scale {
-            input: (Q31_ONE / q.input_full_scale) as f32,
-            output: (q.output_full_scale / Q31_ONE) as f32,
-            output_inv: (Q31_ONE / q.output_full_scale) as f32,
-        };
+        let scale = Q31Scale::new(q.input_full_scale, q.output_full_scale);
         let feedthrough = q
             .controller
             .iter()

@@ -9,7 +9,7 @@ use crate::latency::LatencyDistribution;
 pub struct PlantSummary {
     /// Measurements published.
     pub samples: u64,
-    /// Actuations applied in time.
+    /// Actuations applied in time (a non-finite one is not applied).
     pub answered: u64,
     /// Actuation sequence numbers never received while a controller was
     /// connected: an answer replaced in the one-slot mailbox by the next one
@@ -24,8 +24,14 @@ pub struct PlantSummary {
     pub deadline_misses: u64,
     /// Periods in which the plant itself woke a whole period late.
     pub overruns: u64,
-    /// Periods run with the safe actuation (misses and controller outages).
+    /// Periods run with the safe actuation (misses, controller outages and
+    /// non-finite answers).
     pub safe_periods: u64,
+    /// Answers in time whose u was NaN or infinite: not applied (the plant
+    /// applied the safe actuation, flagged `SAFE_ACTUATION`, and counts them in
+    /// `safe_periods` too, not in `answered`, so such a run is not `contiguous`).
+    #[serde(default)]
+    pub nonfinite_actuations: u64,
     /// Times a controller was declared lost.
     pub controller_losses: u64,
     /// Controllers that joined (the first one included).

@@ -6,7 +6,10 @@
 //! number). In [`Mode::Lockstep`] it waits for every answer (simulated time,
 //! deterministic); in [`Mode::Realtime`] it paces the loop at ts on absolute
 //! monotonic deadlines, applies the safe actuation when an answer misses its
-//! deadline, declares the controller lost after a number of misses and accepts
+//! deadline (in both modes also when an answer's u is NaN or infinite: a
+//! non-finite u never reaches the plant; the period is flagged
+//! `SAFE_ACTUATION` and counted in `PlantSummary::nonfinite_actuations`,
+//! see [`plant_side::actuation`]), declares the controller lost after a number of misses and accepts
 //! a new controller that announces itself, telling it the held actuation so it
 //! re-enters without a bump.
 //!
@@ -76,7 +79,8 @@ pub trait LoopPlant {
     fn ts(&self) -> f64;
     /// The current sample (t, r\[k\], y\[k\]); does not advance.
     fn sample(&self) -> PlantSample;
-    /// Apply u\[k\] over the period and advance to k+1.
+    /// Apply u\[k\] over the period and advance to k+1 ([`plant_side::run`]
+    /// passes only finite values).
     fn apply(&mut self, u: f64);
 }
 

@@ -285,7 +285,7 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
             None => None,
         };
         flags_prev = 0;
-        let u = match answer {
+        let answered_u = match answer {
             Some(a) => {
                 if let Some(h) = rtt.as_mut().filter(|_| k >= rtt_from) {
                     h.record_ns(Monotonic::now().since(published).as_nanos() as u64);
@@ -293,11 +293,10 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
                 if k == 0 {
                     t0 = Monotonic::now();
                 }
-                summary.answered += 1;
                 misses_in_row = 0;
                 resume = false;
                 last_answered = Some(k);
-                a.u
+                Some(a.u)
             }
             None => {
                 if let Some(l) = link {
@@ -326,16 +325,31 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
                         );
                     }
                 }
-                summary.safe_periods += 1;
-                flags_prev = plant_status::SAFE_ACTUATION;
-                safe_value(cfg.safe, u_applied)
+                None
             }
         };
+        let applied = actuation(answered_u, cfg.safe, u_applied);
+        let u = applied.u;
+        if applied.safe {
+            summary.safe_periods += 1;
+            flags_prev = plant_status::SAFE_ACTUATION;
+        } else {
+            summary.answered += 1;
+        }
+        if applied.nonfinite {
+            if summary.nonfinite_actuations == 0 {
+                eprintln!(
+                    "plant-sim: the controller answered k = {k} with u = {:?}; applying the safe actuation u = {u} (every non-finite u is counted in the summary)",
+                    answered_u.unwrap_or(f64::NAN)
+                );
+            }
+            summary.nonfinite_actuations += 1;
+        }
         if let Some(w) = records.as_mut() {
             // In the records, SAFE_ACTUATION marks this period's u (in the
             // measurement it marks the previous period's).
             let mut row_status = status & !plant_status::SAFE_ACTUATION;
-            if answer.is_none() {
+            if applied.safe {
                 row_status |= plant_status::SAFE_ACTUATION;
             }
             w.write(&Record {
@@ -385,9 +399,75 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
     Ok(summary)
 }
 
+/// What the plant applies over one period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Applied {
+    /// The u applied (always finite).
+    pub u: f64,
+    /// It is the safe actuation: no answer in time, or one that was not a finite number.
+    pub safe: bool,
+    /// The answer's u was NaN or infinite.
+    pub nonfinite: bool,
+}
+
+/// The plant's input for a period: the answered u (`None`: no answer in
+/// time) when it is finite, else the safe actuation (`u_applied`, the u of
+/// the previous period, for [`SafeActuation::Hold`]; finite, since only
+/// finite values are ever applied). A NaN or ±∞ never reaches the plant.
+pub fn actuation(answered: Option<f64>, safe: SafeActuation, u_applied: f64) -> Applied {
+    match answered {
+        Some(u) if u.is_finite() => Applied {
+            u,
+            safe: false,
+            nonfinite: false,
+        },
+        other => Applied {
+            u: safe_value(safe, u_applied),
+            safe: true,
+            nonfinite: other.is_some(),
+        },
+    }
+}
+
 fn safe_value(safe: SafeActuation, u_applied: f64) -> f64 {
     match safe {
         SafeActuation::Hold => u_applied,
         SafeActuation::Value(v) => v,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_finite_answer_is_applied_as_it_is() {
+        let a = actuation(Some(0.3), SafeActuation::Hold, 0.7);
+        assert_eq!(
+            a,
+            Applied {
+                u: 0.3,
+                safe: false,
+                nonfinite: false
+            }
+        );
+    }
+
+    #[test]
+    fn no_answer_gets_the_safe_actuation() {
+        let a = actuation(None, SafeActuation::Hold, 0.7);
+        assert_eq!((a.u, a.safe, a.nonfinite), (0.7, true, false));
+        let a = actuation(None, SafeActuation::Value(0.25), 0.7);
+        assert_eq!((a.u, a.safe, a.nonfinite), (0.25, true, false));
+    }
+
+    #[test]
+    fn a_nan_or_infinite_answer_gets_the_safe_actuation_and_is_flagged() {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let a = actuation(Some(bad), SafeActuation::Hold, 0.7);
+            assert_eq!((a.u, a.safe, a.nonfinite), (0.7, true, true), "{bad}");
+            let a = actuation(Some(bad), SafeActuation::Value(-0.5), 0.7);
+            assert_eq!((a.u, a.safe, a.nonfinite), (-0.5, true, true), "{bad}");
+        }
     }
 }

@@ -235,6 +235,9 @@ pub fn coefficient_set(
         }),
         _ => None,
     };
+    // A design in another format whose limits the Q31 law cannot carry
+    // deploys without Q31 tables (the report's resolution says why).
+    let carried = r.report.resolution.q31_refused.is_none();
     let q31 = Q31Tables {
         coeff_frac_bits: r.frac_bits,
         input_full_scale: r.input_full_scale,
@@ -258,7 +261,7 @@ pub fn coefficient_set(
         smith,
         u_min: design.deploy.runtime.u_min,
         u_max: design.deploy.runtime.u_max,
-        q31: Some(q31),
+        q31: carried.then_some(q31),
     };
     set.validate().map_err(|source| DeployError::Set {
         name: name.clone(),

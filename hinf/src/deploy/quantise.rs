@@ -11,6 +11,24 @@
 //!   `input_full_scale = FULL_SCALE_HEADROOM·max(|u_min|, |u_max|)·‖g‖₁`
 //!   (`g`: the sampled delay-free plant's impulse response, so any output the
 //!   saturated actuator can cause fits, with the headroom for r and noise).
+//! - **Resolution** ([`Resolution`]): before anything is built, the full scales
+//!   are checked against what the Q31 law must carry, with the scale factors
+//!   controller-core's Q31 runtime computes from them (`f32`, its physical
+//!   type). A full scale outside controller-core's
+//!   [`Q31_FULL_SCALE_MIN`]`..=`[`Q31_FULL_SCALE_MAX`] overflows those `f32`
+//!   units (∓1e50 limits: `output_full_scale / 2^31` is 9.3e40, infinite in
+//!   `f32`, so every u would be `0·∞` = NaN); and one LSB, in physical units,
+//!   may be at most [`MAX_LSB_FRACTION`] of each range the law must resolve:
+//!   the actuator span `u_max − u_min` (for u), the signal range of the
+//!   deployed loop (for r and y: the design's reference step, or the load
+//!   step through the plant's DC gain) and the loop's steady-state |u| (for
+//!   u). The span alone cannot catch absurd limits: the full scales are sized
+//!   from the limits, so for limits symmetric about 0 the u LSB is 2^-31 of the
+//!   span whatever their size, and it is the signal range that ∓1e10 limits
+//!   fail (an input LSB of 9.3 against a reference of 1: r and y quantise to
+//!   0, and so does every u). A design in the Q31 format is refused
+//!   ([`QuantiseError::FullScale`], [`QuantiseError::Resolution`]); for another
+//!   format the set is deployed without Q31 tables and the report says why.
 //! - **Q format**: one per set, `Q(31−f).f` with the largest `f` for which
 //!   every coefficient keeps one guard bit (`|c|·2^f ≤ 2^30`; a1 ≈ −2 gives
 //!   Q2.29) and controller-core's accumulator bound holds.
@@ -21,11 +39,16 @@
 //!   the discrete Nyquist test of the quantised loop with the true delay, and
 //!   an output-error bound ([`ErrorBound`]).
 
+use controller_core::NumberFormat;
 use controller_core::coefficients::{
-    Q31_COEFF_ABS_SUM_LIMIT, Q31_FRAC_BITS_RANGE, Section, SectionQ31,
+    Q31_COEFF_ABS_SUM_LIMIT, Q31_FRAC_BITS_RANGE, Q31_FULL_SCALE_MAX, Q31_FULL_SCALE_MIN, Section,
+    SectionQ31,
 };
+use controller_core::kernel::Q31Scale;
 use num_complex::Complex64;
 use serde::Serialize;
+
+use crate::analysis::metrics::SETTLING_BAND;
 
 use crate::deploy::discretise::{
     Discrete, DiscretiseError, Lagged, LoopCheck, SampledSmith, ZTf, loop_terms, sampled_nyquist,
@@ -57,6 +80,20 @@ const RESPONSE_FLOOR: f64 = 1e-6;
 
 /// One Q31 LSB in full-scale units.
 pub const Q31_LSB: f64 = 1.0 / 2_147_483_648.0;
+
+/// LSBs of a Q31 signal per settling band: see [`MAX_LSB_FRACTION`].
+pub const LSBS_PER_SETTLING_BAND: f64 = 20.0;
+
+/// The largest Q31 LSB, in physical units, as a fraction of a range the law
+/// must resolve (the actuator span, the loop's signal range, its steady-state
+/// |u|; see [`Resolution`]): 1e-3.
+///
+/// Origin: the step metrics' settling band ([`SETTLING_BAND`], 2 % of the
+/// reference) split into [`LSBS_PER_SETTLING_BAND`] = 20 LSBs, so that
+/// quantising r, y or u moves the settled output by at most 1/20 of the band
+/// the loop is judged by. The paper's designs (±10 limits, reference 1) have
+/// LSBs of 9.3e-9, five orders of magnitude inside it.
+pub const MAX_LSB_FRACTION: f64 = SETTLING_BAND / LSBS_PER_SETTLING_BAND;
 
 /// A problem quantising a law.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -107,6 +144,13 @@ pub enum QuantiseError {
         /// Fractional bits.
         frac: u8,
     },
+    /// A full scale that controller-core's Q31 runtime cannot carry in its
+    /// `f32` physical units.
+    #[error(transparent)]
+    FullScale(Box<FullScaleError>),
+    /// A Q31 LSB coarser than [`MAX_LSB_FRACTION`] of a range the law must resolve.
+    #[error(transparent)]
+    Resolution(Box<ResolutionError>),
     /// The quantised loop with the true delay is unstable.
     #[error(
         "the quantised loop (Q{int}.{frac}) with the true delay is unstable: {unstable} closed-loop pole(s) outside the unit circle"
@@ -119,6 +163,98 @@ pub enum QuantiseError {
         /// Closed-loop poles outside the unit circle.
         unstable: i64,
     },
+}
+
+/// A full scale outside controller-core's
+/// [`Q31_FULL_SCALE_MIN`]`..=`[`Q31_FULL_SCALE_MAX`] ([`QuantiseError::FullScale`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "u_min = {u_min:e}, u_max = {u_max:e} give {field} = {value:.3e}, {limit}: one LSB of \
+     {signal} would be {lsb:.3e} ({field} / 2^31){consequence}; {hint}",
+    limit = full_scale_limit(*.value),
+    consequence = full_scale_consequence(.field, *.value),
+    hint = if *.value > Q31_FULL_SCALE_MAX {
+        "narrow the actuator limits"
+    } else {
+        "rescale the units of u and y"
+    }
+)]
+pub struct FullScaleError {
+    /// `input_full_scale` or `output_full_scale`.
+    pub field: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// The signal it scales.
+    pub signal: &'static str,
+    /// One LSB of that signal, physical units (`value / 2^31`).
+    pub lsb: f64,
+    /// Lower actuator limit.
+    pub u_min: f64,
+    /// Upper actuator limit.
+    pub u_max: f64,
+}
+
+/// A Q31 LSB coarser than [`MAX_LSB_FRACTION`] of a range the law must
+/// resolve ([`QuantiseError::Resolution`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "the Q31 law cannot carry u_min = {u_min:e}, u_max = {u_max:e}: one LSB of {signal} is \
+     {lsb:.3e} ({field} {full_scale:.3e} / 2^31), {relative:.3e} of {range_name} = \
+     {range:.3e}, above the limit of {MAX_LSB_FRACTION:e}; {hint}"
+)]
+pub struct ResolutionError {
+    /// The signal: u, or the law's input r, y.
+    pub signal: &'static str,
+    /// One LSB of it, physical units, as the runtime's `f32` scale resolves it.
+    pub lsb: f64,
+    /// The full scale that sets it.
+    pub field: &'static str,
+    /// Its value.
+    pub full_scale: f64,
+    /// The range checked against.
+    pub range_name: &'static str,
+    /// Its value, physical units.
+    pub range: f64,
+    /// `lsb / range`.
+    pub relative: f64,
+    /// What to change.
+    pub hint: &'static str,
+    /// Lower actuator limit.
+    pub u_min: f64,
+    /// Upper actuator limit.
+    pub u_max: f64,
+}
+
+/// Which of controller-core's full-scale bounds `value` is beyond (for [`QuantiseError::FullScale`]).
+fn full_scale_limit(value: f64) -> String {
+    if value > Q31_FULL_SCALE_MAX {
+        format!(
+            "above {Q31_FULL_SCALE_MAX:.3e} (f32::MAX), the largest full scale the Q31 runtime's \
+             f32 physical units carry"
+        )
+    } else {
+        format!("below {Q31_FULL_SCALE_MIN:.3e}, the smallest full scale whose LSB is a normal f32")
+    }
+}
+
+/// What the Q31 runtime's `f32` conversions make of a full scale outside
+/// controller-core's bounds (for [`QuantiseError::FullScale`]).
+fn full_scale_consequence(field: &str, value: f64) -> &'static str {
+    let output = field == "output_full_scale";
+    let lsb = value * Q31_LSB;
+    let f32_max = f64::from(f32::MAX);
+    let f32_min = f64::from(f32::MIN_POSITIVE);
+    if output && lsb > f32_max {
+        ", so the f32 scale is infinite and every u would be ±∞ or NaN (0·∞)"
+    } else if output && value > f32_max {
+        ", so a u near full scale would be ±∞ in f32"
+    } else if !output && 1.0 / lsb < f32_min {
+        ", so the f32 scale 2^31/input_full_scale is subnormal or 0 and r, y would quantise to 0"
+    } else if value > f32_max {
+        ", so r or y near full scale would be ±∞ in f32"
+    } else {
+        ", a subnormal f32"
+    }
 }
 
 /// Options of [`realise`].
@@ -251,6 +387,139 @@ impl ErrorBound {
     }
 }
 
+/// What one Q31 LSB is in physical units, for the full scales of a set, and
+/// the ranges it must resolve (see the module docs and [`MAX_LSB_FRACTION`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Resolution {
+    /// Physical value of r, y, ŷ at full scale.
+    pub input_full_scale: f64,
+    /// Physical value of u at full scale.
+    pub output_full_scale: f64,
+    /// One LSB of r and y, physical units, as the Q31 runtime's `f32` scale
+    /// resolves them (∞ when the scale underflows).
+    pub input_lsb: f64,
+    /// One LSB of u, physical units, as the runtime converts it (∞ when the
+    /// scale overflows `f32`).
+    pub output_lsb: f64,
+    /// Lower actuator limit.
+    pub u_min: f64,
+    /// Upper actuator limit.
+    pub u_max: f64,
+    /// The signal range of the law's input in the deployed loop:
+    /// `max(|reference|, |G(0)·load_step|)` (the design's `[sim]`, which the
+    /// plant process runs; G(0) the plant's DC gain, a term left out when not
+    /// finite); 0 when the loop has neither.
+    pub input_range: f64,
+    /// The loop's steady-state |u|: `max(|reference/G(0)|, |load_step|)` (with
+    /// integral action y settles at the reference, u at what holds it there
+    /// against the load).
+    pub steady_u: f64,
+    /// [`MAX_LSB_FRACTION`].
+    pub max_fraction: f64,
+    /// Why the Q31 tables were left out of a set whose format is not Q31
+    /// (for a Q31 design this is an error instead); `None` when they are carried.
+    pub q31_refused: Option<String>,
+}
+
+impl Resolution {
+    /// The resolution of full scales `inp`, `out` in `design`'s loop; `dc_gain`
+    /// is |G(0)| of the sampled delay-free plant.
+    pub fn of(design: &Design, inp: f64, out: f64, dc_gain: f64) -> Resolution {
+        let rt = &design.deploy.runtime;
+        let sim = &design.sim;
+        let finite_or_zero = |x: f64| if x.is_finite() { x.abs() } else { 0.0 };
+        let scale = Q31Scale::new(inp, out);
+        Resolution {
+            input_full_scale: inp,
+            output_full_scale: out,
+            input_lsb: scale.input_lsb(),
+            output_lsb: scale.output_lsb(),
+            u_min: rt.u_min,
+            u_max: rt.u_max,
+            input_range: sim
+                .reference
+                .abs()
+                .max(finite_or_zero(dc_gain * sim.load_step)),
+            steady_u: finite_or_zero(sim.reference / dc_gain).max(sim.load_step.abs()),
+            max_fraction: MAX_LSB_FRACTION,
+            q31_refused: None,
+        }
+    }
+
+    /// Whether the Q31 law carries these scales: the full scales within
+    /// controller-core's bounds, then each LSB at most [`MAX_LSB_FRACTION`] of
+    /// the actuator span (u), the input range (r, y) and the steady-state |u|
+    /// (u); a range of 0 (no reference, no load) asks for nothing.
+    pub fn check(&self) -> Result<(), QuantiseError> {
+        for (field, value, signal) in [
+            ("output_full_scale", self.output_full_scale, "u"),
+            ("input_full_scale", self.input_full_scale, "r and y"),
+        ] {
+            if !(Q31_FULL_SCALE_MIN..=Q31_FULL_SCALE_MAX).contains(&value) {
+                return Err(QuantiseError::FullScale(Box::new(FullScaleError {
+                    field,
+                    value,
+                    signal,
+                    lsb: value * Q31_LSB,
+                    u_min: self.u_min,
+                    u_max: self.u_max,
+                })));
+            }
+        }
+        let u = "u";
+        let input = "the law's input (r, y)";
+        let narrow = "narrow the actuator limits (the full scales are sized from them)";
+        let checks = [
+            (
+                u,
+                self.output_lsb,
+                "output_full_scale",
+                self.output_full_scale,
+                "the actuator span u_max − u_min",
+                self.u_max - self.u_min,
+                "the full scale is sized from max(|u_min|, |u_max|): express u relative to an \
+                 operating point so the limits lie around 0",
+            ),
+            (
+                input,
+                self.input_lsb,
+                "input_full_scale",
+                self.input_full_scale,
+                "the loop's input range max(|reference|, |G(0)·load_step|)",
+                self.input_range,
+                narrow,
+            ),
+            (
+                u,
+                self.output_lsb,
+                "output_full_scale",
+                self.output_full_scale,
+                "the loop's steady-state |u| = max(|reference/G(0)|, |load_step|)",
+                self.steady_u,
+                narrow,
+            ),
+        ];
+        for (signal, lsb, field, full_scale, range_name, range, hint) in checks {
+            // `lsb` is never NaN (positive full scales): > is the whole test.
+            if range > 0.0 && lsb > MAX_LSB_FRACTION * range {
+                return Err(QuantiseError::Resolution(Box::new(ResolutionError {
+                    signal,
+                    lsb,
+                    field,
+                    full_scale,
+                    range_name,
+                    range,
+                    relative: lsb / range,
+                    hint,
+                    u_min: self.u_min,
+                    u_max: self.u_max,
+                })));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The quantisation report.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Report {
@@ -262,6 +531,8 @@ pub struct Report {
     pub input_full_scale: f64,
     /// Physical value of u at full scale.
     pub output_full_scale: f64,
+    /// What one LSB is in physical units against the ranges it must resolve.
+    pub resolution: Resolution,
     /// Per cascade: controller, then model and delayed model for Smith.
     pub cascades: Vec<CascadeReport>,
     /// The discrete Nyquist test of the quantised loop with the true delay.
@@ -292,6 +563,13 @@ pub fn full_scales(design: &Design, plant_l1: f64) -> Result<(f64, f64), Quantis
 pub fn plant_l1(design: &Design) -> Result<f64, QuantiseError> {
     let plant = crate::deploy::discretise::plant_term(design, 0.0)?;
     l1_of(&plant.tf)
+}
+
+/// |G(0)| of the sampled delay-free plant B/A (ZOH keeps the DC gain; ∞ for
+/// a pole at z = 1).
+pub fn plant_dc_gain(design: &Design) -> Result<f64, QuantiseError> {
+    let plant = crate::deploy::discretise::plant_term(design, 0.0)?;
+    Ok(plant.tf.dc_gain().norm())
 }
 
 /// The ℓ1 norm of a stable ZTf's impulse response (via its sections).
@@ -435,6 +713,14 @@ pub fn realise(
         return Err(QuantiseError::FracBits(f));
     }
     let (inp, out) = full_scales(design, plant_l1(design)?)?;
+    // Checked on the full scales the set carries (coefficient_set copies them).
+    let mut resolution = Resolution::of(design, inp, out, plant_dc_gain(design)?);
+    if let Err(e) = resolution.check() {
+        if design.deploy.runtime.format == NumberFormat::Q31 {
+            return Err(e);
+        }
+        resolution.q31_refused = Some(e.to_string());
+    }
     let build = |tf: &ZTf, gain_in: f64, physical: f64| -> Result<ScaledCascade, QuantiseError> {
         let s = sections::build(tf, gain_in)?;
         Ok(ScaledCascade {
@@ -576,6 +862,7 @@ pub fn realise(
             frac_bits: f,
             input_full_scale: inp,
             output_full_scale: out,
+            resolution,
             cascades,
             loop_check,
             exact_loop_check: law.check,
@@ -772,6 +1059,105 @@ pub fn error_bound(r: &Realisation, horizon: usize) -> ErrorBound {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// designs/fig5-k50.toml with its `[runtime]` limits (and format) replaced.
+    fn fig5_with(format: &str, u_min: &str, u_max: &str) -> Design {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../designs/fig5-k50.toml");
+        let text = std::fs::read_to_string(path).unwrap();
+        let text = text
+            .replace("format = \"q31\"", &format!("format = \"{format}\""))
+            .replace("u_min = -10.0", &format!("u_min = {u_min}"))
+            .replace("u_max = 10.0", &format!("u_max = {u_max}"));
+        Design::from_toml_str(&text).unwrap()
+    }
+
+    fn quantise_error(design: &Design) -> QuantiseError {
+        match crate::deploy::generate_design(design) {
+            Err(crate::deploy::DeployError::Quantise { source, .. }) => source,
+            other => panic!("expected a quantisation error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn limits_of_1e50_overflow_the_f32_units_of_u_and_name_the_lsb() {
+        let e = quantise_error(&fig5_with("q31", "-1e50", "1e50"));
+        let QuantiseError::FullScale(f) = &e else {
+            panic!("{e}")
+        };
+        let FullScaleError {
+            field, value, lsb, ..
+        } = **f;
+        assert_eq!(field, "output_full_scale");
+        assert_eq!(value, 2e50);
+        assert_eq!(lsb, 2e50 * Q31_LSB);
+        let msg = e.to_string();
+        assert!(
+            msg.contains("one LSB of u would be 9.313e40") && msg.contains("NaN"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn limits_of_1e10_cannot_resolve_the_reference_and_name_the_lsb() {
+        let e = quantise_error(&fig5_with("q31", "-1e10", "1e10"));
+        let QuantiseError::Resolution(r) = &e else {
+            panic!("{e}")
+        };
+        let ResolutionError {
+            signal,
+            lsb,
+            range,
+            relative,
+            ..
+        } = **r;
+        assert_eq!(signal, "the law's input (r, y)");
+        // input_full_scale = 2·1e10·‖g‖₁ (‖g‖₁ = G(0) = 1 for fig5's plant): 9.31 a count.
+        assert!((lsb - 2e10 * Q31_LSB).abs() < 1e-6 * lsb, "{lsb}");
+        assert_eq!(range, 1.0);
+        assert!(relative > MAX_LSB_FRACTION);
+        let msg = e.to_string();
+        assert!(msg.contains("is 9.313e0"), "{msg}");
+    }
+
+    #[test]
+    fn a_narrow_span_far_from_zero_is_refused_against_the_span() {
+        let e = quantise_error(&fig5_with("q31", "1e10", "1.000000001e10"));
+        let QuantiseError::Resolution(r) = &e else {
+            panic!("{e}")
+        };
+        let (signal, range_name) = (r.signal, r.range_name);
+        assert_eq!(
+            (signal, range_name),
+            ("u", "the actuator span u_max − u_min")
+        );
+    }
+
+    /// The paper's LSBs (9.3e-9 for a reference of 1) are 9.3e-6 of
+    /// [`MAX_LSB_FRACTION`]: below this share of it.
+    const PAPER_SHARE_OF_LIMIT: f64 = 1e-5;
+
+    #[test]
+    fn the_paper_limits_resolve_far_inside_the_limit() {
+        let g = crate::deploy::generate_design(&fig5_with("q31", "-10.0", "10.0")).unwrap();
+        let r = &g.realisation.report.resolution;
+        assert_eq!(r.q31_refused, None);
+        let limit = PAPER_SHARE_OF_LIMIT * MAX_LSB_FRACTION;
+        assert!(r.input_lsb <= limit * r.input_range, "{r:?}");
+        assert!(r.output_lsb <= limit * r.steady_u, "{r:?}");
+        assert!(g.set.q31.is_some());
+    }
+
+    #[test]
+    fn a_float_design_with_limits_q31_cannot_carry_deploys_without_q31_tables() {
+        let g = crate::deploy::generate_design(&fig5_with("f64", "-1e50", "1e50")).unwrap();
+        assert_eq!(g.set.q31, None);
+        let why = g.realisation.report.resolution.q31_refused.as_deref();
+        assert!(
+            why.is_some_and(|w| w.contains("output_full_scale")),
+            "{why:?}"
+        );
+    }
 
     #[test]
     fn guard_bits_follow_the_largest_coefficient() {
