@@ -4,4 +4,5 @@
 mod analysis_cli;
 mod codegen_cli;
 mod errors_cli;
+mod q31_range;
 mod synth_cli;

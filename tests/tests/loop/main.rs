@@ -5,4 +5,5 @@ mod loop_cli;
 mod loop_faults;
 mod loop_lockstep;
 mod loop_realtime;
+mod plant_nonfinite;
 mod run_faults;
