@@ -21,16 +21,20 @@ pub struct AnalyzeArgs {
 }
 
 /// Map an analysis error onto the exit-status classes: the step response's
-/// invalid settings (the design's `[sim]`) as `hinf simulate` does (exit 2),
-/// a certificate or Nyquist failure as a numerical one (exit 1).
+/// invalid settings (the design's `[sim]`) as `hinf simulate` does, and a
+/// delay beyond a grid's or the model-delay scan's limit, as invalid input
+/// (exit 2); any other certificate or Nyquist failure as a numerical one
+/// (exit 1).
 fn failure(e: AnalysisError) -> Failure {
-    match &e {
-        AnalysisError::Sim(s) if crate::simulate::sim_is_invalid(s) => {
-            Failure::Invalid(e.to_string())
-        }
-        AnalysisError::Sim(_) | AnalysisError::Certificate(_) | AnalysisError::Nyquist(_) => {
-            Failure::Other(anyhow::anyhow!("{e}"))
-        }
+    let invalid = match &e {
+        AnalysisError::Sim(s) => crate::simulate::sim_is_invalid(s),
+        AnalysisError::Certificate(c) => c.is_invalid_input(),
+        AnalysisError::Nyquist(n) => n.is_invalid_input(),
+    };
+    if invalid {
+        Failure::Invalid(e.to_string())
+    } else {
+        Failure::Other(anyhow::anyhow!("{e}"))
     }
 }
 

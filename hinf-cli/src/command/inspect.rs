@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use controller_core::CoefficientSet;
+use controller_core::blob::MAX_BLOB_LEN;
 use controller_core::coefficients::Cascade;
 use serde_json::json;
 
@@ -51,15 +52,62 @@ pub fn to_json(s: &CoefficientSet) -> serde_json::Value {
     })
 }
 
-/// Run `hinf inspect`: exit status 2 for a blob the decoder rejects or that
-/// cannot be read (as for a design file).
-pub fn run(args: InspectArgs) -> CmdResult {
-    let bytes = std::fs::read(&args.blob).map_err(|e| {
-        Failure::Invalid(format!(
-            "{}: cannot read the blob: {e}",
-            args.blob.display()
+/// Why a blob file's bytes were not read.
+enum Unread {
+    /// The file could not be opened or read.
+    Io(String),
+    /// The file is longer than any blob.
+    TooLong(String),
+}
+
+/// The blob file's bytes, read only if they can be a blob: a file longer
+/// than [`MAX_BLOB_LEN`] is refused by its length before it is read, and a
+/// file whose length the metadata does not give (a pipe, a device) is read
+/// up to one byte past the limit.
+fn read_blob(path: &std::path::Path) -> Result<Vec<u8>, Unread> {
+    use std::io::Read as _;
+    let cannot =
+        |e: std::io::Error| Unread::Io(format!("{}: cannot read the blob: {e}", path.display()));
+    let too_long = |what: String| {
+        Unread::TooLong(format!(
+            "{}: {what}, longer than any blob (controller_core::blob::MAX_BLOB_LEN = {MAX_BLOB_LEN} bytes)",
+            path.display()
         ))
-    })?;
+    };
+    let file = std::fs::File::open(path).map_err(cannot)?;
+    let len = file.metadata().map_err(cannot)?.len();
+    if len > MAX_BLOB_LEN as u64 {
+        return Err(too_long(format!("the file is {len} bytes (not read)")));
+    }
+    let mut bytes = Vec::with_capacity(MAX_BLOB_LEN + 1);
+    file.take(MAX_BLOB_LEN as u64 + 1)
+        .read_to_end(&mut bytes)
+        .map_err(cannot)?;
+    if bytes.len() > MAX_BLOB_LEN {
+        return Err(too_long(format!(
+            "the input holds more than {MAX_BLOB_LEN} bytes (read stopped at {})",
+            bytes.len()
+        )));
+    }
+    Ok(bytes)
+}
+
+/// Run `hinf inspect`: exit status 2 for a blob the decoder rejects, that is
+/// longer than any blob, or that cannot be read (as for a design file).
+pub fn run(args: InspectArgs) -> CmdResult {
+    let bytes = match read_blob(&args.blob) {
+        Ok(bytes) => bytes,
+        Err(Unread::Io(msg)) => return Err(Failure::Invalid(msg)),
+        Err(Unread::TooLong(msg)) => {
+            if args.json {
+                println!(
+                    "{}",
+                    json!({"valid": false, "error": msg, "kind": "TooLong"})
+                );
+            }
+            return Err(Failure::Invalid(msg));
+        }
+    };
     match CoefficientSet::from_blob(&bytes) {
         Ok(set) => {
             if args.json {

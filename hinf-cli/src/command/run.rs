@@ -273,6 +273,16 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
             "--true-delay must be a finite delay ≥ 0 s, not {t1}"
         )));
     }
+    // The design's run length is bounded as `simulate --discrete`'s is; an
+    // explicit --steps is the caller's (the plant streams its records).
+    let steps = match args.steps {
+        Some(n) => n,
+        None => {
+            hinf::analysis::simulate::run_samples(design.sim.t_end, design.deploy.discrete.ts, 0)
+                .map_err(|e| Failure::Invalid(format!("design `{}`: {e}", design.name)))?
+                as u64
+        }
+    };
     let run_id = match &args.run_id {
         Some(r) => r
             .parse::<RunId>()
@@ -287,9 +297,6 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
         sibling(name).map_err(|e| Failure::Other(e.into()))?;
     }
     let blob = controller_blob(&design, &args.out, args.model_delay.is_some())?;
-    let steps = args
-        .steps
-        .unwrap_or_else(|| (design.sim.t_end / design.deploy.discrete.ts).round() as u64);
     let (mode, wait) = (args.mode, args.wait);
     let records = args.out.join("run.csv");
     let run = run_id

@@ -31,7 +31,10 @@ pub struct SimulateArgs {
 /// exit 2); false for a block that cannot be realised (internal, exit 1).
 pub(crate) fn sim_is_invalid(e: &SimError) -> bool {
     match e {
-        SimError::Step { .. } | SimError::Delay { .. } | SimError::NotFinite(_) => true,
+        SimError::Step { .. }
+        | SimError::Delay { .. }
+        | SimError::NotFinite(_)
+        | SimError::TooManySamples { .. } => true,
         SimError::Realisation { .. } => false,
     }
 }
@@ -48,11 +51,14 @@ fn sim_failure(e: SimError) -> Failure {
 /// controller-core's runtime against the exact ZOH plant with the true delay
 /// (the same stepper as the loop across processes). A design whose law
 /// codegen rejects is invalid input here too (exit 2), as is a plant that
-/// cannot be sampled at the design's ts.
+/// cannot be sampled at the design's ts or a run longer than
+/// `MAX_SIM_SAMPLES` samples.
 fn discrete_run(d: &Design, syn: &hinf::synthesis::Synthesis) -> Result<SimResult, Failure> {
     let generated = hinf::deploy::generate_synthesis(d, syn).map_err(crate::codegen::failure)?;
     let res = deployed_step_response(d, &generated.set).map_err(|e| match e {
-        DeployedRunError::Plant(_) => Failure::Invalid(format!("design `{}`: {e}", d.name)),
+        DeployedRunError::Plant(_) | DeployedRunError::TooLong(_) => {
+            Failure::Invalid(format!("design `{}`: {e}", d.name))
+        }
         DeployedRunError::Runtime(_) => Failure::Other(anyhow::anyhow!("{e}")),
     })?;
     let col =

@@ -1,7 +1,9 @@
 //! The `hinf` command line, run as a user would: synth, analyze, codegen and
-//! inspect, and the error reports and exit statuses they share.
+//! inspect, the error reports and exit statuses they share, and the bounds
+//! on hostile input.
 
 mod analysis_cli;
+mod bounds_cli;
 mod codegen_cli;
 mod errors_cli;
 mod synth_cli;

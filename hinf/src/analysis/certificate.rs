@@ -42,12 +42,46 @@ pub const GOLDEN_ITERATIONS: usize = 80;
 /// The paper's Padé line is searched for slopes k2 in [T, this·T].
 pub const PADE_SLOPE_SPAN: f64 = 4.0;
 
+/// The most points the linear part of the certificate grid may have.
+///
+/// Where the value comes from: time. The linear part has
+/// `GRID_LINEAR_MAX·K/GRID_DELAY_PHASE_STEP` ≈ 1019·K points (K in s), and
+/// the Padé certificate's two line fits pass over the grid about 170 times
+/// (80 golden-section steps each, then the refinement): at 2^20 points, K ≈
+/// 1029 s, `analyze` of a Padé design takes about 1.1 s (measured at K =
+/// 1020 s) and each grid vector 8 MiB. The paper's K = 3 s needs 3056 points. (A `delay_bound` of 1e300
+/// asked for more points than memory holds: a capacity-overflow panic.)
+pub const MAX_CERTIFICATE_GRID_POINTS: usize = 1 << 20;
+
 /// A problem computing a certificate.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CertificateError {
     /// The Padé model could not be formed.
     #[error(transparent)]
     Pade(#[from] PadeError),
+    /// The delay is too long for the certificate grid to resolve.
+    #[error(
+        "the certificate grid resolving e^(−jωK) up to {GRID_LINEAR_MAX} rad/s for K = {delay:?} s (the delay bound, or the Padé model's delay) needs {points:.3e} points, above the limit of {max} (MAX_CERTIFICATE_GRID_POINTS: K ≤ {max_delay:.1} s)"
+    )]
+    GridTooLarge {
+        /// The delay the grid resolves (K, or the Padé model's T), s.
+        delay: f64,
+        /// The points it would need.
+        points: f64,
+        /// [`MAX_CERTIFICATE_GRID_POINTS`].
+        max: usize,
+        /// The longest delay within the limit, s.
+        max_delay: f64,
+    },
+}
+
+impl CertificateError {
+    /// True when the design's values are at fault (exit status 2): a delay
+    /// beyond the grid's limit. The Padé model's errors are the design
+    /// validation's to report first (false).
+    pub fn is_invalid_input(&self) -> bool {
+        matches!(self, CertificateError::GridTooLarge { .. })
+    }
 }
 
 /// Paper or tight form.
@@ -209,18 +243,35 @@ pub fn pade_phase_error(order: usize, delay: f64, omega: f64) -> f64 {
 }
 
 /// The certificate grid: log spaced, plus a linear part that resolves a delay
-/// of `delay` s, plus the given extra points (kinks of b).
-pub fn certificate_grid(delay: f64, extra: &[f64]) -> Vec<f64> {
-    let mut g = log_grid(GRID_OMEGA_MIN, GRID_OMEGA_MAX, GRID_POINTS_PER_DECADE);
-    if delay > 0.0 {
+/// of `delay` s, plus the given extra points (kinks of b). Its size is checked
+/// before anything is allocated: at most [`MAX_CERTIFICATE_GRID_POINTS`] in
+/// the linear part.
+pub fn certificate_grid(delay: f64, extra: &[f64]) -> Result<Vec<f64>, CertificateError> {
+    let linear = if delay > 0.0 {
+        // In f64: a huge delay gives a huge (or infinite) count, not a wrap.
         let step = GRID_DELAY_PHASE_STEP / delay;
-        let n = (GRID_LINEAR_MAX / step).ceil() as usize;
+        let points = (GRID_LINEAR_MAX / step).ceil();
+        if points > MAX_CERTIFICATE_GRID_POINTS as f64 {
+            return Err(CertificateError::GridTooLarge {
+                delay,
+                points,
+                max: MAX_CERTIFICATE_GRID_POINTS,
+                max_delay: MAX_CERTIFICATE_GRID_POINTS as f64 * GRID_DELAY_PHASE_STEP
+                    / GRID_LINEAR_MAX,
+            });
+        }
+        Some((step, points as usize))
+    } else {
+        None
+    };
+    let mut g = log_grid(GRID_OMEGA_MIN, GRID_OMEGA_MAX, GRID_POINTS_PER_DECADE);
+    if let Some((step, n)) = linear {
         g.extend((1..=n).map(|i| i as f64 * step));
     }
     g.extend(extra.iter().copied().filter(|w| w.is_finite() && *w > 0.0));
     g.sort_by(f64::total_cmp);
     g.dedup();
-    g
+    Ok(g)
 }
 
 /// sup of `f` over ω > 0: the grid maximum, with the largest local maxima
@@ -352,7 +403,7 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
             } else {
                 0.0
             };
-            let grid = certificate_grid(k, &[kink]);
+            let grid = certificate_grid(k, &[kink])?;
             let (m, w) = margin_for(&t, &bound, &grid);
             Ok(finish(bound, m, w, None))
         }
@@ -363,7 +414,7 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
             // Validates the order and the delay.
             crate::model::pade::pade(order, p.plant.delay)?;
             let big_t = p.plant.delay;
-            let grid = certificate_grid(big_t, &[]);
+            let grid = certificate_grid(big_t, &[])?;
             match form {
                 Form::Tight => {
                     let bound = Bound::PadeResidual {

@@ -56,6 +56,30 @@ pub const MODEL_DELAY_SCAN_STEP: f64 = 0.02;
 pub const MODEL_DELAY_SCAN_SPAN: f64 = 3.0;
 /// Precision of the bisection on the edges of the model-delay range, s.
 pub const MODEL_DELAY_TOL: f64 = 1e-6;
+/// The most points the linear part of one Nyquist grid may have (the part
+/// that resolves the delays: `ω_tail·τ/DELAY_PHASE_STEP` points).
+///
+/// Where the value comes from: time and memory. A contour point costs 0.1 µs
+/// (90–140 ns measured on the paper's loops, subdivisions included), so one
+/// test at the limit takes about 0.15 s and its grid 8 MiB; `analyze` runs
+/// two per design (stability and the gain crossings). The paper's loops need
+/// about 2500 points; the limit is τ·ω_tail ≈ 52 000 rad, about 2600 s of
+/// delay for the paper's plant (its contour ends at ω_tail ≈ 20 rad/s). (A
+/// 1e6 s delay asked for gigabytes here.)
+pub const MAX_NYQUIST_GRID_POINTS: usize = 1 << 20;
+/// The most contour points the model-delay scan of a Smith design may cost
+/// in all: its stability tests times the points of the largest one.
+///
+/// Where the value comes from: time, as [`MAX_NYQUIST_GRID_POINTS`]. The
+/// scan tests T2 every [`MODEL_DELAY_SCAN_STEP`] from the design's T2 down to
+/// 0 and up by [`MODEL_DELAY_SCAN_SPAN`]·max(1, T1), and each test's grid
+/// grows with the delay, so a full scan costs the square of the delay: at
+/// 2^26 ≈ 6.7e7 points and 0.1 µs a point, about 8 s (the scan stops at the
+/// first unstable T2 either way, so most designs take far less). The paper's
+/// Smith designs bound at about 5e6 points and take 80 ms; T1 = T2 = 10 s on
+/// the paper's plant bounds at 3.5e7 (measured 1.2 s); 30 s would bound at
+/// 3e8 and is refused. (A 9000 s Smith delay took minutes.)
+pub const MAX_MODEL_DELAY_SCAN_POINTS: usize = 1 << 26;
 
 /// What can go wrong in an exact test.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -75,6 +99,47 @@ pub enum NyquistError {
     /// The winding number was not close to an integer.
     #[error("the Nyquist winding number {0} is not an integer: frequency grid too coarse")]
     Winding(f64),
+    /// The delay is too long for the grid to resolve within its limit.
+    #[error(
+        "the Nyquist grid for a delay of {delay:?} s up to ω = {omega_tail:.4} rad/s needs {points:.3e} points, above the limit of {max} (MAX_NYQUIST_GRID_POINTS)"
+    )]
+    GridTooLarge {
+        /// The longest delay of the loop, s.
+        delay: f64,
+        /// Where the contour ends, rad/s.
+        omega_tail: f64,
+        /// The points its linear part would need.
+        points: f64,
+        /// [`MAX_NYQUIST_GRID_POINTS`].
+        max: usize,
+    },
+    /// The model-delay scan would cost more than its limit.
+    #[error(
+        "the model-delay scan (T2 from 0 to {t2_max:?} s in {MODEL_DELAY_SCAN_STEP} s steps) needs {tests} stability tests of up to {points_per_test} contour points each ({total:.3e} in all), above the limit of {max} (MAX_MODEL_DELAY_SCAN_POINTS)"
+    )]
+    ScanTooLong {
+        /// The largest T2 scanned, s.
+        t2_max: f64,
+        /// The stability tests of a full scan.
+        tests: usize,
+        /// The grid points of the test at `t2_max`.
+        points_per_test: usize,
+        /// `tests·points_per_test`.
+        total: f64,
+        /// [`MAX_MODEL_DELAY_SCAN_POINTS`].
+        max: usize,
+    },
+}
+
+impl NyquistError {
+    /// True when the design's values are at fault (exit status 2): a delay
+    /// beyond a grid's or the scan's limit. The other errors are numerical.
+    pub fn is_invalid_input(&self) -> bool {
+        matches!(
+            self,
+            NyquistError::GridTooLarge { .. } | NyquistError::ScanTooLong { .. }
+        )
+    }
 }
 
 /// One term `c·e^(−s·τ)` of the loop's exponential polynomial.
@@ -290,14 +355,48 @@ impl DelayLoop {
         }
     }
 
+    /// The step and the number of points of the linear part of the grid
+    /// on (0, ω_tail] (none without a delay), checked against
+    /// [`MAX_NYQUIST_GRID_POINTS`] before anything is allocated.
+    fn linear_part(&self, w_tail: f64) -> Result<Option<(f64, usize)>, NyquistError> {
+        let tau = self.max_delay();
+        if tau <= 0.0 {
+            return Ok(None);
+        }
+        let step = DELAY_PHASE_STEP / tau;
+        // In f64: a huge delay gives a huge count, not a wrapped one.
+        let points = (w_tail / step).ceil();
+        if points > MAX_NYQUIST_GRID_POINTS as f64 {
+            return Err(NyquistError::GridTooLarge {
+                delay: tau,
+                omega_tail: w_tail,
+                points,
+                max: MAX_NYQUIST_GRID_POINTS,
+            });
+        }
+        Ok(Some((step, points as usize)))
+    }
+
+    /// An upper bound of the points of the contour's base grid, without
+    /// building it: the log part, the linear part (checked against
+    /// [`MAX_NYQUIST_GRID_POINTS`]) and the points around every root that
+    /// could be lightly damped.
+    pub fn grid_points(&self) -> Result<usize, NyquistError> {
+        self.check()?;
+        let w_tail = self.tail_frequency()?;
+        let linear = self.linear_part(w_tail)?.map_or(0, |(_, n)| n);
+        let decades = (w_tail / OMEGA_LOW).log10().max(0.0);
+        let log = (decades * LOG_POINTS_PER_DECADE).ceil() as usize + 1;
+        let resonances = self.rational.poles().len() + self.rational.num.degree();
+        Ok(log + linear + resonances * (2 * RESONANCE_POINTS_PER_SIDE + 1))
+    }
+
     /// The base frequency grid on (0, ω_tail]: a log grid and, for the
     /// delays, a linear grid fine enough for e^(−jωτ) to turn slowly.
-    fn base_grid(&self, w_tail: f64) -> Vec<f64> {
+    fn base_grid(&self, w_tail: f64) -> Result<Vec<f64>, NyquistError> {
+        let linear = self.linear_part(w_tail)?;
         let mut g = log_grid(OMEGA_LOW, w_tail, LOG_POINTS_PER_DECADE);
-        let tau = self.max_delay();
-        if tau > 0.0 {
-            let step = DELAY_PHASE_STEP / tau;
-            let n = (w_tail / step).ceil() as usize;
+        if let Some((step, n)) = linear {
             g.extend((1..=n).map(|i| i as f64 * step));
         }
         // Lightly damped roots turn the phase by π within a few |Re r| of
@@ -318,7 +417,7 @@ impl DelayLoop {
         g.retain(|w| *w > 0.0 && *w <= w_tail);
         g.sort_by(f64::total_cmp);
         g.dedup();
-        g
+        Ok(g)
     }
 }
 
@@ -392,7 +491,7 @@ pub fn nyquist(l: &DelayLoop) -> Result<NyquistReport, NyquistError> {
 
     let mut total = 0.0;
     let mut w_start = 0.0;
-    let grid = l.base_grid(w_tail);
+    let grid = l.base_grid(w_tail)?;
     if indents.first().is_some_and(|w| *w == 0.0) {
         // Quarter circle s = ρ·e^(jθ), θ from 0 to π/2, around the pole at 0.
         let rho = INDENT_RADIUS;
@@ -469,7 +568,7 @@ pub struct GainCrossing {
 pub fn gain_crossings(l: &DelayLoop) -> Result<Vec<GainCrossing>, NyquistError> {
     l.check()?;
     let w_tail = l.tail_frequency()?;
-    let grid = l.base_grid(w_tail);
+    let grid = l.base_grid(w_tail)?;
     let h = |w: f64| {
         let (a, b) = l.split(Complex64::new(0.0, w));
         (b.norm() / a.norm()).ln()
@@ -524,16 +623,19 @@ pub fn delay_margin(l: &DelayLoop) -> Result<f64, NyquistError> {
 /// The interval of Smith model delays T2 around `t2_design` for which the loop
 /// with the real delay `t1` is stable: an outward scan by
 /// [`MODEL_DELAY_SCAN_STEP`] then bisection. `None` when the design's own T2 is unstable.
+/// The cost of a full scan is checked first, against
+/// [`MAX_MODEL_DELAY_SCAN_POINTS`] ([`NyquistError::ScanTooLong`]).
 pub fn model_delay_range(
     l0: &Rational,
     t1: f64,
     t2_design: f64,
 ) -> Result<Option<ModelDelayRange>, NyquistError> {
+    let span = MODEL_DELAY_SCAN_SPAN * t1.max(1.0);
+    scan_cost(l0, t1, t2_design, span)?;
     let stable = |t2: f64| is_stable(&DelayLoop::smith(l0.clone(), t1, t2));
     if !stable(t2_design)? {
         return Ok(None);
     }
-    let span = MODEL_DELAY_SCAN_SPAN * t1.max(1.0);
     let edge = |dir: f64, limit: f64| -> Result<(f64, bool), NyquistError> {
         let mut good = t2_design;
         loop {
@@ -558,6 +660,29 @@ pub fn model_delay_range(
         lo_at_zero,
         hi_at_scan_end,
     }))
+}
+
+/// The contour points of a full model-delay scan (every step down to 0 and
+/// up to `t2_design + span`, both edges bisected), checked against
+/// [`MAX_MODEL_DELAY_SCAN_POINTS`]: the test at the largest T2 has the
+/// largest grid, so it bounds every test's.
+fn scan_cost(l0: &Rational, t1: f64, t2_design: f64, span: f64) -> Result<f64, NyquistError> {
+    let t2_max = t2_design + span;
+    let steps = |length: f64| (length / MODEL_DELAY_SCAN_STEP).ceil();
+    let bisections = (MODEL_DELAY_SCAN_STEP / MODEL_DELAY_TOL).log2().ceil();
+    let tests_f = 1.0 + steps(t2_design) + steps(span) + 2.0 * bisections;
+    let points_per_test = DelayLoop::smith(l0.clone(), t1, t2_max).grid_points()?;
+    let total = tests_f * points_per_test as f64;
+    if total > MAX_MODEL_DELAY_SCAN_POINTS as f64 {
+        return Err(NyquistError::ScanTooLong {
+            t2_max,
+            tests: tests_f as usize,
+            points_per_test,
+            total,
+            max: MAX_MODEL_DELAY_SCAN_POINTS,
+        });
+    }
+    Ok(total)
 }
 
 fn bisect_edge<S>(stable: &S, mut good: f64, mut bad: f64) -> Result<f64, NyquistError>

@@ -68,12 +68,15 @@ pub enum TuneError {
 }
 
 impl TuneError {
-    /// True when the design itself is invalid (exit status 2).
+    /// True when the design itself is invalid (exit status 2), a delay
+    /// beyond a grid's limit included.
     pub fn is_invalid_design(&self) -> bool {
         match self {
             TuneError::Threshold(_) => true,
             TuneError::Synth { source, .. } => source.is_invalid_design(),
-            _ => false,
+            TuneError::Certificate { source, .. } => source.is_invalid_input(),
+            TuneError::Nyquist(e) => e.is_invalid_input(),
+            TuneError::NeverPasses { .. } | TuneError::AlwaysPasses { .. } => false,
         }
     }
 }

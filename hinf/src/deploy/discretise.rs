@@ -20,6 +20,8 @@
 use num_complex::Complex64;
 use serde::Serialize;
 
+use controller_core::coefficients::MAX_DELAY_SAMPLES;
+
 use crate::design::{Design, Method, Scenario};
 use crate::model::poly::Poly;
 use crate::model::rational::Rational;
@@ -51,6 +53,43 @@ const POINTS_PER_DELAY_SAMPLE: usize = 8;
 
 /// Minimum initial contour points over `[0, π]`.
 const MIN_CONTOUR_POINTS: usize = 4096;
+
+/// The most initial contour points the discrete Nyquist test may start from
+/// (8 per sample of the loop's longest delay).
+///
+/// Where the value comes from: time. A contour point costs about 0.2 µs
+/// (measured: 2.1e6 points, a 262 000-sample delay, in 0.4 s), and code
+/// generation runs the test twice (the exact and the quantised law), so the
+/// limit, 2^23 ≈ 8.4e6 points, costs about 3.5 s; it allows a true delay of
+/// about 1.05e6 samples (17 min at ts = 1 ms, 14.5 h at 50 ms). The paper's
+/// designs need the minimum, 4096.
+pub const MAX_CONTOUR_POINTS: usize = 1 << 23;
+
+/// Delay-line entries kept free, below controller-core's capacity, for the
+/// taps of the fractional-delay FIR filter the true-delay issue adds to the
+/// Smith predictor's delay line.
+///
+/// Where the value comes from: a margin, not a measurement. Fractional-delay
+/// FIR filters (Lagrange, windowed sinc) typically take from 4 to 32 taps; 64
+/// covers twice the longer end for 0.1 % of the capacity, so the sets this
+/// release writes keep fitting when the filter arrives.
+pub const FIR_TAP_RESERVE: u32 = 64;
+
+/// The longest delay line a deployed Smith model may use, entries:
+/// controller-core's [`MAX_DELAY_SAMPLES`] (60 000) less [`FIR_TAP_RESERVE`].
+pub const MAX_DEPLOY_DELAY_LINE: u32 = MAX_DELAY_SAMPLES - FIR_TAP_RESERVE;
+
+/// A whole count held in an f64, for a message: digits up to 10¹⁵, an
+/// exponent beyond.
+fn count(x: f64) -> String {
+    /// Below this, an f64 count prints exactly as an integer.
+    const EXACT_DIGITS_LIMIT: f64 = 1e15;
+    if x.abs() < EXACT_DIGITS_LIMIT {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.3e}")
+    }
+}
 
 /// A problem discretising a design.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -85,6 +124,33 @@ pub enum DiscretiseError {
     Marginal {
         /// Where, rad/sample.
         theta: f64,
+    },
+    /// The Smith model's delay line would not fit the runtime's.
+    #[error(
+        "the Smith model delay T2 = {model_delay:?} s at ts = {ts:?} s needs {} delay-line entries, above the limit of {max} (controller-core's MAX_DELAY_SAMPLES = {MAX_DELAY_SAMPLES} less FIR_TAP_RESERVE = {FIR_TAP_RESERVE} entries kept for the fractional-delay filter)",
+        count(*needed)
+    )]
+    DelayLine {
+        /// T2, s.
+        model_delay: f64,
+        /// The sample period, s.
+        ts: f64,
+        /// The entries T2/ts needs (`⌈T2/ts⌉`, `T2/ts` for a whole number of samples).
+        needed: f64,
+        /// [`MAX_DEPLOY_DELAY_LINE`].
+        max: u32,
+    },
+    /// The discrete Nyquist test would need more contour points than its limit.
+    #[error(
+        "the discrete Nyquist test of a loop with {lag} samples of delay needs {points:.3e} contour points ({POINTS_PER_DELAY_SAMPLE} per sample), above the limit of {max} (MAX_CONTOUR_POINTS): the delay/ts ratio is too large"
+    )]
+    ContourTooLarge {
+        /// The loop's longest delay, samples.
+        lag: usize,
+        /// The initial contour points it needs.
+        points: f64,
+        /// [`MAX_CONTOUR_POINTS`].
+        max: usize,
     },
     /// The sampled loop with the true delay is unstable.
     #[error(
@@ -505,6 +571,16 @@ pub fn sampled_nyquist(controller: &ZTf, terms: &[Lagged]) -> Result<LoopCheck, 
         Complex64::new(1.0, 0.0) + controller.eval(z) * p
     };
     let max_lag = terms.iter().map(|t| t.lag).max().unwrap_or(0);
+    // In f64: the count is checked before anything is allocated or stepped.
+    let wanted =
+        POINTS_PER_DELAY_SAMPLE as f64 * (max_lag as f64 + controller.order() as f64 + 1.0);
+    if wanted > MAX_CONTOUR_POINTS as f64 {
+        return Err(DiscretiseError::ContourTooLarge {
+            lag: max_lag,
+            points: wanted,
+            max: MAX_CONTOUR_POINTS,
+        });
+    }
     let n0 = MIN_CONTOUR_POINTS.max(POINTS_PER_DELAY_SAMPLE * (max_lag + controller.order() + 1));
     let pi = std::f64::consts::PI;
     let mut total = 0.0;
@@ -573,6 +649,33 @@ pub fn loop_terms(
     Ok(terms)
 }
 
+/// The delay-line entries a Smith design's model delay needs at its ts,
+/// checked against [`MAX_DEPLOY_DELAY_LINE`] (Ok(0) for the other scenarios):
+/// `T2/ts` for a whole number of samples, `⌊T2/ts⌋ + 1` otherwise, as
+/// controller-core's `delay_line_len`.
+pub fn check_delay_line(design: &Design) -> Result<u32, DiscretiseError> {
+    let Scenario::Smith { model_delay, .. } = design.problem.scenario else {
+        return Ok(0);
+    };
+    let ts = design.deploy.discrete.ts;
+    let needed = match SampleDelay::new(model_delay, ts) {
+        Ok(d) if d.is_integer() => d.whole as f64,
+        Ok(d) => d.whole as f64 + 1.0,
+        // Beyond the sampled plant's own limit: still a delay-line problem.
+        Err(PlantError::DelayTooLong { samples, .. }) => samples.floor() + 1.0,
+        Err(e) => return Err(e.into()),
+    };
+    if needed > f64::from(MAX_DEPLOY_DELAY_LINE) {
+        return Err(DiscretiseError::DelayLine {
+            model_delay,
+            ts,
+            needed,
+            max: MAX_DEPLOY_DELAY_LINE,
+        });
+    }
+    Ok(needed as u32)
+}
+
 /// The discrete law of a design: C0(z), the Smith model, and the check of the
 /// sampled loop with the true delay.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -591,9 +694,12 @@ pub struct Discrete {
 
 impl Discrete {
     /// Discretise `c0` for `design` and check the sampled loop with the
-    /// design's true delay; an unstable sampled loop is an error.
+    /// design's true delay; an unstable sampled loop is an error. The Smith
+    /// model's delay line is checked first, before anything is built
+    /// ([`check_delay_line`]).
     pub fn new(design: &Design, c0: &Rational) -> Result<Discrete, DiscretiseError> {
         let ts = design.deploy.discrete.ts;
+        check_delay_line(design)?;
         let controller = controller(c0, design)?;
         let smith = match design.problem.scenario {
             Scenario::Smith { model_delay, .. } => Some(SampledSmith::new(

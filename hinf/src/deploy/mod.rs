@@ -179,7 +179,20 @@ pub fn design_hash(design: &Design) -> u64 {
         .fold(OFFSET, |h, b| (h ^ u64::from(b)).wrapping_mul(PRIME))
 }
 
-/// A Rust identifier for a design name: lowercase, `[a-z0-9_]`, not starting with a digit.
+/// Rust's strict and reserved keywords (2015–2024 editions): a design name
+/// that maps to one gets a trailing `_` as its module name.
+const RUST_KEYWORDS: &[&str] = &[
+    "abstract", "as", "async", "await", "become", "box", "break", "const", "continue", "crate",
+    "do", "dyn", "else", "enum", "extern", "false", "final", "fn", "for", "gen", "if", "impl",
+    "in", "let", "loop", "macro", "match", "mod", "move", "mut", "override", "priv", "pub", "ref",
+    "return", "self", "static", "struct", "super", "trait", "true", "try", "type", "typeof",
+    "unsafe", "unsized", "use", "virtual", "where", "while", "yield",
+];
+
+/// A Rust identifier for a design name: lowercase, `[a-z0-9_]`, not starting
+/// with a digit, not a keyword (`fn` → `fn_`) and not the lone `_`. Distinct
+/// names can map to one identifier (`a-b`, `a.b`, `A_B`): code generation of
+/// a directory refuses that ([`crate::codegen::CodegenError::DuplicateIdent`]).
 pub fn ident(name: &str) -> String {
     let mut s: String = name
         .chars()
@@ -193,6 +206,9 @@ pub fn ident(name: &str) -> String {
         .collect();
     if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit()) {
         s.insert(0, '_');
+    }
+    if s == "_" || RUST_KEYWORDS.contains(&s.as_str()) {
+        s.push('_');
     }
     s
 }
@@ -278,8 +294,10 @@ pub fn blob(name: &str, set: &CoefficientSet) -> Result<Vec<u8>, DeployError> {
 }
 
 /// Generate everything for `syn`, a synthesis of `design` (whose problem,
-/// deployment spec and name the set carries).
+/// deployment spec and name the set carries). The name is checked first
+/// ([`Design::check_name`]): a design built in code gets the parser's rule.
 pub fn generate_synthesis(design: &Design, syn: &Synthesis) -> Result<Generated, DeployError> {
+    design.check_name().map_err(DeployError::Design)?;
     let name = design.name.clone();
     let law = Discrete::from_synthesis(design, syn).map_err(|source| DeployError::Discretise {
         name: name.clone(),
@@ -348,8 +366,17 @@ pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> DeployError + '_
 }
 
 /// Write `DIR/<name>.rs`, `DIR/<name>.bin` and `DIR/<name>.report.json`;
-/// returns the three paths.
+/// returns the three paths. The name is checked again
+/// ([`crate::design::check_name`], before anything is created): only a name
+/// of that alphabet, which cannot hold a path separator or start with a dot,
+/// becomes a file name, so the files land in `dir` itself.
 pub fn write(g: &Generated, dir: &Path) -> Result<[PathBuf; 3], DeployError> {
+    crate::design::check_name(&g.name).map_err(|rule| {
+        DeployError::Design(DesignError::Name {
+            name: g.name.clone(),
+            rule,
+        })
+    })?;
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let rs = dir.join(format!("{}.rs", g.name));
     let bin = dir.join(format!("{}.bin", g.name));

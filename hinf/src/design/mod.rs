@@ -1,7 +1,7 @@
 //! The design file: TOML schema, parsing and validation into a [`Design`].
 //!
 //! ```toml
-//! name = "fig5-k50"
+//! name = "fig5-k50"       # 1–64 of A–Z a–z 0–9 _ - . (no leading dot, no "..")
 //! [plant]                 # the real process G = B/A · e^(−s·delay)
 //! num = [2.0]             # B(s), highest power first
 //! den = [1.0, 3.0, 2.0]   # A(s)
@@ -181,8 +181,47 @@ pub struct DeploySpec {
     pub runtime: RuntimeSpec,
 }
 
-/// The largest Padé order accepted (the closed form is exact in f64 well past it).
+/// The largest Padé order accepted (the closed form is exact in f64 well past
+/// it). Orders above [`crate::synthesis::PADE_ORDER_CERTIFIED`] are accepted
+/// but may fail the synthesis' equalizing check (a typed error naming the
+/// order, exit status 2).
 pub const MAX_PADE_ORDER: usize = 12;
+
+/// The longest design name, in bytes (the name is ASCII, so characters).
+///
+/// Where the value comes from: the name is the stem of the three files
+/// `hinf codegen` writes (`<name>.report.json` adds 12 bytes) and of a Rust
+/// module name; 64 keeps every file name far below the 255-byte limit of
+/// common file systems (ext4, APFS, NTFS) and the module name readable. The
+/// shipped names are at most 12 characters.
+pub const MAX_NAME_LEN: usize = 64;
+
+/// The highest polynomial degree accepted in a design file (each of
+/// `plant.num`, `plant.den`, `noise.num` and the four weights).
+///
+/// Where the value comes from: controller-core holds at most
+/// [`MAX_SECTIONS`](controller_core::coefficients::MAX_SECTIONS) = 8
+/// second-order sections per cascade, a law of order 16 (code generation
+/// checks the law's own order); twice that leaves room for designs that are
+/// only synthesised and analysed. At that size the synthesis' matrices have a
+/// few times the degree in rows and cost microseconds to milliseconds; past
+/// it the degree only sizes work (a 100 000-degree `den` asked 80 GB for its
+/// companion matrix).
+pub const MAX_POLY_DEGREE: usize = 32;
+
+/// The largest spread of one polynomial's coefficients accepted: the largest
+/// nonzero |coefficient| over the smallest.
+///
+/// Where the value comes from: f64's resolution, 1/ε = 4.5e15, rounded up to
+/// a power of ten. The synthesis scales s so that the roots' geometric mean
+/// is 1; there, a coefficient smaller than ε times the largest one changes
+/// the polynomial's values by less than their rounding, so a wider spread
+/// only adds digits f64 cannot carry. Measured on the paper's plant with
+/// `den = (s + 1)(s + 10⁻ᵏ)`: k = 16 (spread 1e16) still synthesises (λ
+/// equal to the integrator's to 15 digits), k = 20 fails the closed-loop
+/// certificate. Far beyond it, `den = [1, 1e300, 2]` spun in the balancing
+/// of its companion matrix (now bounded in [`crate::model::roots`]).
+pub const MAX_COEFF_RANGE: f64 = 1e16;
 
 /// A place in a design's text: 1-based line and column (the column counts
 /// characters, not bytes). Displays as `line:column`.
@@ -302,6 +341,39 @@ pub enum DesignError {
         /// The scenario of the design.
         scenario: &'static str,
     },
+    /// A design name outside the alphabet or the length of [`check_name`].
+    #[error(
+        "`name` = {}: {rule}; a name is 1 to {MAX_NAME_LEN} characters from A–Z, a–z, 0–9, `_`, `-` and `.`, does not start with `.` and has no `..` (it names the generated files and Rust module)",
+        shown_name(name)
+    )]
+    Name {
+        /// The name given.
+        name: String,
+        /// Which rule it breaks.
+        rule: NameRule,
+    },
+    /// A polynomial of a degree above [`MAX_POLY_DEGREE`].
+    #[error("`{field}` has degree {degree}, above the limit of {max} (MAX_POLY_DEGREE)")]
+    Degree {
+        /// The key.
+        field: &'static str,
+        /// Its degree.
+        degree: usize,
+        /// [`MAX_POLY_DEGREE`].
+        max: usize,
+    },
+    /// A polynomial whose coefficients spread by more than [`MAX_COEFF_RANGE`].
+    #[error(
+        "`{field}`: its nonzero coefficients spread by {range:.1e} (largest |c| over smallest), above the limit of {max:.0e} (MAX_COEFF_RANGE)"
+    )]
+    CoefficientRange {
+        /// The key.
+        field: &'static str,
+        /// max |c| / min |c| over the nonzero coefficients.
+        range: f64,
+        /// [`MAX_COEFF_RANGE`].
+        max: f64,
+    },
     /// Any other out-of-range value.
     #[error("`{field}`: {reason}")]
     Value {
@@ -310,6 +382,88 @@ pub enum DesignError {
         /// What is wrong with it.
         reason: String,
     },
+}
+
+/// The rule of [`check_name`] a design name breaks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NameRule {
+    /// The name is empty.
+    Empty,
+    /// The name is longer than [`MAX_NAME_LEN`] bytes.
+    TooLong {
+        /// Its length in bytes.
+        len: usize,
+    },
+    /// A character outside `A–Z a–z 0–9 _ - .`.
+    Character {
+        /// The first such character.
+        ch: char,
+    },
+    /// The name starts with `.`.
+    LeadingDot,
+    /// The name contains `..`.
+    DoubleDot,
+}
+
+impl std::fmt::Display for NameRule {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NameRule::Empty => write!(f, "the name is empty"),
+            NameRule::TooLong { len } => {
+                write!(f, "{len} characters, above the limit of {MAX_NAME_LEN}")
+            }
+            NameRule::Character { ch } => write!(f, "the character {ch:?} is not allowed"),
+            NameRule::LeadingDot => write!(f, "a name must not start with `.`"),
+            NameRule::DoubleDot => write!(f, "a name must not contain `..`"),
+        }
+    }
+}
+
+/// How a refused name is shown in a message: quoted and escaped (one line,
+/// whatever it holds), its first [`MAX_NAME_LEN`] characters only.
+fn shown_name(name: &str) -> String {
+    let mut head: String = name.chars().take(MAX_NAME_LEN).collect();
+    let cut = head.len() < name.len();
+    head = format!("\"{}\"", head.escape_default());
+    if cut {
+        head.push('…');
+    }
+    head
+}
+
+/// Check a design name: 1 to [`MAX_NAME_LEN`] characters from `A–Z`, `a–z`,
+/// `0–9`, `_`, `-` and `.`, not starting with `.` and without `..` — so that
+/// `<name>.rs` and the other generated files are plain file names inside the
+/// output directory, and the name is safe wherever it is printed.
+///
+/// ```
+/// use hinf::design::{check_name, NameRule};
+/// assert!(check_name("smith-k0.5").is_ok());
+/// assert_eq!(check_name("../escaped"), Err(NameRule::Character { ch: '/' }));
+/// assert_eq!(check_name(".hidden"), Err(NameRule::LeadingDot));
+/// assert_eq!(check_name("a..b"), Err(NameRule::DoubleDot));
+/// assert_eq!(check_name("a\nb"), Err(NameRule::Character { ch: '\n' }));
+/// ```
+pub fn check_name(name: &str) -> Result<(), NameRule> {
+    if name.is_empty() {
+        return Err(NameRule::Empty);
+    }
+    if let Some(ch) = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.')))
+    {
+        return Err(NameRule::Character { ch });
+    }
+    if name.len() > MAX_NAME_LEN {
+        return Err(NameRule::TooLong { len: name.len() });
+    }
+    if name.starts_with('.') {
+        return Err(NameRule::LeadingDot);
+    }
+    if name.contains("..") {
+        return Err(NameRule::DoubleDot);
+    }
+    Ok(())
 }
 
 /// `line L, column C: ` for a located error in a text without a file name.
@@ -525,7 +679,36 @@ fn poly_field(field: &'static str, desc: &[f64]) -> Result<Poly, DesignError> {
     if desc[0] == 0.0 {
         return Err(DesignError::ZeroLeading { field });
     }
-    Ok(Poly::from_desc(desc))
+    let p = Poly::from_desc(desc);
+    check_size(field, &p)?;
+    Ok(p)
+}
+
+/// The degree and coefficient-spread bounds ([`MAX_POLY_DEGREE`],
+/// [`MAX_COEFF_RANGE`]) of one polynomial (finite coefficients).
+fn check_size(field: &'static str, p: &Poly) -> Result<(), DesignError> {
+    if p.degree() > MAX_POLY_DEGREE {
+        return Err(DesignError::Degree {
+            field,
+            degree: p.degree(),
+            max: MAX_POLY_DEGREE,
+        });
+    }
+    let nonzero = p.coeffs().iter().filter(|c| **c != 0.0).map(|c| c.abs());
+    let (lo, hi) = nonzero.fold((f64::INFINITY, 0.0f64), |(lo, hi), c| {
+        (lo.min(c), hi.max(c))
+    });
+    // hi/lo overflows to +inf for a spread beyond f64 (1e300 over 1e-10):
+    // that is above the limit too.
+    let range = if hi > 0.0 { hi / lo } else { 1.0 };
+    if range > MAX_COEFF_RANGE {
+        return Err(DesignError::CoefficientRange {
+            field,
+            range,
+            max: MAX_COEFF_RANGE,
+        });
+    }
+    Ok(())
 }
 
 /// Check an in-memory polynomial (lowest power first, as stored).
@@ -536,7 +719,7 @@ fn check_poly(field: &'static str, p: &Poly) -> Result<(), DesignError> {
     if !p.is_finite() {
         return Err(DesignError::NonFinite { field });
     }
-    Ok(())
+    check_size(field, p)
 }
 
 fn delay_field(field: &'static str, value: f64) -> Result<f64, DesignError> {
@@ -760,9 +943,19 @@ impl Design {
     }
 
     /// Re-check the values a design built in code must satisfy (the same
-    /// conditions the parser enforces on polynomials, delays and the Padé order).
+    /// conditions the parser enforces on the name, polynomials, delays and
+    /// the Padé order).
     pub fn validate(&self) -> Result<(), DesignError> {
+        self.check_name()?;
         self.problem.validate()
+    }
+
+    /// The name rule of [`check_name`], as a [`DesignError::Name`].
+    pub fn check_name(&self) -> Result<(), DesignError> {
+        check_name(&self.name).map_err(|rule| DesignError::Name {
+            name: self.name.clone(),
+            rule,
+        })
     }
 
     /// The same design with the M weight's numerator multiplied by `k`.
@@ -781,7 +974,9 @@ impl Design {
 
 impl Problem {
     /// Re-check the values a design built in code must satisfy (the same
-    /// conditions the parser enforces on polynomials, delays and the Padé order).
+    /// conditions the parser enforces on polynomials — finite, nonzero, of
+    /// degree at most [`MAX_POLY_DEGREE`] and spread at most
+    /// [`MAX_COEFF_RANGE`] — delays and the Padé order).
     pub fn validate(&self) -> Result<(), DesignError> {
         check_poly("plant.num", &self.plant.num)?;
         check_poly("plant.den", &self.plant.den)?;

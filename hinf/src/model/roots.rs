@@ -54,7 +54,14 @@ fn roots_with(p: &Poly, polished: bool) -> Vec<Complex64> {
     for i in 0..n {
         m[(i, n - 1)] = -mc[i];
     }
-    nalgebra::linalg::balancing::balance_parlett_reinsch(&mut m);
+    // nalgebra's balancing compares squared row and column norms and loops
+    // for ever once one of them overflows to +inf (`inf/2 = inf`): a
+    // coefficient ratio past ~1e154 (`den = [1, 1e300, 2]`) spun here. Such a
+    // matrix is left unbalanced; the eigenvalue solvers below are bounded
+    // (QR sweeps, Schur iterations, Durand–Kerner steps) whatever it holds.
+    if m.norm_squared().is_finite() {
+        nalgebra::linalg::balancing::balance_parlett_reinsch(&mut m);
+    }
     let mut eig = Vec::with_capacity(n);
     // The balanced companion matrix is still upper Hessenberg. hqr works in place, so it
     // gets a copy: a fallback must start from the untouched matrix.
@@ -409,6 +416,16 @@ mod tests {
         for (g, w) in got.iter().zip(&want) {
             assert!((g - w).norm() < 1e-12 * w.norm().max(1.0), "{g} vs {w}");
         }
+    }
+
+    #[test]
+    fn a_coefficient_spread_past_f64_squares_ends() {
+        // The companion matrix of s² + 1e300·s + 2 has squared norms beyond
+        // f64: its balancing used to loop for ever. The roots are −1e300 and
+        // −2e-300 (their product is 2, their sum −1e300); whatever accuracy
+        // the unbalanced solvers reach, the call returns two roots.
+        let r = Poly::from_desc(&[1.0, 1e300, 2.0]).roots();
+        assert_eq!(r.len(), 2, "{r:?}");
     }
 
     #[test]

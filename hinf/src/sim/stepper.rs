@@ -32,6 +32,7 @@ use num_complex::Complex64;
 use crate::numeric::dd::Dd;
 
 use crate::analysis::metrics::{LoadStep, StepMetrics, step_metrics};
+use crate::analysis::simulate::{SimError, run_samples};
 use crate::deploy::discretise::{Discrete, ZTf};
 use crate::design::Design;
 use crate::sim::plant::{DiscretePlant, PlantError, PlantOverrides};
@@ -333,16 +334,21 @@ pub enum DeployedRunError {
     /// controller-core refused the set.
     #[error("the runtime refused the set: {0:?}")]
     Runtime(ConfigError),
+    /// The run would be longer than [`MAX_SIM_SAMPLES`](crate::analysis::simulate::MAX_SIM_SAMPLES) samples.
+    #[error("{0}")]
+    TooLong(SimError),
 }
 
 /// The deployed law's step response: `set` (what code generation emits for
 /// `design`) stepped by controller-core's runtime against the design's exact
 /// ZOH plant with the true delay, for the design's `[sim]` reference and
-/// `t_end` — the same stepper as the loop across processes.
+/// `t_end` — the same stepper as the loop across processes. The run's
+/// length `t_end/ts` is checked against [`MAX_SIM_SAMPLES`](crate::analysis::simulate::MAX_SIM_SAMPLES) first.
 pub fn deployed_step_response(
     design: &Design,
     set: &CoefficientSet,
 ) -> Result<DsimResult, DeployedRunError> {
+    run_samples(design.sim.t_end, set.ts, 0).map_err(DeployedRunError::TooLong)?;
     let mut plant = DiscretePlant::from_design(design, &PlantOverrides::default())?;
     let mut law = RuntimeLaw::new(set).map_err(DeployedRunError::Runtime)?;
     Ok(step_response(

@@ -6,7 +6,7 @@ pub mod spectral;
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
-use crate::design::{DesignError, Problem};
+use crate::design::{DesignError, Problem, Scenario};
 use crate::model::poly::Poly;
 use crate::model::rational::Rational;
 use crate::numeric::grid::geometric_points;
@@ -115,9 +115,38 @@ const GAP_TOL: f64 = 1e-13;
 /// λ-iteration steps allowed: bisection alone needs < 200 for 1e-12 relative.
 const MAX_LAMBDA_STEPS: usize = 200;
 
+/// The highest Padé order every shipped design's weights certify at.
+///
+/// Where the value comes from: measured. The [N/N] Padé denominator's
+/// coefficients spread by about ten times per order (1.3e6 at N = 9, 1.7e7 at
+/// N = 10, 3.7e9 at N = 12 for the paper's 3 s delay), and the synthesis
+/// squares that spread (`Dc·Dc* = A2·A2* + B2·B2*`, with `A2 = A·P·Br·Aq`),
+/// which brings it near f64's 1/ε = 4.5e15 from order 10 on: the equalized
+/// cost sqrt(X) then varies by more than
+/// [`EQUALIZING_TOL`] = 1e-8 over the check
+/// grid. fig5-k50's weights certify for N ≤ 9 (N = 10–12 fail at a spread
+/// of 9.8e-9 to 2.5e-7), fig6-k10's for N ≤ 11. Orders up to
+/// [`MAX_PADE_ORDER`](crate::design::MAX_PADE_ORDER) are accepted; above
+/// this one a synthesis that fails its own checks is reported as
+/// [`SynthError::PadeOrderNotCertified`] (invalid input: lower the order).
+pub const PADE_ORDER_CERTIFIED: usize = 9;
+
 /// Why a design could not be synthesised, or a result failed its certificate.
 #[derive(Debug, thiserror::Error)]
 pub enum SynthError {
+    /// A Padé design above [`PADE_ORDER_CERTIFIED`] whose synthesis failed
+    /// one of its numerical checks (rounding, not the method: lower the order).
+    #[error(
+        "pade_order = {order} cannot be certified: {source} (above order {certified}, PADE_ORDER_CERTIFIED, the Padé model's coefficient spread, about ten times wider per order, costs the synthesis the precision its checks need: lower pade_order)"
+    )]
+    PadeOrderNotCertified {
+        /// The design's Padé order.
+        order: usize,
+        /// [`PADE_ORDER_CERTIFIED`].
+        certified: usize,
+        /// The check that failed.
+        source: Box<SynthError>,
+    },
     /// The design itself is invalid (polynomials, delays, Padé order).
     #[error(transparent)]
     Design(#[from] DesignError),
@@ -245,6 +274,7 @@ impl SynthError {
         matches!(
             self,
             SynthError::Design(_)
+                | SynthError::PadeOrderNotCertified { .. }
                 | SynthError::NotProper { .. }
                 | SynthError::HiddenMode { .. }
                 | SynthError::NoiseNotStable { .. }
@@ -782,8 +812,26 @@ fn unscale_error(e: SynthError, sigma: f64) -> SynthError {
 /// The algorithm runs in the scaled frequency s̃ = s/σ, with σ the
 /// geometric mean of the magnitudes of Dc's roots (the H∞ problem is
 /// invariant under it); the controller is scaled back and every
-/// certificate is checked in s.
+/// certificate is checked in s. A Padé design above
+/// [`PADE_ORDER_CERTIFIED`] whose numerical checks fail gives
+/// [`SynthError::PadeOrderNotCertified`] around the failed check.
 pub fn synthesize(problem: &Problem) -> Result<Synthesis, SynthError> {
+    match (synthesize_checked(problem), &problem.scenario) {
+        (Err(e), Scenario::Pade { order, .. })
+            if *order > PADE_ORDER_CERTIFIED && !e.is_invalid_design() =>
+        {
+            Err(SynthError::PadeOrderNotCertified {
+                order: *order,
+                certified: PADE_ORDER_CERTIFIED,
+                source: Box::new(e),
+            })
+        }
+        (result, _) => result,
+    }
+}
+
+/// [`synthesize`] without the Padé-order reading of a failed check.
+fn synthesize_checked(problem: &Problem) -> Result<Synthesis, SynthError> {
     problem.validate()?;
     let g0 = problem.synthesis_model();
     let c = problem.noise_numerator();

@@ -317,3 +317,33 @@ proptest::proptest! {
         }
     }
 }
+
+/// The certificate grid is sized by the delay it resolves and checked before
+/// it is built: the longest delay within `MAX_CERTIFICATE_GRID_POINTS` is
+/// accepted, a longer one is refused naming the limit (1e300 panicked).
+#[test]
+fn the_certificate_grid_is_bounded_by_the_delay() {
+    use hinf::analysis::certificate::{
+        CertificateError, GRID_DELAY_PHASE_STEP, GRID_LINEAR_MAX, GRID_OMEGA_MAX, GRID_OMEGA_MIN,
+        GRID_POINTS_PER_DECADE, MAX_CERTIFICATE_GRID_POINTS, certificate_grid,
+    };
+    let k_max = MAX_CERTIFICATE_GRID_POINTS as f64 * GRID_DELAY_PHASE_STEP / GRID_LINEAR_MAX;
+    // 0.1 % below the limit: the f64 rounding of the point count is far smaller.
+    let k = 0.999 * k_max;
+    let grid = certificate_grid(k, &[]).unwrap();
+    // The whole linear part is there (not cut at the limit), plus the log part.
+    let linear = (GRID_LINEAR_MAX * k / GRID_DELAY_PHASE_STEP).floor() as usize;
+    let log = ((GRID_OMEGA_MAX / GRID_OMEGA_MIN).log10() * GRID_POINTS_PER_DECADE) as usize + 1;
+    assert!(linear <= MAX_CERTIFICATE_GRID_POINTS);
+    assert!(
+        grid.len() >= linear && grid.len() <= linear + log + 1,
+        "{} points, {linear} linear",
+        grid.len()
+    );
+    for k in [1.001 * k_max, 1e6, 1e300, f64::MAX] {
+        let e = certificate_grid(k, &[]).unwrap_err();
+        assert!(matches!(e, CertificateError::GridTooLarge { .. }), "{e}");
+        assert!(e.is_invalid_input());
+        assert!(e.to_string().contains("MAX_CERTIFICATE_GRID_POINTS"), "{e}");
+    }
+}

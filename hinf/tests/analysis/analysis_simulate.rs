@@ -91,3 +91,30 @@ fn design_i_settles() {
     assert!(!run.metrics.diverged);
     assert!(run.metrics.steady_state_error.abs() < OFFSET_TOL);
 }
+
+/// The run's length is bounded where the run is sized: exactly
+/// `MAX_SIM_SAMPLES` samples are accepted, one more is not, and the refusal
+/// names both figures.
+#[test]
+fn the_sample_count_is_bounded_at_its_limit() {
+    use hinf::analysis::simulate::{MAX_SIM_SAMPLES, SimError, run_samples};
+    let dt = 1e-3;
+    // round(t_end/dt) + 1 (both ends of the continuous grid).
+    let t_last = (MAX_SIM_SAMPLES - 1) as f64 * dt;
+    assert_eq!(run_samples(t_last, dt, 1), Ok(MAX_SIM_SAMPLES));
+    let e = run_samples(t_last + dt, dt, 1).unwrap_err();
+    assert!(
+        matches!(e, SimError::TooManySamples { samples, .. } if samples == (MAX_SIM_SAMPLES + 1) as f64),
+        "{e}"
+    );
+    // 1e12 s is refused without an allocation; the simulation says so.
+    let spec = LoopSpec {
+        plant: tf(&[1.0], &[1.0, 1.0]),
+        delay: 0.0,
+        controller: tf(&[1.0], &[1.0]),
+        smith: None,
+    };
+    let e = simulate_loop(&spec, &opts(1e12)).unwrap_err();
+    assert!(matches!(e, SimError::TooManySamples { .. }), "{e}");
+    assert!(e.to_string().contains("MAX_SIM_SAMPLES"), "{e}");
+}

@@ -264,3 +264,43 @@ fn whole_sample_model_delay_is_recognised() {
         assert!(diff.norm() < 1e-12 * m.g0.eval(z).norm(), "θ = {th}");
     }
 }
+
+/// The Smith model's delay line is bounded below controller-core's capacity
+/// by the FIR reserve, and checked before anything is discretised: the last
+/// whole-sample delay that fits is accepted, a fraction more (one entry
+/// more) is refused with both figures.
+#[test]
+fn the_delay_line_is_checked_first_at_its_limit() {
+    use controller_core::coefficients::MAX_DELAY_SAMPLES;
+    use discretise::{FIR_TAP_RESERVE, MAX_DEPLOY_DELAY_LINE, check_delay_line};
+    assert_eq!(MAX_DEPLOY_DELAY_LINE, MAX_DELAY_SAMPLES - FIR_TAP_RESERVE);
+    // ts = 0.5 s: T2/ts is exact in f64 for these delays.
+    const TS: f64 = 0.5;
+    let with_t2 = |t2: f64| {
+        let text = std::fs::read_to_string(format!(
+            "{}/../designs/smith-k0.5.toml",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .unwrap()
+        .replace("model_delay = 3.5", &format!("model_delay = {t2:?}"))
+        .replace("ts = 0.05", &format!("ts = {TS:?}"));
+        Design::from_toml_str(&text).unwrap()
+    };
+    let last = f64::from(MAX_DEPLOY_DELAY_LINE) * TS;
+    assert_eq!(check_delay_line(&with_t2(last)), Ok(MAX_DEPLOY_DELAY_LINE));
+    let e = check_delay_line(&with_t2(last + 0.25 * TS)).unwrap_err();
+    assert!(
+        matches!(e, DiscretiseError::DelayLine { needed, max, .. } if needed == f64::from(MAX_DEPLOY_DELAY_LINE) + 1.0 && max == MAX_DEPLOY_DELAY_LINE),
+        "{e}"
+    );
+    // Discrete::new refuses it too, before discretising (no sampled loop
+    // check of a 60 000-sample delay is run).
+    let d = with_t2(last + 0.25 * TS);
+    let syn = hinf::synthesis::synthesize(&d.problem).unwrap();
+    assert!(matches!(
+        Discrete::from_synthesis(&d, &syn),
+        Err(DiscretiseError::DelayLine { .. })
+    ));
+    // Other scenarios have no delay line.
+    assert_eq!(check_delay_line(&design("fig5-k50")), Ok(0));
+}
