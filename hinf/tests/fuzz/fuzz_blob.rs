@@ -235,8 +235,6 @@ proptest! {
 /// An accepted blob runs within its actuator limits: u is finite and clamped, whatever
 /// coefficients, limits and full scales the blob carries.
 #[test]
-#[ignore = "bug: issue 13 item 1: a valid set with a huge output_full_scale (or limits the \
-            Q31 law cannot carry) runs with u = NaN or outside the limits; un-ignore with the fix"]
 fn fuzz_blob_accepted_laws_stay_within_their_limits() {
     let mut runner = proptest::test_runner::TestRunner::new(config(2000));
     let strategy = (0usize..64, prop::collection::vec(edit(), 1..6));

@@ -191,12 +191,6 @@ fn apply(text: &str, edits: &[Edit]) -> String {
     lines.join("\n")
 }
 
-/// A name with a character outside printable ASCII, which `to_toml` writes with a Rust escape
-/// that TOML does not read (see `fuzz_design_names_with_control_characters_round_trip`).
-fn outside_printable_ascii(name: &str) -> bool {
-    name.chars().any(|c| !(' '..='~').contains(&c))
-}
-
 /// The property for any text: no panic (proptest reports one as a failure), a one-line
 /// error, or a design that round-trips. Returns whether the text was accepted.
 fn check(text: &str) -> Result<bool, TestCaseError> {
@@ -208,10 +202,6 @@ fn check(text: &str) -> Result<bool, TestCaseError> {
             Ok(false)
         }
         Ok(d) => {
-            if outside_printable_ascii(&d.name) {
-                // The known bug of the ignored test below; drop this exemption with its fix.
-                return Ok(true);
-            }
             let written = d.to_toml();
             let back = Design::from_toml_str(&written);
             prop_assert!(
@@ -269,12 +259,11 @@ fn fuzz_design_mutations_are_often_accepted() {
     assert!(accepted >= n / 10, "only {accepted} of {n} accepted");
 }
 
-/// Names with characters TOML must escape (control characters) round-trip too.
+/// Names with characters TOML must escape (control characters, non-ASCII) are
+/// refused at parse time with the name rule (issue 13 item 3): `to_toml` would
+/// otherwise write them with escapes TOML does not read.
 #[test]
-#[ignore = "bug: to_toml writes the name with Rust's Debug escapes (\\0, \\u{1b}, \\u{7f}), which \
-            are not TOML escapes, so an accepted design's to_toml is refused; issue 13 item 3 (a \
-            fixed name alphabet) removes these names; un-ignore with it"]
-fn fuzz_design_names_with_control_characters_round_trip() {
+fn design_names_with_control_characters_are_refused() {
     let base = DESIGN_FILES[0].1;
     let line = base.lines().find(|l| l.starts_with("name")).unwrap();
     for escaped in [
@@ -287,13 +276,7 @@ fn fuzz_design_names_with_control_characters_round_trip() {
         "é",
     ] {
         let text = base.replace(line, &format!("name = \"x{escaped}y\""));
-        let d = Design::from_toml_str(&text).unwrap();
-        let back = Design::from_toml_str(&d.to_toml());
-        assert!(
-            back.as_ref().is_ok_and(|b| *b == d),
-            "name x{escaped}y: {:?}\n{}",
-            back.map_err(|e| e.to_string()),
-            d.to_toml()
-        );
+        let e = Design::from_toml_str(&text).expect_err("a name outside the alphabet");
+        assert!(e.to_string().contains("name"), "x{escaped}y: {e}");
     }
 }
