@@ -17,25 +17,11 @@ use hinf_loop::launch::{Launch, Running};
 use hinf_loop::report::RunReport;
 use hinf_loop::summary::{ControllerSummary, PlantSummary, Summary};
 
-/// The directory holding the workspace's built binaries (`target/<profile>/`),
-/// found from the running test executable (`target/<profile>/deps/<test>`).
-pub fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("the test executable has a path");
-    let deps = exe.parent().expect("the test executable lives in deps/");
-    deps.parent()
-        .expect("deps/ lives in the profile directory")
-        .to_path_buf()
-}
-
-/// The path of a workspace binary, with a clear message when it was not built.
+/// The path of a workspace binary (`target/<profile>/`, found from the test
+/// executable in `deps/` as every launcher finds it), with a clear message
+/// when it was not built.
 pub fn bin(name: &str) -> PathBuf {
-    let path = bin_dir().join(name);
-    assert!(
-        path.exists(),
-        "{} not built: run `cargo build --release --workspace --bins` first (README)",
-        path.display()
-    );
-    path
+    hinf_loop::launch::sibling(name).unwrap_or_else(|e| panic!("{e} (README)"))
 }
 
 /// The workspace root (for `designs/`).

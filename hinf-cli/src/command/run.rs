@@ -327,13 +327,12 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
                 as u64
         }
     };
-    let run_id = match &args.run_id {
+    let run = match &args.run_id {
         Some(r) => r
             .parse::<RunId>()
             .map_err(|e| Failure::Invalid(e.to_string()))?,
         None => RunId::fresh(),
-    }
-    .to_string();
+    };
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     // One run per --out at a time; a lock the kernel drops with its holder.
@@ -357,9 +356,6 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     let blob = controller_blob(&design, &args.out, args.model_delay.is_some())?;
     let (mode, wait) = (args.mode, args.wait);
     let records = args.out.join(RUN_CSV);
-    let run = run_id
-        .parse::<RunId>()
-        .map_err(|e| Failure::Invalid(e.to_string()))?;
     let mut plant_args = PlantArgs::new(&args.file, run.clone());
     plant_args.mode = mode;
     plant_args.steps = Some(steps);
@@ -368,7 +364,7 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     plant_args.delay = args.true_delay;
     // The round trip of every exchange goes into run.json (`round_trip`).
     plant_args.latency = mode == Mode::Realtime;
-    let mut ctl_args = ControllerArgs::new(Law::Blob(blob.clone()), run);
+    let mut ctl_args = ControllerArgs::new(Law::Blob(blob.clone()), run.clone());
     ctl_args.wake = wait;
     if let Some(n) = args.controller_timeout_periods {
         plant_args.controller_timeout = n;
@@ -440,7 +436,7 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
         ps.as_ref().is_some_and(|p| p.contiguous) && cs.as_ref().is_some_and(|c| c.contiguous);
     let report = RunReport {
         name: design.name.clone(),
-        run_id: run_id.clone(),
+        run_id: run.to_string(),
         mode,
         wait,
         steps,
