@@ -93,6 +93,7 @@ fn design() -> CoefficientSet {
     CoefficientSet {
         version: FORMAT_VERSION,
         design_hash: 0,
+        plant_identity: 0,
         ts: TS,
         format: NumberFormat::Q31,
         controller: Cascade::from_array(gain, controller),

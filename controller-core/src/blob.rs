@@ -18,6 +18,7 @@
 //! let set = CoefficientSet {
 //!     version: FORMAT_VERSION,
 //!     design_hash: 0x1234,
+//!     plant_identity: 0x5678,
 //!     ts: 0.05,
 //!     format: NumberFormat::F64,
 //!     controller: Cascade::from_array(2.0, [Section::new(1.0, 0.0, 0.0, -1.0, 0.0)]),

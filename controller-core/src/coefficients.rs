@@ -36,6 +36,7 @@
 //! const SET: CoefficientSet = CoefficientSet {
 //!     version: FORMAT_VERSION,
 //!     design_hash: 0x0123_4567_89AB_CDEF,
+//!     plant_identity: 0,
 //!     ts: 0.05,
 //!     format: NumberFormat::Q31,
 //!     controller: Cascade::from_array(0.5, [Section::new(1.0, 0.0, 0.0, -1.0, 0.0)]),
@@ -108,7 +109,9 @@ use heapless::Vec;
 use serde::{Deserialize, Serialize};
 
 /// The coefficient-set format version this crate writes and accepts.
-pub const FORMAT_VERSION: u16 = 1;
+///
+/// Version 2 added [`CoefficientSet::plant_identity`].
+pub const FORMAT_VERSION: u16 = 2;
 
 /// Maximum number of sections in one cascade (controller, model or delayed model).
 ///
@@ -354,6 +357,9 @@ pub struct CoefficientSet {
     pub version: u16,
     /// A hash of the design the set came from (chosen by hinf), to tell sets apart.
     pub design_hash: u64,
+    /// The [plant identity](crate::identity) the set was designed for;
+    /// [`NO_IDENTITY`](crate::identity::NO_IDENTITY) when unknown.
+    pub plant_identity: u64,
     /// Sample period in seconds.
     pub ts: f64,
     /// The number format the set is meant to run in.

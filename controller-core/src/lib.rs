@@ -12,6 +12,7 @@
 //! * [`kernel`]: the number formats [`F32`](kernel::F32), [`F64`](kernel::F64),
 //!   [`Q31`](kernel::Q31) the runtime is generic over, and where Q31 converts to physical units.
 //! * [`delay`]: the [`DelayLine`](delay::DelayLine).
+//! * [`identity`]: the plant identity a set carries and the loop's handshake checks.
 //! * [`controller`]: [`Controller`](controller::Controller) (u = C0(r − y)) and
 //!   [`SmithPredictor`](controller::SmithPredictor) (paper, Figure 3) with their states, the
 //!   anti-windup, the bumpless swap and the [`Status`](controller::Status) counters.
@@ -25,7 +26,7 @@
 //! use controller_core::kernel::F64;
 //! // C0 = 0.1/(1 − z⁻¹); G0 = 0.5 z⁻¹/(1 − 0.5 z⁻¹); 3 samples of delay.
 //! let set = CoefficientSet {
-//!     version: FORMAT_VERSION, design_hash: 1, ts: 0.01, format: NumberFormat::F64,
+//!     version: FORMAT_VERSION, design_hash: 1, plant_identity: 0, ts: 0.01, format: NumberFormat::F64,
 //!     controller: Cascade::from_array(0.1, [Section::new(1.0, 0.0, 0.0, -1.0, 0.0)]),
 //!     smith: Some(SmithModel {
 //!         model: Cascade::from_array(1.0, [Section::new(0.0, 0.5, 0.0, -0.5, 0.0)]),
@@ -85,7 +86,7 @@
 //!
 //! | type | bytes |
 //! |---|---|
-//! | `CoefficientSet` (all capacities) | 1600 |
+//! | `CoefficientSet` (all capacities) | 1608 |
 //! | `Status` | 12 |
 //! | `SmithPredictor<F32, 3, 1>` / `<F64, 3, 1>` / `<Q31, 3, 1>` | 264 / 480 / 192 |
 //! | `SmithState<F32, 3, 1, 0, 60>` / `<F64, …>` / `<Q31, …>` | 352 / 680 / 368 |
@@ -107,6 +108,7 @@ pub mod coefficients;
 pub mod controller;
 pub mod delay;
 pub mod float;
+pub mod identity;
 pub mod kernel;
 pub mod q31;
 #[cfg(feature = "alloc")]

@@ -3,10 +3,12 @@
 //! Reports go to stdout as JSON event lines (`ready`, `joined`, `plant_lost`,
 //! `dropped`, `summary`, `error`), messages to stderr. Exit status: 0 the
 //! plant ended the run, 2 invalid input (design name, blob), 3 plant lost or
-//! never came, 4 incompatible plant, 1 anything else.
+//! never came, 4 incompatible plant (version, period; or it refused this
+//! law as designed for another plant), 6 the run id is taken (another
+//! controller serves it, or the plant is bound to another controller), 1
+//! anything else.
 
 use std::process::ExitCode;
-use std::time::Duration;
 
 use clap::Parser;
 use controller_core::CoefficientSet;
@@ -34,25 +36,25 @@ fn main() -> ExitCode {
         }
         return Exit::Done.into();
     }
-    let law = match (&args.design, &args.blob) {
-        (Some(name), _) => builtin(name)
-            .and_then(law::from_set)
-            .map_err(|e| e.to_string()),
+    let set = match (&args.design, &args.blob) {
+        (Some(name), _) => builtin(name).map_err(|e| e.to_string()),
         (None, Some(path)) => std::fs::read(path)
             .map_err(|e| format!("reading blob {}: {e}", path.display()))
-            .and_then(|bytes| law::from_blob(&bytes).map_err(|e| e.to_string())),
+            .and_then(|bytes| {
+                CoefficientSet::from_blob(&bytes)
+                    .map_err(|e| LawError::Blob(e.to_string()).to_string())
+            }),
         (None, None) => Err("give --design NAME or --blob FILE".to_string()),
     };
-    let mut law: Box<dyn Law> = match law {
-        Ok(l) => l,
+    let set = match set {
+        Ok(s) => s,
         Err(e) => return fail(Exit::Invalid, e),
     };
-    if !(args.plant_timeout_periods >= 1.0 && args.plant_timeout_periods.is_finite()) {
-        return fail(
-            Exit::Invalid,
-            "--plant-timeout-periods must be at least 1".into(),
-        );
-    }
+    let plant_identity = set.plant_identity;
+    let mut law: Box<dyn Law> = match law::from_set(set) {
+        Ok(l) => l,
+        Err(e) => return fail(Exit::Invalid, e.to_string()),
+    };
     let Some(run) = args.run_id else {
         return fail(Exit::Invalid, "--run-id is required".into());
     };
@@ -60,9 +62,10 @@ fn main() -> ExitCode {
         run,
         wake: args.wake,
         on_plant_lost: args.on_plant_lost,
-        plant_timeout_periods: args.plant_timeout_periods,
-        lockstep_timeout: Duration::from_millis(args.lockstep_timeout_ms),
-        hello_timeout: Duration::from_millis(args.hello_timeout_ms),
+        plant_timeout: args.plant_timeout,
+        stall_limit: args.stall_limit,
+        hello_timeout: args.hello_timeout,
+        plant_identity,
     };
     if let Some(prio) = args.rt_priority {
         match hinf_wire::sched::set_realtime(prio) {

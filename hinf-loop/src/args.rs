@@ -9,23 +9,31 @@ use std::time::Duration;
 use clap::Parser;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 
+use crate::deadline::Deadline;
 use crate::mode::{Mode, Wait};
 use crate::run_id::RunId;
 
-/// Realtime: consecutive missed answers after which the plant declares its
-/// controller lost (two: one late answer is jitter, two in a row is a loss).
-pub const DEFAULT_CONTROLLER_TIMEOUT_PERIODS: u32 = 2;
+/// Realtime: silence after which the plant declares its controller lost
+/// (two periods: one late answer is jitter, two in a row is a loss). The
+/// plant applies the safe actuation meanwhile and admits a rejoin.
+pub const DEFAULT_CONTROLLER_TIMEOUT_REALTIME: Deadline = Deadline::Periods(2.0);
 
-/// Realtime: periods of silence after which the controller declares its
-/// plant lost (one and a half: the next sample is half a period late).
-pub const DEFAULT_PLANT_TIMEOUT_PERIODS: f64 = 1.5;
+/// Realtime: silence after which the controller asks whether the plant's
+/// process is still alive (one and a half periods: the next sample is half a
+/// period late). A dead plant is then lost; a live one is stalled.
+pub const DEFAULT_PLANT_TIMEOUT_REALTIME: Deadline = Deadline::Periods(1.5);
 
-/// Lockstep: how long either side waits for the other's next message (an
-/// answer takes microseconds; seconds mean the peer is gone).
-pub const DEFAULT_LOCKSTEP_TIMEOUT: Duration = Duration::from_secs(2);
+/// Lockstep: how long either side waits for the other's next message before
+/// it checks whether the peer's process is alive (an answer takes
+/// microseconds; seconds mean the peer is gone or stalled).
+pub const DEFAULT_LOCKSTEP_TIMEOUT: Deadline = Deadline::Time(Duration::from_secs(2));
+
+/// How long a side waits out a silent peer whose process is alive (stopped,
+/// swapped out, debugged) before it declares it lost all the same.
+pub const DEFAULT_STALL_LIMIT: Deadline = Deadline::Time(Duration::from_secs(10));
 
 /// How long either side waits for its first peer.
-pub const DEFAULT_HELLO_TIMEOUT: Duration = Duration::from_secs(20);
+pub const DEFAULT_HELLO_TIMEOUT: Deadline = Deadline::Time(Duration::from_secs(20));
 
 /// What the plant applies when no valid actuation arrived in time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -72,10 +80,6 @@ pub enum OnPlantLost {
 
 named_values!(OnPlantLost, "on plant loss", OnPlantLost::Exit => "exit", OnPlantLost::Wait => "wait");
 
-fn millis(d: Duration) -> u64 {
-    d.as_millis() as u64
-}
-
 /// `plant-sim`'s command line.
 #[derive(Clone, Debug, PartialEq, Parser)]
 #[command(
@@ -107,15 +111,19 @@ pub struct PlantArgs {
     /// The actuation without a valid answer: "hold" (the last u) or a value.
     #[arg(long, default_value_t = SafeActuation::Hold)]
     pub safe: SafeActuation,
-    /// Realtime: missed answers in a row after which the controller is declared lost.
-    #[arg(long, default_value_t = DEFAULT_CONTROLLER_TIMEOUT_PERIODS)]
-    pub controller_timeout: u32,
-    /// Lockstep: ms without an answer after which the controller is declared lost.
-    #[arg(long, default_value_t = millis(DEFAULT_LOCKSTEP_TIMEOUT))]
-    pub lockstep_timeout_ms: u64,
-    /// ms to wait for the first controller.
-    #[arg(long, default_value_t = millis(DEFAULT_HELLO_TIMEOUT))]
-    pub hello_timeout_ms: u64,
+    /// Silence after which the controller is declared lost, a time (250ms)
+    /// or periods (2periods). Realtime (default 2periods): the safe actuation
+    /// is applied until a controller (re)joins. Lockstep (default 2s): the
+    /// run ends, unless the controller's process is alive (a stall, waited
+    /// out up to --stall-limit).
+    #[arg(long)]
+    pub controller_timeout: Option<Deadline>,
+    /// How long to wait for the first controller (a time or periods).
+    #[arg(long, default_value_t = DEFAULT_HELLO_TIMEOUT)]
+    pub hello_timeout: Deadline,
+    /// Lockstep: how long to wait out a silent controller whose process is alive.
+    #[arg(long, default_value_t = DEFAULT_STALL_LIMIT)]
+    pub stall_limit: Deadline,
     /// The true delay T1, s (default: the design's plant.delay).
     #[arg(long)]
     pub delay: Option<f64>,
@@ -152,9 +160,9 @@ impl PlantArgs {
             wake: Wait::Event,
             records: None,
             safe: SafeActuation::Hold,
-            controller_timeout: DEFAULT_CONTROLLER_TIMEOUT_PERIODS,
-            lockstep_timeout_ms: millis(DEFAULT_LOCKSTEP_TIMEOUT),
-            hello_timeout_ms: millis(DEFAULT_HELLO_TIMEOUT),
+            controller_timeout: None,
+            hello_timeout: DEFAULT_HELLO_TIMEOUT,
+            stall_limit: DEFAULT_STALL_LIMIT,
             delay: None,
             noise_std: None,
             rt_priority: None,
@@ -163,6 +171,14 @@ impl PlantArgs {
             latency: false,
             ts: None,
         }
+    }
+
+    /// `--controller-timeout`, or its default for the mode.
+    pub fn controller_timeout_or_default(&self) -> Deadline {
+        self.controller_timeout.unwrap_or(match self.mode {
+            Mode::Realtime => DEFAULT_CONTROLLER_TIMEOUT_REALTIME,
+            Mode::Lockstep => DEFAULT_LOCKSTEP_TIMEOUT,
+        })
     }
 
     /// The arguments that [`PlantArgs::parse_from`] turns back into `self`.
@@ -175,9 +191,9 @@ impl PlantArgs {
         a.flag("--wait", self.wake);
         a.opt("--records", self.records.as_ref().map(|p| p.display()));
         a.flag("--safe", self.safe);
-        a.flag("--controller-timeout", self.controller_timeout);
-        a.flag("--lockstep-timeout-ms", self.lockstep_timeout_ms);
-        a.flag("--hello-timeout-ms", self.hello_timeout_ms);
+        a.opt("--controller-timeout", self.controller_timeout);
+        a.flag("--hello-timeout", self.hello_timeout);
+        a.flag("--stall-limit", self.stall_limit);
         a.opt("--delay", self.delay.map(exact));
         a.opt("--noise-std", self.noise_std.map(exact));
         a.opt("--rt-priority", self.rt_priority);
@@ -217,18 +233,21 @@ pub struct ControllerArgs {
     #[arg(long, default_value_t = OnPlantLost::Exit,
           value_parser = PossibleValuesParser::new(OnPlantLost::NAMES).try_map(|s| s.parse::<OnPlantLost>()))]
     pub on_plant_lost: OnPlantLost,
-    /// Realtime: periods of silence after the last measurement that mean the plant is gone.
-    #[arg(long, default_value_t = DEFAULT_PLANT_TIMEOUT_PERIODS)]
-    pub plant_timeout_periods: f64,
-    /// Lockstep: ms of silence that mean the plant is gone.
-    #[arg(long, default_value_t = millis(DEFAULT_LOCKSTEP_TIMEOUT))]
-    pub lockstep_timeout_ms: u64,
+    /// Silence after which the plant is lost if its process is gone, a time
+    /// (250ms) or periods (1.5periods; default: realtime 1.5periods,
+    /// lockstep 2s). A plant whose process is alive is stalled: waited out
+    /// up to --stall-limit.
+    #[arg(long)]
+    pub plant_timeout: Option<Deadline>,
+    /// How long to wait out a silent plant whose process is alive.
+    #[arg(long, default_value_t = DEFAULT_STALL_LIMIT)]
+    pub stall_limit: Deadline,
     /// Run under SCHED_FIFO at this priority (1–99; needs CAP_SYS_NICE).
     #[arg(long)]
     pub rt_priority: Option<i32>,
-    /// ms to look for a plant before giving up.
-    #[arg(long, default_value_t = millis(DEFAULT_HELLO_TIMEOUT))]
-    pub hello_timeout_ms: u64,
+    /// How long to look for a plant before giving up (a time or periods).
+    #[arg(long, default_value_t = DEFAULT_HELLO_TIMEOUT)]
+    pub hello_timeout: Deadline,
 }
 
 /// Where the controller's coefficient set comes from.
@@ -254,10 +273,10 @@ impl ControllerArgs {
             run_id: Some(run_id),
             wake: Wait::Event,
             on_plant_lost: OnPlantLost::Exit,
-            plant_timeout_periods: DEFAULT_PLANT_TIMEOUT_PERIODS,
-            lockstep_timeout_ms: millis(DEFAULT_LOCKSTEP_TIMEOUT),
+            plant_timeout: None,
+            stall_limit: DEFAULT_STALL_LIMIT,
             rt_priority: None,
-            hello_timeout_ms: millis(DEFAULT_HELLO_TIMEOUT),
+            hello_timeout: DEFAULT_HELLO_TIMEOUT,
         }
     }
 
@@ -270,10 +289,10 @@ impl ControllerArgs {
         a.opt("--run-id", self.run_id.as_ref());
         a.flag("--wait", self.wake);
         a.flag("--on-plant-lost", self.on_plant_lost);
-        a.flag("--plant-timeout-periods", exact(self.plant_timeout_periods));
-        a.flag("--lockstep-timeout-ms", self.lockstep_timeout_ms);
+        a.opt("--plant-timeout", self.plant_timeout);
+        a.flag("--stall-limit", self.stall_limit);
         a.opt("--rt-priority", self.rt_priority);
-        a.flag("--hello-timeout-ms", self.hello_timeout_ms);
+        a.flag("--hello-timeout", self.hello_timeout);
         a.0
     }
 }
@@ -323,9 +342,9 @@ mod tests {
         all.wake = Wait::Poll;
         all.records = Some("out/run.csv".into());
         all.safe = SafeActuation::Value(-0.1);
-        all.controller_timeout = 7;
-        all.lockstep_timeout_ms = 3;
-        all.hello_timeout_ms = 4;
+        all.controller_timeout = Some(Deadline::Periods(7.0));
+        all.hello_timeout = Deadline::Time(Duration::from_millis(4));
+        all.stall_limit = Deadline::Time(Duration::from_micros(1500));
         all.delay = Some(0.1 + 0.2);
         all.noise_std = Some(1e-3);
         all.rt_priority = Some(10);
@@ -345,7 +364,8 @@ mod tests {
         let mut blob = ControllerArgs::new(Law::Blob("c.bin".into()), run());
         blob.wake = Wait::Poll;
         blob.on_plant_lost = OnPlantLost::Wait;
-        blob.plant_timeout_periods = 2.5;
+        blob.plant_timeout = Some(Deadline::Time(Duration::from_millis(25)));
+        blob.stall_limit = Deadline::Periods(40.0);
         blob.rt_priority = Some(3);
         for a in [builtin, blob] {
             let argv = std::iter::once("controller-node".to_string()).chain(a.to_args());

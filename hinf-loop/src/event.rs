@@ -6,7 +6,9 @@
 //! |---|---|---|
 //! | `ready` | both | the services are open; the process waits for its peer |
 //! | `joined` | both | a peer joined (the first one, or a rejoin after a loss) |
-//! | `rejected` | plant | a controller's hello was refused, with the reason |
+//! | `rejected` | plant | a controller's hello was refused, with the reason; the plant goes on |
+//! | `refused` | controller | a second plant answered its hello and was refused; the controller goes on |
+//! | `peer_stalled` | both | the peer was silent past its timeout but its process is alive |
 //! | `controller_lost` | plant | the controller missed its deadlines; the safe actuation is applied |
 //! | `plant_lost` | controller | no measurement within the timeout |
 //! | `dropped` | controller | the plant declared this controller lost |
@@ -71,14 +73,35 @@ pub enum Event {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         wake: Option<Wait>,
     },
-    /// The plant refused a controller's hello.
+    /// The plant refused a controller's hello (the plant's run goes on).
     Rejected {
         /// The controller's session.
         session: u64,
         /// The controller's process id.
         pid: u32,
-        /// Why, in words.
+        /// The reason's name: `version`, `period`, `design_identity`,
+        /// `run_taken` or `other` (the wire's refusal code).
         reason: String,
+        /// Why, in words.
+        message: String,
+    },
+    /// The controller refused a plant instance: it is bound to another one
+    /// (the controller's run goes on).
+    Refused {
+        /// The refused plant instance.
+        plant: u64,
+        /// Its process id.
+        pid: u32,
+        /// The reason's name (as in `rejected`).
+        reason: String,
+    },
+    /// A peer was silent past its timeout but its process is alive: a stall,
+    /// waited out (up to the stall limit) instead of declared a loss.
+    PeerStalled {
+        /// `plant` or `controller`.
+        peer: String,
+        /// Silence when the stall was noticed, s.
+        silent_s: f64,
     },
     /// The plant declared its controller lost.
     ControllerLost {
@@ -173,6 +196,8 @@ impl Event {
             Event::Ready { .. } => "ready",
             Event::Joined { .. } => "joined",
             Event::Rejected { .. } => "rejected",
+            Event::Refused { .. } => "refused",
+            Event::PeerStalled { .. } => "peer_stalled",
             Event::ControllerLost { .. } => "controller_lost",
             Event::PlantLost { .. } => "plant_lost",
             Event::Dropped { .. } => "dropped",

@@ -18,17 +18,21 @@ pub enum Exit {
     /// 5: stopped on request (SIGTERM) before the run's end; the plant's
     /// records and summary are complete up to that period.
     Stopped = 5,
+    /// 6: the run id is taken: another plant or controller serves it (or
+    /// the peer is bound to another one); this process was refused.
+    RunTaken = 6,
 }
 
 impl Exit {
     /// Every status, by code.
-    pub const ALL: [Exit; 6] = [
+    pub const ALL: [Exit; 7] = [
         Exit::Done,
         Exit::Failed,
         Exit::Invalid,
         Exit::PeerLost,
         Exit::Incompatible,
         Exit::Stopped,
+        Exit::RunTaken,
     ];
 
     /// The process exit code.
@@ -50,6 +54,7 @@ impl Exit {
             Exit::PeerLost => "peer lost or never came",
             Exit::Incompatible => "incompatible peer",
             Exit::Stopped => "stopped on request",
+            Exit::RunTaken => "run id taken",
         }
     }
 }

@@ -5,6 +5,7 @@
 //! | module | what it holds |
 //! |---|---|
 //! | [`args`] | the command lines of `plant-sim` and `controller-node` ([`args::PlantArgs`], [`args::ControllerArgs`]), with their defaults |
+//! | [`deadline`] | the one syntax of every deadline flag: a time (`250ms`) or periods (`2periods`) ([`deadline::Deadline`]) |
 //! | [`mode`] | how a run is paced ([`mode::Mode`]) and how a process waits ([`mode::Wait`]) |
 //! | [`run_id`] | the run id that names a run's services ([`run_id::RunId`]) |
 //! | [`exit`] | the processes' exit statuses ([`exit::Exit`]) |
@@ -60,6 +61,7 @@ macro_rules! named_values {
 
 pub mod args;
 pub mod bench;
+pub mod deadline;
 pub mod event;
 pub mod exit;
 pub mod latency;

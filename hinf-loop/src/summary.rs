@@ -38,6 +38,14 @@ pub struct PlantSummary {
     pub joins: u64,
     /// Messages from other sessions or of another protocol version, ignored.
     pub foreign: u64,
+    /// Controllers' hellos refused (another version, period or plant, or the
+    /// run already taken); the run went on.
+    #[serde(default)]
+    pub refused: u64,
+    /// Lockstep: silences past the timeout from a controller whose process
+    /// was alive, waited out.
+    #[serde(default)]
+    pub peer_stalls: u64,
     /// Dead iceoryx2 nodes cleaned at start.
     pub stale_nodes_cleaned: u64,
     /// Every applied actuation answered its own sample, in order, with no gap or duplicate.
@@ -75,6 +83,12 @@ pub struct ControllerSummary {
     pub joins: u64,
     /// Times the plant went silent.
     pub plant_losses: u64,
+    /// Second plants that answered this controller's hello and were refused.
+    #[serde(default)]
+    pub refused: u64,
+    /// Silences past the timeout from a plant whose process was alive, waited out.
+    #[serde(default)]
+    pub peer_stalls: u64,
     /// Dead iceoryx2 nodes cleaned at start.
     pub stale_nodes_cleaned: u64,
     /// No gap and no duplicate over the whole run.

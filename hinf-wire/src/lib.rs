@@ -24,7 +24,13 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// The version of the message layout and of the protocol around it. Bump it
 /// whenever a field, a flag's meaning or the handshake changes.
-pub const PROTOCOL_VERSION: u32 = 1;
+///
+/// Version 2: refusals carry a [`Refusal`] code; measurements and actuations
+/// name the plant instance ([`Measurement::plant`]); the plant's pid is in
+/// every measurement; the hello carries the law's plant identity.
+pub const PROTOCOL_VERSION: u32 = 2;
+
+pub use controller_core::identity::{NO_IDENTITY, plant_identity};
 
 /// Status bits of a [`Measurement`] (what the plant reports about itself).
 pub mod plant_status {
@@ -39,7 +45,8 @@ pub mod plant_status {
     pub const SAFE_ACTUATION: u32 = 1 << 3;
     /// The plant declared its controller lost and waits for a new one.
     pub const CONTROLLER_LOST: u32 = 1 << 4;
-    /// The plant refused the controller's [`Hello`](crate::Hello) (incompatible protocol).
+    /// The plant refused the controller's [`Hello`](crate::Hello); the
+    /// measurement's `reason` is the [`Refusal`](crate::Refusal) code.
     pub const REJECTED: u32 = 1 << 5;
     /// The run is over: this measurement needs no answer, the controller may exit.
     pub const FINAL: u32 = 1 << 6;
@@ -57,6 +64,10 @@ pub mod controller_status {
     pub const GAP: u32 = 1 << 2;
     /// First actuation of a controller that joined a running plant.
     pub const JOINED: u32 = 1 << 3;
+    /// No actuation: the controller refuses the plant instance named in
+    /// `plant` (it is bound to another one); `reason` is the
+    /// [`Refusal`](crate::Refusal) code.
+    pub const REFUSED: u32 = 1 << 4;
 }
 
 /// Flags of a [`Hello`].
@@ -64,6 +75,63 @@ pub mod hello_flags {
     /// The controller wakes up on events (the plant notifies after each measurement).
     pub const EVENT_WAKE: u32 = 1 << 0;
 }
+
+/// Why one side refused the other: the `reason` of a [`Measurement`] with
+/// [`plant_status::REJECTED`] or of an [`Actuation`] with
+/// [`controller_status::REFUSED`]. The refused side reports this reason, and
+/// only the refused side's run ends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refusal {
+    /// 1: another [`PROTOCOL_VERSION`].
+    Version,
+    /// 2: another sample period.
+    Period,
+    /// 3: the law was designed for another plant (the [plant
+    /// identities](controller_core::identity) differ).
+    Identity,
+    /// 4: the run id is taken: the refusing side is bound to another peer.
+    RunTaken,
+    /// Any other code (255 is "other"; unknown codes are kept as they came).
+    Other(u32),
+}
+
+impl Refusal {
+    /// The code on the wire.
+    pub const fn code(self) -> u32 {
+        match self {
+            Refusal::Version => 1,
+            Refusal::Period => 2,
+            Refusal::Identity => 3,
+            Refusal::RunTaken => 4,
+            Refusal::Other(c) => c,
+        }
+    }
+
+    /// The reason of a code.
+    pub const fn from_code(code: u32) -> Refusal {
+        match code {
+            1 => Refusal::Version,
+            2 => Refusal::Period,
+            3 => Refusal::Identity,
+            4 => Refusal::RunTaken,
+            c => Refusal::Other(c),
+        }
+    }
+
+    /// The reason's name, as reports spell it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Refusal::Version => "version",
+            Refusal::Period => "period",
+            Refusal::Identity => "design_identity",
+            Refusal::RunTaken => "run_taken",
+            Refusal::Other(_) => "other",
+        }
+    }
+}
+
+/// The code for a reason outside the list.
+pub const REFUSAL_OTHER: u32 = 255;
 
 /// y\[k\] and r\[k\], plant → controller, once a period.
 #[repr(C)]
@@ -74,10 +142,18 @@ pub struct Measurement {
     pub version: u32,
     /// [`plant_status`] bits.
     pub status: u32,
+    /// With [`plant_status::REJECTED`]: the [`Refusal`] code; else 0.
+    pub reason: u32,
+    /// The plant's process id.
+    pub pid: u32,
     /// The sample index k.
     pub seq: u64,
-    /// The session of the controller this sample is meant for (from its [`Hello`]).
+    /// The session of the controller this sample is meant for (from its
+    /// [`Hello`]); 0 while the plant has no controller.
     pub session: u64,
+    /// This plant instance: a number the plant draws at start, never 0. A
+    /// controller is bound to the first instance that answers its hello.
+    pub plant: u64,
     /// Sample time k·ts, s.
     pub t: f64,
     /// The plant's sample period ts, s.
@@ -99,10 +175,16 @@ pub struct Actuation {
     pub version: u32,
     /// [`controller_status`] bits.
     pub status: u32,
+    /// With [`controller_status::REFUSED`]: the [`Refusal`] code; else 0.
+    pub reason: u32,
+    /// Padding, zero.
+    pub reserved: u32,
     /// The sample index k this answers.
     pub seq: u64,
     /// The sender's session (from its [`Hello`]).
     pub session: u64,
+    /// The plant instance this answers ([`Measurement::plant`]).
+    pub plant: u64,
     /// The actuation u\[k\].
     pub u: f64,
 }
@@ -119,12 +201,16 @@ pub struct Hello {
     pub flags: u32,
     /// A number unique to this controller instance; never 0.
     pub session: u64,
-    /// The controller's process id (for reports).
+    /// The controller's process id (for reports and the liveness check).
     pub pid: u32,
     /// Padding, zero.
     pub reserved: u32,
     /// The controller's sample period, s (the plant refuses a different one).
     pub ts: f64,
+    /// The [plant identity](controller_core::identity) the controller's law
+    /// was designed for; [`NO_IDENTITY`] when unknown (the plant then cannot
+    /// check it).
+    pub plant_identity: u64,
 }
 
 /// Relative difference of two sample periods that is still the same period
@@ -134,6 +220,12 @@ pub const PERIOD_REL_TOL: f64 = 1e-9;
 /// Whether two sample periods are the same (false for NaN).
 pub fn same_period(a: f64, b: f64) -> bool {
     (a - b).abs() <= PERIOD_REL_TOL * a.abs().max(b.abs())
+}
+
+/// A number unique to this process instance and moment, never 0 (a
+/// controller's session, a plant's instance).
+pub fn fresh_nonce() -> u64 {
+    (u64::from(std::process::id()) << 32) ^ clock::Monotonic::now().0 | 1
 }
 
 /// Check a peer's protocol version.
@@ -186,6 +278,31 @@ mod tests {
             unsafe { <Hello as ZeroCopySend>::type_name() },
             "hinf::wire::Hello"
         );
+    }
+
+    #[test]
+    fn refusal_codes_map_back_and_are_stable() {
+        // The codes are the protocol's: a foreign client hard-codes them.
+        let all = [
+            (Refusal::Version, 1),
+            (Refusal::Period, 2),
+            (Refusal::Identity, 3),
+            (Refusal::RunTaken, 4),
+            (Refusal::Other(REFUSAL_OTHER), REFUSAL_OTHER),
+        ];
+        for (r, code) in all {
+            assert_eq!(r.code(), code);
+            assert_eq!(Refusal::from_code(code), r);
+        }
+        assert_eq!(Refusal::from_code(77), Refusal::Other(77));
+    }
+
+    #[test]
+    fn the_layouts_have_no_implicit_padding() {
+        // A foreign client builds these from the field list: every byte is a field.
+        assert_eq!(std::mem::size_of::<Measurement>(), 4 * 4 + 3 * 8 + 5 * 8);
+        assert_eq!(std::mem::size_of::<Actuation>(), 4 * 4 + 3 * 8 + 8);
+        assert_eq!(std::mem::size_of::<Hello>(), 4 + 4 + 8 + 4 + 4 + 8 + 8);
     }
 
     #[test]

@@ -119,6 +119,41 @@ pub enum TransportError {
         /// Ours, s.
         ours: f64,
     },
+    /// The peer's law was designed for another plant.
+    #[error(
+        "the controller's law was designed for another plant: plant identity {controller:016x} in its coefficient set, {plant:016x} for this plant's design (generate the law from the plant's own design file; the delay, weights and name do not count)"
+    )]
+    IdentityMismatch {
+        /// The identity the controller's set carries.
+        controller: u64,
+        /// The plant's identity.
+        plant: u64,
+    },
+    /// The peer refused this process: the law was designed for another plant
+    /// (the refusing plant names both identities in its own report).
+    #[error(
+        "the plant refused this controller: its law was designed for another plant (this law's plant identity is {ours:016x}; generate the law from the plant's design file)"
+    )]
+    RefusedIdentity {
+        /// Our law's plant identity.
+        ours: u64,
+    },
+    /// The run id is in use by another plant or controller.
+    #[error("run id {run} is taken: {detail} (use another --run-id, or end that run)")]
+    RunTaken {
+        /// The run id.
+        run: String,
+        /// By whom, in words.
+        detail: String,
+    },
+    /// The peer refused this process with a reason code this build does not know.
+    #[error("the {peer} refused this process with reason code {code}")]
+    Refused {
+        /// Which peer.
+        peer: &'static str,
+        /// The [`crate::Refusal`] code.
+        code: u32,
+    },
     /// Any other iceoryx2 failure.
     #[error("iceoryx2: {what}: {detail}")]
     Ipc {
@@ -194,6 +229,48 @@ pub fn dead_nodes_named(needle: &str) -> Result<usize, TransportError> {
     })
     .map_err(|e| ipc_err("listing the nodes", e))?;
     Ok(n)
+}
+
+/// The process ids of the live iceoryx2 nodes called `name`, other than
+/// this process's own: a second plant or controller on a run id, or the
+/// peer whose liveness a silent side checks.
+pub fn live_nodes_named(name: &str) -> Result<Vec<u32>, TransportError> {
+    use iceoryx2::node::NodeView;
+    let me = std::process::id();
+    let mut pids = Vec::new();
+    Node::<Ipc>::list(Config::global_config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            let named = view
+                .details()
+                .as_ref()
+                .is_some_and(|d| d.name().as_str() == name);
+            if let (true, Ok(pid)) = (named, view.id().pid::<Ipc>()) {
+                let pid = pid.value() as u32;
+                if pid != me {
+                    pids.push(pid);
+                }
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| ipc_err("listing the nodes", e))?;
+    Ok(pids)
+}
+
+/// Whether the process `pid` still has a live node called `name` (a silent
+/// peer that is alive is stalled, not gone).
+pub fn node_alive(name: &str, pid: u32) -> Result<bool, TransportError> {
+    Ok(live_nodes_named(name)?.contains(&pid))
+}
+
+/// The node name of the plant of run `run`.
+pub fn plant_node_name(run: &RunId) -> String {
+    format!("plant-{run}")
+}
+
+/// The node name of the controller of run `run`.
+pub fn controller_node_name(run: &RunId) -> String {
+    format!("controller-{run}")
 }
 
 pub(crate) fn node(name: &str) -> Result<Node<Ipc>, TransportError> {
@@ -417,7 +494,7 @@ impl PlantPorts {
     /// Open (or create) the run's services and the plant's ports. The plant's
     /// subscribers exist when this returns, so nothing a controller sends later is lost.
     pub fn open(run: &RunId) -> Result<PlantPorts, TransportError> {
-        let node = node(&format!("plant-{run}"))?;
+        let node = node(&plant_node_name(run))?;
         let y = pubsub::<Measurement>(&node, &run.service("y"))?;
         let u = pubsub::<Actuation>(&node, &run.service("u"))?;
         let hello = pubsub::<Hello>(&node, &run.service("hello"))?;
@@ -472,7 +549,7 @@ impl ControllerPorts {
     /// measurement subscriber exists when this returns: a [`Hello`] sent
     /// afterwards guarantees the plant's first sample reaches it.
     pub fn open(run: &RunId) -> Result<ControllerPorts, TransportError> {
-        let node = node(&format!("controller-{run}"))?;
+        let node = node(&controller_node_name(run))?;
         let y = pubsub::<Measurement>(&node, &run.service("y"))?;
         let u = pubsub::<Actuation>(&node, &run.service("u"))?;
         let hello = pubsub::<Hello>(&node, &run.service("hello"))?;

@@ -6,10 +6,11 @@
 use anyhow::{Context, anyhow};
 use hinf::design::Design;
 use hinf::sim::stepper::{ControlLaw, RuntimeLaw};
-use hinf_loop::args::{ControllerArgs, DEFAULT_PLANT_TIMEOUT_PERIODS, Law, PlantArgs};
+use hinf_loop::args::{ControllerArgs, Law, PlantArgs};
 use hinf_loop::bench::{
     FifoGranted, PeriodicBenchArgs, PeriodicCompute, PeriodicLoop, PeriodicReport, SchedFifoOutcome,
 };
+use hinf_loop::deadline::{Deadline, MAX_DEADLINE_S};
 use hinf_loop::latency::LatencySummary;
 use hinf_loop::mode::Mode as Pacing;
 
@@ -60,11 +61,15 @@ pub fn run(a: &PeriodicBenchArgs) -> BenchResult<PeriodicReport> {
     plant_args.latency = true;
     plant_args.rt_priority = Some(a.rt_priority);
     // Misses are what is measured here: never declare the controller lost.
-    plant_args.controller_timeout = u32::MAX;
+    plant_args.controller_timeout = Some(Deadline::Time(std::time::Duration::from_secs_f64(
+        MAX_DEADLINE_S,
+    )));
     let mut ctl_args = ControllerArgs::new(Law::Blob(blob.clone()), run);
     ctl_args.wake = a.wait;
     ctl_args.rt_priority = Some(a.rt_priority);
-    ctl_args.plant_timeout_periods = (PLANT_SILENCE_S * a.rate).max(DEFAULT_PLANT_TIMEOUT_PERIODS);
+    ctl_args.plant_timeout = Some(Deadline::Time(std::time::Duration::from_secs_f64(
+        PLANT_SILENCE_S,
+    )));
     let plant = start(&plant_bin, &plant_args.to_args(), placement.cpu(0))?;
     let ctl = start(&ctl_bin, &ctl_args.to_args(), placement.cpu(1))?;
     let plant_events = finish("plant-sim", plant);

@@ -28,6 +28,7 @@ use std::time::Duration;
 use hinf::design::Design;
 use hinf::sim::plant::{DiscretePlant, PlantError, PlantOverrides};
 use hinf_loop::args::SafeActuation;
+use hinf_loop::deadline::Deadline;
 use hinf_loop::exit::Exit;
 use hinf_loop::mode::Mode;
 use hinf_loop::mode::Wait;
@@ -47,12 +48,16 @@ pub struct PlantConfig {
     pub steps: u64,
     /// The actuation when an answer is missing.
     pub safe: SafeActuation,
-    /// Realtime: consecutive missed answers after which the controller is declared lost.
-    pub controller_timeout_periods: u32,
-    /// Lockstep: how long to wait for an answer before the controller is declared lost.
-    pub lockstep_timeout: Duration,
+    /// Silence after which the controller is declared lost (realtime: in
+    /// missed periods, rounded up; lockstep: unless its process is alive).
+    pub controller_timeout: Deadline,
     /// How long to wait for the first controller.
     pub hello_timeout: Duration,
+    /// Lockstep: how long a silent controller whose process is alive is waited out.
+    pub stall_limit: Duration,
+    /// The [plant identity](hinf_wire::plant_identity) of the simulated
+    /// plant, checked against each controller's hello.
+    pub identity: u64,
     /// Where to write the records (k, t, r, y, u, status); none: not written.
     pub records: Option<PathBuf>,
     /// Emit a `progress` event every this many samples (none: never).
@@ -127,15 +132,23 @@ pub enum PlantSimError {
     /// The transport failed (or the peer is incompatible).
     #[error(transparent)]
     Transport(#[from] TransportError),
-    /// No controller announced itself in time.
-    #[error("no controller announced itself within {0:?}")]
-    NoController(Duration),
-    /// Lockstep: the controller stopped answering (a lockstep run cannot go on deterministically).
-    #[error("controller lost at k = {k}: no answer within {timeout:?} (lockstep)")]
+    /// No (acceptable) controller announced itself in time.
+    #[error("no controller announced itself within {waited:?}{}", refused.as_ref().map_or(String::new(), |r| format!("; refused: {r}")))]
+    NoController {
+        /// How long the plant waited.
+        waited: Duration,
+        /// The last controller it refused meanwhile, and why.
+        refused: Option<String>,
+    },
+    /// Lockstep: the controller stopped answering (a lockstep run cannot go
+    /// on deterministically): its process is gone, or stalled past the limit.
+    #[error(
+        "controller lost at k = {k}: no answer for {timeout:?} (lockstep), and its process is gone or stalled past --stall-limit"
+    )]
     ControllerLost {
         /// The sample left unanswered.
         k: u64,
-        /// The timeout.
+        /// The silence at detection.
         timeout: Duration,
     },
     /// Writing the records failed.
@@ -151,9 +164,18 @@ impl PlantSimError {
                 TransportError::IncompatibleVersion { .. }
                 | TransportError::IncompatibleTypes { .. }
                 | TransportError::Iceoryx2VersionMismatch { .. }
-                | TransportError::PeriodMismatch { .. },
+                | TransportError::PeriodMismatch { .. }
+                | TransportError::IdentityMismatch { .. }
+                | TransportError::RefusedIdentity { .. },
             ) => Exit::Incompatible,
-            PlantSimError::NoController(_) | PlantSimError::ControllerLost { .. } => Exit::PeerLost,
+            PlantSimError::Transport(TransportError::RunTaken { .. }) => Exit::RunTaken,
+            // Only unacceptable controllers came: that is the reason.
+            PlantSimError::NoController {
+                refused: Some(_), ..
+            } => Exit::Incompatible,
+            PlantSimError::NoController { .. } | PlantSimError::ControllerLost { .. } => {
+                Exit::PeerLost
+            }
             _ => Exit::Failed,
         }
     }

@@ -3,10 +3,11 @@
 //! Reports go to stdout as JSON event lines (`ready`, `joined`,
 //! `controller_lost`, `summary`, `error`), messages to stderr. Exit status:
 //! 0 done, 2 invalid input, 3 controller lost or never came, 4 incompatible
-//! controller, 1 anything else.
+//! controller (version, period, plant identity), 5 stopped by SIGTERM, 6 the
+//! run id is taken (another plant serves it, or the controller is bound to
+//! another plant), 1 anything else.
 
 use std::process::ExitCode;
-use std::time::Duration;
 
 use clap::Parser;
 use hinf::design::Design;
@@ -52,24 +53,28 @@ fn main() -> ExitCode {
             );
         }
     };
-    if args.controller_timeout == 0 {
-        return fail(
-            Exit::Invalid,
-            "--controller-timeout must be at least 1 period".into(),
-        );
-    }
     let steps = args
         .steps
         .unwrap_or_else(|| (design.sim.t_end / plant.ts()).round() as u64);
+    let identity = match design.problem.plant.identity(plant.ts()) {
+        Ok(id) => id,
+        Err(e) => {
+            return fail(
+                Exit::Invalid,
+                format!("invalid plant in {}: {e}", args.design.display()),
+            );
+        }
+    };
     let cfg = PlantConfig {
-        run: args.run_id,
+        run: args.run_id.clone(),
         mode: args.mode,
         wake: args.wake,
         steps,
         safe: args.safe,
-        controller_timeout_periods: args.controller_timeout,
-        lockstep_timeout: Duration::from_millis(args.lockstep_timeout_ms),
-        hello_timeout: Duration::from_millis(args.hello_timeout_ms),
+        controller_timeout: args.controller_timeout_or_default(),
+        hello_timeout: args.hello_timeout.at(plant.ts()),
+        stall_limit: args.stall_limit.at(plant.ts()),
+        identity,
         records: args.records,
         progress_every: args.progress_every,
         latency: args.latency,

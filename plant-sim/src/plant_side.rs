@@ -5,9 +5,13 @@ use std::time::Duration;
 
 use hinf_loop::event::{AnomalyLog, Event, Side, emit};
 use hinf_loop::mode::Wait;
+use hinf_loop::run_id::RunId;
 use hinf_wire::clock::Monotonic;
 use hinf_wire::transport::{self, PlantPorts, SeqCounter, SeqVerdict, TransportError, Waiter};
-use hinf_wire::{Actuation, Hello, Measurement, PROTOCOL_VERSION, hello_flags, plant_status};
+use hinf_wire::{
+    Actuation, Hello, Measurement, NO_IDENTITY, PROTOCOL_VERSION, Refusal, controller_status,
+    hello_flags, plant_status,
+};
 
 use hinf_loop::latency::LatencyHistogram;
 
@@ -25,75 +29,210 @@ const HELLO_POLL: Duration = Duration::from_millis(1);
 /// Nanoseconds in a second.
 const NANOS_PER_SEC: f64 = 1e9;
 
+/// Sessions remembered as refused (their repeated hellos are answered again
+/// without a new report); the oldest are forgotten past this many.
+const MAX_REMEMBERED_REFUSALS: usize = 64;
+
 /// The controller the plant currently serves.
 #[derive(Clone, Copy, Debug)]
 struct Link {
     session: u64,
+    pid: u32,
     events: bool,
 }
 
-/// Look at the pending hellos; admit the first acceptable one. Hellos of
-/// sessions already lost are leftovers and ignored.
-fn admit(
-    ports: &PlantPorts,
-    ts: f64,
-    lost_sessions: &[u64],
-    summary: &mut PlantSummary,
-) -> Result<Option<Hello>, PlantSimError> {
-    while let Some(h) = transport::take(&ports.hellos)? {
-        if h.session == 0 || lost_sessions.contains(&h.session) {
-            continue;
+impl Link {
+    fn of(h: &Hello) -> Link {
+        Link {
+            session: h.session,
+            pid: h.pid,
+            events: h.flags & hello_flags::EVENT_WAKE != 0,
         }
-        let refusal = if h.version != PROTOCOL_VERSION {
-            Some(TransportError::IncompatibleVersion {
+    }
+}
+
+/// Who this plant is on the wire.
+#[derive(Clone, Copy, Debug)]
+struct Me {
+    /// This instance ([`Measurement::plant`]).
+    nonce: u64,
+    pid: u32,
+    ts: f64,
+    /// The plant identity of the design it simulates.
+    identity: u64,
+}
+
+/// The admission rules, in one place (see `hinf_wire`'s crate docs):
+/// - a hello is **admitted** when the plant has no controller (none yet, or
+///   the previous one declared lost), its version and period are ours, and
+///   its plant identity is ours or unknown ([`hinf_wire::NO_IDENTITY`]); a
+///   newcomer admitted after a loss is a **rejoin** (the same process after a
+///   stall announces itself with a new session, as a restarted one does);
+/// - a hello of a new session while a controller is bound is a **second
+///   controller**: refused with [`Refusal::RunTaken`];
+/// - hellos of the bound session, of lost sessions and of session 0 are ignored.
+///
+/// A refusal is a measurement with [`plant_status::REJECTED`] and the reason,
+/// addressed to the refused session; the plant's run goes on.
+#[derive(Default)]
+struct Admission {
+    lost: Vec<u64>,
+    refused: Vec<u64>,
+    /// The last refusal, in words (for the report of a plant no controller joined).
+    last_refusal: Option<String>,
+}
+
+/// Why a hello cannot be admitted, if it cannot.
+fn screen(h: &Hello, me: &Me) -> Option<(Refusal, TransportError)> {
+    if h.version != PROTOCOL_VERSION {
+        Some((
+            Refusal::Version,
+            TransportError::IncompatibleVersion {
                 peer: "controller",
                 theirs: h.version,
                 ours: PROTOCOL_VERSION,
-            })
-        } else if !hinf_wire::same_period(h.ts, ts) {
-            Some(TransportError::PeriodMismatch {
+            },
+        ))
+    } else if !hinf_wire::same_period(h.ts, me.ts) {
+        Some((
+            Refusal::Period,
+            TransportError::PeriodMismatch {
                 peer: "controller",
                 theirs: h.ts,
-                ours: ts,
-            })
-        } else {
-            None
+                ours: me.ts,
+            },
+        ))
+    } else if h.plant_identity != NO_IDENTITY
+        && me.identity != NO_IDENTITY
+        && h.plant_identity != me.identity
+    {
+        Some((
+            Refusal::Identity,
+            TransportError::IdentityMismatch {
+                controller: h.plant_identity,
+                plant: me.identity,
+            },
+        ))
+    } else {
+        None
+    }
+}
+
+impl Admission {
+    /// Refuse `h` (telling its controller why, in a measurement addressed to
+    /// its session); reported once per session.
+    fn refuse(
+        &mut self,
+        ports: &PlantPorts,
+        me: &Me,
+        h: &Hello,
+        reason: Refusal,
+        why: &TransportError,
+        summary: &mut PlantSummary,
+    ) -> Result<(), TransportError> {
+        let reject = Measurement {
+            version: PROTOCOL_VERSION,
+            status: plant_status::REJECTED,
+            reason: reason.code(),
+            pid: me.pid,
+            session: h.session,
+            plant: me.nonce,
+            ts: me.ts,
+            ..Default::default()
         };
-        if let Some(e) = refusal {
-            // Tell the controller why, in a measurement addressed to its session.
-            let reject = Measurement {
-                version: PROTOCOL_VERSION,
-                status: plant_status::REJECTED,
-                session: h.session,
-                ts,
-                ..Default::default()
-            };
-            transport::publish(&ports.measurements, reject)?;
-            transport::notify(&ports.y_ready, h.flags & hello_flags::EVENT_WAKE != 0)?;
-            summary.foreign += 1;
+        transport::publish(&ports.measurements, reject)?;
+        transport::notify(&ports.y_ready, h.flags & hello_flags::EVENT_WAKE != 0)?;
+        self.last_refusal = Some(why.to_string());
+        if !self.refused.contains(&h.session) {
+            if self.refused.len() == MAX_REMEMBERED_REFUSALS {
+                self.refused.remove(0);
+            }
+            self.refused.push(h.session);
+            summary.refused += 1;
             emit(&Event::Rejected {
                 session: h.session,
                 pid: h.pid,
-                reason: e.to_string(),
+                reason: reason.name().into(),
+                message: why.to_string(),
             });
-            return Err(e.into());
+            eprintln!(
+                "plant-sim: refused controller pid {} ({}): {why}; this run goes on",
+                h.pid,
+                reason.name()
+            );
         }
-        return Ok(Some(h));
+        Ok(())
     }
-    Ok(None)
+
+    /// Look at the pending hellos. Without a controller (`link` none), admit
+    /// the first acceptable one and return it; refuse the unacceptable ones
+    /// and, while a controller is bound, every newcomer.
+    fn screen_hellos(
+        &mut self,
+        ports: &PlantPorts,
+        me: &Me,
+        link: Option<Link>,
+        run: &RunId,
+        summary: &mut PlantSummary,
+    ) -> Result<Option<Hello>, TransportError> {
+        while let Some(h) = transport::take(&ports.hellos)? {
+            if h.session == 0 || self.lost.contains(&h.session) {
+                continue;
+            }
+            if let Some(l) = link {
+                if h.session != l.session {
+                    let why = TransportError::RunTaken {
+                        run: run.to_string(),
+                        detail: format!("its plant serves controller pid {}", l.pid),
+                    };
+                    self.refuse(ports, me, &h, Refusal::RunTaken, &why, summary)?;
+                }
+                continue;
+            }
+            match screen(&h, me) {
+                Some((reason, why)) => self.refuse(ports, me, &h, reason, &why, summary)?,
+                None => {
+                    if h.plant_identity == NO_IDENTITY {
+                        eprintln!(
+                            "plant-sim: controller pid {} sent no plant identity: its law cannot be checked against this plant",
+                            h.pid
+                        );
+                    }
+                    return Ok(Some(h));
+                }
+            }
+        }
+        Ok(None)
+    }
+}
+
+/// What arrived from the controller while the plant waits for u\[k\].
+enum Answer {
+    /// The answer to sample k.
+    U(Actuation),
+    /// The controller refused this plant instance (it is bound to another one).
+    Refused(Refusal),
 }
 
 /// Take the pending actuations; the answer to sample `k` of `session` if it is there.
 fn answer_for(
     ports: &PlantPorts,
+    me: &Me,
     k: u64,
     session: u64,
     seq: &mut SeqCounter,
     summary: &mut PlantSummary,
     anomalies: &mut AnomalyLog,
-) -> Result<Option<Actuation>, TransportError> {
+) -> Result<Option<Answer>, TransportError> {
     while let Some(a) = transport::take(&ports.actuations)? {
-        if a.version != PROTOCOL_VERSION || a.session != session || a.seq > k {
+        if a.version != PROTOCOL_VERSION || a.session != session || a.plant != me.nonce {
+            summary.foreign += 1;
+            continue;
+        }
+        if a.status & controller_status::REFUSED != 0 {
+            return Ok(Some(Answer::Refused(Refusal::from_code(a.reason))));
+        }
+        if a.seq > k {
             summary.foreign += 1;
             continue;
         }
@@ -111,10 +250,27 @@ fn answer_for(
                 anomalies.late(a.seq, k);
                 continue;
             }
-            _ => return Ok(Some(a)),
+            _ => return Ok(Some(Answer::U(a))),
         }
     }
     Ok(None)
+}
+
+/// The error that ends a plant its controller refused.
+fn refused_by_controller(reason: Refusal, run: &RunId, link: &Link) -> TransportError {
+    match reason {
+        Refusal::RunTaken => TransportError::RunTaken {
+            run: run.to_string(),
+            detail: format!(
+                "its controller (pid {}) is bound to another plant",
+                link.pid
+            ),
+        },
+        other => TransportError::Refused {
+            peer: "controller",
+            code: other.code(),
+        },
+    }
 }
 
 fn joined(h: &Hello, k: u64, resume: bool, u_hold: f64) {
@@ -140,7 +296,25 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         stale_nodes_cleaned: transport::clean_start()?,
         ..PlantSummary::default()
     };
+    // A second plant on a run id is refused before it opens anything (two
+    // starting at one instant both pass here; the controller then binds to
+    // one and refuses the other).
+    let name = transport::plant_node_name(&cfg.run);
+    if let Some(pid) = transport::live_nodes_named(&name)?.first() {
+        return Err(TransportError::RunTaken {
+            run: cfg.run.to_string(),
+            detail: format!("plant-sim pid {pid} serves it"),
+        }
+        .into());
+    }
     let ports = PlantPorts::open(&cfg.run)?;
+    let me = Me {
+        nonce: hinf_wire::fresh_nonce(),
+        pid: std::process::id(),
+        ts,
+        identity: cfg.identity,
+    };
+    let controller_name = transport::controller_node_name(&cfg.run);
     let waiter = Waiter::new(cfg.wake, &ports.u_ready);
     let mut records = cfg
         .records
@@ -149,30 +323,30 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         .transpose()?;
     emit(&Event::Ready {
         run: cfg.run.to_string(),
-        pid: std::process::id(),
+        pid: me.pid,
         mode: Some(cfg.mode),
         wake: cfg.wake,
         ts,
         steps: Some(cfg.steps),
     });
 
-    let mut lost_sessions: Vec<u64> = Vec::new();
+    let mut admission = Admission::default();
     let give_up = Monotonic::now().after(cfg.hello_timeout);
     let first = loop {
-        if let Some(h) = admit(&ports, ts, &lost_sessions, &mut summary)? {
+        if let Some(h) = admission.screen_hellos(&ports, &me, None, &cfg.run, &mut summary)? {
             break h;
         }
         if give_up.has_passed() {
-            return Err(PlantSimError::NoController(cfg.hello_timeout));
+            return Err(PlantSimError::NoController {
+                waited: cfg.hello_timeout,
+                refused: admission.last_refusal.clone(),
+            });
         }
         std::thread::sleep(HELLO_POLL);
     };
     joined(&first, 0, false, 0.0);
     summary.joins = 1;
-    let mut link = Some(Link {
-        session: first.session,
-        events: first.flags & hello_flags::EVENT_WAKE != 0,
-    });
+    let mut link = Some(Link::of(&first));
 
     let base_status = match cfg.mode {
         Mode::Lockstep => plant_status::LOCKSTEP,
@@ -182,6 +356,9 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         Wait::Poll => 0,
     };
     let period_ns = (ts * NANOS_PER_SEC).round() as u64;
+    // Realtime: missed periods in a row that mean the controller is lost.
+    let loss_periods = cfg.controller_timeout.periods(ts).ceil().max(1.0) as u32;
+    let answer_timeout = cfg.controller_timeout.at(ts);
     // Realtime pacing starts after the first exchange: sample 0 is answered like
     // a lockstep sample, so connection set-up (mapping the peer's segments) is
     // not counted as a deadline miss. Then deadline(k) = t0 + k·ts, k ≥ 1,
@@ -223,30 +400,20 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
             if deadline(t0, k + 1).has_passed() {
                 summary.overruns += 1;
             }
-            match link {
-                None => {
-                    if let Some(h) = admit(&ports, ts, &lost_sessions, &mut summary)? {
-                        link = Some(Link {
-                            session: h.session,
-                            events: h.flags & hello_flags::EVENT_WAKE != 0,
-                        });
-                        seq.restart();
-                        waiter.drain()?;
-                        resume = true;
-                        misses_in_row = 0;
-                        summary.joins += 1;
-                        joined(&h, k, true, u_applied);
-                    }
-                }
-                // Repeated hellos of the current controller, or a second controller: not admitted.
-                Some(l) => {
-                    while let Some(h) = transport::take(&ports.hellos)? {
-                        if h.session != l.session {
-                            summary.foreign += 1;
-                        }
-                    }
-                }
-            }
+        }
+        // Every period: refuse newcomers while bound; admit one (a rejoin)
+        // after a loss. A lockstep run admits only its first controller.
+        let admits = link.is_none() && cfg.mode == Mode::Realtime;
+        if (link.is_some() || admits)
+            && let Some(h) = admission.screen_hellos(&ports, &me, link, &cfg.run, &mut summary)?
+        {
+            link = Some(Link::of(&h));
+            seq.restart();
+            waiter.drain()?;
+            resume = true;
+            misses_in_row = 0;
+            summary.joins += 1;
+            joined(&h, k, true, u_applied);
         }
         let s = plant.sample();
         let mut status = base_status | flags_prev;
@@ -259,8 +426,11 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         let m = Measurement {
             version: PROTOCOL_VERSION,
             status,
+            reason: 0,
+            pid: me.pid,
             seq: k,
             session: link.map_or(0, |l| l.session),
+            plant: me.nonce,
             t: s.t,
             ts,
             y: s.y,
@@ -274,13 +444,53 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         let answer = match link {
             Some(l) => {
                 transport::notify(&ports.y_ready, l.events)?;
-                let until = match cfg.mode {
-                    Mode::Realtime if k > 0 => deadline(t0, k + 1),
-                    _ => Monotonic::now().after(cfg.lockstep_timeout),
+                let paced = cfg.mode == Mode::Realtime && k > 0;
+                let mut until = if paced {
+                    deadline(t0, k + 1)
+                } else {
+                    Monotonic::now().after(answer_timeout)
                 };
-                waiter.wait_for(Some(until), || {
-                    answer_for(&ports, k, l.session, &mut seq, &mut summary, &mut anomalies)
-                })?
+                let mut stalled = false;
+                loop {
+                    let got = waiter.wait_for(Some(until), || {
+                        answer_for(
+                            &ports,
+                            &me,
+                            k,
+                            l.session,
+                            &mut seq,
+                            &mut summary,
+                            &mut anomalies,
+                        )
+                    })?;
+                    match got {
+                        Some(Answer::U(a)) => break Some(a),
+                        Some(Answer::Refused(reason)) => {
+                            return Err(refused_by_controller(reason, &cfg.run, &l).into());
+                        }
+                        None if paced => break None,
+                        None => {
+                            // Lockstep (and sample 0): a live controller is
+                            // stalled, not gone; wait it out up to the limit.
+                            let silent = Monotonic::now().since(published);
+                            if silent < cfg.stall_limit
+                                && transport::node_alive(&controller_name, l.pid)?
+                            {
+                                if !stalled {
+                                    stalled = true;
+                                    summary.peer_stalls += 1;
+                                    emit(&Event::PeerStalled {
+                                        peer: "controller".into(),
+                                        silent_s: silent.as_secs_f64(),
+                                    });
+                                }
+                                until = Monotonic::now().after(answer_timeout);
+                                continue;
+                            }
+                            return Err(PlantSimError::ControllerLost { k, timeout: silent });
+                        }
+                    }
+                }
             }
             None => None,
         };
@@ -300,17 +510,11 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
             }
             None => {
                 if let Some(l) = link {
-                    if cfg.mode == Mode::Lockstep || k == 0 {
-                        return Err(PlantSimError::ControllerLost {
-                            k,
-                            timeout: cfg.lockstep_timeout,
-                        });
-                    }
                     summary.deadline_misses += 1;
                     misses_in_row += 1;
-                    if misses_in_row >= cfg.controller_timeout_periods {
+                    if misses_in_row >= loss_periods {
                         summary.controller_losses += 1;
-                        lost_sessions.push(l.session);
+                        admission.lost.push(l.session);
                         link = None;
                         let held = safe_value(cfg.safe, u_applied);
                         emit(&Event::ControllerLost {
@@ -377,8 +581,10 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         let last = Measurement {
             version: PROTOCOL_VERSION,
             status: base_status | plant_status::FINAL,
+            pid: me.pid,
             seq: cfg.steps,
             session: l.session,
+            plant: me.nonce,
             ts,
             ..Default::default()
         };

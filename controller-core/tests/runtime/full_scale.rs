@@ -29,6 +29,7 @@ fn set() -> CoefficientSet {
     CoefficientSet {
         version: FORMAT_VERSION,
         design_hash: 0x0123_4567_89AB_CDEF,
+        plant_identity: 0,
         ts: 0.05,
         format: NumberFormat::Q31,
         controller: Cascade::from_array(0.5, [Section::new(1.0, 0.0, 0.0, -1.0, 0.0)]),

@@ -43,6 +43,7 @@ pub fn run(args: CodegenArgs) -> CmdResult {
             "files": paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
             "blob_len": g.blob.len(),
             "design_hash": format!("{:016x}", g.set.design_hash),
+            "plant_identity": format!("{:016x}", g.set.plant_identity),
             "format": g.set.format.to_string(),
             "q_format": r.q_format,
             "quantised_loop_stable": r.loop_check.stable(),

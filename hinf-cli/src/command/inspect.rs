@@ -30,6 +30,7 @@ pub fn to_json(s: &CoefficientSet) -> serde_json::Value {
         "valid": true,
         "version": s.version,
         "design_hash": format!("{:016x}", s.design_hash),
+        "plant_identity": format!("{:016x}", s.plant_identity),
         "ts": s.ts,
         "format": s.format.to_string(),
         "u_min": s.u_min,

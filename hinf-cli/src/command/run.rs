@@ -20,7 +20,9 @@ use crate::{CmdResult, Failure};
 use hinf::analysis::metrics::StepMetrics;
 use hinf::design::{Design, Scenario};
 use hinf_loop::args::{ControllerArgs, Law, PlantArgs};
+use hinf_loop::deadline::Deadline;
 use hinf_loop::event::Event;
+use hinf_loop::exit::Exit;
 use hinf_loop::launch::{Pair, controller_summary, plant_summary, sibling};
 use hinf_loop::mode::{Mode, Wait};
 use hinf_loop::records;
@@ -63,14 +65,20 @@ pub struct RunArgs {
     /// where busy-polling FIFO processes would starve the machine.
     #[arg(long)]
     pub rt_priority: Option<i32>,
-    /// Realtime: missed answers in a row after which the plant declares the
-    /// controller lost (plant-sim's default if absent).
+    /// Silence after which the plant declares its controller lost, a time
+    /// (250ms) or periods (2periods) (plant-sim's default: realtime
+    /// 2periods, lockstep 2s).
     #[arg(long)]
-    pub controller_timeout_periods: Option<u32>,
-    /// Realtime: periods of silence after which the controller declares the
-    /// plant lost (controller-node's default if absent).
+    pub controller_timeout: Option<Deadline>,
+    /// Silence after which the controller declares a plant whose process is
+    /// gone lost, a time or periods (controller-node's default: realtime
+    /// 1.5periods, lockstep 2s).
     #[arg(long)]
-    pub plant_timeout_periods: Option<f64>,
+    pub plant_timeout: Option<Deadline>,
+    /// How long either process waits out a silent peer whose process is
+    /// alive (stopped, swapped out), a time or periods (default 10s).
+    #[arg(long)]
+    pub stall_limit: Option<Deadline>,
     /// Soak: no records, no plot; report whether the sequence numbers were contiguous.
     #[arg(long)]
     pub soak: bool,
@@ -236,10 +244,31 @@ impl RunOutcome {
         zero(&self.report.exit_status.plant) && zero(&self.report.exit_status.controller)
     }
 
-    /// `Ok` when the run completed, else the error naming both exits.
+    /// `Ok` when the run completed, else the error naming both exits (a run
+    /// id in use is invalid input: the processes refused it before running).
     pub fn into_result(self) -> Result<RunReport<StepMetrics>, Failure> {
         if self.completed() {
             return Ok(self.report);
+        }
+        let taken = |e: &Option<ChildExit>| matches!(e, Some(ChildExit::Code(c)) if *c == i32::from(Exit::RunTaken.code()));
+        let exits = &self.report.exit_status;
+        if taken(&exits.plant) || taken(&exits.controller) {
+            let why = self
+                .report
+                .faults
+                .iter()
+                .find_map(|e| match e {
+                    Event::Error { message, exit_code } if *exit_code == Exit::RunTaken.code() => {
+                        Some(message.clone())
+                    }
+                    _ => None,
+                })
+                .unwrap_or_default();
+            return Err(Failure::Invalid(format!(
+                "run id {} is in use by another run: {why} (see {})",
+                self.report.run_id,
+                self.json_path.display()
+            )));
         }
         Err(Failure::Other(anyhow!(
             "the loop did not complete: plant exit {}, controller exit {} (see {})",
@@ -366,11 +395,11 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     plant_args.latency = mode == Mode::Realtime;
     let mut ctl_args = ControllerArgs::new(Law::Blob(blob.clone()), run.clone());
     ctl_args.wake = wait;
-    if let Some(n) = args.controller_timeout_periods {
-        plant_args.controller_timeout = n;
-    }
-    if let Some(x) = args.plant_timeout_periods {
-        ctl_args.plant_timeout_periods = x;
+    plant_args.controller_timeout = args.controller_timeout;
+    ctl_args.plant_timeout = args.plant_timeout;
+    if let Some(limit) = args.stall_limit {
+        plant_args.stall_limit = limit;
+        ctl_args.stall_limit = limit;
     }
     if mode == Mode::Realtime {
         plant_args.rt_priority = args.rt_priority;

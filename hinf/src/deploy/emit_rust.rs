@@ -252,6 +252,7 @@ pub fn rust_source(
     s.push_str("    pub const SET: CoefficientSet = CoefficientSet {\n");
     let _ = writeln!(s, "        version: {},", set.version);
     let _ = writeln!(s, "        design_hash: 0x{:016x},", set.design_hash);
+    let _ = writeln!(s, "        plant_identity: 0x{:016x},", set.plant_identity);
     let _ = writeln!(s, "        ts: {},", lit(set.ts));
     let _ = writeln!(s, "        format: NumberFormat::{:?},", set.format);
     let _ = writeln!(s, "        controller: {},", cascade_lit(&set.controller));

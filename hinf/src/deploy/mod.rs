@@ -87,6 +87,14 @@ pub enum DeployError {
         /// The violated condition.
         source: SetError,
     },
+    /// The plant has no identity (only a plant built in code can get here).
+    #[error("design `{name}`: plant identity: {source}")]
+    PlantIdentity {
+        /// The design's name.
+        name: String,
+        /// The violated condition.
+        source: controller_core::identity::IdentityError,
+    },
     /// Encoding the blob failed.
     #[error("design `{name}`: blob encoding: {source}")]
     Blob {
@@ -124,7 +132,8 @@ impl DeployError {
             | DeployError::Discretise { .. }
             | DeployError::Quantise { .. }
             | DeployError::TooManySections { .. }
-            | DeployError::Set { .. } => true,
+            | DeployError::Set { .. }
+            | DeployError::PlantIdentity { .. } => true,
             DeployError::Synthesis { source, .. } => source.is_invalid_design(),
             DeployError::File { source, .. } => source.is_invalid_design(),
             DeployError::Blob { .. } | DeployError::Io { .. } => false,
@@ -158,6 +167,7 @@ pub struct Generated {
 struct ReportFile<'a> {
     name: &'a str,
     design_hash: String,
+    plant_identity: String,
     scenario: &'static str,
     lambda: f64,
     ts: f64,
@@ -271,6 +281,12 @@ pub fn coefficient_set(
     let set = CoefficientSet {
         version: FORMAT_VERSION,
         design_hash: design_hash(design),
+        plant_identity: design.problem.plant.identity(law.ts).map_err(|source| {
+            DeployError::PlantIdentity {
+                name: name.clone(),
+                source,
+            }
+        })?,
         ts: law.ts,
         format: design.deploy.runtime.format,
         controller: cascade(name, "controller", &r.controller)?,
@@ -320,6 +336,7 @@ pub fn generate_synthesis(design: &Design, syn: &Synthesis) -> Result<Generated,
     let report = ReportFile {
         name: &name,
         design_hash: format!("{:016x}", set.design_hash),
+        plant_identity: format!("{:016x}", set.plant_identity),
         scenario: design.problem.scenario_name(),
         lambda: syn.lambda,
         ts: law.ts,

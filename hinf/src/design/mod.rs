@@ -57,6 +57,15 @@ pub struct Plant {
     pub delay: f64,
 }
 
+impl Plant {
+    /// The [plant identity](controller_core::identity) of `B/A` sampled at
+    /// `ts` s: what a coefficient set and the loop's handshake carry. The
+    /// delay is not part of it.
+    pub fn identity(&self, ts: f64) -> Result<u64, controller_core::identity::IdentityError> {
+        controller_core::identity::plant_identity(&self.num.to_desc(), &self.den.to_desc(), ts)
+    }
+}
+
 /// The weights `Wq = s_num/s_den` on S and `Wr = m_num/m_den` on M.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Weights {

@@ -11,7 +11,9 @@ use hinf_loop::event::Event;
 use hinf_loop::run_id::RunId;
 use hinf_wire::clock::Monotonic;
 use hinf_wire::transport::{self, ControllerPorts, PlantPorts};
-use hinf_wire::{Hello, Measurement, PROTOCOL_VERSION, hello_flags, plant_status};
+use hinf_wire::{
+    Hello, Measurement, PROTOCOL_VERSION, Refusal, controller_status, hello_flags, plant_status,
+};
 use integration_tests::{Proc, scratch_dir, unique_run_id, workspace_root};
 
 /// Bounds a hang (a failure guard, not a synchronisation).
@@ -178,7 +180,7 @@ fn a_dead_controller_gets_the_safe_actuation_and_a_successor_reenters_without_a_
         k_lost - last
     );
     // Not the subject here: a stall of the machine must not end the successor.
-    let mut c2 = controller(&run, &["--plant-timeout-periods", "10"]);
+    let mut c2 = controller(&run, &["--plant-timeout", "10periods"]);
     let Event::Joined {
         k: k_join, u_hold, ..
     } = p.wait_for("the successor's join", HANG_GUARD, |e| {
@@ -232,11 +234,14 @@ fn a_dead_controller_gets_the_safe_actuation_and_a_successor_reenters_without_a_
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// A fake controller speaking another protocol version is refused by the real plant.
+/// A fake controller speaking another protocol version is refused by the
+/// real plant, with the reason code; the plant's run goes on, and a real
+/// controller that comes next runs it to the end.
 #[test]
-fn a_plant_refuses_a_controller_of_another_protocol_version() {
+fn a_plant_refuses_a_controller_of_another_protocol_version_and_goes_on() {
     let run = unique_run_id("bad-controller");
-    let mut p = plant(&run, &["--mode", "lockstep", "--steps", "10"]);
+    let steps = 10;
+    let mut p = plant(&run, &["--mode", "lockstep", "--steps", &steps.to_string()]);
     // The plant's hello subscriber exists once it reports ready.
     p.event("ready", HANG_GUARD);
     transport::quiet_iceoryx2_log();
@@ -245,28 +250,41 @@ fn a_plant_refuses_a_controller_of_another_protocol_version() {
         version: PROTOCOL_VERSION + 1,
         flags: 0,
         session: 7,
-        pid: 0,
+        pid: std::process::id(),
         reserved: 0,
         ts: TS,
+        plant_identity: hinf_wire::NO_IDENTITY,
     };
     transport::publish(&ports.hellos, hello).unwrap();
-    p.event("rejected", HANG_GUARD);
-    assert_eq!(p.wait_exit(HANG_GUARD).code(), Some(4));
-    let err = p.stderr();
+    let Event::Rejected {
+        reason, message, ..
+    } = p.event("rejected", HANG_GUARD)
+    else {
+        unreachable!("event() returns the event named")
+    };
+    assert_eq!(reason, "version");
     assert!(
-        err.contains("incompatible wire protocol")
-            && err.contains(&format!("version {}", PROTOCOL_VERSION + 1))
-            && err.contains(&format!("version {PROTOCOL_VERSION}")),
-        "stderr: {err}"
+        message.contains("incompatible wire protocol")
+            && message.contains(&format!("version {}", PROTOCOL_VERSION + 1))
+            && message.contains(&format!("version {PROTOCOL_VERSION}")),
+        "{message}"
     );
     // The refusal reached the controller's side as a measurement of its session.
     let m = transport::take(&ports.measurements)
         .unwrap()
         .expect("a refusal");
     assert_eq!(
-        (m.session, m.status & plant_status::REJECTED),
-        (7, plant_status::REJECTED)
+        (m.session, m.status & plant_status::REJECTED, m.reason),
+        (7, plant_status::REJECTED, Refusal::Version.code())
     );
+    drop(ports);
+    // The plant still waits for a controller: a real one runs it to the end.
+    let mut c = controller(&run, &[]);
+    assert!(p.wait_exit(HANG_GUARD).success(), "stderr: {}", p.stderr());
+    assert!(c.wait_exit(HANG_GUARD).success(), "stderr: {}", c.stderr());
+    let summary = p.plant_summary(HANG_GUARD);
+    assert_eq!((summary.refused, summary.joins), (1, 1), "{summary:?}");
+    assert_eq!(summary.answered, steps, "{summary:?}");
 }
 
 /// Wait for a hello on the fake plant's ports (the controller repeats it).
@@ -281,23 +299,47 @@ fn await_hello(ports: &PlantPorts) -> Hello {
     }
 }
 
-/// A fake plant speaking another protocol version is refused by the real controller.
+/// A fake plant speaking another protocol version is refused by the real
+/// controller, which tells it why (an actuation with the reason code) and
+/// goes on looking; when no compatible plant comes, it says that this is why.
 #[test]
 fn a_controller_refuses_a_plant_of_another_protocol_version() {
     let run = unique_run_id("bad-plant");
     transport::quiet_iceoryx2_log();
     let ports = PlantPorts::open(&run.parse::<RunId>().unwrap()).unwrap();
-    let mut c = controller(&run, &[]);
+    let mut c = controller(&run, &["--hello-timeout=1s"]);
     let h = await_hello(&ports);
     let m = Measurement {
         version: PROTOCOL_VERSION + 1,
         status: plant_status::LOCKSTEP,
+        pid: std::process::id(),
         session: h.session,
+        plant: FAKE_PLANT,
         ts: TS,
         ..Default::default()
     };
     transport::publish(&ports.measurements, m).unwrap();
     transport::notify(&ports.y_ready, h.flags & hello_flags::EVENT_WAKE != 0).unwrap();
+    let Event::Refused { plant, reason, .. } = c.event("refused", HANG_GUARD) else {
+        unreachable!("event() returns the event named")
+    };
+    assert_eq!((plant, reason.as_str()), (FAKE_PLANT, "version"));
+    let give_up = Monotonic::now().after(HANG_GUARD);
+    let a = loop {
+        if let Some(a) = transport::take(&ports.actuations).unwrap() {
+            break a;
+        }
+        assert!(!give_up.has_passed(), "no refusal from the controller");
+        std::thread::yield_now();
+    };
+    assert_eq!(
+        (a.plant, a.status & controller_status::REFUSED, a.reason),
+        (
+            FAKE_PLANT,
+            controller_status::REFUSED,
+            Refusal::Version.code()
+        )
+    );
     assert_eq!(
         c.wait_exit(HANG_GUARD).code(),
         Some(4),
@@ -307,13 +349,12 @@ fn a_controller_refuses_a_plant_of_another_protocol_version() {
     let err = c.stderr();
     assert!(
         err.contains("the plant speaks version")
-            && err.contains(&format!("{}", PROTOCOL_VERSION + 1)),
+            && err.contains(&format!("{}", PROTOCOL_VERSION + 1))
+            && err.contains("no plant answered"),
         "stderr: {err}"
     );
 }
 
-/// A service of the run that carries another payload type: iceoryx2 refuses
-/// to connect, the plant names the problem.
 #[test]
 fn a_service_with_another_payload_type_is_a_clear_error() {
     use hinf_wire::iceoryx2::prelude::*;
@@ -340,6 +381,9 @@ fn a_service_with_another_payload_type_is_a_clear_error() {
     );
 }
 
+/// The plant instance a fake plant of these tests calls itself.
+const FAKE_PLANT: u64 = 0xFA4E;
+
 /// A fake plant skips one sequence number and repeats another: the real
 /// controller counts both and reports each as it happens.
 #[test]
@@ -354,8 +398,11 @@ fn sequence_gaps_and_duplicates_are_counted_and_reported() {
         let m = Measurement {
             version: PROTOCOL_VERSION,
             status: plant_status::LOCKSTEP | status,
+            reason: 0,
+            pid: std::process::id(),
             seq,
             session: h.session,
+            plant: FAKE_PLANT,
             t: seq as f64 * TS,
             ts: TS,
             y: 0.0,

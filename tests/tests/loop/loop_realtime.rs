@@ -20,7 +20,7 @@ const STEPS: u64 = 200;
 /// that a stalled machine (FIFO wake-ups of 20–30 ms were measured on a loaded
 /// 2-core VM) counts as late answers rather than aborting the run; the fault
 /// tests check the default bounds.
-const LOSS_TIMEOUT_PERIODS: &str = "50";
+const LOSS_TIMEOUT: &str = "50periods";
 
 fn realtime_run(wait: &str) -> RunReport<StepMetrics> {
     // A busy-polling pair wants both cores.
@@ -46,8 +46,8 @@ fn realtime_run(wait: &str) -> RunReport<StepMetrics> {
         "run", &file, "--mode", "realtime", "--wait", wait, "--steps", &steps,
         "--out", &out_dir, "--run-id", &run_id,
         // A stall of the machine shows as late answers, not as a lost peer.
-        "--controller-timeout-periods", LOSS_TIMEOUT_PERIODS,
-        "--plant-timeout-periods", LOSS_TIMEOUT_PERIODS,
+        "--controller-timeout", LOSS_TIMEOUT,
+        "--plant-timeout", LOSS_TIMEOUT,
     ];
     let status = Command::new(bin("hinf"))
         .args(args)

@@ -78,6 +78,7 @@ fn a_plant_fed_nan_or_infinity_applies_the_safe_value_flags_and_counts_it() {
         pid: std::process::id(),
         reserved: 0,
         ts: TS,
+        plant_identity: hinf_wire::NO_IDENTITY,
     };
     transport::publish(&ports.hellos, hello).unwrap();
     let give_up = Monotonic::now().after(HANG_GUARD);
@@ -93,10 +94,11 @@ fn a_plant_fed_nan_or_infinity_applies_the_safe_value_flags_and_counts_it() {
         }
         let a = Actuation {
             version: PROTOCOL_VERSION,
-            status: 0,
             seq: m.seq,
             session: SESSION,
+            plant: m.plant,
             u: answer(m.seq),
+            ..Default::default()
         };
         transport::publish(&ports.actuations, a).unwrap();
     }

@@ -177,7 +177,7 @@ fn a_killed_controller_gets_its_plant_stopped_with_sigterm_and_flushed() {
     let dir = scratch_dir(&run_id);
     // The plant holds u for a lost controller and waits for it to rejoin;
     // hinf stops it after its grace period.
-    let hinf = start_run(&dir, &run_id, &["--controller-timeout-periods", "2"]);
+    let hinf = start_run(&dir, &run_id, &["--controller-timeout", "2periods"]);
     let ctl = until("controller-node under hinf", || {
         child_named(hinf.id(), "controller-node")
     });

@@ -71,6 +71,7 @@ pub fn float_set(
     CoefficientSet {
         version: FORMAT_VERSION,
         design_hash: 0xC0FF_EE00_0000_0157,
+        plant_identity: 0x0000_5EED_0000_0001,
         ts: TS,
         format,
         controller: Cascade::from_array(gain, [controller_biquad(d1, d0), tustin_integrator(TS)]),
