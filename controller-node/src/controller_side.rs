@@ -375,7 +375,7 @@ pub fn run(
         emit(&Event::Joined {
             k: m.seq,
             session,
-            pid: None,
+            pid: Some(bound.pid),
             resume,
             preset: Some(preset),
             u_hold: m.u_applied,

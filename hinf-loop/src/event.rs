@@ -59,7 +59,8 @@ pub enum Event {
         k: u64,
         /// The session number.
         session: u64,
-        /// The controller's process id (the plant's report only).
+        /// The peer's process id: in the plant's report its controller's, in
+        /// the controller's report its plant's.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         pid: Option<u32>,
         /// A rejoin after a loss: the held u is offered.

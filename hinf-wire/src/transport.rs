@@ -18,7 +18,7 @@ use std::fmt::Debug;
 use std::time::Duration;
 
 use iceoryx2::node::NodeState;
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -42,9 +42,22 @@ pub type Ipc = ipc::Service;
 /// iceoryx2 itself when a service is opened).
 pub const ICEORYX2_VERSION: &str = "0.10";
 
-/// Publishers or subscribers a service admits: one live peer plus one slot for
-/// a crashed one whose resources were not cleaned up yet (a rejoin must work).
-const MAX_PORTS_PER_SIDE: usize = 2;
+/// Publishers a service admits: one. Each direction of a run has one sender
+/// on a host — the plant on `y`, the controller on `u` and `hello`, or, for a
+/// peer on another host, the relay that stands in for it — so creating the
+/// publisher is the atomic claim of that side of the run id: a second plant
+/// or controller fails here ([`TransportError::RunTaken`]). The port of a
+/// crashed sender is removed with its dead node before the claim is retried.
+pub const MAX_PUBLISHERS_PER_SERVICE: usize = 1;
+
+/// Subscribers a service admits: the receiving peer (or its relay) plus one
+/// spare, for a peer restarting while its dead predecessor's port awaits
+/// cleanup. A second receiver cannot answer: the answering service is claimed.
+pub const MAX_SUBSCRIBERS_PER_SERVICE: usize = 2;
+
+/// Attempts at claiming a publisher slot held by a port of a dead node, each
+/// after removing the dead nodes' resources again.
+const CLAIM_ATTEMPTS: usize = 5;
 
 /// Attempts at opening a service that another process is creating or removing at the same moment.
 const OPEN_ATTEMPTS: usize = 50;
@@ -319,8 +332,8 @@ pub(crate) fn pubsub<T: Debug + Copy + ZeroCopySend>(
             .history_size(0)
             .subscriber_max_buffer_size(SERVICE_MAX_BUFFER)
             .enable_safe_overflow(true)
-            .max_publishers(MAX_PORTS_PER_SIDE)
-            .max_subscribers(MAX_PORTS_PER_SIDE)
+            .max_publishers(MAX_PUBLISHERS_PER_SERVICE)
+            .max_subscribers(MAX_SUBSCRIBERS_PER_SERVICE)
             .open_or_create();
         match r {
             Ok(s) => return Ok(s),
@@ -368,6 +381,38 @@ pub(crate) fn event(node: &Node<Ipc>, name: &str) -> Result<EventService, Transp
         }
     }
     Err(ipc_err(format!("opening event service {name}"), last))
+}
+
+/// Create the one publisher of a service: the claim of one side of the run.
+/// A slot held by a dead node's port is freed by removing the dead nodes;
+/// a slot held by a live process is [`TransportError::RunTaken`], naming it.
+fn claim<T: Debug + Copy + ZeroCopySend>(
+    service: &PubSub<T>,
+    run: &RunId,
+    what: &str,
+    holder_node: &str,
+) -> Result<Publisher<Ipc, T, ()>, TransportError> {
+    use iceoryx2::port::publisher::PublisherCreateError;
+    for _ in 0..CLAIM_ATTEMPTS {
+        match service.publisher_builder().create() {
+            Ok(p) => return Ok(p),
+            Err(PublisherCreateError::ExceedsMaxSupportedPublishers) => {
+                if remove_stale_nodes()? == 0 {
+                    break;
+                }
+            }
+            Err(e) => return Err(ipc_err(format!("creating the {what} publisher"), e)),
+        }
+    }
+    let holders = live_nodes_named(holder_node)?;
+    let who = match holders.first() {
+        Some(pid) => format!("process {pid} ({holder_node})"),
+        None => "another process".to_string(),
+    };
+    Err(TransportError::RunTaken {
+        run: run.to_string(),
+        detail: format!("{who} already sends its {what}"),
+    })
 }
 
 /// Publish one value through a loaned sample; returns how many subscribers got it
@@ -447,9 +492,15 @@ impl<'a> Waiter<'a> {
                 Wait::Event => {
                     // A notification sent between `poll` and here is pending in the
                     // listener, so this returns at once: no lost wake-up.
-                    self.listener
+                    match self
+                        .listener
                         .timed_wait(|_| {}, remaining.min(MAX_EVENT_WAIT))
-                        .map_err(|e| ipc_err("waiting for an event", e))?;
+                    {
+                        // A signal (SIGCONT after a stop, SIGTERM's handler)
+                        // ends the wait early: look again, the deadline holds.
+                        Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                        Err(e) => return Err(ipc_err("waiting for an event", e)),
+                    }
                 }
             }
         }
@@ -501,10 +552,7 @@ impl PlantPorts {
         let y_ready = event(&node, &run.service("y-ready"))?;
         let u_ready = event(&node, &run.service("u-ready"))?;
         Ok(PlantPorts {
-            measurements: y
-                .publisher_builder()
-                .create()
-                .map_err(|e| ipc_err("creating the y publisher", e))?,
+            measurements: claim(&y, run, "measurements", &plant_node_name(run))?,
             actuations: u
                 .subscriber_builder()
                 .buffer_size(1)
@@ -561,14 +609,8 @@ impl ControllerPorts {
                 .buffer_size(MEASUREMENT_QUEUE)
                 .create()
                 .map_err(|e| ipc_err("creating the y subscriber", e))?,
-            actuations: u
-                .publisher_builder()
-                .create()
-                .map_err(|e| ipc_err("creating the u publisher", e))?,
-            hellos: hello
-                .publisher_builder()
-                .create()
-                .map_err(|e| ipc_err("creating the hello publisher", e))?,
+            actuations: claim(&u, run, "actuations", &controller_node_name(run))?,
+            hellos: claim(&hello, run, "hellos", &controller_node_name(run))?,
             y_ready: y_ready
                 .listener_builder()
                 .create()

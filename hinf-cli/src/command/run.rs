@@ -114,6 +114,9 @@ const RUN_JSON: &str = "run.json";
 const RUN_SVG: &str = "run.svg";
 /// The controller's coefficient blob.
 const CONTROLLER_BLOB: &str = "controller.bin";
+/// The problem a run reports when its plant or controller was bound to
+/// another run's process (two runs started on one run id).
+const CROSSED_RUN: &str = "bound to another run on the same run id";
 /// The lock file that marks an `--out` in use.
 const LOCK_FILE: &str = ".hinf-run.lock";
 
@@ -238,10 +241,9 @@ pub struct RunOutcome {
 }
 
 impl RunOutcome {
-    /// Both processes exited with status 0.
+    /// Both processes exited with status 0, the plant driven by this run's controller.
     pub fn completed(&self) -> bool {
-        let zero = |e: &Option<ChildExit>| matches!(e, Some(ChildExit::Code(0)));
-        zero(&self.report.exit_status.plant) && zero(&self.report.exit_status.controller)
+        matches!(self.report.outcome, Outcome::Completed)
     }
 
     /// `Ok` when the run completed, else the error naming both exits (a run
@@ -252,7 +254,8 @@ impl RunOutcome {
         }
         let taken = |e: &Option<ChildExit>| matches!(e, Some(ChildExit::Code(c)) if *c == i32::from(Exit::RunTaken.code()));
         let exits = &self.report.exit_status;
-        if taken(&exits.plant) || taken(&exits.controller) {
+        let crossed = self.report.problems.iter().any(|p| p.contains(CROSSED_RUN));
+        if taken(&exits.plant) || taken(&exits.controller) || crossed {
             let why = self
                 .report
                 .faults
@@ -263,7 +266,7 @@ impl RunOutcome {
                     }
                     _ => None,
                 })
-                .unwrap_or_default();
+                .unwrap_or_else(|| CROSSED_RUN.to_string());
             return Err(Failure::Invalid(format!(
                 "run id {} is in use by another run: {why} (see {})",
                 self.report.run_id,
@@ -438,9 +441,33 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
             .map_err(|e| problems.push(format!("reading the records: {e:#}")))
             .ok()
     };
-    let completed = [plant.status(), ctl.status()]
-        .iter()
-        .all(|s| s.is_some_and(|s| s.success()));
+    // The plant must have been driven by this run's controller and the
+    // controller bound to this run's plant, and no other (the processes bind
+    // one to one; this checks it from outside).
+    let joined_by = |events: &[Event], own: u32| -> Vec<u32> {
+        events
+            .iter()
+            .filter_map(|e| match e {
+                Event::Joined { pid: Some(pid), .. } if *pid != own => Some(*pid),
+                _ => None,
+            })
+            .collect()
+    };
+    let strangers: Vec<u32> = joined_by(&plant_events, ctl.pid())
+        .into_iter()
+        .chain(joined_by(&ctl_events, plant.pid()))
+        .collect();
+    if !strangers.is_empty() {
+        problems.push(format!(
+            "{CROSSED_RUN}: this run's plant (pid {}) and controller (pid {}) were bound to processes {strangers:?}",
+            plant.pid(),
+            ctl.pid()
+        ));
+    }
+    let completed = strangers.is_empty()
+        && [plant.status(), ctl.status()]
+            .iter()
+            .all(|s| s.is_some_and(|s| s.success()));
     // Step metrics of a run cut short would describe another experiment.
     let metrics = recs
         .as_ref()

@@ -1,5 +1,6 @@
-//! The loop across processes: the CLI, lockstep bit-exactness, realtime, faults, and the loop benchmarks (the stale-node test is a binary of its own, `loop_stale`).
+//! The loop across processes: the CLI, admission (one plant and one controller per run id, refusals, stalls), lockstep bit-exactness, realtime, faults, and the loop benchmarks (the stale-node test is a binary of its own, `loop_stale`).
 
+mod admission;
 mod bench_cli;
 mod loop_cli;
 mod loop_faults;

@@ -1,0 +1,277 @@
+//! The loop's admission rules with real processes: one plant and one
+//! controller per run id, a second of either refused with the run id named
+//! and the first run going on; a law for another plant refused with its
+//! reason; two `hinf run`s on one run id never both succeed; a stalled
+//! controller rejoins, a stalled plant is waited out (SIGSTOP/SIGCONT, a
+//! deterministic stall).
+//!
+//! Every test synchronises on the processes' event lines; the durations below
+//! only bound a hang.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use hinf_loop::event::Event;
+use hinf_loop::exit::Exit;
+use integration_tests::{Proc, bin, read_run_json, scratch_dir, unique_run_id, workspace_root};
+
+/// Bounds a hang (a failure guard, not a synchronisation).
+const HANG_GUARD: Duration = Duration::from_secs(60);
+
+/// The design the tests run: ts = 0.05 s.
+const DESIGN: &str = "smith-k0.5";
+
+fn design_file() -> String {
+    workspace_root()
+        .join("designs")
+        .join(format!("{DESIGN}.toml"))
+        .display()
+        .to_string()
+}
+
+fn args(list: &[&str]) -> Vec<String> {
+    list.iter().map(|s| s.to_string()).collect()
+}
+
+fn plant(run: &str, extra: &[&str]) -> Proc {
+    let mut a = args(&["--design", &design_file(), "--run-id", run]);
+    a.extend(args(extra));
+    Proc::spawn("plant-sim", &a)
+}
+
+fn controller(run: &str, extra: &[&str]) -> Proc {
+    let mut a = args(&["--design", DESIGN, "--run-id", run]);
+    a.extend(args(extra));
+    Proc::spawn("controller-node", &a)
+}
+
+fn signal(p: &Proc, sig: i32) {
+    // SAFETY: kill(2) on a child we started and have not reaped.
+    let rc = unsafe { libc::kill(p.pid() as i32, sig) };
+    assert_eq!(rc, 0, "kill({}, {sig})", p.pid());
+}
+
+fn refused_as_taken(p: &mut Proc, run: &str) {
+    let status = p.wait_exit(HANG_GUARD);
+    assert_eq!(
+        status.code(),
+        Some(i32::from(Exit::RunTaken.code())),
+        "stderr: {}",
+        p.stderr()
+    );
+    assert!(
+        p.stderr().contains(&format!("run id {run} is taken")),
+        "stderr: {}",
+        p.stderr()
+    );
+}
+
+#[test]
+fn a_second_plant_on_a_run_id_is_refused_and_the_first_runs_on() {
+    let run = unique_run_id("two-plants");
+    let steps = 40;
+    let mut p1 = plant(&run, &["--mode", "lockstep", "--steps", &steps.to_string()]);
+    p1.event("ready", HANG_GUARD);
+    let mut p2 = plant(&run, &["--mode", "lockstep", "--steps", "10"]);
+    refused_as_taken(&mut p2, &run);
+    let mut c = controller(&run, &[]);
+    assert!(
+        p1.wait_exit(HANG_GUARD).success(),
+        "stderr: {}",
+        p1.stderr()
+    );
+    assert!(c.wait_exit(HANG_GUARD).success(), "stderr: {}", c.stderr());
+    let s = p1.plant_summary(HANG_GUARD);
+    assert_eq!((s.answered, s.joins), (steps, 1), "{s:?}");
+    assert!(s.contiguous, "{s:?}");
+}
+
+#[test]
+fn a_second_controller_on_a_run_id_is_refused_and_the_first_runs_on() {
+    let run = unique_run_id("two-controllers");
+    let mut c1 = controller(&run, &[]);
+    c1.event("ready", HANG_GUARD);
+    let mut c2 = controller(&run, &[]);
+    refused_as_taken(&mut c2, &run);
+    let steps = 40;
+    let mut p = plant(&run, &["--mode", "lockstep", "--steps", &steps.to_string()]);
+    assert!(p.wait_exit(HANG_GUARD).success(), "stderr: {}", p.stderr());
+    assert!(
+        c1.wait_exit(HANG_GUARD).success(),
+        "stderr: {}",
+        c1.stderr()
+    );
+    let s = p.plant_summary(HANG_GUARD);
+    assert_eq!((s.answered, s.joins), (steps, 1), "{s:?}");
+    let Event::Joined { pid, .. } = p.event("joined", HANG_GUARD) else {
+        unreachable!("event() returns the event named")
+    };
+    assert_eq!(pid, Some(c1.pid()), "the plant served the first controller");
+}
+
+/// The law of the same design with the plant's gain negated: the same ts,
+/// weights and name, another plant.
+fn blob_for_another_plant(dir: &Path) -> String {
+    let mut design = hinf::design::Design::load(Path::new(&design_file())).unwrap();
+    design.problem.plant.num = hinf::model::poly::Poly::from_desc(&[-2.0]);
+    let generated = hinf::deploy::generate_design(&design).expect("the negated plant deploys");
+    let path = dir.join("other-plant.bin");
+    std::fs::write(&path, &generated.blob).unwrap();
+    path.display().to_string()
+}
+
+#[test]
+fn a_law_for_another_plant_is_refused_and_the_plant_waits_for_its_own() {
+    let run = unique_run_id("other-plant");
+    let dir = scratch_dir(&run);
+    let blob = blob_for_another_plant(&dir);
+    let steps = 20;
+    let mut p = plant(&run, &["--mode", "lockstep", "--steps", &steps.to_string()]);
+    p.event("ready", HANG_GUARD);
+    let mut wrong = Proc::spawn(
+        "controller-node",
+        &args(&["--blob", &blob, "--run-id", &run]),
+    );
+    assert_eq!(
+        wrong.wait_exit(HANG_GUARD).code(),
+        Some(i32::from(Exit::Incompatible.code())),
+        "stderr: {}",
+        wrong.stderr()
+    );
+    assert!(
+        wrong.stderr().contains("designed for another plant"),
+        "stderr: {}",
+        wrong.stderr()
+    );
+    let Event::Rejected {
+        reason, message, ..
+    } = p.event("rejected", HANG_GUARD)
+    else {
+        unreachable!("event() returns the event named")
+    };
+    assert_eq!(reason, "design_identity");
+    assert!(message.contains("plant identity"), "{message}");
+    // The plant goes on: its own law runs it to the end.
+    let mut c = controller(&run, &[]);
+    assert!(p.wait_exit(HANG_GUARD).success(), "stderr: {}", p.stderr());
+    assert!(c.wait_exit(HANG_GUARD).success(), "stderr: {}", c.stderr());
+    let s = p.plant_summary(HANG_GUARD);
+    assert_eq!((s.refused, s.joins, s.answered), (1, 1, steps), "{s:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Tries of two concurrent runs (the issue saw the swap in 3 of 6).
+const CONCURRENT_TRIES: usize = 4;
+
+#[test]
+fn two_hinf_runs_on_one_run_id_never_both_succeed() {
+    let _cores = integration_tests::both_cores();
+    for attempt in 0..CONCURRENT_TRIES {
+        let run = unique_run_id(&format!("shared-{attempt}"));
+        let dir = scratch_dir(&run);
+        let start = |out: &str| {
+            Command::new(bin("hinf"))
+                .current_dir(workspace_root())
+                .args(["run", &design_file(), "--mode", "lockstep"])
+                .args(["--run-id", &run, "--out"])
+                .arg(dir.join(out))
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .expect("start hinf run")
+        };
+        let (a, b) = (start("a"), start("b"));
+        let outs = [a.wait_with_output().unwrap(), b.wait_with_output().unwrap()];
+        let succeeded = outs.iter().filter(|o| o.status.success()).count();
+        assert!(succeeded <= 1, "attempt {attempt}: both runs succeeded");
+        for (o, out) in outs.iter().zip(["a", "b"]) {
+            let err = String::from_utf8_lossy(&o.stderr);
+            if o.status.success() {
+                // The winner's plant was driven by its own controller only.
+                let report = read_run_json(&dir.join(out));
+                assert!(report.problems.is_empty(), "{:?}", report.problems);
+                assert_eq!(report.plant.as_ref().map(|p| p.joins), Some(1));
+            } else {
+                assert_eq!(o.status.code(), Some(2), "attempt {attempt}: {err}");
+                assert!(
+                    err.contains(&format!("run id {run} is in use")),
+                    "attempt {attempt}: {err}"
+                );
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
+
+#[test]
+fn a_stalled_controller_rejoins_after_sigcont() {
+    let run = unique_run_id("controller-stall");
+    let steps: u64 = 80;
+    let mut p = plant(
+        &run,
+        &[
+            "--mode",
+            "realtime",
+            "--steps",
+            &steps.to_string(),
+            "--progress-every",
+            "1",
+        ],
+    );
+    let mut c = controller(&run, &[]);
+    c.event("joined", HANG_GUARD);
+    p.progressed(10, HANG_GUARD);
+    signal(&c, libc::SIGSTOP);
+    // The plant declares it lost after its timeout and holds u.
+    p.event("controller_lost", HANG_GUARD);
+    signal(&c, libc::SIGCONT);
+    let Event::Joined { k, pid, .. } = p.wait_for("the rejoin", HANG_GUARD, |e| {
+        matches!(e, Event::Joined { resume: true, .. })
+    }) else {
+        unreachable!("wait_for returns a joined event")
+    };
+    assert_eq!(pid, Some(c.pid()), "the same process rejoined");
+    assert!(k < steps, "rejoined at k = {k}");
+    assert!(p.wait_exit(HANG_GUARD).success(), "stderr: {}", p.stderr());
+    assert!(c.wait_exit(HANG_GUARD).success(), "stderr: {}", c.stderr());
+    let s = p.plant_summary(HANG_GUARD);
+    assert_eq!((s.controller_losses, s.joins), (1, 2), "{s:?}");
+    let cs = c.controller_summary(HANG_GUARD);
+    assert_eq!((cs.joins, cs.plant_losses), (2, 0), "{cs:?}");
+}
+
+#[test]
+fn a_stalled_plant_is_waited_out_not_declared_lost() {
+    let run = unique_run_id("plant-stall");
+    let steps: u64 = 60;
+    let mut p = plant(
+        &run,
+        &[
+            "--mode",
+            "realtime",
+            "--steps",
+            &steps.to_string(),
+            "--progress-every",
+            "1",
+        ],
+    );
+    // The default: a silent plant is lost after 1.5 periods unless it is alive.
+    let mut c = controller(&run, &["--on-plant-lost", "exit"]);
+    c.event("joined", HANG_GUARD);
+    p.progressed(10, HANG_GUARD);
+    signal(&p, libc::SIGSTOP);
+    let Event::PeerStalled { peer, .. } = c.event("peer_stalled", HANG_GUARD) else {
+        unreachable!("event() returns the event named")
+    };
+    assert_eq!(peer, "plant");
+    signal(&p, libc::SIGCONT);
+    assert!(p.wait_exit(HANG_GUARD).success(), "stderr: {}", p.stderr());
+    assert!(c.wait_exit(HANG_GUARD).success(), "stderr: {}", c.stderr());
+    let cs = c.controller_summary(HANG_GUARD);
+    assert_eq!(cs.plant_losses, 0, "{cs:?}");
+    assert!(cs.peer_stalls >= 1, "{cs:?}");
+    let s = p.plant_summary(HANG_GUARD);
+    assert_eq!(s.joins, 1, "{s:?}");
+}
