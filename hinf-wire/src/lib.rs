@@ -6,6 +6,33 @@
 //! controller announces itself with a [`Hello`] before the first sample, so
 //! nothing is published before the peer's subscriber exists.
 //!
+//! # Admission (defined here, once)
+//!
+//! - **One sender a direction.** Each service admits one publisher
+//!   ([`transport::MAX_PUBLISHERS_PER_SERVICE`]): the plant's on `y`, the
+//!   controller's on `u` and `hello`. Creating it claims that side of the run
+//!   id; a second plant or controller gets [`transport::TransportError::RunTaken`]
+//!   before it sends anything. A relay for a peer on another host stands in
+//!   for that peer and takes its slot on its host.
+//! - **Binding.** A controller binds to the plant instance
+//!   ([`Measurement::plant`]) whose measurement first answers its hello, and
+//!   refuses any other with [`Refusal::RunTaken`] ([`controller_status::REFUSED`]).
+//!   A plant binds to the first acceptable hello and refuses every other
+//!   session while bound ([`plant_status::REJECTED`]). This holds where
+//!   services were created with room for more senders.
+//! - **Rejoin or second peer.** A newcomer is a rejoin when the plant has no
+//!   controller: it never had one, or it declared the last one lost (realtime:
+//!   no answer within the controller timeout). A controller that was stalled
+//!   announces itself again with a new session, as a restarted one does. Any
+//!   other newcomer is a second peer.
+//! - **Refusals.** Every refusal carries a [`Refusal`] code; the refused side
+//!   reports that reason and ends; the refusing side's run goes on.
+//! - **Plant identity.** The hello carries the law's plant identity
+//!   ([`controller_core::identity`]); a plant refuses a different one
+//!   ([`Refusal::Identity`]) and admits [`NO_IDENTITY`] unchecked, with a warning.
+//! - **Stalls.** A silent peer whose process is alive is stalled, not lost:
+//!   it is waited out up to the stall limit ([`transport::node_alive`]).
+//!
 //! Every message carries [`PROTOCOL_VERSION`]; a peer with another version is
 //! refused with a message naming both versions. The payload types carry an
 //! explicit iceoryx2 type name (not the crate path), so a layout change shows up

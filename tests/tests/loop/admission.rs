@@ -14,6 +14,12 @@ use std::time::Duration;
 
 use hinf_loop::event::Event;
 use hinf_loop::exit::Exit;
+use hinf_loop::run_id::RunId;
+use hinf_wire::clock::Monotonic;
+use hinf_wire::transport::{self, ControllerPorts, PlantPorts};
+use hinf_wire::{
+    Actuation, Hello, Measurement, PROTOCOL_VERSION, Refusal, controller_status, plant_status,
+};
 use integration_tests::{Proc, bin, read_run_json, scratch_dir, unique_run_id, workspace_root};
 
 /// Bounds a hang (a failure guard, not a synchronisation).
@@ -274,4 +280,140 @@ fn a_stalled_plant_is_waited_out_not_declared_lost() {
     assert!(cs.peer_stalls >= 1, "{cs:?}");
     let s = p.plant_summary(HANG_GUARD);
     assert_eq!(s.joins, 1, "{s:?}");
+}
+
+/// What a relay or a foreign creator may do: create the run's services with
+/// room for more than one sender a side. The port count then claims nothing,
+/// and the handshake alone binds one plant to one controller.
+fn wide_services(run: &RunId) -> (WideNode, Vec<Box<dyn std::any::Any>>) {
+    use hinf_wire::iceoryx2::prelude::*;
+    /// Senders a side the "relay" allows.
+    const WIDE_PUBLISHERS: usize = 2;
+    /// Receivers a side it allows (the real peer, a fake one, spares).
+    const WIDE_SUBSCRIBERS: usize = 4;
+    transport::quiet_iceoryx2_log();
+    let node = NodeBuilder::new()
+        .name(&NodeName::new(&format!("relay-{run}")).unwrap())
+        .create::<ipc::Service>()
+        .unwrap();
+    let mut keep: Vec<Box<dyn std::any::Any>> = Vec::new();
+    macro_rules! wide {
+        ($t:ty, $what:literal) => {
+            keep.push(Box::new(
+                node.service_builder(&ServiceName::new(&run.service($what)).unwrap())
+                    .publish_subscribe::<$t>()
+                    .history_size(0)
+                    .subscriber_max_buffer_size(transport::MEASUREMENT_QUEUE)
+                    .enable_safe_overflow(true)
+                    .max_publishers(WIDE_PUBLISHERS)
+                    .max_subscribers(WIDE_SUBSCRIBERS)
+                    .create()
+                    .unwrap(),
+            ))
+        };
+    }
+    wide!(Measurement, "y");
+    wide!(Actuation, "u");
+    wide!(Hello, "hello");
+    (node, keep)
+}
+
+type WideNode = hinf_wire::iceoryx2::node::Node<hinf_wire::iceoryx2::prelude::ipc::Service>;
+
+/// Poll `take` until it yields a sample that `want` accepts.
+fn await_sample<T>(
+    what: &str,
+    mut take: impl FnMut() -> Option<T>,
+    want: impl Fn(&T) -> bool,
+) -> T {
+    let give_up = Monotonic::now().after(HANG_GUARD);
+    loop {
+        if let Some(s) = take().filter(|s| want(s)) {
+            return s;
+        }
+        assert!(!give_up.has_passed(), "no {what}");
+        std::thread::yield_now();
+    }
+}
+
+/// The plant instance a fake second plant calls itself.
+const FAKE_PLANT: u64 = 0x005E_C00D;
+
+/// The session a fake second controller announces.
+const FAKE_SESSION: u64 = 0x005E_C00D;
+
+#[test]
+fn where_ports_claim_nothing_the_handshake_refuses_a_second_plant_and_a_second_controller() {
+    let run_text = unique_run_id("wide");
+    let run: RunId = run_text.parse().unwrap();
+    let (_node, _services) = wide_services(&run);
+    let steps: u64 = 60;
+    let mut p = plant(
+        &run_text,
+        &["--mode", "realtime", "--steps", &steps.to_string()],
+    );
+    let mut c = controller(&run_text, &[]);
+    let Event::Joined { session, .. } = c.event("joined", HANG_GUARD) else {
+        unreachable!("event() returns the event named")
+    };
+
+    // A second controller announces itself: the plant refuses it, run taken.
+    let fake_c = ControllerPorts::open(&run).unwrap();
+    let hello = Hello {
+        version: PROTOCOL_VERSION,
+        flags: 0,
+        session: FAKE_SESSION,
+        pid: std::process::id(),
+        reserved: 0,
+        ts: 0.05,
+        plant_identity: hinf_wire::NO_IDENTITY,
+    };
+    transport::publish(&fake_c.hellos, hello).unwrap();
+    let Event::Rejected { reason, .. } = p.event("rejected", HANG_GUARD) else {
+        unreachable!("event() returns the event named")
+    };
+    assert_eq!(reason, "run_taken");
+    let m = await_sample(
+        "refusal of the second controller",
+        || transport::take(&fake_c.measurements).unwrap(),
+        |m| m.session == FAKE_SESSION,
+    );
+    assert_eq!(
+        (m.status & plant_status::REJECTED, m.reason),
+        (plant_status::REJECTED, Refusal::RunTaken.code())
+    );
+
+    // A second plant answers the controller's hello: the controller refuses it.
+    let fake_p = PlantPorts::open(&run).unwrap();
+    let m = Measurement {
+        version: PROTOCOL_VERSION,
+        pid: std::process::id(),
+        session,
+        plant: FAKE_PLANT,
+        ts: 0.05,
+        ..Default::default()
+    };
+    transport::publish(&fake_p.measurements, m).unwrap();
+    transport::notify(&fake_p.y_ready, true).unwrap();
+    let Event::Refused { plant, reason, .. } = c.event("refused", HANG_GUARD) else {
+        unreachable!("event() returns the event named")
+    };
+    assert_eq!((plant, reason.as_str()), (FAKE_PLANT, "run_taken"));
+    let a = await_sample(
+        "refusal of the second plant",
+        || transport::take(&fake_p.actuations).unwrap(),
+        |a| a.plant == FAKE_PLANT,
+    );
+    assert_eq!(
+        (a.status & controller_status::REFUSED, a.reason),
+        (controller_status::REFUSED, Refusal::RunTaken.code())
+    );
+
+    // Neither refusal ended the first pair's run.
+    assert!(p.wait_exit(HANG_GUARD).success(), "stderr: {}", p.stderr());
+    assert!(c.wait_exit(HANG_GUARD).success(), "stderr: {}", c.stderr());
+    let s = p.plant_summary(HANG_GUARD);
+    assert_eq!((s.refused, s.joins, s.samples), (1, 1, steps), "{s:?}");
+    let cs = c.controller_summary(HANG_GUARD);
+    assert_eq!((cs.refused, cs.joins), (1, 1), "{cs:?}");
 }
