@@ -16,7 +16,9 @@ use clap::{Parser, Subcommand};
 mod command;
 mod present;
 
-use command::{analyze, bench, codegen, demo, figures, inspect, run, simulate, synth, tune};
+use command::{
+    analyze, bench, codegen, demo, figures, inspect, response, run, simulate, synth, tune,
+};
 
 /// Robust H∞ control of time-delay processes: synthesis, analysis, code
 /// generation and the loop across processes.
@@ -39,7 +41,9 @@ pub enum Command {
     Tune(tune::TuneArgs),
     /// Step response of the loop with the exact delay.
     Simulate(simulate::SimulateArgs),
-    /// Reproduce the paper's figures as SVG and CSV.
+    /// Frequency response: the whole controller and |S|, |T|, |M| with the true delay (CSV or JSON).
+    Response(response::ResponseArgs),
+    /// Figures of design files (Bode, sensitivities, certificates, Nyquist, step), or the paper's.
     Figures(figures::FiguresArgs),
     /// Discretise, quantise and write the coefficient set (Rust source, blob, report).
     Codegen(codegen::CodegenArgs),
@@ -99,6 +103,7 @@ fn main() -> ExitCode {
         Some(Command::Analyze(a)) => analyze::run(a),
         Some(Command::Tune(a)) => tune::run(a),
         Some(Command::Simulate(a)) => simulate::run(a),
+        Some(Command::Response(a)) => response::run(a),
         Some(Command::Figures(a)) => figures::run(a),
         Some(Command::Codegen(a)) => codegen::run(a),
         Some(Command::Inspect(a)) => inspect::run(a),

@@ -87,6 +87,47 @@ fn cert_line(label: &str, c: &Certificate) -> String {
     s
 }
 
+/// What a margin of an unstable loop reads.
+const UNSTABLE: &str = "n/a (unstable)";
+
+/// Ms, the gain, phase and delay margins: `n/a (unstable)` for an unstable loop.
+fn margin_lines(a: &Analysis) -> String {
+    let m = &a.margins;
+    let or_unstable = |v: Option<String>| v.unwrap_or_else(|| UNSTABLE.to_string());
+    let stable = a.stable_with_true_delay;
+    let ms = or_unstable(
+        m.ms.zip(m.ms_omega)
+            .map(|(ms, w)| format!("{ms:.4} at ω = {w:.4} rad/s")),
+    );
+    let gm = match (m.gain_margin, m.gain_margin_db, m.gain_margin_omega) {
+        (Some(gm), Some(db), Some(w)) => format!("{gm:.4} ({db:.2} dB) at ω = {w:.4} rad/s"),
+        _ if stable => format!(
+            "infinite (no phase crossing up to {:.4} rad/s, where |L| < {})",
+            m.phase_crossings_searched_to,
+            hinf::analysis::margins::MARGIN_GAIN_FLOOR
+        ),
+        _ => UNSTABLE.to_string(),
+    };
+    let pm = match (m.phase_margin, m.phase_margin_omega) {
+        (Some(pm), Some(w)) => format!("{pm:.2}° at ω = {w:.4} rad/s"),
+        _ if stable => "infinite (no gain crossing)".to_string(),
+        _ => UNSTABLE.to_string(),
+    };
+    let crossings = format!(
+        "{} gain crossing{}",
+        a.gain_crossings.len(),
+        if a.gain_crossings.len() == 1 { "" } else { "s" }
+    );
+    let dm = match a.delay_margin {
+        Some(d) if d.is_finite() => format!("{d:.4} s ({crossings})"),
+        Some(_) => format!("infinite ({crossings})"),
+        None => UNSTABLE.to_string(),
+    };
+    format!(
+        "Ms                 {ms}\ngain margin        {gm}\nphase margin       {pm}\ndelay margin       {dm}\n"
+    )
+}
+
 /// The readable report.
 pub fn summary(name: &str, a: &Analysis) -> String {
     let mut out = format!("design             {name} (scenario {})\n", a.scenario);
@@ -106,16 +147,7 @@ pub fn summary(name: &str, a: &Analysis) -> String {
         a.nyquist.clockwise_encirclements,
         a.nyquist.unstable_roots
     );
-    out += &format!(
-        "delay margin       {} ({} gain crossing{})\n",
-        if a.delay_margin.is_finite() {
-            format!("{:.4} s", a.delay_margin)
-        } else {
-            "infinite".into()
-        },
-        a.gain_crossings.len(),
-        if a.gain_crossings.len() == 1 { "" } else { "s" }
-    );
+    out += &margin_lines(a);
     if let Some(r) = &a.model_delay_range {
         out += &format!(
             "model delay range  T2 in [{:.4}, {:.4}] s{}\n",
@@ -127,6 +159,19 @@ pub fn summary(name: &str, a: &Analysis) -> String {
                 ""
             }
         );
+    }
+    if let (Some(t2), Some(r)) = (a.model_delay, &a.true_delay_range) {
+        out += &format!(
+            "true delay range   T1 in [{:.4}, {}] s with the model delay T2 = {t2} s\n",
+            r.lo,
+            if r.hi_at_scan_end {
+                format!("{:.4}+ (open: the scan stops there)", r.hi)
+            } else {
+                format!("{:.4}", r.hi)
+            }
+        );
+    } else if a.model_delay.is_some() {
+        out += &format!("true delay range   {UNSTABLE}\n");
     }
     let s = &a.step;
     out += &format!(

@@ -294,7 +294,8 @@ fn cells(r: &Row) -> [String; 11] {
             "UNSTABLE"
         }
         .to_string(),
-        fmt_opt_s(finite(a.delay_margin)),
+        a.delay_margin
+            .map_or("n/a (unstable)".to_string(), |d| fmt_opt_s(finite(d))),
         format!("{:.1} %", a.step.overshoot_pct),
         a.step
             .settling_time_2pct

@@ -1,15 +1,22 @@
-//! `hinf figures --out DIR`.
+//! `hinf figures [FILE...] --out DIR`.
 
 use std::path::PathBuf;
 
 use clap::Args;
 
+use crate::present::design_figures::{design_figures, write};
 use crate::present::figures::write_all;
 use crate::{CmdResult, Failure};
+use hinf::design::Design;
+use hinf::synthesis::synthesize;
 
 /// Arguments of `hinf figures`.
 #[derive(Debug, Args)]
 pub struct FiguresArgs {
+    /// Design files (TOML) to draw: Bode, sensitivities, certificates,
+    /// Nyquist and step response of each, named from the design's name.
+    /// Without files, the paper's figures.
+    pub files: Vec<PathBuf>,
     /// The directory to write the SVG and CSV files into (created if missing).
     #[arg(long, default_value = "figures")]
     pub out: PathBuf,
@@ -17,9 +24,27 @@ pub struct FiguresArgs {
 
 /// Run `hinf figures`.
 pub fn run(args: FiguresArgs) -> CmdResult {
-    let paths = write_all(&args.out).map_err(|e| Failure::Other(anyhow::anyhow!("{e}")))?;
-    for p in paths {
-        println!("{}", p.display());
+    let other = |e: crate::present::figures::FigureError| Failure::Other(anyhow::anyhow!("{e}"));
+    if args.files.is_empty() {
+        for p in write_all(&args.out).map_err(other)? {
+            println!("{}", p.display());
+        }
+        return Ok(());
+    }
+    // Every file is loaded and synthesised before anything is written.
+    let mut drawn = Vec::new();
+    for file in &args.files {
+        let design = Design::load(file)?;
+        let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
+        drawn.push(design_figures(&design, &syn).map_err(other)?);
+    }
+    for d in &drawn {
+        for note in &d.notes {
+            eprintln!("hinf: note: {}", crate::one_line(note));
+        }
+        for p in write(&d.figures, &args.out).map_err(other)? {
+            println!("{}", p.display());
+        }
     }
     Ok(())
 }

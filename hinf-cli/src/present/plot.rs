@@ -183,6 +183,12 @@ impl LinePlot {
         self
     }
 
+    /// Fix the x range.
+    pub fn x_range(mut self, lo: f64, hi: f64) -> Self {
+        self.x_range = Some((lo, hi));
+        self
+    }
+
     fn check(&self) -> Result<(), PlotError> {
         for s in &self.series {
             if s.x.len() != s.y.len() {
@@ -224,6 +230,14 @@ impl LinePlot {
 
     /// The plot as SVG text.
     pub fn to_svg(&self) -> Result<String, PlotError> {
+        stacked_svg(std::slice::from_ref(self))
+    }
+
+    /// Draw the plot on one drawing area.
+    fn draw_on(
+        &self,
+        root: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    ) -> Result<(), PlotError> {
         self.check()?;
         let xr = match self.x_range {
             Some(r) => r,
@@ -236,23 +250,16 @@ impl LinePlot {
         if (self.log_x && xr.0 <= 0.0) || (self.log_y && yr.0 <= 0.0) {
             return Err(PlotError::LogRange(self.title.clone()));
         }
-        let mut out = String::new();
-        {
-            let root = SVGBackend::with_string(&mut out, (WIDTH, HEIGHT)).into_drawing_area();
-            let r = match (self.log_x, self.log_y) {
-                (false, false) => self.draw(&root, xr.0..xr.1, yr.0..yr.1),
-                (true, false) => self.draw(&root, (xr.0..xr.1).log_scale(), yr.0..yr.1),
-                (false, true) => self.draw(&root, xr.0..xr.1, (yr.0..yr.1).log_scale()),
-                (true, true) => {
-                    self.draw(&root, (xr.0..xr.1).log_scale(), (yr.0..yr.1).log_scale())
-                }
-            };
-            r.map_err(|msg| PlotError::Draw {
-                title: self.title.clone(),
-                msg,
-            })?;
-        }
-        Ok(out)
+        let r = match (self.log_x, self.log_y) {
+            (false, false) => self.draw(root, xr.0..xr.1, yr.0..yr.1),
+            (true, false) => self.draw(root, (xr.0..xr.1).log_scale(), yr.0..yr.1),
+            (false, true) => self.draw(root, xr.0..xr.1, (yr.0..yr.1).log_scale()),
+            (true, true) => self.draw(root, (xr.0..xr.1).log_scale(), (yr.0..yr.1).log_scale()),
+        };
+        r.map_err(|msg| PlotError::Draw {
+            title: self.title.clone(),
+            msg,
+        })
     }
 
     fn draw<XS, YS>(
@@ -268,7 +275,6 @@ impl LinePlot {
         YS::CoordDescType: ValueFormatter<f64>,
     {
         let e = |e: &dyn std::fmt::Display| e.to_string();
-        root.fill(&WHITE).map_err(|x| e(&x))?;
         let mut chart = ChartBuilder::on(root)
             .caption(&self.title, ("sans-serif", 24))
             .margin(16)
@@ -336,7 +342,6 @@ impl LinePlot {
             })
             .draw()
             .map_err(|x| e(&x))?;
-        root.present().map_err(|x| e(&x))?;
         Ok(())
     }
 
@@ -367,32 +372,7 @@ impl LinePlot {
     /// share their x values, else long form `series,x,y`.
     pub fn to_csv(&self) -> Result<String, PlotError> {
         self.check()?;
-        let quote = |s: &str| format!("\"{}\"", s.replace('"', "\"\""));
-        let shared = self.series.windows(2).all(|w| w[0].x == w[1].x);
-        let mut out = String::new();
-        if shared && !self.series.is_empty() {
-            out += &quote(&self.x_label);
-            for s in &self.series {
-                out += ",";
-                out += &quote(&s.name);
-            }
-            out += "\n";
-            for i in 0..self.series[0].x.len() {
-                out += &format!("{}", self.series[0].x[i]);
-                for s in &self.series {
-                    out += &format!(",{}", s.y[i]);
-                }
-                out += "\n";
-            }
-        } else {
-            out += &format!("series,{},{}\n", quote(&self.x_label), quote(&self.y_label));
-            for s in &self.series {
-                for (x, y) in s.x.iter().zip(&s.y) {
-                    out += &format!("{},{x},{y}\n", quote(&s.name));
-                }
-            }
-        }
-        Ok(out)
+        Ok(series_csv(&self.x_label, &self.y_label, &self.series))
     }
 
     /// Write the CSV.
@@ -412,4 +392,76 @@ impl LinePlot {
         self.write_csv(&csv)?;
         Ok([svg, csv])
     }
+}
+
+/// Series as CSV: one x column (headed `x_label`) and a column per series
+/// when all series share their x values, else long form `series,x,y`.
+fn series_csv<S: std::borrow::Borrow<Series>>(
+    x_label: &str,
+    y_label: &str,
+    series: &[S],
+) -> String {
+    let series: Vec<&Series> = series.iter().map(|s| s.borrow()).collect();
+    let quote = |s: &str| format!("\"{}\"", s.replace('"', "\"\""));
+    let shared = series.windows(2).all(|w| w[0].x == w[1].x);
+    let mut out = String::new();
+    if shared && !series.is_empty() {
+        out += &quote(x_label);
+        for s in &series {
+            out += ",";
+            out += &quote(&s.name);
+        }
+        out += "\n";
+        for i in 0..series[0].x.len() {
+            out += &format!("{}", series[0].x[i]);
+            for s in &series {
+                out += &format!(",{}", s.y[i]);
+            }
+            out += "\n";
+        }
+    } else {
+        out += &format!("series,{},{}\n", quote(x_label), quote(y_label));
+        for s in &series {
+            for (x, y) in s.x.iter().zip(&s.y) {
+                out += &format!("{},{x},{y}\n", quote(&s.name));
+            }
+        }
+    }
+    out
+}
+
+/// Plots stacked top to bottom in one SVG, each [`HEIGHT`] px high.
+pub fn stacked_svg(plots: &[LinePlot]) -> Result<String, PlotError> {
+    let mut out = String::new();
+    {
+        let rows = plots.len().max(1);
+        let root =
+            SVGBackend::with_string(&mut out, (WIDTH, HEIGHT * rows as u32)).into_drawing_area();
+        let draw_err = |msg: String| PlotError::Draw {
+            title: plots.first().map_or(String::new(), |p| p.title.clone()),
+            msg,
+        };
+        root.fill(&WHITE).map_err(|x| draw_err(x.to_string()))?;
+        for (area, plot) in root.split_evenly((rows, 1)).iter().zip(plots) {
+            plot.draw_on(area)?;
+        }
+        root.present().map_err(|x| draw_err(x.to_string()))?;
+    }
+    Ok(out)
+}
+
+/// The CSV of stacked plots: their series side by side under the first
+/// plot's x label when they all share their x values, else long form.
+pub fn stacked_csv(plots: &[LinePlot]) -> Result<String, PlotError> {
+    for p in plots {
+        p.check()?;
+    }
+    let series: Vec<&Series> = plots.iter().flat_map(|p| p.series.iter()).collect();
+    let x_label = plots.first().map_or("x", |p| p.x_label.as_str());
+    let y_label = plots
+        .iter()
+        .map(|p| p.y_label.as_str())
+        .collect::<Vec<_>>()
+        .join(" / ");
+    Ok(series_csv(x_label, &y_label, &series))
 }

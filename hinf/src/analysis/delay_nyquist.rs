@@ -56,6 +56,12 @@ pub const MODEL_DELAY_SCAN_STEP: f64 = 0.02;
 pub const MODEL_DELAY_SCAN_SPAN: f64 = 3.0;
 /// Precision of the bisection on the edges of the model-delay range, s.
 pub const MODEL_DELAY_TOL: f64 = 1e-6;
+/// Step of the outward scan for the true-delay range of a Smith design, s.
+pub const TRUE_DELAY_SCAN_STEP: f64 = 0.02;
+/// The true-delay scan stops this far above the design's T1, s (relative to max(1, T1)).
+pub const TRUE_DELAY_SCAN_SPAN: f64 = 3.0;
+/// Precision of the bisection on the edges of the true-delay range, s.
+pub const TRUE_DELAY_TOL: f64 = 1e-6;
 /// The most points the linear part of one Nyquist grid may have (the part
 /// that resolves the delays: `ω_tail·τ/DELAY_PHASE_STEP` points).
 ///
@@ -80,6 +86,13 @@ pub const MAX_NYQUIST_GRID_POINTS: usize = 1 << 20;
 /// the paper's plant bounds at 3.5e7 (measured 1.2 s); 30 s would bound at
 /// 3e8 and is refused. (A 9000 s Smith delay took minutes.)
 pub const MAX_MODEL_DELAY_SCAN_POINTS: usize = 1 << 26;
+/// The most contour points the true-delay scan of a Smith design may cost in
+/// all, for the same reason and at the same value as
+/// [`MAX_MODEL_DELAY_SCAN_POINTS`]: the scan tests T1 every
+/// [`TRUE_DELAY_SCAN_STEP`] from the design's T1 down to 0 and up by
+/// [`TRUE_DELAY_SCAN_SPAN`]·max(1, T1), each grid growing with T1 (the
+/// paper's Smith designs bound at about 4e6 points).
+pub const MAX_TRUE_DELAY_SCAN_POINTS: usize = 1 << 26;
 
 /// What can go wrong in an exact test.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -113,21 +126,29 @@ pub enum NyquistError {
         /// [`MAX_NYQUIST_GRID_POINTS`].
         max: usize,
     },
-    /// The model-delay scan would cost more than its limit.
+    /// A delay-range scan (model delay T2 or true delay T1) would cost more than its limit.
     #[error(
-        "the model-delay scan (T2 from 0 to {t2_max:?} s in {MODEL_DELAY_SCAN_STEP} s steps) needs {tests} stability tests of up to {points_per_test} contour points each ({total:.3e} in all), above the limit of {max} (MAX_MODEL_DELAY_SCAN_POINTS)"
+        "the {what} scan ({symbol} from 0 to {t_max:?} s in {step} s steps) needs {tests} stability tests of up to {points_per_test} contour points each ({total:.3e} in all), above the limit of {max} ({limit})"
     )]
     ScanTooLong {
-        /// The largest T2 scanned, s.
-        t2_max: f64,
+        /// Which scan: "model-delay" or "true-delay".
+        what: &'static str,
+        /// The delay scanned: "T2" or "T1".
+        symbol: &'static str,
+        /// The largest delay scanned, s.
+        t_max: f64,
+        /// The scan's step, s.
+        step: f64,
         /// The stability tests of a full scan.
         tests: usize,
-        /// The grid points of the test at `t2_max`.
+        /// The grid points of the test at `t_max`.
         points_per_test: usize,
         /// `tests·points_per_test`.
         total: f64,
-        /// [`MAX_MODEL_DELAY_SCAN_POINTS`].
+        /// The limit.
         max: usize,
+        /// The limit's name.
+        limit: &'static str,
     },
 }
 
@@ -177,18 +198,26 @@ pub struct NyquistReport {
     pub unstable_roots: i64,
 }
 
-/// The stable interval of predictor delays T2 around the design's T2.
+/// A stable interval of a delay around a design's value: the predictor's
+/// model delay T2 ([`model_delay_range`]) or the true plant delay T1
+/// ([`true_delay_range`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct ModelDelayRange {
-    /// Smallest stable T2, s.
+pub struct DelayRange {
+    /// Smallest stable delay, s.
     pub lo: f64,
-    /// Largest stable T2, s.
+    /// Largest stable delay, s.
     pub hi: f64,
-    /// True when `lo` is 0 (the scan reached T2 = 0 still stable).
+    /// True when `lo` is 0 (the scan reached a delay of 0 still stable).
     pub lo_at_zero: bool,
-    /// True when `hi` is the end of the scan, not an edge of instability.
+    /// True when `hi` is the end of the scan, not an edge of instability:
+    /// the interval is open above, the loop may tolerate longer delays.
     pub hi_at_scan_end: bool,
+    /// Where the upward scan stops, s.
+    pub scan_end: f64,
 }
+
+/// The stable interval of predictor delays T2 around the design's T2.
+pub type ModelDelayRange = DelayRange;
 
 impl DelayLoop {
     /// The plain loop `R(s)·e^(−s·delay)`.
@@ -281,8 +310,9 @@ impl DelayLoop {
     }
 
     /// The split `1 + L = A(s) + B(s)` into the part that does not go through
-    /// the plant (A, with the 1) and the part that does (B).
-    fn split(&self, s: Complex64) -> (Complex64, Complex64) {
+    /// the plant (A, with the 1) and the part that does (B): the real loop
+    /// seen through the plant is `B/A`, its sensitivity `A/(A + B)`.
+    pub fn split(&self, s: Complex64) -> (Complex64, Complex64) {
         let r = self.rational.eval_c(s);
         let mut a = Complex64::new(1.0, 0.0);
         let mut b = Complex64::new(0.0, 0.0);
@@ -297,7 +327,7 @@ impl DelayLoop {
         (a, b)
     }
 
-    fn check(&self) -> Result<(), NyquistError> {
+    pub(crate) fn check(&self) -> Result<(), NyquistError> {
         let r = &self.rational;
         if !r.num.is_finite() || !r.den.is_finite() || r.den.is_zero() {
             return Err(NyquistError::NotFinite);
@@ -320,7 +350,7 @@ impl DelayLoop {
     }
 
     /// An upper bound of |L(jω)|.
-    fn gain_bound(&self, omega: f64) -> f64 {
+    pub(crate) fn gain_bound(&self, omega: f64) -> f64 {
         let c: f64 = self.terms.iter().map(|t| t.coeff.abs()).sum();
         c * self.rational.eval_jw(omega).norm()
     }
@@ -342,10 +372,15 @@ impl DelayLoop {
 
     /// The frequency beyond which |L| stays below [`TAIL_LOOP_GAIN`].
     fn tail_frequency(&self) -> Result<f64, NyquistError> {
+        self.frequency_below(TAIL_LOOP_GAIN)
+    }
+
+    /// A frequency beyond which the bound `Σ|cₖ|·|R(jω)|` of |L| stays below `gain`.
+    pub(crate) fn frequency_below(&self, gain: f64) -> Result<f64, NyquistError> {
         let mut w = 10.0 * self.root_scale();
         loop {
             // Beyond ten times every root magnitude, |R| falls monotonically.
-            if self.gain_bound(w) < TAIL_LOOP_GAIN {
+            if self.gain_bound(w) < gain {
                 return Ok(w);
             }
             w *= 2.0;
@@ -353,6 +388,16 @@ impl DelayLoop {
                 return Err(NyquistError::NoRollOff);
             }
         }
+    }
+
+    /// The highest frequency whose grid stays within [`MAX_NYQUIST_GRID_POINTS`], rad/s
+    /// (infinite without a delay).
+    pub(crate) fn grid_frequency_limit(&self) -> f64 {
+        let tau = self.max_delay();
+        if tau <= 0.0 {
+            return f64::INFINITY;
+        }
+        MAX_NYQUIST_GRID_POINTS as f64 * DELAY_PHASE_STEP / tau
     }
 
     /// The step and the number of points of the linear part of the grid
@@ -393,7 +438,7 @@ impl DelayLoop {
 
     /// The base frequency grid on (0, ω_tail]: a log grid and, for the
     /// delays, a linear grid fine enough for e^(−jωτ) to turn slowly.
-    fn base_grid(&self, w_tail: f64) -> Result<Vec<f64>, NyquistError> {
+    pub(crate) fn base_grid(&self, w_tail: f64) -> Result<Vec<f64>, NyquistError> {
         let linear = self.linear_part(w_tail)?;
         let mut g = log_grid(OMEGA_LOW, w_tail, LOG_POINTS_PER_DECADE);
         if let Some((step, n)) = linear {
@@ -630,66 +675,128 @@ pub fn model_delay_range(
     t1: f64,
     t2_design: f64,
 ) -> Result<Option<ModelDelayRange>, NyquistError> {
-    let span = MODEL_DELAY_SCAN_SPAN * t1.max(1.0);
-    scan_cost(l0, t1, t2_design, span)?;
-    let stable = |t2: f64| is_stable(&DelayLoop::smith(l0.clone(), t1, t2));
-    if !stable(t2_design)? {
-        return Ok(None);
-    }
-    let edge = |dir: f64, limit: f64| -> Result<(f64, bool), NyquistError> {
-        let mut good = t2_design;
-        loop {
-            let next = good + dir * MODEL_DELAY_SCAN_STEP;
-            if (dir < 0.0 && next <= limit) || (dir > 0.0 && next >= limit) {
-                if stable(limit)? {
-                    return Ok((limit, true));
-                }
-                return bisect_edge(&stable, good, limit).map(|e| (e, false));
-            }
-            if !stable(next)? {
-                return bisect_edge(&stable, good, next).map(|e| (e, false));
-            }
-            good = next;
-        }
+    let scan = Scan {
+        what: "model-delay",
+        symbol: "T2",
+        step: MODEL_DELAY_SCAN_STEP,
+        tol: MODEL_DELAY_TOL,
+        span: MODEL_DELAY_SCAN_SPAN * t1.max(1.0),
+        max: MAX_MODEL_DELAY_SCAN_POINTS,
+        limit: "MAX_MODEL_DELAY_SCAN_POINTS",
     };
-    let (lo, lo_at_zero) = edge(-1.0, 0.0)?;
-    let (hi, hi_at_scan_end) = edge(1.0, t2_design + span)?;
-    Ok(Some(ModelDelayRange {
-        lo,
-        hi,
-        lo_at_zero,
-        hi_at_scan_end,
-    }))
+    scan.run(t2_design, |t2| DelayLoop::smith(l0.clone(), t1, t2))
 }
 
-/// The contour points of a full model-delay scan (every step down to 0 and
-/// up to `t2_design + span`, both edges bisected), checked against
-/// [`MAX_MODEL_DELAY_SCAN_POINTS`]: the test at the largest T2 has the
-/// largest grid, so it bounds every test's.
-fn scan_cost(l0: &Rational, t1: f64, t2_design: f64, span: f64) -> Result<f64, NyquistError> {
-    let t2_max = t2_design + span;
-    let steps = |length: f64| (length / MODEL_DELAY_SCAN_STEP).ceil();
-    let bisections = (MODEL_DELAY_SCAN_STEP / MODEL_DELAY_TOL).log2().ceil();
-    let tests_f = 1.0 + steps(t2_design) + steps(span) + 2.0 * bisections;
-    let points_per_test = DelayLoop::smith(l0.clone(), t1, t2_max).grid_points()?;
-    let total = tests_f * points_per_test as f64;
-    if total > MAX_MODEL_DELAY_SCAN_POINTS as f64 {
-        return Err(NyquistError::ScanTooLong {
-            t2_max,
-            tests: tests_f as usize,
-            points_per_test,
-            total,
-            max: MAX_MODEL_DELAY_SCAN_POINTS,
-        });
+/// The interval of true plant delays T1 around `t1_design` for which the
+/// Smith loop with the predictor's model delay `t2` is stable (the plant's
+/// delay drifts in practice, the model's does not): an outward scan by
+/// [`TRUE_DELAY_SCAN_STEP`] down to 0 and up by
+/// [`TRUE_DELAY_SCAN_SPAN`]·max(1, T1), each edge bisected to
+/// [`TRUE_DELAY_TOL`] with the exact Nyquist test. `hi_at_scan_end` says the
+/// upward scan reached its end still stable (an open end). `None` when the
+/// design's own T1 is unstable. The cost of a full scan is checked first,
+/// against [`MAX_TRUE_DELAY_SCAN_POINTS`] ([`NyquistError::ScanTooLong`]).
+pub fn true_delay_range(
+    l0: &Rational,
+    t1_design: f64,
+    t2: f64,
+) -> Result<Option<DelayRange>, NyquistError> {
+    let scan = Scan {
+        what: "true-delay",
+        symbol: "T1",
+        step: TRUE_DELAY_SCAN_STEP,
+        tol: TRUE_DELAY_TOL,
+        span: TRUE_DELAY_SCAN_SPAN * t1_design.max(1.0),
+        max: MAX_TRUE_DELAY_SCAN_POINTS,
+        limit: "MAX_TRUE_DELAY_SCAN_POINTS",
+    };
+    scan.run(t1_design, |t1| DelayLoop::smith(l0.clone(), t1, t2))
+}
+
+/// An outward scan of one delay from a design's value: down to 0 and up by
+/// `span`, by `step`, with the edges bisected to `tol`.
+struct Scan {
+    what: &'static str,
+    symbol: &'static str,
+    step: f64,
+    tol: f64,
+    span: f64,
+    max: usize,
+    limit: &'static str,
+}
+
+impl Scan {
+    /// The stable interval of the delay around `design` for the loops `at(delay)`.
+    fn run<F>(&self, design: f64, at: F) -> Result<Option<DelayRange>, NyquistError>
+    where
+        F: Fn(f64) -> DelayLoop,
+    {
+        let scan_end = design + self.span;
+        self.cost(design, &at(scan_end))?;
+        let stable = |d: f64| is_stable(&at(d));
+        if !stable(design)? {
+            return Ok(None);
+        }
+        let edge = |dir: f64, limit: f64| -> Result<(f64, bool), NyquistError> {
+            let mut good = design;
+            loop {
+                let next = good + dir * self.step;
+                if (dir < 0.0 && next <= limit) || (dir > 0.0 && next >= limit) {
+                    if stable(limit)? {
+                        return Ok((limit, true));
+                    }
+                    return bisect_edge(&stable, good, limit, self.tol).map(|e| (e, false));
+                }
+                if !stable(next)? {
+                    return bisect_edge(&stable, good, next, self.tol).map(|e| (e, false));
+                }
+                good = next;
+            }
+        };
+        let (lo, lo_at_zero) = edge(-1.0, 0.0)?;
+        let (hi, hi_at_scan_end) = edge(1.0, scan_end)?;
+        Ok(Some(DelayRange {
+            lo,
+            hi,
+            lo_at_zero,
+            hi_at_scan_end,
+            scan_end,
+        }))
     }
-    Ok(total)
+
+    /// The contour points of a full scan (every step down to 0 and up to
+    /// `design + span`, both edges bisected), checked against the scan's
+    /// limit: the test at the largest delay, `top`, has the largest grid, so
+    /// it bounds every test's.
+    fn cost(&self, design: f64, top: &DelayLoop) -> Result<f64, NyquistError> {
+        let t_max = design + self.span;
+        let steps = |length: f64| (length / self.step).ceil();
+        let bisections = (self.step / self.tol).log2().ceil();
+        let tests_f = 1.0 + steps(design) + steps(self.span) + 2.0 * bisections;
+        let points_per_test = top.grid_points()?;
+        let total = tests_f * points_per_test as f64;
+        if total > self.max as f64 {
+            return Err(NyquistError::ScanTooLong {
+                what: self.what,
+                symbol: self.symbol,
+                t_max,
+                step: self.step,
+                tests: tests_f as usize,
+                points_per_test,
+                total,
+                max: self.max,
+                limit: self.limit,
+            });
+        }
+        Ok(total)
+    }
 }
 
-fn bisect_edge<S>(stable: &S, mut good: f64, mut bad: f64) -> Result<f64, NyquistError>
+fn bisect_edge<S>(stable: &S, mut good: f64, mut bad: f64, tol: f64) -> Result<f64, NyquistError>
 where
     S: Fn(f64) -> Result<bool, NyquistError>,
 {
-    while (bad - good).abs() > MODEL_DELAY_TOL {
+    while (bad - good).abs() > tol {
         let m = 0.5 * (good + bad);
         if stable(m)? {
             good = m;

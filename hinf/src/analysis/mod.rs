@@ -1,9 +1,12 @@
 //! The analysis of a synthesis: the paper's certificate, the tight one, the
-//! exact test with the true delay, the margins and the step metrics.
+//! exact test with the true delay, the margins (delay, gain, phase, Ms) and
+//! the step metrics.
 
 pub mod certificate;
 pub mod delay_nyquist;
+pub mod margins;
 pub mod metrics;
+pub mod response;
 pub mod simulate;
 pub mod tune;
 
@@ -11,9 +14,10 @@ use serde::Serialize;
 
 use crate::analysis::certificate::{CertificateError, Certificates};
 use crate::analysis::delay_nyquist::{
-    DelayLoop, GainCrossing, ModelDelayRange, NyquistError, NyquistReport, gain_crossings,
-    model_delay_range, nyquist,
+    DelayLoop, DelayRange, GainCrossing, ModelDelayRange, NyquistError, NyquistReport,
+    gain_crossings, model_delay_range, nyquist, true_delay_range,
 };
+use crate::analysis::margins::{Margins, margins_of};
 use crate::analysis::metrics::StepMetrics;
 use crate::analysis::simulate::{SimError, simulate};
 use crate::design::{Scenario, SimSpec};
@@ -46,13 +50,23 @@ pub struct Analysis {
     pub stable_with_true_delay: bool,
     /// The Nyquist counts behind it.
     pub nyquist: NyquistReport,
-    /// The extra process delay the real loop tolerates, s (0 when unstable;
-    /// `null` in JSON when infinite: no gain crossing).
-    pub delay_margin: f64,
+    /// The extra process delay the real loop tolerates, s: `None` when the
+    /// loop is unstable; infinite when there is no gain crossing (`null` in
+    /// JSON either way: `stable_with_true_delay` tells them apart).
+    pub delay_margin: Option<f64>,
+    /// Ms, the gain and the phase margin of the real loop
+    /// ([`mod@margins`]; flattened into the JSON object).
+    #[serde(flatten)]
+    pub margins: Margins,
     /// Every gain crossing of the real loop, with its PMᵢ/ωᵢ.
     pub gain_crossings: Vec<GainCrossing>,
     /// smith only: the stable interval of the predictor's model delay.
     pub model_delay_range: Option<ModelDelayRange>,
+    /// smith only: the predictor's model delay T2 of the design, s.
+    pub model_delay: Option<f64>,
+    /// smith only: the stable interval of the true plant delay T1 with the
+    /// design's model delay (`None` also when the design's loop is unstable).
+    pub true_delay_range: Option<DelayRange>,
     /// The step response of the continuous loop with the exact delay.
     pub step: StepMetrics,
 }
@@ -62,16 +76,23 @@ pub fn analyze(syn: &Synthesis, sim: &SimSpec) -> Result<Analysis, AnalysisError
     let real = DelayLoop::from_synthesis(syn);
     let ny = nyquist(&real)?;
     let crossings = gain_crossings(&real)?;
-    let delay_margin = if ny.stable {
+    let delay_margin = ny.stable.then(|| {
         crossings
             .iter()
             .map(|c| c.delay_margin)
             .fold(f64::INFINITY, f64::min)
-    } else {
-        0.0
-    };
+    });
+    let margins = margins_of(&real, &ny, &crossings)?;
     let model_delay_range = match syn.problem.scenario {
         Scenario::Smith { model_delay, .. } => model_delay_range(
+            &syn.g0.mul(&syn.controller),
+            syn.problem.plant.delay,
+            model_delay,
+        )?,
+        _ => None,
+    };
+    let true_delay_range = match syn.problem.scenario {
+        Scenario::Smith { model_delay, .. } => true_delay_range(
             &syn.g0.mul(&syn.controller),
             syn.problem.plant.delay,
             model_delay,
@@ -85,8 +106,11 @@ pub fn analyze(syn: &Synthesis, sim: &SimSpec) -> Result<Analysis, AnalysisError
         stable_with_true_delay: ny.stable,
         nyquist: ny,
         delay_margin,
+        margins,
         gain_crossings: crossings,
         model_delay_range,
+        model_delay: syn.problem.smith_model_delay(),
+        true_delay_range,
         step: simulate(syn, sim)?.metrics,
     })
 }

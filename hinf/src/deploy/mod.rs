@@ -18,6 +18,7 @@
 
 pub mod discretise;
 pub mod quantise;
+pub mod response;
 pub mod sections;
 
 pub mod emit_rust;

@@ -1,0 +1,99 @@
+//! `hinf response FILE [--from W] [--to W] [--points N] [--discrete] [--json]`.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use serde::Serialize;
+
+use crate::{CmdResult, Failure};
+use hinf::analysis::response::{
+    DEFAULT_FROM, DEFAULT_POINTS, DEFAULT_TO, FrequencyRange, ResponsePoint, continuous_response,
+};
+use hinf::deploy::response::{DeployedResponseError, discrete_response};
+use hinf::design::Design;
+use hinf::synthesis::synthesize;
+
+/// Arguments of `hinf response`.
+#[derive(Debug, Args)]
+pub struct ResponseArgs {
+    /// The design file (TOML).
+    pub file: PathBuf,
+    /// The lowest frequency, rad/s.
+    #[arg(long, default_value_t = DEFAULT_FROM)]
+    pub from: f64,
+    /// The highest frequency, rad/s (with --discrete, at most π/ts).
+    #[arg(long, default_value_t = DEFAULT_TO)]
+    pub to: f64,
+    /// The number of log-spaced frequencies, both ends included.
+    #[arg(long, default_value_t = DEFAULT_POINTS)]
+    pub points: usize,
+    /// The deployed law (the coefficient set's f64 cascades) at e^(jω·ts),
+    /// with the sampled plant, up to the Nyquist frequency π/ts.
+    #[arg(long)]
+    pub discrete: bool,
+    /// Print exactly one JSON object on stdout (else CSV with a header).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The CSV header: the columns of [`ResponsePoint`], in order.
+pub const CSV_HEADER: &str = "omega,controller_re,controller_im,s_abs,t_abs,m_abs";
+
+/// `--json`.
+#[derive(Serialize)]
+struct Json<'a> {
+    name: &'a str,
+    scenario: &'static str,
+    discrete: bool,
+    /// The sample period of the deployed law, s (`--discrete` only).
+    ts: Option<f64>,
+    true_delay: f64,
+    model_delay: Option<f64>,
+    points: &'a [ResponsePoint],
+}
+
+fn csv(points: &[ResponsePoint]) -> String {
+    let mut out = String::from(CSV_HEADER);
+    out.push('\n');
+    for p in points {
+        out += &format!(
+            "{},{},{},{},{},{}\n",
+            p.omega, p.controller_re, p.controller_im, p.s_abs, p.t_abs, p.m_abs
+        );
+    }
+    out
+}
+
+/// Run `hinf response`.
+pub fn run(args: ResponseArgs) -> CmdResult {
+    let range = FrequencyRange::new(args.from, args.to, args.points)
+        .map_err(|e| Failure::Invalid(e.to_string()))?;
+    let design = Design::load(&args.file)?;
+    let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
+    let (points, ts) = if args.discrete {
+        let g = hinf::deploy::generate_synthesis(&design, &syn).map_err(crate::codegen::failure)?;
+        let points = discrete_response(&design, &g.set, &range).map_err(|e| match e {
+            DeployedResponseError::Range(r) => Failure::Invalid(r.to_string()),
+            DeployedResponseError::Plant(p) => Failure::Other(anyhow::anyhow!("{p}")),
+        })?;
+        (points, Some(g.set.ts))
+    } else {
+        (continuous_response(&syn, &range), None)
+    };
+    if args.json {
+        let j = Json {
+            name: &design.name,
+            scenario: design.problem.scenario_name(),
+            discrete: args.discrete,
+            ts,
+            true_delay: design.problem.plant.delay,
+            model_delay: design.problem.smith_model_delay(),
+            points: &points,
+        };
+        let v = serde_json::to_value(&j).map_err(|e| Failure::Other(e.into()))?;
+        println!("{v}");
+    } else {
+        print!("{}", csv(&points));
+    }
+    Ok(())
+}
