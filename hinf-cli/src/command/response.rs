@@ -19,10 +19,10 @@ pub struct ResponseArgs {
     /// The design file (TOML).
     pub file: PathBuf,
     /// The lowest frequency, rad/s.
-    #[arg(long, default_value_t = DEFAULT_FROM)]
+    #[arg(long, default_value_t = DEFAULT_FROM, allow_negative_numbers = true)]
     pub from: f64,
     /// The highest frequency, rad/s (with --discrete, at most π/ts).
-    #[arg(long, default_value_t = DEFAULT_TO)]
+    #[arg(long, default_value_t = DEFAULT_TO, allow_negative_numbers = true)]
     pub to: f64,
     /// The number of log-spaced frequencies, both ends included.
     #[arg(long, default_value_t = DEFAULT_POINTS)]

@@ -205,3 +205,78 @@ fn every_json_output_speaks_one_vocabulary() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `analyze` reports Ms, the gain and the phase margin beside the delay
+/// margin, and for smith the true-delay range around the real delay.
+#[test]
+fn analyze_reports_ms_and_the_gain_and_phase_margins() {
+    for f in ["designs/fig5-k50.toml", "designs/smith-robust.toml"] {
+        let v = json(&["analyze", f, "--json"]);
+        assert!(v["ms"].as_f64().unwrap() >= 1.0, "{f}: {}", v["ms"]);
+        assert!(v["ms_omega"].as_f64().unwrap() > 0.0);
+        let gm = v["gain_margin"].as_f64().unwrap();
+        let db = v["gain_margin_db"].as_f64().unwrap();
+        assert!(gm > 1.0 && (db - 20.0 * gm.log10()).abs() < 1e-9, "{f}");
+        let pm = v["phase_margin"].as_f64().unwrap();
+        assert!(pm > 0.0 && pm < 180.0, "{f}: {pm}");
+        assert!(v["phase_margin_omega"].as_f64().unwrap() > 0.0);
+        let text = String::from_utf8(hinf(&["analyze", f]).stdout).unwrap();
+        for label in ["Ms ", "gain margin ", "phase margin ", "delay margin "] {
+            assert!(
+                text.lines().any(|l| l.starts_with(label)),
+                "{f}: {label}\n{text}"
+            );
+        }
+    }
+    let s = json(&["analyze", "designs/smith-k0.5.toml", "--json"]);
+    let r = &s["true_delay_range"];
+    let (lo, hi) = (r["lo"].as_f64().unwrap(), r["hi"].as_f64().unwrap());
+    assert!(lo < 3.0 && 3.0 < hi, "{r}");
+    // The upper edge is the real delay plus the delay margin.
+    let dm = s["delay_margin"].as_f64().unwrap();
+    assert!((hi - (3.0 + dm)).abs() < 1e-5, "{hi} vs 3 + {dm}");
+    assert!(json(&["analyze", "designs/fig5-k50.toml", "--json"])["true_delay_range"].is_null());
+}
+
+/// An unstable loop (smith-k0.5 with the model delay 4.5 s, the paper's
+/// Figure 7) shows `n/a (unstable)` and `null`, never a margin of 0.
+#[test]
+fn an_unstable_loop_shows_no_margins() {
+    let dir = std::env::temp_dir().join(format!("hinf-unstable-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../designs/smith-k0.5.toml"
+    ))
+    .unwrap()
+    .replace("model_delay = 3.5", "model_delay = 4.5");
+    let f = dir.join("unstable.toml");
+    std::fs::write(&f, text).unwrap();
+    let f = f.to_str().unwrap();
+    let v = json(&["analyze", f, "--json"]);
+    assert_eq!(v["stable_with_true_delay"], false);
+    for k in [
+        "ms",
+        "gain_margin",
+        "phase_margin",
+        "delay_margin",
+        "true_delay_range",
+    ] {
+        assert!(v[k].is_null(), "{k}: {}", v[k]);
+    }
+    let out = hinf(&["analyze", f]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    for label in [
+        "Ms ",
+        "gain margin ",
+        "phase margin ",
+        "delay margin ",
+        "true delay range ",
+    ] {
+        let line = text.lines().find(|l| l.starts_with(label)).unwrap();
+        assert!(line.ends_with("n/a (unstable)"), "{line}");
+    }
+    assert!(!text.contains("0.0000 s"), "{text}");
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -1,7 +1,9 @@
-//! The analysis: certificates, the exact delay Nyquist test, the step metrics, the continuous simulation, tuning.
+//! The analysis: certificates, the exact delay Nyquist test, the margins and the true-delay range, frequency responses, the step metrics, the continuous simulation, tuning.
 
 mod analysis_certificates;
+mod analysis_margins;
 mod analysis_metrics;
 mod analysis_nyquist;
+mod analysis_response;
 mod analysis_simulate;
 mod analysis_tune;
