@@ -162,8 +162,12 @@ pub fn summary(name: &str, a: &Analysis) -> String {
     }
     if let (Some(t2), Some(r)) = (a.model_delay, &a.true_delay_range) {
         out += &format!(
-            "true delay range   T1 in [{:.4}, {}] s with the model delay T2 = {t2} s\n",
-            r.lo,
+            "true delay range   T1 in [{}, {}] s with the model delay T2 = {t2} s\n",
+            if r.lo_at_zero {
+                "0 (every shorter delay)".to_string()
+            } else {
+                format!("{:.4}", r.lo)
+            },
             if r.hi_at_scan_end {
                 format!("{:.4}+ (open: the scan stops there)", r.hi)
             } else {
