@@ -7,6 +7,7 @@ use clap::Args;
 use crate::present::design_figures::{design_figures, write};
 use crate::present::figures::write_all;
 use crate::{CmdResult, Failure};
+use hinf::analysis::certificate::Certificates;
 use hinf::design::Design;
 use hinf::synthesis::synthesize;
 
@@ -36,6 +37,12 @@ pub fn run(args: FiguresArgs) -> CmdResult {
     for file in &args.files {
         let design = Design::load(file)?;
         let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
+        // A delay beyond the certificate grid's limit is the design's fault (exit 2), as in analyze.
+        if let Err(e) = Certificates::of(&syn)
+            && e.is_invalid_input()
+        {
+            return Err(Failure::Invalid(e.to_string()));
+        }
         drawn.push(design_figures(&design, &syn).map_err(other)?);
     }
     for d in &drawn {

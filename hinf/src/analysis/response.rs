@@ -270,11 +270,23 @@ pub fn continuous_response(syn: &Synthesis, range: &FrequencyRange) -> Vec<Respo
 }
 
 /// arg of `k·Π(s − zᵢ)/Π(s − pⱼ)` at s = jω as a continuous function of ω:
-/// each root adds `atan2(ω − Im r, −Re r)`, so no unwrapping is needed (a
-/// root on the axis below ω adds a constant ±π/2).
+/// each root r adds arg(jω − r) = `atan2(ω − Im r, −Re r)`, taken in
+/// (0, 2π) for a root in the right half plane (there `jω − r` passes left of
+/// the origin, where atan2 jumps by 2π), so no unwrapping is needed.
 pub fn rational_phase(r: &Rational, omega: f64) -> f64 {
-    let root_phase =
-        |roots: Vec<Complex64>| -> f64 { roots.iter().map(|z| (omega - z.im).atan2(-z.re)).sum() };
+    let root_phase = |roots: Vec<Complex64>| -> f64 {
+        roots
+            .iter()
+            .map(|z| {
+                let a = (omega - z.im).atan2(-z.re);
+                if z.re > 0.0 {
+                    a.rem_euclid(std::f64::consts::TAU)
+                } else {
+                    a
+                }
+            })
+            .sum()
+    };
     let zeros = if r.num.degree() > 0 {
         root_phase(r.num.roots())
     } else {

@@ -4,11 +4,14 @@
 use hinf::analysis::delay_nyquist::DelayLoop;
 use hinf::analysis::margins::sensitivity;
 use hinf::analysis::response::{
-    FrequencyRange, MAX_RESPONSE_POINTS, ResponseError, continuous_response, loop_at,
+    FrequencyRange, MAX_RESPONSE_POINTS, ResponseError, continuous_response, loop_at, loop_phase,
+    rational_phase,
 };
 use hinf::deploy::generate_synthesis;
 use hinf::deploy::response::{DeployedLaw, discrete_response};
 use hinf::design::Design;
+use hinf::model::poly::Poly;
+use hinf::model::rational::Rational;
 use hinf::synthesis::synthesize;
 
 /// Two evaluations of the same complex expression in different orders agree to this.
@@ -180,4 +183,45 @@ fn bad_ranges_are_refused_with_the_condition() {
     let w = ok.omegas();
     assert_eq!((w[0], w[8], w.len()), (1e-4, 1e4, 9));
     assert!(w.windows(2).all(|p| p[1] > p[0]));
+}
+
+/// Largest phase step between neighbouring points of the continuity grid
+/// below, rad: 10⁴ points per decade, while the fastest root (|Re r| = 0.1
+/// at ω ≈ 1) turns by π over a few 0.1 rad/s, about 0.01 rad per step at most.
+const PHASE_STEP: f64 = 0.05;
+
+/// The continuous phase of a rational function is arg R(jω) modulo 2π and
+/// has no jumps, also with roots in the right half plane (where atan2 alone
+/// would jump by 2π at ω = Im r) and on the axis.
+#[test]
+fn rational_phase_is_continuous_and_is_the_argument() {
+    // Poles 0.5 ± 2j, 0 and −0.1 ± 0.995j; a zero at s = 0.3.
+    let den = &Poly::from_desc(&[1.0, -1.0, 4.25]) * &Poly::from_desc(&[1.0, 0.2, 1.0, 0.0]);
+    let r = Rational::new(Poly::from_desc(&[-1.0, 0.3]), den);
+    let w = FrequencyRange::new(1e-3, 1e2, 50_001).unwrap().omegas();
+    let phase: Vec<f64> = w.iter().map(|&x| rational_phase(&r, x)).collect();
+    for (i, (&x, &p)) in w.iter().zip(&phase).enumerate() {
+        let d = (p - r.eval_jw(x).arg()).rem_euclid(std::f64::consts::TAU);
+        assert!(d.min(std::f64::consts::TAU - d) < 1e-9, "ω = {x}: {p}");
+        if i > 0 {
+            assert!((p - phase[i - 1]).abs() < PHASE_STEP, "jump at ω = {x}");
+        }
+    }
+}
+
+/// The Bode phase of a design's loop is arg L modulo 2π, for plain and Smith designs.
+#[test]
+fn loop_phase_is_the_argument_of_the_loop() {
+    for name in ["fig6-k10", "smith-k0.5"] {
+        let d = load(name);
+        let syn = synthesize(&d.problem).unwrap();
+        let w = FrequencyRange::new(1e-4, 1e2, 2001).unwrap().omegas();
+        for (x, p) in w.iter().zip(loop_phase(&syn, &w)) {
+            let d = (p - loop_at(&syn, *x).loop_gain.arg()).rem_euclid(std::f64::consts::TAU);
+            assert!(
+                d.min(std::f64::consts::TAU - d) < 1e-9,
+                "{name} at {x}: {p}"
+            );
+        }
+    }
 }
