@@ -35,9 +35,14 @@
 //!
 //! Every message carries [`PROTOCOL_VERSION`]; a peer with another version is
 //! refused with a message naming both versions. The payload types carry an
-//! explicit iceoryx2 type name (not the crate path), so a layout change shows up
+//! explicit iceoryx2 type name (not the crate path: [`MEASUREMENT_TYPE_NAME`],
+//! [`ACTUATION_TYPE_NAME`], [`HELLO_TYPE_NAME`]), so a layout change shows up
 //! as iceoryx2's `IncompatibleTypes` (size/alignment check), which
 //! [`transport`] turns into a clear error too.
+//!
+//! `include/hinf_wire.h` has the same types, constants and the
+//! plant-identity recipe for C and C++ clients; `tests/c_header.rs` compiles
+//! it and checks every size, offset, constant and identity against this crate.
 #![deny(missing_docs)]
 
 pub mod clock;
@@ -58,6 +63,14 @@ use iceoryx2::prelude::ZeroCopySend;
 pub const PROTOCOL_VERSION: u32 = 2;
 
 pub use controller_core::identity::{NO_IDENTITY, plant_identity};
+
+/// The iceoryx2 payload type name of [`Measurement`] (iceoryx2 matches
+/// payloads by name, size and alignment; a foreign client must use this name).
+pub const MEASUREMENT_TYPE_NAME: &str = "hinf::wire::Measurement";
+/// The iceoryx2 payload type name of [`Actuation`].
+pub const ACTUATION_TYPE_NAME: &str = "hinf::wire::Actuation";
+/// The iceoryx2 payload type name of [`Hello`].
+pub const HELLO_TYPE_NAME: &str = "hinf::wire::Hello";
 
 /// Status bits of a [`Measurement`] (what the plant reports about itself).
 pub mod plant_status {
@@ -293,18 +306,20 @@ mod tests {
     #[test]
     fn type_names_do_not_depend_on_the_crate_path() {
         // iceoryx2 matches payload types by this name: it must be the explicit one.
+        // SAFETY (all three): reading a type's name has no preconditions.
         assert_eq!(
             unsafe { <Measurement as ZeroCopySend>::type_name() },
-            "hinf::wire::Measurement"
+            MEASUREMENT_TYPE_NAME
         );
         assert_eq!(
             unsafe { <Actuation as ZeroCopySend>::type_name() },
-            "hinf::wire::Actuation"
+            ACTUATION_TYPE_NAME
         );
         assert_eq!(
             unsafe { <Hello as ZeroCopySend>::type_name() },
-            "hinf::wire::Hello"
+            HELLO_TYPE_NAME
         );
+        assert_eq!(MEASUREMENT_TYPE_NAME, "hinf::wire::Measurement");
     }
 
     #[test]
