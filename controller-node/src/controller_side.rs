@@ -80,6 +80,8 @@ impl ControllerError {
                 | TransportError::Iceoryx2VersionMismatch { .. }
                 | TransportError::PeriodMismatch { .. },
             ) => Exit::Incompatible,
+            // This user's iceoryx2 root or shared memory: the message says what to change.
+            ControllerError::Transport(TransportError::Domain(_)) => Exit::Invalid,
             ControllerError::NoPlant(_) | ControllerError::PlantLost { .. } => Exit::PeerLost,
             _ => Exit::Failed,
         }
@@ -135,7 +137,7 @@ fn handshake(
     loop {
         transport::publish(&ports.hellos, hello)?;
         let until = Monotonic::now().after(HELLO_INTERVAL).min(give_up);
-        let got = waiter.wait_for(Some(until), || {
+        let got = waiter.wait_for(until, || {
             Ok(inbox(ports, session)?.and_then(|i| match i {
                 Inbox::Mine(m) => Some(m),
                 Inbox::Dropped => None,
@@ -280,7 +282,7 @@ pub fn run(
                 };
                 arrived.after_secs(timeout)
             };
-            match waiter.wait_for(Some(until), || inbox(&ports, session))? {
+            match waiter.wait_for(until, || inbox(&ports, session))? {
                 Some(Inbox::Mine(next)) => m = next,
                 Some(Inbox::Dropped) => {
                     emit(&Event::Dropped { last_k: seq.last });

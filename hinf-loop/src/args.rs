@@ -27,6 +27,27 @@ pub const DEFAULT_LOCKSTEP_TIMEOUT: Duration = Duration::from_secs(2);
 /// How long either side waits for its first peer.
 pub const DEFAULT_HELLO_TIMEOUT: Duration = Duration::from_secs(20);
 
+/// The longest a process's iceoryx2 set-up (its domain, the stale-node
+/// cleanup, its node and the run's services) may take before it ends with a
+/// typed error naming what it waited for. Set-up takes milliseconds; this
+/// covers a loaded 2-core machine many times over.
+pub const SETUP_DEADLINE: Duration = Duration::from_secs(10);
+
+/// Past this, a set-up call of iceoryx2 that never returns (it waits
+/// without limit on a truncated segment) ends the process with the same
+/// typed error: later than [`SETUP_DEADLINE`], so that the bounded retries
+/// report first.
+pub const SETUP_HANG_LIMIT: Duration = Duration::from_secs(15);
+
+/// Realtime: the longest one period may take in [`PlantArgs::run_bound`], in
+/// periods (one of pacing, the rest for a loaded machine's stalls; a bound
+/// on a hang, not a schedule).
+pub const REALTIME_PERIOD_BOUND: f64 = 4.0;
+
+/// Added to every [`PlantArgs::run_bound`]: process start, the controller's
+/// set-up and both exits.
+pub const RUN_BOUND_MARGIN: Duration = Duration::from_secs(30);
+
 /// What the plant applies when no valid actuation arrived in time.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SafeActuation {
@@ -163,6 +184,26 @@ impl PlantArgs {
             latency: false,
             ts: None,
         }
+    }
+
+    /// The longest a run with these arguments of `steps` periods of `ts`
+    /// seconds lasts while every deadline of the plant holds: its set-up,
+    /// the wait for a controller, the first answer, then each period (the
+    /// lockstep timeout; realtime: [`REALTIME_PERIOD_BOUND`] periods), plus
+    /// [`RUN_BOUND_MARGIN`]. A launcher stops a pair that outlives it.
+    pub fn run_bound(&self, steps: u64, ts: f64) -> Duration {
+        let lockstep = Duration::from_millis(self.lockstep_timeout_ms);
+        let per_step_s = match self.mode {
+            Mode::Lockstep => lockstep.as_secs_f64(),
+            Mode::Realtime => REALTIME_PERIOD_BOUND * ts,
+        };
+        let steps_bound =
+            Duration::try_from_secs_f64(steps as f64 * per_step_s).unwrap_or(Duration::MAX);
+        SETUP_HANG_LIMIT
+            .saturating_add(Duration::from_millis(self.hello_timeout_ms))
+            .saturating_add(lockstep)
+            .saturating_add(steps_bound)
+            .saturating_add(RUN_BOUND_MARGIN)
     }
 
     /// The arguments that [`PlantArgs::parse_from`] turns back into `self`.
@@ -351,6 +392,29 @@ mod tests {
             let argv = std::iter::once("controller-node".to_string()).chain(a.to_args());
             assert_eq!(ControllerArgs::try_parse_from(argv).unwrap(), a);
         }
+    }
+
+    #[test]
+    fn the_run_bound_covers_every_deadline_of_the_plant() {
+        let mut a = PlantArgs::new("d.toml", run());
+        let steps = 100;
+        let ts = 0.05;
+        let fixed = SETUP_HANG_LIMIT + DEFAULT_HELLO_TIMEOUT + DEFAULT_LOCKSTEP_TIMEOUT;
+        // Lockstep: each step may wait the whole lockstep timeout.
+        let lockstep = a.run_bound(steps, ts);
+        assert!(
+            lockstep >= fixed + DEFAULT_LOCKSTEP_TIMEOUT * steps as u32,
+            "{lockstep:?}"
+        );
+        a.mode = Mode::Realtime;
+        let realtime = a.run_bound(steps, ts);
+        assert!(
+            realtime >= fixed + Duration::from_secs_f64(steps as f64 * ts),
+            "{realtime:?}"
+        );
+        assert!(realtime < lockstep);
+        // Absurd sizes saturate instead of overflowing.
+        assert_eq!(a.run_bound(u64::MAX, f64::MAX), Duration::MAX);
     }
 
     #[test]

@@ -14,6 +14,7 @@
 #![deny(missing_docs)]
 
 pub mod clock;
+pub mod domain;
 pub mod pingpong;
 pub mod sched;
 pub mod transport;

@@ -85,11 +85,21 @@ struct Ports {
 }
 
 fn open(run: &RunId, side: &str, out: &str, inbox: &str) -> Result<Ports, TransportError> {
+    transport::set_up(side, |until| open_by(run, side, out, inbox, until))
+}
+
+fn open_by(
+    run: &RunId,
+    side: &str,
+    out: &str,
+    inbox: &str,
+    until: Monotonic,
+) -> Result<Ports, TransportError> {
     let node = transport::node(&format!("raw-{side}-{run}"))?;
-    let out_svc = transport::pubsub::<PingPayload>(&node, &run.service(out))?;
-    let in_svc = transport::pubsub::<PingPayload>(&node, &run.service(inbox))?;
-    let out_ev = transport::event(&node, &run.service(&format!("{out}-ready")))?;
-    let in_ev = transport::event(&node, &run.service(&format!("{inbox}-ready")))?;
+    let out_svc = transport::pubsub::<PingPayload>(&node, &run.service(out), until)?;
+    let in_svc = transport::pubsub::<PingPayload>(&node, &run.service(inbox), until)?;
+    let out_ev = transport::event(&node, &run.service(&format!("{out}-ready")), until)?;
+    let in_ev = transport::event(&node, &run.service(&format!("{inbox}-ready")), until)?;
     let err = |what: &str, e: &dyn std::fmt::Debug| transport::ipc_err(what, e);
     Ok(Ports {
         inbox: in_svc

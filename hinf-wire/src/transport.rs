@@ -13,8 +13,15 @@
 //! buffer of one sample, safe overflow (the newest sample replaces an unread
 //! one; a publisher never blocks on a stalled peer). A replaced sample shows
 //! up as a sequence gap, which the receiver counts.
+//!
+//! Every node is created with this user's config ([`crate::domain`]), and
+//! the set-up of a side (its node and services) ends within
+//! [`SETUP_DEADLINE`] with [`TransportError::Deadline`]; an iceoryx2 call
+//! that never returns ends the process with that error after
+//! [`SETUP_HANG_LIMIT`].
 
 use std::fmt::Debug;
+use std::sync::mpsc::{RecvTimeoutError, Sender, channel};
 use std::time::Duration;
 
 use iceoryx2::node::NodeState;
@@ -28,11 +35,14 @@ use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
 
+use hinf_loop::args::{SETUP_DEADLINE, SETUP_HANG_LIMIT};
 use hinf_loop::event::{Event, emit};
+use hinf_loop::exit::Exit;
 use hinf_loop::mode::Wait;
 use hinf_loop::run_id::{InvalidRunId, RunId};
 
 use crate::clock::Monotonic;
+use crate::domain::{self, DomainError};
 use crate::{Actuation, Hello, Measurement};
 
 /// The iceoryx2 service flavour of the loop: inter-process, shared memory.
@@ -45,9 +55,6 @@ pub const ICEORYX2_VERSION: &str = "0.10";
 /// Publishers or subscribers a service admits: one live peer plus one slot for
 /// a crashed one whose resources were not cleaned up yet (a rejoin must work).
 const MAX_PORTS_PER_SIDE: usize = 2;
-
-/// Attempts at opening a service that another process is creating or removing at the same moment.
-const OPEN_ATTEMPTS: usize = 50;
 
 /// Samples a subscriber may hold: the most any service allows.
 const SERVICE_MAX_BUFFER: usize = MEASUREMENT_QUEUE;
@@ -79,6 +86,17 @@ pub enum TransportError {
     /// The run id has characters or a length iceoryx2 names do not take.
     #[error(transparent)]
     InvalidRunId(#[from] InvalidRunId),
+    /// This user's iceoryx2 root or shared memory cannot be used safely.
+    #[error(transparent)]
+    Domain(#[from] DomainError),
+    /// Something awaited did not happen in time.
+    #[error("{what}: not done within {limit:?}")]
+    Deadline {
+        /// What was awaited.
+        what: String,
+        /// The limit.
+        limit: Duration,
+    },
     /// The peer's messages carry another protocol version.
     #[error(
         "incompatible wire protocol: the {peer} speaks version {theirs}, this process version {ours} (rebuild both from one workspace)"
@@ -143,11 +161,48 @@ pub fn quiet_iceoryx2_log() {
     set_log_level_from_env_or(LogLevel::Error);
 }
 
+/// This user's iceoryx2 config ([`crate::domain::config`]), for a node made
+/// outside this module (a test's).
+pub fn config() -> Result<&'static Config, TransportError> {
+    Ok(domain::config()?)
+}
+
+/// Ends the process with [`TransportError::Deadline`] (an `error` event,
+/// exit status 1) if it is not dropped within its limit: the guard on
+/// iceoryx2 calls that cannot be interrupted and may never return.
+pub struct HangGuard {
+    _disarm: Sender<()>,
+}
+
+impl HangGuard {
+    /// Armed for `what`, for `limit`.
+    pub fn arm(what: impl Into<String>, limit: Duration) -> HangGuard {
+        let what = what.into();
+        let (tx, rx) = channel::<()>();
+        std::thread::spawn(move || {
+            // Dropping the guard drops the sender: Disconnected, nothing to do.
+            if let Err(RecvTimeoutError::Timeout) = rx.recv_timeout(limit) {
+                let e = TransportError::Deadline { what, limit };
+                emit(&Event::Error {
+                    message: e.to_string(),
+                    exit_code: Exit::Failed.code(),
+                });
+                eprintln!("{e}");
+                std::process::exit(i32::from(Exit::Failed.code()));
+            }
+        });
+        HangGuard { _disarm: tx }
+    }
+}
+
 /// What each process does before it opens its ports: quiet iceoryx2's log,
-/// remove the resources of dead nodes (a crashed earlier run) and report how
-/// many there were (`stale_cleaned` event). Returns that count.
+/// set up this user's domain, remove the resources of dead nodes (a crashed
+/// earlier run) and report how many there were (`stale_cleaned` event).
+/// Returns that count.
 pub fn clean_start() -> Result<u64, TransportError> {
     quiet_iceoryx2_log();
+    domain::domain()?;
+    let _guard = HangGuard::arm("removing stale iceoryx2 nodes", SETUP_HANG_LIMIT);
     let cleaned = remove_stale_nodes()? as u64;
     if cleaned > 0 {
         emit(&Event::StaleCleaned { nodes: cleaned });
@@ -160,7 +215,7 @@ pub fn clean_start() -> Result<u64, TransportError> {
 /// nodes another process is cleaning at the same moment are skipped.
 pub fn remove_stale_nodes() -> Result<usize, TransportError> {
     let mut dead = Vec::new();
-    Node::<Ipc>::list(Config::global_config(), |state| {
+    Node::<Ipc>::list(domain::config()?, |state| {
         if let NodeState::Dead(view) = state {
             dead.push(view);
         }
@@ -179,7 +234,7 @@ pub fn remove_stale_nodes() -> Result<usize, TransportError> {
 /// Dead nodes whose name contains `needle` (a run id), for checks after a crash.
 pub fn dead_nodes_named(needle: &str) -> Result<usize, TransportError> {
     let mut n = 0;
-    Node::<Ipc>::list(Config::global_config(), |state| {
+    Node::<Ipc>::list(domain::config()?, |state| {
         if let NodeState::Dead(view) = &state {
             use iceoryx2::node::NodeView;
             if view
@@ -196,14 +251,23 @@ pub fn dead_nodes_named(needle: &str) -> Result<usize, TransportError> {
     Ok(n)
 }
 
+/// A node of this user's domain. Its shared memory is checked before
+/// (another user's segment with our prefix is refused, a truncated one of
+/// ours removed) and after (iceoryx2's 0666 management segment made 0600).
 pub(crate) fn node(name: &str) -> Result<Node<Ipc>, TransportError> {
-    let name = NodeName::new(name).map_err(|e| ipc_err(format!("node name {name:?}"), e))?;
-    NodeBuilder::new()
-        .name(&name)
+    let domain = domain::domain()?;
+    let shm = std::path::Path::new(domain::SHM_DIR);
+    domain.guard_shared_memory(shm)?;
+    let node_name = NodeName::new(name).map_err(|e| ipc_err(format!("node name {name:?}"), e))?;
+    let node = NodeBuilder::new()
+        .name(&node_name)
+        .config(domain.config())
         // We handle signals ourselves (a killed process is the fault we test).
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
-        .map_err(|e| ipc_err("creating the node", e))
+        .map_err(|e| ipc_err("creating the node", e))?;
+    domain.guard_shared_memory(shm)?;
+    Ok(node)
 }
 
 fn service_name(name: &str) -> Result<ServiceName, TransportError> {
@@ -229,13 +293,24 @@ pub(crate) type PubSub<T> =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>;
 pub(crate) type EventService = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
 
+/// The deadline error of opening `name`, with iceoryx2's last complaint.
+fn not_opened(name: &str, last: Option<impl Debug>) -> TransportError {
+    TransportError::Deadline {
+        what: format!("opening service {name} (last iceoryx2 error: {last:?})"),
+        limit: SETUP_DEADLINE,
+    }
+}
+
+/// Open or create pub/sub service `name`, retrying a race with another
+/// process until `until` ([`SETUP_DEADLINE`] after the side's set-up began).
 pub(crate) fn pubsub<T: Debug + Copy + ZeroCopySend>(
     node: &Node<Ipc>,
     name: &str,
+    until: Monotonic,
 ) -> Result<PubSub<T>, TransportError> {
     let sname = service_name(name)?;
     let mut last = None;
-    for _ in 0..OPEN_ATTEMPTS {
+    while last.is_none() || !until.has_passed() {
         let r = node
             .service_builder(&sname)
             .publish_subscribe::<T>()
@@ -270,13 +345,18 @@ pub(crate) fn pubsub<T: Debug + Copy + ZeroCopySend>(
             Err(e) => return Err(ipc_err(format!("opening service {name}"), e)),
         }
     }
-    Err(ipc_err(format!("opening service {name}"), last))
+    Err(not_opened(name, last))
 }
 
-pub(crate) fn event(node: &Node<Ipc>, name: &str) -> Result<EventService, TransportError> {
+/// Open or create event service `name`, retrying until `until`, as [`pubsub`].
+pub(crate) fn event(
+    node: &Node<Ipc>,
+    name: &str,
+    until: Monotonic,
+) -> Result<EventService, TransportError> {
     let sname = service_name(name)?;
     let mut last = None;
-    for _ in 0..OPEN_ATTEMPTS {
+    while last.is_none() || !until.has_passed() {
         match node.service_builder(&sname).event().open_or_create() {
             Ok(s) => return Ok(s),
             Err(EventOpenOrCreateError::EventOpenError(EventOpenError::VersionMismatch)) => {
@@ -290,7 +370,22 @@ pub(crate) fn event(node: &Node<Ipc>, name: &str) -> Result<EventService, Transp
             }
         }
     }
-    Err(ipc_err(format!("opening event service {name}"), last))
+    Err(not_opened(name, last))
+}
+
+/// The side's set-up: `open` within [`SETUP_DEADLINE`] (its retries end
+/// there with a typed error), under a [`HangGuard`] for calls that never return.
+pub(crate) fn set_up<P>(
+    side: &str,
+    open: impl FnOnce(Monotonic) -> Result<P, TransportError>,
+) -> Result<P, TransportError> {
+    quiet_iceoryx2_log();
+    domain::domain()?;
+    let _guard = HangGuard::arm(
+        format!("setting up the {side}'s iceoryx2 ports"),
+        SETUP_HANG_LIMIT,
+    );
+    open(Monotonic::now().after(SETUP_DEADLINE))
 }
 
 /// Publish one value through a loaned sample; returns how many subscribers got it
@@ -336,11 +431,11 @@ impl<'a> Waiter<'a> {
         self.mode
     }
 
-    /// Call `poll` until it yields a value or `deadline` (if any) passes;
-    /// `Ok(None)` means the deadline passed.
+    /// Call `poll` until it yields a value or `deadline` passes (every wait
+    /// has one); `Ok(None)` means the deadline passed.
     pub fn wait_for<T>(
         &self,
-        deadline: Option<Monotonic>,
+        deadline: Monotonic,
         mut poll: impl FnMut() -> Result<Option<T>, TransportError>,
     ) -> Result<Option<T>, TransportError> {
         let mut spins: u32 = 0;
@@ -348,16 +443,10 @@ impl<'a> Waiter<'a> {
             if let Some(v) = poll()? {
                 return Ok(Some(v));
             }
-            let remaining = match deadline {
-                Some(d) => {
-                    let r = d.remaining();
-                    if r.is_zero() {
-                        return Ok(None);
-                    }
-                    r
-                }
-                None => Duration::MAX,
-            };
+            let remaining = deadline.remaining();
+            if remaining.is_zero() {
+                return Ok(None);
+            }
             match self.mode {
                 Wait::Poll => {
                     if spins < SPIN_BEFORE_YIELD {
@@ -417,12 +506,16 @@ impl PlantPorts {
     /// Open (or create) the run's services and the plant's ports. The plant's
     /// subscribers exist when this returns, so nothing a controller sends later is lost.
     pub fn open(run: &RunId) -> Result<PlantPorts, TransportError> {
+        set_up("plant", |until| PlantPorts::open_by(run, until))
+    }
+
+    fn open_by(run: &RunId, until: Monotonic) -> Result<PlantPorts, TransportError> {
         let node = node(&format!("plant-{run}"))?;
-        let y = pubsub::<Measurement>(&node, &run.service("y"))?;
-        let u = pubsub::<Actuation>(&node, &run.service("u"))?;
-        let hello = pubsub::<Hello>(&node, &run.service("hello"))?;
-        let y_ready = event(&node, &run.service("y-ready"))?;
-        let u_ready = event(&node, &run.service("u-ready"))?;
+        let y = pubsub::<Measurement>(&node, &run.service("y"), until)?;
+        let u = pubsub::<Actuation>(&node, &run.service("u"), until)?;
+        let hello = pubsub::<Hello>(&node, &run.service("hello"), until)?;
+        let y_ready = event(&node, &run.service("y-ready"), until)?;
+        let u_ready = event(&node, &run.service("u-ready"), until)?;
         Ok(PlantPorts {
             measurements: y
                 .publisher_builder()
@@ -472,12 +565,16 @@ impl ControllerPorts {
     /// measurement subscriber exists when this returns: a [`Hello`] sent
     /// afterwards guarantees the plant's first sample reaches it.
     pub fn open(run: &RunId) -> Result<ControllerPorts, TransportError> {
+        set_up("controller", |until| ControllerPorts::open_by(run, until))
+    }
+
+    fn open_by(run: &RunId, until: Monotonic) -> Result<ControllerPorts, TransportError> {
         let node = node(&format!("controller-{run}"))?;
-        let y = pubsub::<Measurement>(&node, &run.service("y"))?;
-        let u = pubsub::<Actuation>(&node, &run.service("u"))?;
-        let hello = pubsub::<Hello>(&node, &run.service("hello"))?;
-        let y_ready = event(&node, &run.service("y-ready"))?;
-        let u_ready = event(&node, &run.service("u-ready"))?;
+        let y = pubsub::<Measurement>(&node, &run.service("y"), until)?;
+        let u = pubsub::<Actuation>(&node, &run.service("u"), until)?;
+        let hello = pubsub::<Hello>(&node, &run.service("hello"), until)?;
+        let y_ready = event(&node, &run.service("y-ready"), until)?;
+        let u_ready = event(&node, &run.service("u-ready"), until)?;
         Ok(ControllerPorts {
             measurements: y
                 .subscriber_builder()
@@ -564,6 +661,57 @@ impl SeqCounter {
 mod tests {
     use super::*;
 
+    /// Set in the child of [`a_hang_guard_that_is_not_disarmed_ends_the_process_with_the_error`].
+    const HANG_CHILD_ENV: &str = "HINF_WIRE_HANG_GUARD_CHILD";
+
+    /// The child's guard limit.
+    const CHILD_LIMIT: Duration = Duration::from_millis(200);
+
+    /// What the child "hangs" in: far past its guard.
+    const CHILD_HANG: Duration = Duration::from_secs(60);
+
+    #[test]
+    fn hang_guard_child() {
+        // Only as the child of the test below: a call that does not return in time.
+        if std::env::var_os(HANG_CHILD_ENV).is_some() {
+            let _guard = HangGuard::arm("the child's stuck call", CHILD_LIMIT);
+            std::thread::sleep(CHILD_HANG);
+        }
+    }
+
+    #[test]
+    fn a_hang_guard_that_is_not_disarmed_ends_the_process_with_the_error() {
+        let out = std::process::Command::new(std::env::current_exe().unwrap())
+            .args([
+                "--exact",
+                "transport::tests::hang_guard_child",
+                "--nocapture",
+            ])
+            .env(HANG_CHILD_ENV, "1")
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(i32::from(Exit::Failed.code())));
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let err = stdout
+            .lines()
+            .find_map(|l| match Event::parse(l) {
+                Some(Event::Error { message, .. }) => Some(message),
+                _ => None,
+            })
+            .unwrap_or_else(|| panic!("no error event: {stdout}"));
+        assert_eq!(
+            err,
+            TransportError::Deadline {
+                what: "the child's stuck call".into(),
+                limit: CHILD_LIMIT
+            }
+            .to_string()
+        );
+        // A guard dropped in time does nothing (this process is still here).
+        drop(HangGuard::arm("nothing", CHILD_LIMIT));
+        std::thread::sleep(CHILD_LIMIT * 2);
+    }
+
     #[test]
     fn service_names_carry_the_run_id() {
         assert_eq!("abc".parse::<RunId>().unwrap().service("y"), "hinf/abc/y");
@@ -614,10 +762,9 @@ mod tests {
         assert_eq!(take(&plant.actuations).unwrap(), Some(a2));
         assert_eq!(take(&plant.actuations).unwrap(), None);
         let waiter = Waiter::new(Wait::Event, &ctl.y_ready);
-        let got = waiter.wait_for(
-            Some(Monotonic::now().after(Duration::from_millis(5))),
-            || take(&ctl.measurements),
-        );
+        let got = waiter.wait_for(Monotonic::now().after(Duration::from_millis(5)), || {
+            take(&ctl.measurements)
+        });
         assert_eq!(got.unwrap(), None, "nothing sent: the deadline passes");
     }
 }

@@ -153,6 +153,8 @@ impl PlantSimError {
                 | TransportError::Iceoryx2VersionMismatch { .. }
                 | TransportError::PeriodMismatch { .. },
             ) => Exit::Incompatible,
+            // This user's iceoryx2 root or shared memory: the message says what to change.
+            PlantSimError::Transport(TransportError::Domain(_)) => Exit::Invalid,
             PlantSimError::NoController(_) | PlantSimError::ControllerLost { .. } => Exit::PeerLost,
             _ => Exit::Failed,
         }

@@ -278,7 +278,7 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
                     Mode::Realtime if k > 0 => deadline(t0, k + 1),
                     _ => Monotonic::now().after(cfg.lockstep_timeout),
                 };
-                waiter.wait_for(Some(until), || {
+                waiter.wait_for(until, || {
                     answer_for(&ports, k, l.session, &mut seq, &mut summary, &mut anomalies)
                 })?
             }

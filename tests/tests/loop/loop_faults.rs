@@ -319,7 +319,10 @@ fn a_service_with_another_payload_type_is_a_clear_error() {
     use hinf_wire::iceoryx2::prelude::*;
     let run = unique_run_id("bad-type");
     transport::quiet_iceoryx2_log();
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = NodeBuilder::new()
+        .config(transport::config().unwrap())
+        .create::<ipc::Service>()
+        .unwrap();
     let name = ServiceName::new(&run.parse::<RunId>().unwrap().service("y")).unwrap();
     let _other = node
         .service_builder(&name)
