@@ -6,7 +6,10 @@
 //! inherited or captured. A [`Pair`] is a plant and a controller started
 //! together and waited for together: when one fails, the other gets a grace
 //! period to notice on its own, then is stopped with SIGTERM (SIGKILL if it
-//! ignores that).
+//! ignores that). Every wait has a deadline: each process must report
+//! `ready` within [`READY_DEADLINE`] and the pair must end within the
+//! caller's bound, else both are stopped and [`Pair::overdue`] says what
+//! did not come.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -16,7 +19,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::args::{ControllerArgs, PlantArgs};
+use crate::args::{ControllerArgs, PlantArgs, SETUP_HANG_LIMIT};
 use crate::event::Event;
 use crate::latency::pin_command;
 use crate::summary::{ControllerSummary, PlantSummary, Summary};
@@ -30,6 +33,15 @@ const EXIT_POLL: Duration = Duration::from_millis(5);
 /// it is killed: the plant ends at its next period, which in lockstep can
 /// wait up to the lockstep timeout (2 s by default) for an answer.
 pub const TERM_GRACE: Duration = Duration::from_secs(5);
+
+/// Time a loop process gets from its start to its `ready` event: its own
+/// bound on the iceoryx2 set-up ([`SETUP_HANG_LIMIT`]) plus
+/// [`START_ALLOWANCE`] for loading and checking its inputs.
+pub const READY_DEADLINE: Duration = SETUP_HANG_LIMIT.saturating_add(START_ALLOWANCE);
+
+/// Exec, design or blob loading before the set-up begins: milliseconds
+/// normally; a generous allowance for a loaded machine.
+pub const START_ALLOWANCE: Duration = Duration::from_secs(15);
 
 /// What can go wrong launching or watching a process.
 #[derive(Debug, thiserror::Error)]
@@ -109,6 +121,13 @@ pub struct Launch {
     /// Pass stdout through instead of reading it as event lines (a command
     /// handing over to a sibling binary; then no lines or events are read).
     pub pass_stdout: bool,
+    /// Run as this (uid, gid) (needs the privilege to switch), with no
+    /// supplementary groups.
+    pub user: Option<(u32, u32)>,
+    /// Environment changes: set (`Some`) or remove (`None`) each variable.
+    pub env: Vec<(String, Option<String>)>,
+    /// Working directory (default: this process's).
+    pub dir: Option<PathBuf>,
 }
 
 impl Launch {
@@ -121,7 +140,34 @@ impl Launch {
             cpu: None,
             capture_stderr: false,
             pass_stdout: false,
+            user: None,
+            env: Vec::new(),
+            dir: None,
         }
+    }
+
+    /// Run as user `uid`, group `gid` (a test of another user's run).
+    pub fn as_user(mut self, uid: u32, gid: u32) -> Launch {
+        self.user = Some((uid, gid));
+        self
+    }
+
+    /// With `key` set to `value` in its environment.
+    pub fn with_env(mut self, key: impl Into<String>, value: impl Into<String>) -> Launch {
+        self.env.push((key.into(), Some(value.into())));
+        self
+    }
+
+    /// With `key` removed from its environment.
+    pub fn without_env(mut self, key: impl Into<String>) -> Launch {
+        self.env.push((key.into(), None));
+        self
+    }
+
+    /// Started in `dir`.
+    pub fn in_dir(mut self, dir: impl Into<PathBuf>) -> Launch {
+        self.dir = Some(dir.into());
+        self
     }
 
     /// Pinned to `cpu` (none: unpinned).
@@ -158,6 +204,20 @@ impl Launch {
                 Stdio::inherit()
             });
         pin_command(&mut cmd, self.cpu);
+        for (k, v) in &self.env {
+            match v {
+                Some(v) => cmd.env(k, v),
+                None => cmd.env_remove(k),
+            };
+        }
+        if let Some(dir) = &self.dir {
+            cmd.current_dir(dir);
+        }
+        if let Some((uid, gid)) = self.user {
+            use std::os::unix::process::CommandExt;
+            // std drops root's supplementary groups when it sets the uid.
+            cmd.uid(uid).gid(gid);
+        }
         stop_with_parent(&mut cmd);
         let mut child = cmd.spawn().map_err(|source| LaunchError::Spawn {
             path: self.program.clone(),
@@ -412,6 +472,9 @@ pub struct Pair {
     pub plant: Running,
     /// `controller-node`.
     pub controller: Running,
+    /// What [`Pair::wait`] waited for in vain before it stopped both (a
+    /// `ready` event or the end of the run), if anything.
+    pub overdue: Option<String>,
 }
 
 impl Pair {
@@ -432,15 +495,29 @@ impl Pair {
         )
         .pinned(cpus[1])
         .spawn()?;
-        Ok(Pair { plant, controller })
+        Ok(Pair {
+            plant,
+            controller,
+            overdue: None,
+        })
     }
 
     /// Wait for both. When one exits with a failure, the other has `grace`
-    /// to notice on its own, then is stopped with SIGTERM.
-    pub fn wait(mut self, grace: Duration) -> Result<Pair, LaunchError> {
+    /// to notice on its own, then is stopped with SIGTERM. A process that
+    /// has not reported `ready` within [`READY_DEADLINE`], or a pair still
+    /// running `run_bound` after the start, is stopped the same way, and
+    /// [`Pair::overdue`] names what did not come.
+    pub fn wait(mut self, grace: Duration, run_bound: Duration) -> Result<Pair, LaunchError> {
+        let started = Instant::now();
         let mut failed_at: Option<Instant> = None;
+        // Per process: lines already looked at for `ready`, and whether it came.
+        let mut scanned = [0usize; 2];
+        let mut ready = [false; 2];
         loop {
-            for r in [&mut self.plant, &mut self.controller] {
+            for (i, r) in [&mut self.plant, &mut self.controller]
+                .into_iter()
+                .enumerate()
+            {
                 if r.status.is_none()
                     && let Some(s) = r.try_exit()?
                 {
@@ -452,14 +529,34 @@ impl Pair {
                 while let Ok(line) = r.lines.try_recv() {
                     r.seen.push(line);
                 }
+                ready[i] = ready[i]
+                    || r.seen[scanned[i]..]
+                        .iter()
+                        .any(|l| matches!(Event::parse(l), Some(Event::Ready { .. })));
+                scanned[i] = r.seen.len();
+                if r.status.is_none()
+                    && !ready[i]
+                    && self.overdue.is_none()
+                    && started.elapsed() > READY_DEADLINE
+                {
+                    self.overdue = Some(format!(
+                        "{}: no ready event within {READY_DEADLINE:?}",
+                        r.name
+                    ));
+                }
             }
             if self.plant.status.is_some() && self.controller.status.is_some() {
                 return Ok(self);
             }
-            if failed_at.is_some_and(|t| t.elapsed() > grace) {
+            if self.overdue.is_none() && started.elapsed() > run_bound {
+                self.overdue = Some(format!("the run did not end within {run_bound:?}"));
+            }
+            let peer_failed = failed_at.is_some_and(|t| t.elapsed() > grace);
+            if peer_failed || self.overdue.is_some() {
                 for r in [&mut self.plant, &mut self.controller] {
                     if r.status.is_none() {
-                        eprintln!("stopping {} (its peer failed)", r.name);
+                        let why = self.overdue.as_deref().unwrap_or("its peer failed");
+                        eprintln!("stopping {} ({why})", r.name);
                         r.terminate()?;
                     }
                 }
@@ -492,4 +589,41 @@ pub fn error_message(events: &[Event]) -> Option<String> {
         Event::Error { message, .. } => Some(message.clone()),
         _ => None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Far longer than the test: a process that never ends on its own.
+    const FOREVER_S: &str = "1000";
+
+    /// The run bound of the test pair.
+    const SHORT_BOUND: Duration = Duration::from_millis(200);
+
+    fn forever(name: &str) -> Running {
+        Launch::new(name, "/bin/sleep", vec![FOREVER_S.into()])
+            .capturing_stderr()
+            .spawn()
+            .unwrap()
+    }
+
+    #[test]
+    fn a_pair_that_outlives_its_bound_is_stopped_and_says_so() {
+        let pair = Pair {
+            plant: forever("plant-sim"),
+            controller: forever("controller-node"),
+            overdue: None,
+        };
+        let pair = pair.wait(TERM_GRACE, SHORT_BOUND).unwrap();
+        assert_eq!(
+            pair.overdue.as_deref(),
+            Some(format!("the run did not end within {SHORT_BOUND:?}").as_str())
+        );
+        for r in [&pair.plant, &pair.controller] {
+            use std::os::unix::process::ExitStatusExt;
+            assert!(r.was_stopped(), "{}", r.name());
+            assert_eq!(r.status().and_then(|s| s.signal()), Some(libc::SIGTERM));
+        }
+    }
 }

@@ -94,8 +94,13 @@ pub struct RunReport<Step> {
     pub faults: Vec<crate::event::Event>,
     /// Completed, or not.
     pub outcome: Outcome,
-    /// The processes `hinf run` stopped (SIGTERM) after their peer failed.
+    /// The processes `hinf run` stopped (SIGTERM) after their peer failed
+    /// or a deadline passed.
     pub stopped_by_hinf: Vec<String>,
+    /// The deadline that passed, if `hinf run` stopped the pair for one:
+    /// what did not come (a process's `ready` event, or the run's end).
+    #[serde(default)]
+    pub overdue: Option<String>,
     /// How far `run.csv` goes (none in a soak or when it could not be read).
     pub records: Option<RecordsExtent>,
     /// What `hinf run` itself could not do (read the records, draw the plot).

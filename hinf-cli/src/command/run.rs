@@ -377,9 +377,11 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
         ctl_args.rt_priority = args.rt_priority;
     }
     let started = Instant::now();
+    // A pair that outlives every deadline of its own is stopped, not awaited for ever.
+    let run_bound = plant_args.run_bound(steps, design.deploy.discrete.ts);
     let pair = Pair::start(&plant_args, &ctl_args, [None, None])
         .map_err(|e| Failure::Other(e.into()))?
-        .wait(PEER_FAILURE_GRACE)
+        .wait(PEER_FAILURE_GRACE, run_bound)
         .map_err(|e| Failure::Other(e.into()))?;
     let wall_s = started.elapsed().as_secs_f64();
     let (plant, ctl) = (&pair.plant, &pair.controller);
@@ -468,6 +470,7 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
             Outcome::Failed
         },
         stopped_by_hinf,
+        overdue: pair.overdue.clone(),
         records: extent,
         problems,
     };
