@@ -251,13 +251,19 @@ pub fn dead_nodes_named(needle: &str) -> Result<usize, TransportError> {
     Ok(n)
 }
 
+/// [`domain::Domain::guard_shared_memory`] on [`domain::SHM_DIR`].
+fn guard_shared_memory() -> Result<(), TransportError> {
+    domain::domain()?.guard_shared_memory(std::path::Path::new(domain::SHM_DIR))?;
+    Ok(())
+}
+
 /// A node of this user's domain. Its shared memory is checked before
 /// (another user's segment with our prefix is refused, a truncated one of
-/// ours removed) and after (iceoryx2's 0666 management segment made 0600).
+/// ours removed) and after (iceoryx2's 0666 management segment made 0600),
+/// and again before each service is opened.
 pub(crate) fn node(name: &str) -> Result<Node<Ipc>, TransportError> {
     let domain = domain::domain()?;
-    let shm = std::path::Path::new(domain::SHM_DIR);
-    domain.guard_shared_memory(shm)?;
+    guard_shared_memory()?;
     let node_name = NodeName::new(name).map_err(|e| ipc_err(format!("node name {name:?}"), e))?;
     let node = NodeBuilder::new()
         .name(&node_name)
@@ -266,7 +272,7 @@ pub(crate) fn node(name: &str) -> Result<Node<Ipc>, TransportError> {
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
         .map_err(|e| ipc_err("creating the node", e))?;
-    domain.guard_shared_memory(shm)?;
+    guard_shared_memory()?;
     Ok(node)
 }
 
@@ -309,6 +315,8 @@ pub(crate) fn pubsub<T: Debug + Copy + ZeroCopySend>(
     until: Monotonic,
 ) -> Result<PubSub<T>, TransportError> {
     let sname = service_name(name)?;
+    // The service's segments get predictable names (the run id is on the command line).
+    guard_shared_memory()?;
     let mut last = None;
     while last.is_none() || !until.has_passed() {
         let r = node
@@ -355,6 +363,7 @@ pub(crate) fn event(
     until: Monotonic,
 ) -> Result<EventService, TransportError> {
     let sname = service_name(name)?;
+    guard_shared_memory()?;
     let mut last = None;
     while last.is_none() || !until.has_passed() {
         match node.service_builder(&sname).event().open_or_create() {
