@@ -58,11 +58,21 @@ pub struct Proc(Running);
 impl Proc {
     /// Start workspace binary `name` with `args`; stdout and stderr are captured.
     pub fn spawn(name: &str, args: &[String]) -> Proc {
-        Launch::new(name, bin(name), args.to_vec())
+        Proc::launch(Launch::new(name, bin(name), args.to_vec()))
+    }
+
+    /// Start `launch` (another user, environment or directory) with stderr captured.
+    pub fn launch(launch: Launch) -> Proc {
+        launch
             .capturing_stderr()
             .spawn()
             .map(Proc)
             .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Every event among the stdout lines read so far.
+    pub fn events(&self) -> Vec<Event> {
+        self.0.events()
     }
 
     /// The process id.

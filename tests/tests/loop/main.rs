@@ -1,9 +1,10 @@
-//! The loop across processes: the CLI, lockstep bit-exactness, realtime, faults, and the loop benchmarks (the stale-node test is a binary of its own, `loop_stale`).
+//! The loop across processes: the CLI, lockstep bit-exactness, realtime, faults, other users, and the loop benchmarks (the stale-node test is a binary of its own, `loop_stale`).
 
 mod bench_cli;
 mod loop_cli;
 mod loop_faults;
 mod loop_lockstep;
 mod loop_realtime;
+mod other_users;
 mod plant_nonfinite;
 mod run_faults;
