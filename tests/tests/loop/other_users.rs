@@ -168,6 +168,16 @@ fn segments(prefix: &str) -> Vec<PathBuf> {
         .collect()
 }
 
+/// Remove what a test's own domain leaves once none of its processes run:
+/// iceoryx2 keeps the management segment for the next node, and a test's
+/// root is never used again.
+fn forget_domain(prefix: &str, scratch: &Scratch) {
+    for f in segments(prefix) {
+        std::fs::remove_file(f).unwrap();
+    }
+    std::fs::remove_dir_all(&scratch.dir).unwrap();
+}
+
 /// Everything under `dir`, `dir` included.
 fn tree(dir: &Path) -> Vec<PathBuf> {
     let mut out = vec![dir.to_path_buf()];
@@ -230,6 +240,7 @@ fn root_and_nobody_run_lockstep_loops_at_the_same_time_with_the_same_records() {
     let pb = s.plant(&run_b, &["--steps", &STEPS.to_string()], Some(NOBODY), None);
     let cb = s.controller(&run_b, Some(NOBODY), None);
     completed(pb, cb, None);
+    std::fs::remove_dir_all(&s.dir).unwrap();
 }
 
 #[test]
@@ -353,6 +364,7 @@ fn another_user_can_neither_join_nor_read_nor_write_nor_hang_our_runs() {
     let p = s.plant(&run, &["--steps", &STEPS.to_string()], None, Some(&root));
     let c = s.controller(&run, None, Some(&root));
     completed(p, c, None);
+    forget_domain(&prefix, &s);
 }
 
 #[test]
@@ -381,4 +393,5 @@ fn a_truncated_management_segment_of_ours_does_not_hang_the_next_run() {
     let c = s.controller(&run, None, Some(&root));
     completed(p, c, None);
     assert!(std::fs::metadata(&mgmt).unwrap().len() > 0, "recreated");
+    forget_domain(&prefix, &s);
 }
