@@ -98,6 +98,8 @@ impl ControllerError {
                 | TransportError::IdentityMismatch { .. }
                 | TransportError::RefusedIdentity { .. },
             ) => Exit::Incompatible,
+            // This user's iceoryx2 root or shared memory: the message says what to change.
+            ControllerError::Transport(TransportError::Domain(_)) => Exit::Invalid,
             ControllerError::Transport(TransportError::RunTaken { .. }) => Exit::RunTaken,
             // Only incompatible plants came: that is the reason, not their absence.
             ControllerError::NoPlant {
@@ -262,7 +264,7 @@ fn handshake(
     loop {
         transport::publish(&ports.hellos, hello)?;
         let until = Monotonic::now().after(HELLO_INTERVAL).min(give_up);
-        let got = waiter.wait_for(Some(until), || {
+        let got = waiter.wait_for(until, || {
             while let Some(m) = transport::take(&ports.measurements)? {
                 if m.session == session {
                     return Ok(Some(m));
@@ -456,7 +458,7 @@ pub fn run(
             let mut until = arrived.after_secs(timeout);
             let mut stalled = false;
             let next = loop {
-                let got = waiter.wait_for(Some(until), || {
+                let got = waiter.wait_for(until, || {
                     inbox(&ports, session, bound, &mut refusals, &mut summary)
                 })?;
                 if got.is_some() {

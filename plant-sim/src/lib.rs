@@ -168,6 +168,8 @@ impl PlantSimError {
                 | TransportError::IdentityMismatch { .. }
                 | TransportError::RefusedIdentity { .. },
             ) => Exit::Incompatible,
+            // This user's iceoryx2 root or shared memory: the message says what to change.
+            PlantSimError::Transport(TransportError::Domain(_)) => Exit::Invalid,
             PlantSimError::Transport(TransportError::RunTaken { .. }) => Exit::RunTaken,
             // Only unacceptable controllers came: that is the reason.
             PlantSimError::NoController {

@@ -452,7 +452,7 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
                 };
                 let mut stalled = false;
                 loop {
-                    let got = waiter.wait_for(Some(until), || {
+                    let got = waiter.wait_for(until, || {
                         answer_for(
                             &ports,
                             &me,

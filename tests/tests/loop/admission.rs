@@ -294,6 +294,9 @@ fn wide_services(run: &RunId) -> (WideNode, Vec<Box<dyn std::any::Any>>) {
     transport::quiet_iceoryx2_log();
     let node = NodeBuilder::new()
         .name(&NodeName::new(&format!("relay-{run}")).unwrap())
+        // This user's domain, as every node of ours (iceoryx2's default would
+        // also become this test process's global config).
+        .config(transport::config().unwrap())
         .create::<ipc::Service>()
         .unwrap();
     let mut keep: Vec<Box<dyn std::any::Any>> = Vec::new();

@@ -1,4 +1,4 @@
-//! The loop across processes: the CLI, admission (one plant and one controller per run id, refusals, stalls), lockstep bit-exactness, realtime, faults, and the loop benchmarks (the stale-node test is a binary of its own, `loop_stale`).
+//! The loop across processes: the CLI, admission (one plant and one controller per run id, refusals, stalls), lockstep bit-exactness, realtime, faults, other users, and the loop benchmarks (the stale-node test is a binary of its own, `loop_stale`).
 
 mod admission;
 mod bench_cli;
@@ -6,5 +6,6 @@ mod loop_cli;
 mod loop_faults;
 mod loop_lockstep;
 mod loop_realtime;
+mod other_users;
 mod plant_nonfinite;
 mod run_faults;
