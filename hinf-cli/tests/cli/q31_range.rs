@@ -78,16 +78,43 @@ fn codegen_refuses_limits_whose_full_scale_overflows_f32_naming_the_lsb() {
     );
 }
 
+/// The number after `prefix` in `text` (up to the next space).
+fn number_after(text: &str, prefix: &str) -> f64 {
+    let at = text
+        .find(prefix)
+        .unwrap_or_else(|| panic!("{prefix:?} in {text}"))
+        + prefix.len();
+    let word = text[at..].split(' ').next().unwrap();
+    word.trim_end_matches([',', ')']).parse().unwrap()
+}
+
 #[test]
 fn codegen_refuses_limits_whose_lsb_cannot_resolve_the_reference_naming_the_lsb() {
     codegen_refuses(
         "1e10",
-        &[
-            "one LSB of the law's input (r, y) is 9.313e0",
-            "reference",
-            "1e-3",
-        ],
+        &["one LSB of the law's input (r, y) is ", "reference", "1e-3"],
     );
+    // The LSB named is the input full scale named / 2^31, and coarser than
+    // 1e-3 of the reference (1): the violated condition.
+    let dir = scratch("1e10-lsb");
+    let design = fig5_with_limits(&dir, "1e10");
+    let o = hinf(&[
+        "codegen",
+        design.to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    let lsb = number_after(&err, "one LSB of the law's input (r, y) is ");
+    let full_scale = number_after(&err, "(input_full_scale ");
+    /// The message prints 4 significant digits.
+    const PRINTED_REL: f64 = 1e-3;
+    assert!(
+        (lsb - full_scale / 2f64.powi(31)).abs() <= PRINTED_REL * lsb,
+        "{err}"
+    );
+    assert!(lsb > 1e-3, "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -116,7 +116,8 @@ fn tables(s: &mut String, prefix: &str, what: &str, c: &Cascade, q: &[SectionQ31
     let _ = writeln!(s, "    pub const {prefix}_GAIN: f64 = {};", lit(c.gain));
     let _ = writeln!(
         s,
-        "    /// {what}: f64 sections, full-scale units (controller-core sign convention)."
+        "    /// {what}: f64 sections (full-scale units in a Q31 set, physical units in an f32 or \
+         f64 set; controller-core sign convention)."
     );
     let _ = writeln!(s, "    pub const {prefix}_F64: [Section; {n}] = [");
     for sec in &c.sections {

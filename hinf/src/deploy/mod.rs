@@ -18,6 +18,7 @@
 
 pub mod discretise;
 pub mod quantise;
+pub mod scaling;
 pub mod sections;
 
 pub mod emit_rust;
@@ -25,7 +26,7 @@ pub mod emit_rust;
 use std::path::{Path, PathBuf};
 
 use controller_core::coefficients::{Cascade, FORMAT_VERSION, MAX_SECTIONS, Q31Tables, SmithModel};
-use controller_core::{BlobError, CoefficientSet, SetError};
+use controller_core::{BlobError, CoefficientSet, NumberFormat, SetError};
 use serde::Serialize;
 
 use crate::analysis::certificate::{Certificate, Certificates};
@@ -226,10 +227,24 @@ fn heap<T: Copy>(
     })
 }
 
-fn cascade(name: &str, what: &'static str, c: &ScaledCascade) -> Result<Cascade, DeployError> {
-    Ok(Cascade {
-        gain: c.physical_gain,
-        sections: heap(name, what, &c.sections)?,
+/// The float cascade of a set: the scaled sections with the full-scale ratio
+/// as gain in a Q31 set (the Q31 tables are their rounding), the physical
+/// sections with gain 1 in an f32 or f64 set (no Q scaling).
+fn cascade(
+    name: &str,
+    what: &'static str,
+    c: &ScaledCascade,
+    format: NumberFormat,
+) -> Result<Cascade, DeployError> {
+    Ok(match format {
+        NumberFormat::Q31 => Cascade {
+            gain: c.physical_gain,
+            sections: heap(name, what, &c.sections)?,
+        },
+        NumberFormat::F32 | NumberFormat::F64 => Cascade {
+            gain: 1.0,
+            sections: heap(name, what, &c.physical_sections)?,
+        },
     })
 }
 
@@ -240,12 +255,13 @@ pub fn coefficient_set(
     r: &Realisation,
 ) -> Result<CoefficientSet, DeployError> {
     let name = &design.name;
+    let format = design.deploy.runtime.format;
     let smith = match (&r.model, &law.smith) {
         (Some(m), Some(_)) => Some(SmithModel {
-            model: cascade(name, "model", m)?,
+            model: cascade(name, "model", m, format)?,
             delay_samples: r.delay_samples as u32,
             delayed_model: match &r.delayed_model {
-                Some(d) => Some(cascade(name, "delayed model", d)?),
+                Some(d) => Some(cascade(name, "delayed model", d, format)?),
                 None => None,
             },
         }),
@@ -273,7 +289,7 @@ pub fn coefficient_set(
         design_hash: design_hash(design),
         ts: law.ts,
         format: design.deploy.runtime.format,
-        controller: cascade(name, "controller", &r.controller)?,
+        controller: cascade(name, "controller", &r.controller, format)?,
         smith,
         u_min: design.deploy.runtime.u_min,
         u_max: design.deploy.runtime.u_max,

@@ -8,9 +8,11 @@
 //! the full-scale ratio as its gain, the Q31 tables are those sections rounded.
 //!
 //! - **Full scales**: `output_full_scale = FULL_SCALE_HEADROOM·max(|u_min|, |u_max|)`;
-//!   `input_full_scale = FULL_SCALE_HEADROOM·max(|u_min|, |u_max|)·‖g‖₁`
-//!   (`g`: the sampled delay-free plant's impulse response, so any output the
-//!   saturated actuator can cause fits, with the headroom for r and noise).
+//!   `input_full_scale = FULL_SCALE_HEADROOM·` the largest signal the law
+//!   carries in input units in the deployed closed loop (r, y, e, the Smith
+//!   model's outputs) for the design's reference and any input disturbance
+//!   the actuator can cancel ([`scaling`]: closed-loop ℓ1 norms, finite for
+//!   integrating and unstable plants alike, never an open-loop norm).
 //! - **Resolution** ([`Resolution`]): before anything is built, the full scales
 //!   are checked against what the Q31 law must carry, with the scale factors
 //!   controller-core's Q31 runtime computes from them (`f32`, its physical
@@ -53,6 +55,7 @@ use crate::analysis::metrics::SETTLING_BAND;
 use crate::deploy::discretise::{
     Discrete, DiscretiseError, Lagged, LoopCheck, SampledSmith, ZTf, loop_terms, sampled_nyquist,
 };
+use crate::deploy::scaling::{self, LoopRanges, ScalingError};
 use crate::deploy::sections::{self, SectionsError};
 use crate::design::Design;
 
@@ -104,9 +107,20 @@ pub enum QuantiseError {
     /// The loop check failed to evaluate.
     #[error(transparent)]
     Discretise(#[from] DiscretiseError),
+    /// The deployed loop's signal ranges could not be computed.
+    #[error(transparent)]
+    Scaling(#[from] ScalingError),
     /// No Q format in range holds the coefficients.
     #[error("no Q format with 1..=30 fractional bits holds coefficient {0}")]
     NoFormat(f64),
+    /// A cascade's sections could not be built (the error names the cascade).
+    #[error("{cascade}: {source}")]
+    CascadeSections {
+        /// Which cascade, e.g. [`CONTROLLER`].
+        cascade: &'static str,
+        /// The problem.
+        source: SectionsError,
+    },
     /// A requested number of fractional bits outside the supported range.
     #[error("frac_bits = {0} is outside 1..=30")]
     FracBits(u8),
@@ -164,6 +178,13 @@ pub enum QuantiseError {
         unstable: i64,
     },
 }
+
+/// The controller cascade, as errors name it.
+pub const CONTROLLER: &str = "the controller C0(z)";
+/// The Smith model cascade, as errors name it.
+pub const MODEL: &str = "the Smith model G0(z) of the plant";
+/// The Smith predictor's fractional-delay model, as errors name it.
+pub const DELAYED_MODEL: &str = "the Smith predictor's delayed model z⁻¹·H_f(z) of the plant";
 
 /// A full scale outside controller-core's
 /// [`Q31_FULL_SCALE_MIN`]`..=`[`Q31_FULL_SCALE_MAX`] ([`QuantiseError::FullScale`]).
@@ -285,6 +306,10 @@ pub struct ScaledCascade {
     pub physical_gain: f64,
     /// The Q31 sections.
     pub q31: Vec<SectionQ31>,
+    /// The same law in physical units (no full scales, the whole gain in the
+    /// sections): the float cascade of an f32 or f64 set, which takes no Q
+    /// scaling.
+    pub physical_sections: Vec<Section>,
 }
 
 impl ScaledCascade {
@@ -533,6 +558,8 @@ pub struct Report {
     pub output_full_scale: f64,
     /// What one LSB is in physical units against the ranges it must resolve.
     pub resolution: Resolution,
+    /// The deployed loop's signal ranges the input full scale is sized from.
+    pub loop_ranges: LoopRanges,
     /// Per cascade: controller, then model and delayed model for Smith.
     pub cascades: Vec<CascadeReport>,
     /// The discrete Nyquist test of the quantised loop with the true delay.
@@ -543,8 +570,10 @@ pub struct Report {
     pub error_bound: ErrorBound,
 }
 
-/// Full scales for a design (see the module docs).
-pub fn full_scales(design: &Design, plant_l1: f64) -> Result<(f64, f64), QuantiseError> {
+/// Full scales for a design's law (see the module docs): the output from the
+/// actuator limits, the input from the deployed loop's signal ranges
+/// ([`scaling::loop_ranges`]).
+pub fn full_scales(design: &Design, law: &Discrete) -> Result<FullScales, QuantiseError> {
     let (lo, hi) = (design.deploy.runtime.u_min, design.deploy.runtime.u_max);
     if !(lo.is_finite() && hi.is_finite() && lo < hi) {
         return Err(QuantiseError::Limits {
@@ -553,16 +582,23 @@ pub fn full_scales(design: &Design, plant_l1: f64) -> Result<(f64, f64), Quantis
         });
     }
     let u_abs = lo.abs().max(hi.abs());
-    let out = FULL_SCALE_HEADROOM * u_abs;
-    let inp = FULL_SCALE_HEADROOM * u_abs * plant_l1.max(f64::MIN_POSITIVE);
-    Ok((inp, out))
+    let ranges = scaling::loop_ranges(design, law)?;
+    Ok(FullScales {
+        input: FULL_SCALE_HEADROOM * ranges.input_peak.max(f64::MIN_POSITIVE),
+        output: FULL_SCALE_HEADROOM * u_abs,
+        ranges,
+    })
 }
 
-/// ‖g‖₁ of the sampled delay-free plant B/A: the impulse-response ℓ1 norm
-/// the input full scale is sized with.
-pub fn plant_l1(design: &Design) -> Result<f64, QuantiseError> {
-    let plant = crate::deploy::discretise::plant_term(design, 0.0)?;
-    l1_of(&plant.tf)
+/// The full scales of a set and the loop ranges they come from.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FullScales {
+    /// Physical value of r, y, ŷ at full scale.
+    pub input: f64,
+    /// Physical value of u at full scale.
+    pub output: f64,
+    /// The deployed loop's signal ranges.
+    pub ranges: LoopRanges,
 }
 
 /// |G(0)| of the sampled delay-free plant B/A (ZOH keeps the DC gain; ∞ for
@@ -570,13 +606,6 @@ pub fn plant_l1(design: &Design) -> Result<f64, QuantiseError> {
 pub fn plant_dc_gain(design: &Design) -> Result<f64, QuantiseError> {
     let plant = crate::deploy::discretise::plant_term(design, 0.0)?;
     Ok(plant.tf.dc_gain().norm())
-}
-
-/// The ℓ1 norm of a stable ZTf's impulse response (via its sections).
-fn l1_of(tf: &ZTf) -> Result<f64, QuantiseError> {
-    let s = sections::build(tf, 1.0)?;
-    let norms = sections::node_l1_norms(&s.sections);
-    Ok(norms.last().copied().unwrap_or(0.0))
 }
 
 /// The largest `f` for which every coefficient keeps a guard bit and the
@@ -712,7 +741,8 @@ pub fn realise(
     {
         return Err(QuantiseError::FracBits(f));
     }
-    let (inp, out) = full_scales(design, plant_l1(design)?)?;
+    let scales = full_scales(design, law)?;
+    let (inp, out) = (scales.input, scales.output);
     // Checked on the full scales the set carries (coefficient_set copies them).
     let mut resolution = Resolution::of(design, inp, out, plant_dc_gain(design)?);
     if let Err(e) = resolution.check() {
@@ -721,23 +751,32 @@ pub fn realise(
         }
         resolution.q31_refused = Some(e.to_string());
     }
-    let build = |tf: &ZTf, gain_in: f64, physical: f64| -> Result<ScaledCascade, QuantiseError> {
-        let s = sections::build(tf, gain_in)?;
+    let build = |tf: &ZTf,
+                 gain_in: f64,
+                 physical: f64,
+                 cascade: &'static str|
+     -> Result<ScaledCascade, QuantiseError> {
+        let named = |source| QuantiseError::CascadeSections { cascade, source };
+        let s = sections::build(tf, gain_in).map_err(named)?;
         Ok(ScaledCascade {
             sections: s.sections,
             physical_gain: physical,
             q31: Vec::new(),
+            physical_sections: sections::build(tf, 1.0).map_err(named)?.sections,
         })
     };
-    let mut controller = build(&law.controller, inp / out, out / inp)?;
+    let mut controller = build(&law.controller, inp / out, out / inp, CONTROLLER)?;
     let mut model = match &law.smith {
-        Some(m) => Some(build(&m.g0, out / inp, inp / out)?),
+        Some(m) => Some(build(&m.g0, out / inp, inp / out, MODEL)?),
         None => None,
     };
     let mut delayed = match &law.smith {
-        Some(m) if m.delay_fraction != 0.0 => {
-            Some(build(&delayed_runtime_form(m), out / inp, inp / out)?)
-        }
+        Some(m) if m.delay_fraction != 0.0 => Some(build(
+            &delayed_runtime_form(m),
+            out / inp,
+            inp / out,
+            DELAYED_MODEL,
+        )?),
         _ => None,
     };
     let mut all: Vec<&[Section]> = vec![&controller.sections];
@@ -863,6 +902,7 @@ pub fn realise(
             input_full_scale: inp,
             output_full_scale: out,
             resolution,
+            loop_ranges: scales.ranges,
             cascades,
             loop_check,
             exact_loop_check: law.check,
@@ -1100,7 +1140,8 @@ mod tests {
 
     #[test]
     fn limits_of_1e10_cannot_resolve_the_reference_and_name_the_lsb() {
-        let e = quantise_error(&fig5_with("q31", "-1e10", "1e10"));
+        let design = fig5_with("q31", "-1e10", "1e10");
+        let e = quantise_error(&design);
         let QuantiseError::Resolution(r) = &e else {
             panic!("{e}")
         };
@@ -1112,12 +1153,20 @@ mod tests {
             ..
         } = **r;
         assert_eq!(signal, "the law's input (r, y)");
-        // input_full_scale = 2·1e10·‖g‖₁ (‖g‖₁ = G(0) = 1 for fig5's plant): 9.31 a count.
-        assert!((lsb - 2e10 * Q31_LSB).abs() < 1e-6 * lsb, "{lsb}");
+        // input_full_scale = 2·(the loop's largest input-unit signal): e, at
+        // most |r| + ‖g‖₁·1e10 (fig5's ‖g‖₁ = G(0) = 1), about 2e10: 9.31 a count.
+        let syn = crate::synthesis::synthesize(&design.problem).unwrap();
+        let law = Discrete::from_synthesis(&design, &syn).unwrap();
+        let ranges = scaling::loop_ranges(&design, &law).unwrap();
+        let expected = FULL_SCALE_HEADROOM * ranges.input_peak * Q31_LSB;
+        assert!((lsb - expected).abs() < 1e-6 * lsb, "{lsb} vs {expected}");
+        /// The open-loop bound is 1e10 to the ℓ1 sum's accuracy.
+        const SUM_REL_TOL: f64 = 1e-9;
+        assert!((ranges.input_peak - (1.0 + 1e10)).abs() <= SUM_REL_TOL * 1e10);
         assert_eq!(range, 1.0);
         assert!(relative > MAX_LSB_FRACTION);
         let msg = e.to_string();
-        assert!(msg.contains("is 9.313e0"), "{msg}");
+        assert!(msg.contains(&format!("is {expected:.3e}")), "{msg}");
     }
 
     #[test]
@@ -1133,9 +1182,9 @@ mod tests {
         );
     }
 
-    /// The paper's LSBs (9.3e-9 for a reference of 1) are 9.3e-6 of
-    /// [`MAX_LSB_FRACTION`]: below this share of it.
-    const PAPER_SHARE_OF_LIMIT: f64 = 1e-5;
+    /// The paper's LSBs (2.1e-8 for r and y against a reference of 1, 9.3e-9
+    /// for u) are at most 2.2e-5 of [`MAX_LSB_FRACTION`]: below this share of it.
+    const PAPER_SHARE_OF_LIMIT: f64 = 1e-4;
 
     #[test]
     fn the_paper_limits_resolve_far_inside_the_limit() {

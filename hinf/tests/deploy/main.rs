@@ -4,3 +4,4 @@ mod codegen;
 mod discrete_dsim;
 mod discrete_loop;
 mod quantise_report;
+mod scaling;

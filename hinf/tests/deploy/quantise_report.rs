@@ -106,8 +106,9 @@ fn the_q31_response_stays_inside_the_reported_bound() {
 fn an_unstable_quantised_loop_is_an_error() {
     let d = design("fig5-k50");
     let l = law(&d);
-    // 4 fractional bits: Q27.4, far too coarse for poles near z = 1.
-    const COARSE: u8 = 4;
+    // 8 fractional bits: Q23.8, far too coarse for poles near z = 1 (coarser
+    // formats lose the integrator first, a different error).
+    const COARSE: u8 = 8;
     let err = quantise::realise(
         &d,
         &l,
@@ -124,7 +125,8 @@ fn an_unstable_quantised_loop_is_an_error() {
         other => panic!("expected an unstable quantised loop, got {other:?}"),
     };
     // Independent count: round the same sections, form z^lag·Dc·Dp + Nc·Np.
-    let (inp, out) = quantise::full_scales(&d, quantise::plant_l1(&d).unwrap()).unwrap();
+    let scales = quantise::full_scales(&d, &l).unwrap();
+    let (inp, out) = (scales.input, scales.output);
     let sos = sections::build(&l.controller, inp / out).unwrap();
     let q: Vec<_> = sos
         .sections
