@@ -6,7 +6,7 @@
 //! num = [2.0]             # B(s), highest power first
 //! den = [1.0, 3.0, 2.0]   # A(s)
 //! delay = 3.0             # s, ≥ 0
-//! [noise]                 # optional: C(s). Absent: C = the synthesis model's denominator
+//! [noise]                 # optional: C(s), C/A the disturbance model. Absent: C = A
 //! num = [1.0, 3.0, 2.0]
 //! [weights]               # Wq = s_num/s_den weights S; Wr = m_num/m_den weights M = C0·S
 //! s_num = [1.0]
@@ -1034,12 +1034,12 @@ impl Problem {
         }
     }
 
-    /// The noise numerator C: as given, or the synthesis model's denominator.
+    /// The noise numerator C over the synthesis model's denominator: C/A is
+    /// the process's disturbance model (C = A without `[noise]`), carried
+    /// over A·P(s) as C·P(s) for pade
+    /// ([`crate::synthesis::plant_checks::noise_numerator`]).
     pub fn noise_numerator(&self) -> Poly {
-        match &self.noise {
-            Some(c) => c.clone(),
-            None => self.synthesis_model().den,
-        }
+        crate::synthesis::plant_checks::noise_numerator(self)
     }
 
     /// K, s: the delay bound of the scenario's certificate.

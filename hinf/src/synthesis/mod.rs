@@ -1,6 +1,7 @@
 //! The H∞ synthesis: bounds, the λ iteration and the controller (steps 3–5).
 
 pub mod diophantine;
+pub mod plant_checks;
 pub mod spectral;
 
 use nalgebra::{DMatrix, DVector};
@@ -168,10 +169,36 @@ pub enum SynthError {
         /// The common root.
         root: Complex64,
     },
-    /// C has a root with Re s ≥ 0.
-    #[error("C is not strictly stable: root at s = {root}")]
+    /// C has a root with Re s ≥ 0 (C's roots become closed-loop poles).
+    #[error(
+        "{what} has a root at s = {root} with Re s ≥ 0, and C's roots become closed-loop poles, \
+         so C must be strictly stable: {fix} `[noise] num = {proposal}` (C/A is the process's \
+         disturbance model: {why})",
+        what = if *.given { "the noise model C of `[noise] num`" } else {
+            "without `[noise]`, C = A (the plant's denominator, C/A = 1), which"
+        },
+        fix = if *.given { "change it, e.g. to" } else { "add" },
+        proposal = plant_checks::toml_list(.proposal),
+        why = "roots in Re s > 0 mirrored keep |C/A| of the default, roots on the axis are moved \
+               to Re s = −1/T for the plant's delay T, about the fastest the loop can respond"
+    )]
     NoiseNotStable {
         /// The offending root.
+        root: Complex64,
+        /// C came from `[noise]` (false: the default C = A).
+        given: bool,
+        /// A strictly stable C to use instead (descending coefficients).
+        proposal: Vec<f64>,
+    },
+    /// Scenario smith on a plant with a pole in the open right half-plane.
+    #[error(
+        "scenario = \"smith\" cannot control a plant with a pole in the open right half-plane \
+         (A has a root at s = {root}): the Smith predictor's internal model G0·u runs open loop \
+         and diverges whatever the controller; use scenario = \"pade\" or scenario = \"neglect\", \
+         which feed the plant's output back"
+    )]
+    SmithUnstablePlant {
+        /// The plant's pole in Re s > 0.
         root: Complex64,
     },
     /// Aq or Ar has a root in the open right half plane.
@@ -278,6 +305,7 @@ impl SynthError {
                 | SynthError::NotProper { .. }
                 | SynthError::HiddenMode { .. }
                 | SynthError::NoiseNotStable { .. }
+                | SynthError::SmithUnstablePlant { .. }
                 | SynthError::UnstableWeight { .. }
                 | SynthError::DcOnAxis { .. }
                 | SynthError::NotCoprime { .. }
@@ -705,7 +733,12 @@ fn check_assumptions(
     }
     let rc = if c == a { ra.clone() } else { c.roots() };
     if let Some(&root) = rc.iter().find(|r| r.re >= 0.0) {
-        return Err(SynthError::NoiseNotStable { root });
+        // Reached only by a C the scenario checks passed (they name `[noise]`).
+        return Err(SynthError::NoiseNotStable {
+            root,
+            given: true,
+            proposal: plant_checks::proposed_noise(c, 1.0),
+        });
     }
     for (which, p) in [("Aq", &w.s_den), ("Ar", &w.m_den)] {
         let roots = p.roots();
@@ -833,8 +866,47 @@ pub fn synthesize(problem: &Problem) -> Result<Synthesis, SynthError> {
 /// [`synthesize`] without the Padé-order reading of a failed check.
 fn synthesize_checked(problem: &Problem) -> Result<Synthesis, SynthError> {
     problem.validate()?;
+    if let (Scenario::Smith { .. }, Some(root)) =
+        (&problem.scenario, plant_checks::rhp_plant_pole(problem))
+    {
+        return Err(SynthError::SmithUnstablePlant { root });
+    }
+    if let Some((num_degree, den_degree)) = plant_checks::improper_noise(problem) {
+        return Err(SynthError::NotProper {
+            what: plant_checks::NOISE_OVER_A,
+            num_degree,
+            den_degree,
+        });
+    }
+    let user_c = plant_checks::user_noise(problem);
+    if let Some(root) = plant_checks::unstable_root(&user_c) {
+        return Err(SynthError::NoiseNotStable {
+            root,
+            given: problem.noise.is_some(),
+            proposal: plant_checks::proposed_noise(&user_c, plant_checks::axis_shift(problem)),
+        });
+    }
+    solve(problem, &problem.noise_numerator())
+}
+
+/// [`synthesize`] with the noise numerator given directly over the synthesis
+/// model's denominator (for pade: over A·P(s), where a design's C/A gives
+/// C·P): the synthesis problem itself, as the recorded regression cases of
+/// the synthesis state it. Any C of the model's degree, strictly stable.
+pub fn synthesize_over_model(problem: &Problem, c: &Poly) -> Result<Synthesis, SynthError> {
+    problem.validate()?;
+    if let (Scenario::Smith { .. }, Some(root)) =
+        (&problem.scenario, plant_checks::rhp_plant_pole(problem))
+    {
+        return Err(SynthError::SmithUnstablePlant { root });
+    }
+    solve(problem, c)
+}
+
+/// The synthesis of `problem` with noise numerator `c` over its model's denominator.
+fn solve(problem: &Problem, c: &Poly) -> Result<Synthesis, SynthError> {
     let g0 = problem.synthesis_model();
-    let c = problem.noise_numerator();
+    let c = c.clone();
     let w = &problem.weights;
     let a_aq_roots = check_assumptions(&g0.num, &g0.den, &c, w)?;
     let data = Data {

@@ -3,6 +3,7 @@
 mod synth;
 mod synth_errors;
 mod synth_hankel;
+mod synth_noise;
 mod synth_pade;
 mod synth_prop;
 mod synth_regressions;

@@ -212,6 +212,7 @@ fn improper_plant_and_improper_a2_inverse() {
         ),
         "{e}"
     );
+    // C/A over the plant's A (deg 2) with deg C = 5.
     let e = synth_err(&edit(&[(
         "[weights]",
         "[noise]\nnum = [1.0, 5.0, 10.0, 10.0, 5.0, 1.0]\n[weights]",
@@ -220,8 +221,9 @@ fn improper_plant_and_improper_a2_inverse() {
         matches!(
             e,
             SynthError::NotProper {
-                what: "A2⁻¹·C2",
-                ..
+                what: hinf::synthesis::plant_checks::NOISE_OVER_A,
+                num_degree: 5,
+                den_degree: 2,
             }
         ),
         "{e}"

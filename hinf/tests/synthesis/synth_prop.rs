@@ -123,9 +123,10 @@ prop_compose! {
             .map(|(re, _, _)| (re, 0.0, false))
             .collect();
         let num = poly_from(&b_roots, b_roots.len()).scale(gain);
-        // Coloured noise C/A biproper on the synthesis model (deg C = deg A·P):
-        // a C/A that rolls off makes the equalized optimum improper.
-        let model_degree = den.degree() + pade.unwrap_or(0);
+        // Coloured noise C/A biproper on the plant (deg C = deg A; the Padé
+        // synthesis carries it as C·P over A·P): a C/A that rolls off makes
+        // the equalized optimum improper.
+        let model_degree = den.degree();
         let noise = coloured.map(|r| {
             let c = poly_from(&r, model_degree);
             let extra = vec![Complex64::new(-1.0, 0.0); model_degree - c.degree()];

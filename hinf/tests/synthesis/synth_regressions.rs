@@ -19,7 +19,7 @@
 //!   corrected back onto the identity.
 
 use hinf::design::Design;
-use hinf::synthesis::{Synthesis, synthesize};
+use hinf::synthesis::{Synthesis, synthesize, synthesize_over_model};
 
 const NEAR_NONGENERIC_CASES: [&str; 8] = [
     "paper-like-11",
@@ -48,7 +48,14 @@ fn certified(name: &str) -> Synthesis {
         env!("CARGO_MANIFEST_DIR")
     );
     let design = Design::load(path.as_ref()).unwrap();
-    let s = synthesize(&design.problem).unwrap_or_else(|e| panic!("{name}: {e}"));
+    // The cases were recorded with C over the synthesis model's denominator
+    // (A·P for pade), the synthesis problem itself; a design's `[noise]` is
+    // C over the plant's A.
+    let s = match &design.problem.noise {
+        Some(c) => synthesize_over_model(&design.problem, c),
+        None => synthesize(&design.problem),
+    }
+    .unwrap_or_else(|e| panic!("{name}: {e}"));
     assert!(s.generic, "{name}");
     assert!(s.closed_loop_polynomial().is_hurwitz(), "{name}");
     assert!(s.lambda_lo <= s.lambda && s.lambda <= s.lambda_hi);
