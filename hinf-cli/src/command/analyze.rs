@@ -6,6 +6,7 @@ use clap::Args;
 
 use crate::{CmdResult, Failure};
 use hinf::analysis::certificate::Certificate;
+use hinf::analysis::smith_offset::{SmithLoadOffset, smith_load_offset};
 use hinf::analysis::{Analysis, AnalysisError, analyze};
 use hinf::design::Design;
 use hinf::synthesis::synthesize;
@@ -52,6 +53,20 @@ struct Named<'a> {
     name: &'a str,
     #[serde(flatten)]
     analysis: &'a Analysis,
+    /// The classic Smith predictor's steady-state error under a load on an
+    /// integrating plant (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    smith_load_offset: Option<SmithLoadOffset>,
+}
+
+/// The text line of a [`SmithLoadOffset`].
+fn offset_line(o: &SmithLoadOffset) -> String {
+    format!(
+        "load offset        the classic Smith predictor on an integrating plant leaves a \
+         steady-state error of {:.4e} per unit load at the plant input (−k'·T2, k' = {:.4}, \
+         T2 = {} s): {:.4e} for load_step = {}\n",
+        o.error_per_unit_load, o.integrating_gain, o.model_delay, o.steady_state_error, o.load_step
+    )
 }
 
 fn cert_line(label: &str, c: &Certificate) -> String {
@@ -145,15 +160,24 @@ pub fn summary(name: &str, a: &Analysis) -> String {
 /// Run `hinf analyze`.
 pub fn run(args: AnalyzeArgs) -> CmdResult {
     let (design, a) = load_and_analyze(&args.file)?;
+    // The synthesis is deterministic and takes milliseconds: run again here
+    // rather than widen load_and_analyze, which other commands share.
+    let smith_load_offset = synthesize(&design.problem)
+        .ok()
+        .and_then(|syn| smith_load_offset(&syn, &design.sim));
     if args.json {
         let named = Named {
             name: &design.name,
             analysis: &a,
+            smith_load_offset,
         };
         let v = serde_json::to_value(&named).map_err(|e| Failure::Other(e.into()))?;
         println!("{v}");
     } else {
         print!("{}", summary(&design.name, &a));
+        if let Some(o) = &smith_load_offset {
+            print!("{}", offset_line(o));
+        }
     }
     Ok(())
 }

@@ -5,6 +5,7 @@ pub mod certificate;
 pub mod delay_nyquist;
 pub mod metrics;
 pub mod simulate;
+pub mod smith_offset;
 pub mod tune;
 
 use serde::Serialize;

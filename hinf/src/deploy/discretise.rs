@@ -152,6 +152,22 @@ pub enum DiscretiseError {
         /// [`MAX_CONTOUR_POINTS`].
         max: usize,
     },
+    /// The Smith model has a pole on or outside the unit circle (an
+    /// integrating plant; an unstable one is refused by the synthesis).
+    #[error(
+        "the Smith model G0(z) of the plant has a pole at z = {re} + {im}j, on or outside the \
+         unit circle (the plant integrates): the runtime realises ŷ = G0·u and its delayed copy \
+         ŷ_d separately, so ŷ grows without bound under a load (Q31 saturates, f32 loses \
+         precision) although ŷ − ŷ_d stays bounded, and this release cannot deploy a Smith \
+         predictor around such a plant; use scenario = \"pade\" or \"neglect\" to deploy it \
+         (analyze still evaluates the Smith design)"
+    )]
+    SmithModelNotStable {
+        /// Real part of the pole.
+        re: f64,
+        /// Imaginary part.
+        im: f64,
+    },
     /// The sampled loop with the true delay is unstable.
     #[error(
         "the sampled loop with the true delay of {delay_samples} samples is unstable: {unstable} closed-loop pole(s) outside the unit circle"
@@ -712,6 +728,12 @@ impl Discrete {
             )?),
             _ => None,
         };
+        if let Some(p) = smith
+            .as_ref()
+            .and_then(|m| m.g0.poles.iter().find(|p| p.norm() >= 1.0))
+        {
+            return Err(DiscretiseError::SmithModelNotStable { re: p.re, im: p.im });
+        }
         let t1 = design.problem.plant.delay;
         let terms = loop_terms(design, smith.as_ref(), t1)?;
         let check = sampled_nyquist(&controller, &terms)?;

@@ -4,4 +4,5 @@ mod analysis_certificates;
 mod analysis_metrics;
 mod analysis_nyquist;
 mod analysis_simulate;
+mod analysis_smith_offset;
 mod analysis_tune;
