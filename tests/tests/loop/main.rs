@@ -5,5 +5,6 @@ mod loop_cli;
 mod loop_faults;
 mod loop_lockstep;
 mod loop_realtime;
+mod own_plants;
 mod plant_nonfinite;
 mod run_faults;
