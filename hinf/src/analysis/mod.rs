@@ -8,6 +8,7 @@ pub mod margins;
 pub mod metrics;
 pub mod response;
 pub mod simulate;
+pub mod smith_offset;
 pub mod tune;
 
 use serde::Serialize;

@@ -6,4 +6,5 @@ mod analysis_metrics;
 mod analysis_nyquist;
 mod analysis_response;
 mod analysis_simulate;
+mod analysis_smith_offset;
 mod analysis_tune;

@@ -7,5 +7,6 @@ mod loop_faults;
 mod loop_lockstep;
 mod loop_realtime;
 mod other_users;
+mod own_plants;
 mod plant_nonfinite;
 mod run_faults;
