@@ -11,8 +11,8 @@
 //! [weights]               # Wq = s_num/s_den weights S; Wr = m_num/m_den weights M = C0·S
 //! s_num = [1.0]
 //! s_den = [1.0, 0.0]
-//! m_num = [50.0, 0.0]
-//! m_den = [1.0]
+//! m_num = [50.0, 0.0]     # or, for the paper's two forms, instead of m_num/m_den:
+//! m_den = [1.0]           # m = { form = "ks", k = 50.0 } (k·s) or { form = "pade", … } (k(1 + (π/T)s))
 //! [design]
 //! scenario = "neglect"    # "neglect" | "pade" | "smith"
 //! pade_order = 1          # pade only
@@ -37,6 +37,9 @@
 //! ```
 
 pub mod builtin;
+pub mod m_weight;
+
+pub use m_weight::{MWeight, MWeightError, MWeightForm};
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -68,6 +71,10 @@ pub struct Weights {
     pub m_num: Poly,
     /// Ar.
     pub m_den: Poly,
+    /// The M weight's form, when the file gave it as `m = { form, k }`
+    /// ([`MWeight`]): `m_num`/`m_den` hold its expansion, and `to_toml`
+    /// writes the form back. `None` for coefficient lists.
+    pub m_shorthand: Option<MWeight>,
 }
 
 /// The delay scenario of the design.
@@ -602,8 +609,24 @@ mod raw {
     pub struct Weights {
         pub s_num: Vec<f64>,
         pub s_den: Vec<f64>,
-        pub m_num: Vec<f64>,
-        pub m_den: Vec<f64>,
+        pub m_num: Option<Vec<f64>>,
+        pub m_den: Option<Vec<f64>>,
+        pub m: Option<MWeight>,
+    }
+
+    /// `m = { form = "ks" | "pade", k = … }`.
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct MWeight {
+        pub form: MWeightForm,
+        pub k: f64,
+    }
+
+    #[derive(Deserialize, Clone, Copy)]
+    #[serde(rename_all = "lowercase")]
+    pub enum MWeightForm {
+        Ks,
+        Pade,
     }
 
     #[derive(Deserialize, Clone, Copy)]
@@ -665,6 +688,52 @@ mod raw {
         pub load_time: Option<f64>,
         pub noise_std: Option<f64>,
         pub seed: Option<u64>,
+    }
+}
+
+/// The M weight of `[weights]`: `m_num` and `m_den`, or `m = { form, k }`
+/// expanded for a plant delay of `delay` s (never both, never neither).
+fn m_weight_fields(
+    w: &raw::Weights,
+    delay: f64,
+) -> Result<(Poly, Poly, Option<MWeight>), DesignError> {
+    let both = |given: &str| DesignError::Value {
+        field: "weights.m",
+        reason: format!(
+            "`m = {{ form, k }}` and `{given}` both give the M weight: keep one (the form, or the coefficient lists m_num and m_den)"
+        ),
+    };
+    match (&w.m, &w.m_num, &w.m_den) {
+        (Some(_), Some(_), _) => Err(both("m_num")),
+        (Some(_), None, Some(_)) => Err(both("m_den")),
+        (Some(m), None, None) => {
+            let m = MWeight {
+                form: match m.form {
+                    raw::MWeightForm::Ks => MWeightForm::Ks,
+                    raw::MWeightForm::Pade => MWeightForm::Pade,
+                },
+                k: m.k,
+            };
+            let (num, den) = m.expand(delay).map_err(|e| DesignError::Value {
+                field: "weights.m",
+                reason: e.to_string(),
+            })?;
+            check_size("weights.m", &num)?;
+            Ok((num, den, Some(m)))
+        }
+        (None, Some(num), Some(den)) => Ok((
+            poly_field("weights.m_num", num)?,
+            poly_field("weights.m_den", den)?,
+            None,
+        )),
+        (None, num, _) => Err(DesignError::Value {
+            field: if num.is_none() {
+                "weights.m_num"
+            } else {
+                "weights.m_den"
+            },
+            reason: "the M weight needs `m_num` and `m_den` (highest power first), or `m = { form = \"ks\" | \"pade\", k = … }`".into(),
+        }),
     }
 }
 
@@ -786,11 +855,13 @@ impl Design {
             Some(n) => Some(poly_field("noise.num", &n.num)?),
             None => None,
         };
+        let (m_num, m_den, m_shorthand) = m_weight_fields(&f.weights, plant.delay)?;
         let weights = Weights {
             s_num: poly_field("weights.s_num", &f.weights.s_num)?,
             s_den: poly_field("weights.s_den", &f.weights.s_den)?,
-            m_num: poly_field("weights.m_num", &f.weights.m_num)?,
-            m_den: poly_field("weights.m_den", &f.weights.m_den)?,
+            m_num,
+            m_den,
+            m_shorthand,
         };
         let d = &f.design;
         let bound = |default: f64| match d.delay_bound {
@@ -958,10 +1029,34 @@ impl Design {
         })
     }
 
-    /// The same design with the M weight's numerator multiplied by `k`.
+    /// The same design with the M weight's numerator multiplied by `k`. A
+    /// weight given by its form keeps the form, with its gain multiplied by
+    /// `k` (the numerator is then the form's expansion, so the design equals
+    /// the one its `to_toml` describes).
     pub fn with_m_scale(&self, k: f64) -> Design {
         let mut d = self.clone();
-        d.problem.weights.m_num = d.problem.weights.m_num.scale(k);
+        let delay = d.problem.plant.delay;
+        let w = &mut d.problem.weights;
+        match w.shorthand_in_use(delay) {
+            Some(m) => {
+                let m = m.scaled(k);
+                // A gain that scaling made 0 or infinite cannot be written as
+                // a form: fall back to the scaled coefficients.
+                match m.expand(delay) {
+                    Ok((num, den)) => {
+                        (w.m_num, w.m_den, w.m_shorthand) = (num, den, Some(m));
+                    }
+                    Err(_) => {
+                        w.m_num = w.m_num.scale(k);
+                        w.m_shorthand = None;
+                    }
+                }
+            }
+            None => {
+                w.m_num = w.m_num.scale(k);
+                w.m_shorthand = None;
+            }
+        }
         d
     }
 
@@ -969,6 +1064,17 @@ impl Design {
     /// included): `Design::from_toml_str(&d.to_toml())` gives `d` back.
     pub fn to_toml(&self) -> String {
         design_toml(self)
+    }
+}
+
+impl Weights {
+    /// The M weight's form, when it is given (`m_shorthand`) and `m_num`/
+    /// `m_den` still are its expansion for a plant delay of `delay` s; `None`
+    /// when the polynomials were changed since (they then speak for the weight).
+    pub fn shorthand_in_use(&self, delay: f64) -> Option<MWeight> {
+        let m = self.m_shorthand?;
+        let (num, den) = m.expand(delay).ok()?;
+        (num == self.m_num && den == self.m_den).then_some(m)
     }
 }
 
@@ -988,6 +1094,12 @@ impl Problem {
         check_poly("weights.s_den", &self.weights.s_den)?;
         check_poly("weights.m_num", &self.weights.m_num)?;
         check_poly("weights.m_den", &self.weights.m_den)?;
+        if let Some(m) = &self.weights.m_shorthand {
+            m.expand(self.plant.delay).map_err(|e| DesignError::Value {
+                field: "weights.m",
+                reason: e.to_string(),
+            })?;
+        }
         match self.scenario {
             Scenario::Neglect { delay_bound } => {
                 delay_field("design.delay_bound", delay_bound)?;
@@ -1075,13 +1187,19 @@ fn design_toml(d: &Design) -> String {
         let _ = writeln!(s, "[noise]\nnum = {}\n", toml_list(c));
     }
     let w = &d.problem.weights;
+    let m = match w.shorthand_in_use(d.problem.plant.delay) {
+        Some(m) => m.toml(),
+        None => format!(
+            "m_num = {}\nm_den = {}",
+            toml_list(&w.m_num),
+            toml_list(&w.m_den)
+        ),
+    };
     let _ = writeln!(
         s,
-        "[weights]\ns_num = {}\ns_den = {}\nm_num = {}\nm_den = {}\n",
+        "[weights]\ns_num = {}\ns_den = {}\n{m}\n",
         toml_list(&w.s_num),
         toml_list(&w.s_den),
-        toml_list(&w.m_num),
-        toml_list(&w.m_den)
     );
     match &d.problem.scenario {
         Scenario::Neglect { delay_bound } => {
@@ -1258,6 +1376,106 @@ scenario = "neglect"
         assert_eq!(d.problem.weights.m_num.to_desc(), vec![100.0, 0.0]);
         assert_eq!(d.problem.weights.m_den.to_desc(), vec![1.0]);
         assert_eq!(d.problem.weights.s_num.to_desc(), vec![1.0]);
+    }
+
+    /// The two forms as `m = { form, k }` give the shipped designs' own
+    /// coefficient lists bit for bit (fig5-k50's `[50, 0]`, fig6-k10's
+    /// `[10·π/3, 10]` as written there).
+    #[test]
+    fn m_weight_forms_expand_to_the_shipped_coefficients() {
+        for (file, form) in [
+            ("fig5-k50", "m = { form = \"ks\", k = 50.0 }"),
+            ("fig6-k10", "m = { form = \"pade\", k = 10.0 }"),
+            ("smith-k0.5", "m = { form = \"ks\", k = 0.5 }"),
+        ] {
+            let text = crate::design::builtin::DESIGN_FILES
+                .iter()
+                .find(|(f, _)| f.contains(file))
+                .map(|(_, t)| *t)
+                .unwrap();
+            let explicit = Design::from_toml_str(text).unwrap();
+            let lines: Vec<&str> = text
+                .lines()
+                .filter(|l| !l.starts_with("m_num") && !l.starts_with("m_den"))
+                .collect();
+            let short_text = lines
+                .join("\n")
+                .replace("[weights]", &format!("[weights]\n{form}"));
+            let short =
+                Design::from_toml_str(&short_text).unwrap_or_else(|e| panic!("{file}: {e}"));
+            assert_eq!(
+                short.problem.weights.m_num, explicit.problem.weights.m_num,
+                "{file}"
+            );
+            assert_eq!(
+                short.problem.weights.m_den, explicit.problem.weights.m_den,
+                "{file}"
+            );
+            assert!(short.problem.weights.m_shorthand.is_some());
+            // to_toml keeps the form; the round trip gives the same design.
+            let back = short.to_toml();
+            assert!(back.contains(form), "{back}");
+            assert!(!back.contains("m_num"), "{back}");
+            assert_eq!(Design::from_toml_str(&back).unwrap(), short);
+            // Scaling keeps the form, with k scaled, and round-trips too.
+            let scaled = short.with_m_scale(2.5);
+            let m = scaled.problem.weights.m_shorthand.unwrap();
+            assert_eq!(m.k, 2.5 * short.problem.weights.m_shorthand.unwrap().k);
+            assert_eq!(Design::from_toml_str(&scaled.to_toml()).unwrap(), scaled);
+            // The explicit form stays explicit.
+            assert!(explicit.to_toml().contains("m_num = ["));
+            assert!(
+                explicit
+                    .with_m_scale(2.5)
+                    .problem
+                    .weights
+                    .m_shorthand
+                    .is_none()
+            );
+        }
+    }
+
+    #[test]
+    fn m_weight_form_refusals_name_the_fix() {
+        let text = |weights: &str| PAPER.replace("m_num = [50.0, 0.0]\nm_den = [1.0]\n", weights);
+        let refused = |weights: &str| -> String {
+            match Design::from_toml_str(&text(weights)) {
+                Err(
+                    e @ DesignError::Value {
+                        field: "weights.m" | "weights.m_num" | "weights.m_den",
+                        ..
+                    },
+                ) => e.to_string(),
+                other => panic!("{weights}: {other:?}"),
+            }
+        };
+        let both = refused("m = { form = \"ks\", k = 1.0 }\nm_num = [1.0, 0.0]\nm_den = [1.0]\n");
+        assert!(both.contains("keep one"), "{both}");
+        let both = refused("m = { form = \"ks\", k = 1.0 }\nm_den = [1.0]\n");
+        assert!(both.contains("`m_den`"), "{both}");
+        let none = refused("");
+        assert!(none.contains("m = { form"), "{none}");
+        let half = refused("m_num = [1.0, 0.0]\n");
+        assert!(half.starts_with("`weights.m_den`"), "{half}");
+        for k in ["0.0", "-1.0", "nan", "inf"] {
+            let bad = refused(&format!("m = {{ form = \"ks\", k = {k} }}\n"));
+            assert!(bad.contains("must be finite and > 0"), "{bad}");
+        }
+        let no_delay = PAPER.replace("delay = 3.0", "delay = 0.0").replace(
+            "m_num = [50.0, 0.0]\nm_den = [1.0]\n",
+            "m = { form = \"pade\", k = 1.0 }\n",
+        );
+        let e = Design::from_toml_str(&no_delay).unwrap_err().to_string();
+        assert!(e.contains("use form \"ks\""), "{e}");
+        // An unknown form or key is a schema error.
+        assert!(matches!(
+            Design::from_toml_str(&text("m = { form = \"kss\", k = 1.0 }\n")),
+            Err(DesignError::Schema { .. })
+        ));
+        assert!(matches!(
+            Design::from_toml_str(&text("m = { form = \"ks\", k = 1.0, t = 2.0 }\n")),
+            Err(DesignError::Schema { .. })
+        ));
     }
 
     #[test]

@@ -18,6 +18,9 @@ const KEYS: &[&str] = &[
     "s_den",
     "m_num",
     "m_den",
+    "m",
+    "form",
+    "k",
     "scenario",
     "pade_order",
     "model_delay",
@@ -77,7 +80,7 @@ fn value() -> impl Strategy<Value = String> {
         4 => number(),
         2 => prop::sample::select(vec![
             "\"neglect\"", "\"pade\"", "\"smith\"", "\"tustin\"", "\"zoh\"", "\"matched\"",
-            "\"f32\"", "\"f64\"", "\"q31\"", "\"\"", "\"../escaped\"", "\"a\\nb\"",
+            "\"f32\"", "\"f64\"", "\"q31\"", "\"ks\"", "\"\"", "\"../escaped\"", "\"a\\nb\"",
             "\"smith-k0.5\"", "'literal'", "\"\"\"multi\nline\"\"\"", "true", "false",
             "1979-05-27T07:32:00Z", "{}", "[]",
         ])
@@ -191,6 +194,30 @@ fn apply(text: &str, edits: &[Edit]) -> String {
     lines.join("\n")
 }
 
+/// The design file with its M weight as `m = { form, k }` (`pade` for the
+/// Padé designs, `ks` for the others, k = the last coefficient of `m_num`
+/// or its first for k·s), so that the mutations reach the form's parsing too.
+fn with_m_form(text: &str) -> String {
+    let d = Design::from_toml_str(text).expect("a shipped design parses");
+    let num = d.problem.weights.m_num.to_desc();
+    let form = if num.len() == 2 && num[1] != 0.0 {
+        format!("m = {{ form = \"pade\", k = {:?} }}", num[1])
+    } else {
+        format!("m = {{ form = \"ks\", k = {:?} }}", num[0])
+    };
+    text.lines()
+        .filter(|l| !l.starts_with("m_num") && !l.starts_with("m_den"))
+        .map(|l| {
+            if l.starts_with("s_den") {
+                format!("{l}\n{form}")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
 /// The property for any text: no panic (proptest reports one as a failure), a one-line
 /// error, or a design that round-trips. Returns whether the text was accepted.
 fn check(text: &str) -> Result<bool, TestCaseError> {
@@ -228,6 +255,14 @@ proptest! {
     #[test]
     fn fuzz_design_arbitrary_unicode(text in any::<String>()) {
         check(&text)?;
+    }
+
+    #[test]
+    fn fuzz_design_mutated_shorthand_files(
+        which in 0..DESIGN_FILES.len(),
+        edits in prop::collection::vec(edit(), 1..6),
+    ) {
+        check(&apply(&with_m_form(DESIGN_FILES[which].1), &edits))?;
     }
 
     #[test]

@@ -149,6 +149,7 @@ prop_compose! {
                     s_den: Poly::from_desc(&[1.0, 0.0]),
                     m_num,
                     m_den: Poly::one(),
+                    m_shorthand: None,
                 },
                 scenario,
             },
