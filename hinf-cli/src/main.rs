@@ -35,7 +35,8 @@ pub enum Command {
     Synth(synth::SynthArgs),
     /// Certificates, exact stability with the true delay, margins and step metrics.
     Analyze(analyze::AnalyzeArgs),
-    /// The most aggressive M-weight gain that still passes a certificate.
+    /// The smallest scale k of the M weight whose design passes a certificate
+    /// (the most aggressive certified design); `--out` writes it.
     Tune(tune::TuneArgs),
     /// Step response of the loop with the exact delay.
     Simulate(simulate::SimulateArgs),

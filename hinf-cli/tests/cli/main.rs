@@ -8,3 +8,4 @@ mod codegen_cli;
 mod errors_cli;
 mod q31_range;
 mod synth_cli;
+mod tune_cli;

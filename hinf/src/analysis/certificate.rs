@@ -112,12 +112,14 @@ pub enum Kind {
 pub enum Bound {
     /// b = ω·K (the arc of the paper).
     Arc {
-        /// K, s.
+        /// K, s (`delay_bound` in JSON, as everywhere).
+        #[serde(rename = "delay_bound")]
         k: f64,
     },
     /// b = 2·sin(min(ωK, π)/2): the largest chord |e^(−jωτ) − 1| over τ ∈ [0, K].
     Chord {
-        /// K, s.
+        /// K, s (`delay_bound` in JSON, as everywhere).
+        #[serde(rename = "delay_bound")]
         k: f64,
     },
     /// b = k1 + k2·ω.
@@ -131,7 +133,9 @@ pub enum Bound {
     PadeResidual {
         /// Padé order n.
         order: usize,
-        /// T, s.
+        /// T, s: the delay the Padé model stands for, the certificate's
+        /// `delay_bound` (so named in JSON).
+        #[serde(rename = "delay_bound")]
         delay: f64,
     },
 }
