@@ -14,6 +14,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod command;
+mod export;
 mod present;
 
 use command::{analyze, bench, codegen, demo, figures, inspect, run, simulate, synth, tune};

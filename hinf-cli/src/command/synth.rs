@@ -1,4 +1,4 @@
-//! `hinf synth FILE [--json] [--export matlab|python]`.
+//! `hinf synth FILE [--json] [--export matlab|python [--pade-order N]]`.
 
 use std::path::PathBuf;
 
@@ -6,16 +6,19 @@ use clap::{Args, ValueEnum};
 use num_complex::Complex64;
 use serde_json::json;
 
+use crate::export::{DEFAULT_EXPORT_PADE_ORDER, ExportModel, matlab_script, python_script};
 use crate::{CmdResult, Failure, one_line};
-use hinf::design::Design;
+use hinf::design::{Design, MAX_PADE_ORDER};
 use hinf::synthesis::{SynthError, Synthesis, synthesize};
 
-/// A tool the controller can be exported to.
+/// A tool the design can be exported to, as a script that runs as it is
+/// and checks itself against hinf (see [`crate::export`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Export {
-    /// `C0 = tf([...], [...])`.
+    /// A MATLAB / GNU Octave script (`tf`, `'InputDelay'` or the Padé
+    /// closed form under Octave, `feedback`).
     Matlab,
-    /// `C0 = control.tf([...], [...])` (python-control).
+    /// A python-control 0.10 script (`control.tf`, `control.pade`, `control.feedback`).
     Python,
 }
 
@@ -27,9 +30,18 @@ pub struct SynthArgs {
     /// Print exactly one JSON object on stdout.
     #[arg(long, conflicts_with = "export")]
     pub json: bool,
-    /// Print the controller as a statement MATLAB or python-control accepts.
+    /// Print the design as a script for MATLAB/Octave or python-control:
+    /// the plant, the weights, the controller, the loop (with the Smith
+    /// structure for smith), λ, and checks of its closed-loop poles and of
+    /// the equalizing cost against hinf's (exit status 1 when one fails).
     #[arg(long, value_enum)]
     pub export: Option<Export>,
+    /// The order of the Padé models of the delays in the exported script
+    /// (the synthesis model of a pade design keeps the design's order).
+    #[arg(long, requires = "export", default_value_t = DEFAULT_EXPORT_PADE_ORDER,
+          value_parser = clap::builder::TypedValueParser::map(
+              clap::value_parser!(u16).range(1..=MAX_PADE_ORDER as i64), usize::from))]
+    pub pade_order: usize,
 }
 
 /// Map a synthesis error onto the exit-status classes.
@@ -61,21 +73,16 @@ pub fn to_json(name: &str, s: &Synthesis) -> serde_json::Value {
     })
 }
 
-/// A coefficient list as both tools read it: `[a, b, c]`, round-trip digits.
-fn list(c: &[f64]) -> String {
-    let items: Vec<String> = c.iter().map(|x| format!("{x:?}")).collect();
-    format!("[{}]", items.join(", "))
-}
-
-/// The export statement for `tool`.
-pub fn export_statement(s: &Synthesis, tool: Export) -> String {
-    let (num, den) = (
-        list(&s.controller.num.to_desc()),
-        list(&s.controller.den.to_desc()),
-    );
+/// The export script for `tool`.
+pub fn export_script(design: &Design, s: &Synthesis, tool: Export, pade_order: usize) -> String {
+    let m = ExportModel {
+        design,
+        syn: s,
+        pade_order,
+    };
     match tool {
-        Export::Matlab => format!("C0 = tf({num}, {den});"),
-        Export::Python => format!("C0 = control.tf({num}, {den})"),
+        Export::Matlab => matlab_script(&m),
+        Export::Python => python_script(&m),
     }
 }
 
@@ -128,7 +135,7 @@ pub fn run(args: SynthArgs) -> CmdResult {
     if args.json {
         println!("{}", to_json(&design.name, &s));
     } else if let Some(tool) = args.export {
-        println!("{}", export_statement(&s, tool));
+        print!("{}", export_script(&design, &s, tool, args.pade_order));
     } else {
         print!("{}", summary(&design.name, &s));
     }

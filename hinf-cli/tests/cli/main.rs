@@ -6,6 +6,7 @@ mod analysis_cli;
 mod bounds_cli;
 mod codegen_cli;
 mod errors_cli;
+mod export_cli;
 mod q31_range;
 mod synth_cli;
 mod tune_cli;

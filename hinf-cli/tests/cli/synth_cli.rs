@@ -52,26 +52,55 @@ fn json_is_one_object_with_the_issue_keys() {
     assert!(max - min <= 1e-8 * max);
 }
 
+/// Both exports carry the controller of `synth --json` (the scripts
+/// themselves run in the `export_cli` tests).
 #[test]
-fn exports_are_statements_of_each_tool() {
-    let out = hinf(&["synth", &design("fig6-k10"), "--export", "matlab"]);
-    assert_eq!(out.status.code(), Some(0));
-    let m = String::from_utf8(out.stdout).unwrap();
-    assert!(
-        m.starts_with("C0 = tf([") && m.trim_end().ends_with("]);"),
-        "{m}"
-    );
-    let out = hinf(&["synth", &design("fig6-k10"), "--export", "python"]);
-    let p = String::from_utf8(out.stdout).unwrap();
-    assert!(
-        p.starts_with("C0 = control.tf([") && p.trim_end().ends_with("])"),
-        "{p}"
-    );
-    // The same numbers in both, and they parse back.
-    let inner = |s: &str| s[s.find('(').unwrap() + 1..s.rfind(')').unwrap()].to_string();
-    assert_eq!(inner(&m), inner(&p));
-    let lists: Vec<Vec<f64>> = serde_json::from_str(&format!("[{}]", inner(&m))).unwrap();
-    assert_eq!(lists[1].len(), 5, "4th order denominator");
+fn exports_carry_the_synthesised_controller() {
+    /// serde_json reads a float to within an ulp (no float_roundtrip
+    /// feature); the scripts' numbers are read exactly by `str::parse`.
+    const JSON_READ_REL_TOL: f64 = 4.0 * f64::EPSILON;
+    let out = hinf(&["synth", &design("fig6-k10"), "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for (tool, first) in [
+        ("matlab", "% Design `fig6-k10`"),
+        ("python", "#!/usr/bin/env python3"),
+    ] {
+        let out = hinf(&["synth", &design("fig6-k10"), "--export", tool]);
+        assert_eq!(out.status.code(), Some(0), "{tool}");
+        let text = String::from_utf8(out.stdout).unwrap();
+        assert!(text.starts_with(first), "{tool}: {text}");
+        for (key, json_key) in [("C0_NUM = ", "num"), ("C0_DEN = ", "den")] {
+            let line = text
+                .lines()
+                .find_map(|l| l.strip_prefix(key))
+                .unwrap_or_else(|| panic!("{tool}: {key}"));
+            let got: Vec<f64> = line
+                .trim_end_matches(';')
+                .trim_matches(|c| c == '[' || c == ']')
+                .split(", ")
+                .map(|x| x.parse().unwrap())
+                .collect();
+            let want: Vec<f64> = serde_json::from_value(v["controller"][json_key].clone()).unwrap();
+            assert_eq!(got.len(), want.len(), "{tool} {key}");
+            for (g, w) in got.iter().zip(&want) {
+                assert!(
+                    (g - w).abs() <= JSON_READ_REL_TOL * w.abs(),
+                    "{tool} {key}: {g} vs {w}"
+                );
+            }
+        }
+        assert!(text.matches("C0_DEN").count() >= 2, "{tool}: C0 is used");
+    }
+    // --pade-order needs --export and stays in 1..=12.
+    for args in [
+        vec!["--pade-order", "3"],
+        vec!["--export", "python", "--pade-order", "13"],
+    ] {
+        let mut all = vec!["synth".to_string(), design("fig6-k10")];
+        all.extend(args.iter().map(|a| a.to_string()));
+        let refs: Vec<&str> = all.iter().map(String::as_str).collect();
+        assert_eq!(hinf(&refs).status.code(), Some(2), "{args:?}");
+    }
 }
 
 #[test]
