@@ -20,7 +20,12 @@ so this script regularises them by eps:
 
 and calls mixsyn(G, w1=Wq_eps, w2=Wr_eps) (w2 weights K*S = M). G is the
 synthesis model: B/A for the `neglect` and `smith` scenarios, and
-B*P(-s)/(A*P(s)) with P(s) = (T/2)s + 1 for `pade` (first order).
+B*P(-s)/(A*P(s)) for `pade`, with P the Pade denominator of the design's
+`pade_order` (or --pade-order) from python-control's own `control.pade`. A
+design with a `[noise]` C(s) weights both terms by C/A0 (A0 the synthesis
+model's denominator, P(0) = 1 as hinf forms it): it is folded into Wq and Wr,
+its jw-axis poles regularised as Aq's. An M weight given by its form,
+`m = { form = "ks" | "pade", k }`, is expanded here (k*s, k*(1 + (pi/T)s)).
 
 For every design and every eps it reports gamma(eps) and its relative
 difference from the project's lambda, a Richardson extrapolation of the two
@@ -57,8 +62,13 @@ How to run
     cargo build --release -p hinf-cli
     pip install control slycot && python3 scripts/crosscheck_python_control.py
 
-Options: --hinf PATH (default target/release/hinf), --eps 1e-2,1e-3,1e-4,
---designs fig5-k50,... , --no-timing, --runs N (timeit runs, default 20).
+Options: design files by path (default designs/*.toml; a bare name such as
+fig5-k50 means designs/fig5-k50.toml), --pade-order N (the Pade order of every
+`pade` design, on both sides: hinf synthesises a copy of the file with that
+order), --hinf PATH (default target/release/hinf), --eps 1e-2,1e-3,1e-4,
+--no-timing, --runs N (timeit runs, default 20).
+A design mixsyn's solver refuses (an integrating plant: its jw-axis pole
+stays in G) is reported NOT CHECKED, not as a disagreement.
 Exit status 1 if any design disagrees (gamma(eps) not monotonically closing
 on lambda, extrapolation off by more than EXTRAP_RTOL, gamma(eps) above the
 cost of the project's controller, or mixsyn's K not stabilising). Run from the repository
@@ -73,9 +83,12 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import math  # noqa: E402
+import re  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import timeit  # noqa: E402
 import tomllib  # noqa: E402
 import warnings  # noqa: E402
@@ -86,11 +99,6 @@ import control as ct  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 
-DESIGNS = [
-    "fig5-k50", "fig5-k70", "fig5-k80", "fig5-k100",
-    "fig6-k5", "fig6-k10", "fig6-k20",
-    "smith-k0.5", "smith-robust",
-]
 
 # A root of Aq with |Re| below this is on the jw axis (the paper's Aq = s is
 # exactly 0; this only guards rounding in designs written with decimals).
@@ -111,9 +119,49 @@ CONSISTENCY_RTOL = 1e-5
 EXTRAP_RTOL = 1e-4
 
 
-def load_design(name):
-    with open(REPO / "designs" / f"{name}.toml", "rb") as f:
+def design_path(arg):
+    """A design file by path, or a bare name in designs/."""
+    p = Path(arg)
+    if p.suffix != ".toml" and not p.exists():
+        p = REPO / "designs" / f"{arg}.toml"
+    return p
+
+
+def load_design(path):
+    with open(path, "rb") as f:
         return tomllib.load(f)
+
+
+def with_pade_order(path, d, order, tmp):
+    """The design file itself, or for a `pade` design and an order a copy with
+    `pade_order = order` (written into tmp), and the parsed design."""
+    if order is None or d["design"]["scenario"] != "pade":
+        return path, d
+    text = path.read_text()
+    if re.search(r"\bpade_order\s*=", text):
+        text = re.sub(r"\bpade_order\s*=\s*\d+", f"pade_order = {order}", text)
+    else:
+        # After the scenario: inside an inline table, or on a line of its own.
+        def add(m):
+            line = m.group(0)
+            sep = ", " if "{" in text[text.rfind("\n", 0, m.start()) + 1:m.start()] else "\n"
+            return f"{line}{sep}pade_order = {order}"
+        text = re.sub(r"scenario\s*=\s*\"pade\"", add, text, count=1)
+    out = Path(tmp) / path.name
+    out.write_text(text)
+    d = load_design(out)
+    if d["design"].get("pade_order") != order:
+        raise ValueError(f"{path}: could not set pade_order = {order}")
+    return out, d
+
+
+def pade_polys(delay, order):
+    """control.pade's [n/n] model as (P(-s), P(s)), P(0) = 1 as hinf scales it."""
+    if delay == 0.0:
+        return np.array([1.0]), np.array([1.0])
+    num, den = ct.pade(delay, order)
+    num, den = np.array(num, float), np.array(den, float)
+    return num / den[-1], den / den[-1]
 
 
 def synthesis_model(d):
@@ -124,41 +172,69 @@ def synthesis_model(d):
     if scenario in ("neglect", "smith"):
         return num, den
     if scenario == "pade":
-        if d["design"].get("pade_order", 1) != 1:
-            raise ValueError("only first-order Pade is cross-checked")
-        half_t = d["plant"]["delay"] / 2.0
-        p_pos = np.array([half_t, 1.0])   # P(s) = (T/2)s + 1
-        p_neg = np.array([-half_t, 1.0])  # P(-s)
+        p_neg, p_pos = pade_polys(d["plant"]["delay"], d["design"].get("pade_order", 1))
         return np.polymul(num, p_neg), np.polymul(den, p_pos)
     raise ValueError(f"unknown scenario {scenario!r}")
 
 
-def regularised_weights(d, eps):
-    """Wq_eps and Wr_eps as (num, den) pairs, highest power first."""
+def m_weight(d):
+    """(m_num, m_den): the lists, or the form m = { form, k } expanded."""
     w = d["weights"]
-    sq_num = np.array(w["s_num"], float)
-    sq_den = np.array(w["s_den"], float)
-    roots = np.roots(sq_den)
+    if "m" in w:
+        k, form = float(w["m"]["k"]), w["m"]["form"]
+        if form == "ks":
+            return np.array([k, 0.0]), np.array([1.0])
+        if form == "pade":
+            return np.array([k * math.pi / d["plant"]["delay"], k]), np.array([1.0])
+        raise ValueError(f"unknown M weight form {form!r}")
+    return np.array(w["m_num"], float), np.array(w["m_den"], float)
+
+
+def noise_model(d, g):
+    """C/A0 as (num, den): 1 without [noise]."""
+    if "noise" not in d:
+        return np.array([1.0]), np.array([1.0])
+    return np.array(d["noise"]["num"], float), g[1]
+
+
+def shift_axis_roots(den, eps):
+    """den with every jw-axis root r moved to r - eps."""
+    den = np.trim_zeros(np.array(den, float), "f")
+    if len(den) == 1:
+        return den
+    roots = np.roots(den)
     shifted = np.array([r - eps if abs(r.real) < AXIS_ROOT_TOL else r for r in roots])
-    sq_den_eps = np.real(sq_den[0] * np.poly(shifted))
-    m_num = np.trim_zeros(np.array(w["m_num"], float), "f")
-    m_den = np.trim_zeros(np.array(w["m_den"], float), "f")
-    excess = len(m_num) - len(m_den)
+    return np.real(den[0] * np.poly(shifted))
+
+
+def regularised_weights(d, g, eps):
+    """Wq_eps and Wr_eps as (num, den) pairs, highest power first, with C/A0 folded in."""
+    w = d["weights"]
+    c_num, c_den = noise_model(d, g)
+    sq_num = np.polymul(np.array(w["s_num"], float), c_num)
+    sq_den_eps = shift_axis_roots(np.polymul(np.array(w["s_den"], float), c_den), eps)
+    m_num, m_den = m_weight(d)
+    m_num = np.polymul(np.trim_zeros(m_num, "f"), c_num)
+    m_den = shift_axis_roots(np.polymul(np.trim_zeros(m_den, "f"), c_den), eps)
+    excess = len(np.trim_zeros(m_num, "f")) - len(m_den)
     m_den_eps = m_den
     for _ in range(max(excess, 0)):
         m_den_eps = np.polymul(m_den_eps, [eps, 1.0])
     return (sq_num, sq_den_eps), (m_num, m_den_eps)
 
 
-def exact_weights(d):
+def exact_weights(d, g):
     w = d["weights"]
-    return (np.array(w["s_num"], float), np.array(w["s_den"], float)), (
-        np.array(w["m_num"], float), np.array(w["m_den"], float))
+    c_num, c_den = noise_model(d, g)
+    m_num, m_den = m_weight(d)
+    return (np.polymul(np.array(w["s_num"], float), c_num),
+            np.polymul(np.array(w["s_den"], float), c_den)), (
+        np.polymul(m_num, c_num), np.polymul(m_den, c_den))
 
 
-def hinf_synth(hinf, name):
+def hinf_synth(hinf, path):
     out = subprocess.run(
-        [hinf, "synth", str(REPO / "designs" / f"{name}.toml"), "--json"],
+        [hinf, "synth", str(path), "--json"],
         check=True, capture_output=True, text=True)
     return json.loads(out.stdout)
 
@@ -202,16 +278,17 @@ def controller_tf(K):
     return np.array(kt.num[0][0], float), np.array(kt.den[0][0], float)
 
 
-def check_design(hinf, name, eps_list):
-    d = load_design(name)
-    proj = hinf_synth(hinf, name)
+def check_design(hinf, path, eps_list, pade_order, tmp):
+    path, d = with_pade_order(path, load_design(path), pade_order, tmp)
+    name = d["name"]
+    proj = hinf_synth(hinf, path)
     lam = proj["lambda"]
     c0 = (np.array(proj["controller"]["num"]), np.array(proj["controller"]["den"]))
     g = synthesis_model(d)
-    wq_x, wr_x = exact_weights(d)
+    wq_x, wr_x = exact_weights(d, g)
     rows = []
     for eps in eps_list:
-        wq, wr = regularised_weights(d, eps)
+        wq, wr = regularised_weights(d, g, eps)
         K, cl, gam, rcond = mixsyn_eps(g, wq, wr)
         k = controller_tf(K)
         cl_norm = float(ct.linfnorm(cl)[0])
@@ -233,7 +310,10 @@ def check_design(hinf, name, eps_list):
           and abs(extrap / lam - 1.0) < EXTRAP_RTOL
           and all(row["gamma"] <= row["j_c0"] * (1 + CONSISTENCY_RTOL) for row in rows)
           and all(row["k_stable"] for row in rows))
-    return dict(ok=ok, name=name, scenario=d["design"]["scenario"], lam=lam,
+    scenario = d["design"]["scenario"]
+    if scenario == "pade":
+        scenario += f", order {d['design'].get('pade_order', 1)}"
+    return dict(ok=ok, name=name, scenario=scenario, lam=lam,
                 lam_lo=proj["lambda_lo"], generic=proj.get("generic"), c0=c0,
                 rows=rows, extrap=extrap, extrap_rel=extrap / lam - 1.0,
                 j_exact=j_exact, c0_stable=closed_loop_stable(g, c0))
@@ -270,9 +350,9 @@ def print_design(res):
 
 def timing(hinf, runs):
     import slycot
-    d = load_design("fig5-k50")
+    d = load_design(REPO / "designs" / "fig5-k50.toml")
     g = synthesis_model(d)
-    wq, wr = regularised_weights(d, 1e-3)
+    wq, wr = regularised_weights(d, g, 1e-3)
     G, Wq, Wr = ct.tf(*g), ct.tf(*wq), ct.tf(*wr)
     P = ct.augw(G, Wq, Wr, None)
     n, m, p = P.A.shape[0], P.B.shape[1], P.C.shape[0]
@@ -313,7 +393,10 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--hinf", default=str(REPO / "target" / "release" / "hinf"))
     ap.add_argument("--eps", default="1e-2,1e-3,1e-4")
-    ap.add_argument("--designs", default=",".join(DESIGNS))
+    ap.add_argument("designs", nargs="*", metavar="DESIGN",
+                    help="design files (default: designs/*.toml); a bare name means designs/NAME.toml")
+    ap.add_argument("--pade-order", type=int, default=None,
+                    help="the Pade order of every pade design, on both sides (default: the file's)")
     ap.add_argument("--no-timing", action="store_true")
     ap.add_argument("--runs", type=int, default=20)
     args = ap.parse_args()
@@ -329,15 +412,28 @@ def main():
     print(f"python-control {ct.__version__}, slycot {slycot.__version__}, numpy {np.__version__}")
     print("gamma(eps): mixsyn(G, w1 = Wq_eps on S, w2 = Wr_eps on M = K S); "
           "rel.diff = gamma/lambda - 1")
-    failed = []
-    for name in args.designs.split(","):
-        res = check_design(args.hinf, name, eps_list)
-        print_design(res)
-        if not res["ok"]:
-            failed.append(name)
+    if args.pade_order is not None and args.pade_order < 1:
+        sys.exit("--pade-order must be at least 1")
+    paths = [design_path(a) for a in args.designs] or sorted((REPO / "designs").glob("*.toml"))
+    failed, unchecked = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for path in paths:
+            try:
+                res = check_design(args.hinf, path, eps_list, args.pade_order, tmp)
+            except slycot.exceptions.SlycotError as e:
+                # Not a disagreement: the state-space solver refuses the regularised
+                # problem (an integrating plant keeps its jw-axis pole in G).
+                reason = " ".join(str(e).split()) or type(e).__name__
+                print(f"\n## {path}: NOT CHECKED, mixsyn (SB10AD) refused the regularised problem: {reason}")
+                unchecked.append(path.stem)
+                continue
+            print_design(res)
+            if not res["ok"]:
+                failed.append(res["name"])
     if not args.no_timing:
         timing(args.hinf, args.runs)
-    print(f"\n{'all designs agree' if not failed else 'DISAGREE: ' + ', '.join(failed)}")
+    print(f"\n{'all checked designs agree' if not failed else 'DISAGREE: ' + ', '.join(failed)}"
+          + (f"; not checked: {', '.join(unchecked)}" if unchecked else ""))
     return 1 if failed else 0
 
 
