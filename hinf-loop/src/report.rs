@@ -98,6 +98,8 @@ pub struct RunReport<Step> {
     pub stopped_by_hinf: Vec<String>,
     /// How far `run.csv` goes (none in a soak or when it could not be read).
     pub records: Option<RecordsExtent>,
-    /// What `hinf run` itself could not do (read the records, draw the plot).
+    /// What `hinf run` itself could not do (read the records, draw the
+    /// plot), and a step response that had not settled when the run ended
+    /// (`step.settled` false: the metrics describe a truncated response).
     pub problems: Vec<String>,
 }

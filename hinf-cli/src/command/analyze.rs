@@ -87,8 +87,9 @@ fn cert_line(label: &str, c: &Certificate) -> String {
     s
 }
 
-/// The readable report.
-pub fn summary(name: &str, a: &Analysis) -> String {
+/// The readable report; `sim` is the design's `[sim]` (for the note on a
+/// step response that has not settled).
+pub fn summary(name: &str, a: &Analysis, sim: &hinf::design::SimSpec) -> String {
     let mut out = format!("design             {name} (scenario {})\n", a.scenario);
     out += &format!("lambda             {:.8}\n", a.lambda);
     out += &cert_line("paper certificate", &a.certificates.paper);
@@ -139,6 +140,10 @@ pub fn summary(name: &str, a: &Analysis) -> String {
         s.peak_control,
         if s.diverged { ", DIVERGED" } else { "" }
     );
+    let (end, by_load) = crate::simulate::window_end(sim, sim.t_end);
+    if let Some(n) = crate::simulate::not_settled(s, end, by_load, "raise [sim] t_end") {
+        out += &format!("{:<18} {n}\n", "NOTE");
+    }
     out
 }
 
@@ -153,7 +158,7 @@ pub fn run(args: AnalyzeArgs) -> CmdResult {
         let v = serde_json::to_value(&named).map_err(|e| Failure::Other(e.into()))?;
         println!("{v}");
     } else {
-        print!("{}", summary(&design.name, &a));
+        print!("{}", summary(&design.name, &a, &design.sim));
     }
     Ok(())
 }

@@ -286,6 +286,9 @@ pub fn run(args: RunArgs) -> CmdResult {
                 m.peak_control
             );
         }
+        for p in &report.problems {
+            println!("  NOTE: {p}");
+        }
         println!("  wrote {}", args.out.display());
     }
     outcome.into_result().map(|_| ())
@@ -417,6 +420,16 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
         .as_ref()
         .filter(|_| completed)
         .and_then(|r| step_metrics(r, &design));
+    if let (Some(m), Some(r)) = (&metrics, &recs) {
+        let t_last = r.t.last().copied().unwrap_or(0.0);
+        let (end, by_load) = crate::simulate::window_end(&design.sim, t_last);
+        let fix = format!(
+            "run more --steps (this run had {steps}; the default is the design's [sim] t_end/ts)"
+        );
+        if let Some(n) = crate::simulate::not_settled(m, end, by_load, &fix) {
+            problems.push(n);
+        }
+    }
     if let Some(r) = recs.as_ref().filter(|r| !r.t.is_empty()) {
         let title = format!("{} across processes ({mode}, {wait})", design.name);
         if let Err(e) = plot(r, &title, &args.out.join(RUN_SVG)) {

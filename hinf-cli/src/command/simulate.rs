@@ -6,6 +6,7 @@ use clap::Args;
 use serde_json::json;
 
 use crate::{CmdResult, Failure};
+use hinf::analysis::metrics::StepMetrics;
 use hinf::analysis::simulate::{SimError, SimOptions, SimResult, simulate};
 use hinf::design::Design;
 use hinf::sim::stepper::{DeployedRunError, deployed_step_response};
@@ -36,6 +37,39 @@ pub(crate) fn sim_is_invalid(e: &SimError) -> bool {
         | SimError::NotFinite(_)
         | SimError::TooManySamples { .. } => true,
         SimError::Realisation { .. } => false,
+    }
+}
+
+/// The note for step metrics that have not settled
+/// ([`StepMetrics::settled`]): the setpoint window ended at `window_end` s —
+/// the end of the run (`end` says how to lengthen it) or the load step —
+/// before y stayed within 2 % of the reference. `None` when it settled.
+pub(crate) fn not_settled(
+    m: &StepMetrics,
+    window_end: f64,
+    by_load: bool,
+    end: &str,
+) -> Option<String> {
+    if m.settled {
+        return None;
+    }
+    let (when, fix) = if by_load {
+        ("the load step", "move [sim] load_time later")
+    } else {
+        ("the end of the run", end)
+    };
+    Some(format!(
+        "not settled: y had not come to stay within 2 % of the reference by {when} (t = {window_end} s), so the step metrics (diverged included) describe a truncated response unless the loop is unstable; {fix}"
+    ))
+}
+
+/// Where the setpoint window of a design's run of `t_end` s ends, and
+/// whether the load step ends it.
+pub(crate) fn window_end(sim: &hinf::design::SimSpec, t_end: f64) -> (f64, bool) {
+    if sim.load_step != 0.0 && sim.load_time < t_end {
+        (sim.load_time, true)
+    } else {
+        (t_end, false)
     }
 }
 
@@ -95,6 +129,8 @@ pub fn run(args: SimulateArgs) -> CmdResult {
         o.dt = design.deploy.discrete.ts;
     }
     let m = &run.metrics;
+    let (end, by_load) = window_end(&design.sim, o.t_end);
+    let note = not_settled(m, end, by_load, "raise [sim] t_end");
     if args.json {
         let v = json!({
             "name": design.name,
@@ -106,6 +142,7 @@ pub fn run(args: SimulateArgs) -> CmdResult {
             "load_step": o.load_step,
             "load_time": o.load_time,
             "step": m,
+            "problems": note.iter().collect::<Vec<_>>(),
         });
         println!("{v}");
     } else {
@@ -128,6 +165,10 @@ pub fn run(args: SimulateArgs) -> CmdResult {
         println!("steady-state error {:.3e}", m.steady_state_error);
         println!("peak |u|           {:.6}", m.peak_control);
         println!("diverged           {}", m.diverged);
+        println!("settled            {}", m.settled);
+        if let Some(n) = &note {
+            println!("NOTE               {n}");
+        }
     }
     Ok(())
 }

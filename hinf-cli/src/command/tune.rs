@@ -161,6 +161,11 @@ fn summary(r: &TuneResult, name: &str, file: &Path, written: Option<(&Path, &str
         m.peak_control,
         if m.diverged { ", DIVERGED" } else { "" }
     );
+    let sim = &r.design.sim;
+    let (end, by_load) = crate::simulate::window_end(sim, sim.t_end);
+    if let Some(n) = crate::simulate::not_settled(m, end, by_load, "raise [sim] t_end") {
+        s += &format!("NOTE          {n}\n");
+    }
     s += &format!(
         "monotone      {} over k in [{:.6}, {:.6}] ({} evaluations)\n",
         if r.monotone {

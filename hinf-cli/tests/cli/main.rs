@@ -8,5 +8,6 @@ mod codegen_cli;
 mod errors_cli;
 mod export_cli;
 mod q31_range;
+mod settled_cli;
 mod synth_cli;
 mod tune_cli;

@@ -29,6 +29,10 @@
 //!   SETTLING_BAND·|reference|` in the setpoint window; `None` when the
 //!   window's last sample is outside it, when the window is empty, or when
 //!   the run diverged.
+//! - **Settled** ([`StepMetrics::settled`]): the settling time exists. A run
+//!   whose setpoint window ends (its `--steps`, `[sim] t_end`, or the load
+//!   step) before y stays in the band has not settled: its overshoot, IAE
+//!   and final error describe a truncated response, and the commands flag it.
 //! - IAE is the trapezoidal rule over the samples, `Σ ½(|e[i]| + |e[i−1]|)·
 //!   (t[i] − t[i−1])` with `e = r − y`: it covers `[t[0], t[n−1]]`.
 
@@ -103,6 +107,12 @@ pub struct StepMetrics {
     pub peak_control: f64,
     /// Non-finite, beyond [`divergence_limit`] or a growing oscillation.
     pub diverged: bool,
+    /// y entered the 2 % band and stayed in it before the setpoint window
+    /// ended (`settling_time_2pct` is a time). False for a run too short to
+    /// settle (or whose load step comes first), whose metrics then describe
+    /// a truncated response — the growth test of `diverged` included, which
+    /// can take a transient cut short for growth — and for an unstable loop.
+    pub settled: bool,
 }
 
 /// A load step at the process input.
@@ -208,5 +218,6 @@ pub fn step_metrics(
         steady_state_error: n.checked_sub(1).map_or(f64::NAN, |l| r[l] - y[l]),
         peak_control: u.iter().map(|v| v.abs()).fold(0.0, f64::max),
         diverged,
+        settled: settling_time_2pct.is_some(),
     }
 }

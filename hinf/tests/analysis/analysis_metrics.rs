@@ -298,3 +298,27 @@ fn the_continuous_simulation_stops_at_the_divergence_bound() {
     assert!(run.metrics.diverged);
     assert_eq!(run.metrics.settling_time_2pct, None);
 }
+
+/// `settled` says whether the settling time exists: a continuous run of the
+/// paper's Smith design cut at 10 s (its step settles in about 19 s) has not
+/// settled, the default 60 s run has.
+#[test]
+fn a_run_cut_before_the_settling_is_not_settled() {
+    let d = hinf::design::builtin::design("smith-k0.5")
+        .unwrap()
+        .unwrap();
+    let syn = hinf::synthesis::synthesize(&d.problem).unwrap();
+    let full = hinf::analysis::simulate::simulate(&syn, &d.sim)
+        .unwrap()
+        .metrics;
+    assert!(
+        full.settled && full.settling_time_2pct.is_some(),
+        "{full:?}"
+    );
+    let mut short = d.sim.clone();
+    short.t_end = 10.0;
+    let cut = hinf::analysis::simulate::simulate(&syn, &short)
+        .unwrap()
+        .metrics;
+    assert!(!cut.settled && cut.settling_time_2pct.is_none(), "{cut:?}");
+}

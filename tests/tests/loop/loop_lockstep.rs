@@ -38,7 +38,7 @@ struct SimulateOutput {
 
 /// Every field of step metrics, the floats as their bits: equal only for
 /// identical metrics. Exhaustive, so that a new field cannot be left out.
-fn bits(m: &StepMetrics) -> (u64, Option<u64>, u64, u64, u64, bool) {
+fn bits(m: &StepMetrics) -> (u64, Option<u64>, u64, u64, u64, bool, bool) {
     let StepMetrics {
         overshoot_pct,
         settling_time_2pct,
@@ -46,6 +46,7 @@ fn bits(m: &StepMetrics) -> (u64, Option<u64>, u64, u64, u64, bool) {
         steady_state_error,
         peak_control,
         diverged,
+        settled,
     } = *m;
     (
         overshoot_pct.to_bits(),
@@ -54,6 +55,7 @@ fn bits(m: &StepMetrics) -> (u64, Option<u64>, u64, u64, u64, bool) {
         steady_state_error.to_bits(),
         peak_control.to_bits(),
         diverged,
+        settled,
     )
 }
 
