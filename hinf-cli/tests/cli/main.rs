@@ -8,6 +8,7 @@ mod codegen_cli;
 mod errors_cli;
 mod export_cli;
 mod q31_range;
+mod readme_defaults;
 mod settled_cli;
 mod synth_cli;
 mod tune_cli;

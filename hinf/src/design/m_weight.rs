@@ -24,9 +24,10 @@ use crate::model::poly::Poly;
 pub enum MWeightForm {
     /// `Wr = k·s`.
     Ks,
-    /// `Wr = k·(1 + (π/T)·s)` with T the plant's delay: the weight rises
-    /// above k at ω = T/π, where the first-order Padé model's phase error
-    /// becomes large.
+    /// `Wr = k·(1 + (π/T)·s)` with T the plant's delay, the paper's
+    /// formula for design (ii): the weight rises above k from ω = T/π rad/s
+    /// (the paper's text puts the break at π/T; the two differ by 10 % at
+    /// its T = 3 s, by 10× at T = 10 s).
     Pade,
 }
 
