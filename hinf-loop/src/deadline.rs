@@ -16,6 +16,9 @@ const NANOS_PER_SEC: f64 = 1e9;
 /// conversion to [`Duration`] finite.
 pub const MAX_DEADLINE_S: f64 = 86_400.0;
 
+/// Below this, a whole period count is exact as an integer (2^53).
+const WHOLE_PRINT_LIMIT: f64 = 9_007_199_254_740_992.0;
+
 /// A deadline: a time or a number of sample periods.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Deadline {
@@ -101,6 +104,10 @@ impl std::fmt::Display for Deadline {
     /// The shortest text that parses back to the same deadline.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match *self {
+            // Whole counts print as they are written (`2periods`).
+            Deadline::Periods(n) if n == n.trunc() && n.abs() < WHOLE_PRINT_LIMIT => {
+                write!(f, "{}periods", n as i64)
+            }
             Deadline::Periods(n) => write!(f, "{n:?}periods"),
             Deadline::Time(d) => {
                 let ns = d.as_nanos();

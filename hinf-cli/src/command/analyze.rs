@@ -143,8 +143,9 @@ fn margin_lines(a: &Analysis) -> String {
     )
 }
 
-/// The readable report.
-pub fn summary(name: &str, a: &Analysis) -> String {
+/// The readable report; `sim` is the design's `[sim]` (for the note on a
+/// step response that has not settled).
+pub fn summary(name: &str, a: &Analysis, sim: &hinf::design::SimSpec) -> String {
     let mut out = format!("design             {name} (scenario {})\n", a.scenario);
     out += &format!("lambda             {:.8}\n", a.lambda);
     out += &cert_line("paper certificate", &a.certificates.paper);
@@ -203,6 +204,10 @@ pub fn summary(name: &str, a: &Analysis) -> String {
         s.peak_control,
         if s.diverged { ", DIVERGED" } else { "" }
     );
+    let (end, by_load) = crate::simulate::window_end(sim, sim.t_end);
+    if let Some(n) = crate::simulate::not_settled(s, end, by_load, "raise [sim] t_end") {
+        out += &format!("{:<18} {n}\n", "NOTE");
+    }
     out
 }
 
@@ -223,7 +228,7 @@ pub fn run(args: AnalyzeArgs) -> CmdResult {
         let v = serde_json::to_value(&named).map_err(|e| Failure::Other(e.into()))?;
         println!("{v}");
     } else {
-        print!("{}", summary(&design.name, &a));
+        print!("{}", summary(&design.name, &a, &design.sim));
         if let Some(o) = &smith_load_offset {
             print!("{}", offset_line(o));
         }

@@ -104,10 +104,11 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 }
 
 /// Every field of step metrics, the floats as their bits.
-fn bits(m: &StepMetrics) -> (u64, Option<u64>, u64, u64, u64, bool) {
+fn bits(m: &StepMetrics) -> (u64, Option<u64>, u64, u64, u64, bool, bool) {
     let StepMetrics {
         overshoot_pct,
         settling_time_2pct,
+        settled,
         iae,
         steady_state_error,
         peak_control,
@@ -120,6 +121,7 @@ fn bits(m: &StepMetrics) -> (u64, Option<u64>, u64, u64, u64, bool) {
         steady_state_error.to_bits(),
         peak_control.to_bits(),
         diverged,
+        settled,
     )
 }
 
