@@ -21,9 +21,10 @@ so this script regularises them by eps:
 and calls mixsyn(G, w1=Wq_eps, w2=Wr_eps) (w2 weights K*S = M). G is the
 synthesis model: B/A for the `neglect` and `smith` scenarios, and
 B*P(-s)/(A*P(s)) for `pade`, with P the Pade denominator of the design's
-`pade_order` (or --pade-order) from python-control's own `control.pade`. A
-design with a `[noise]` C(s) weights both terms by C/A0 (A0 the synthesis
-model's denominator, P(0) = 1 as hinf forms it): it is folded into Wq and Wr,
+`pade_order` (or --pade-order) from python-control's own `control.pade`
+(normalised to P(0) = 1 as hinf forms it). A design with a `[noise]` C(s)
+weights both terms by C/A (A the plant's denominator, in every scenario: the
+Pade synthesis carries the same C*P over A*P): it is folded into Wq and Wr,
 its jw-axis poles regularised as Aq's. An M weight given by its form,
 `m = { form = "ks" | "pade", k }`, is expanded here (k*s, k*(1 + (pi/T)s)).
 
@@ -191,10 +192,12 @@ def m_weight(d):
 
 
 def noise_model(d, g):
-    """C/A0 as (num, den): 1 without [noise]."""
+    """C/A as (num, den): the process's disturbance model, C over the plant's A in
+    every scenario (hinf's Pade synthesis carries the same C*P over A*P); 1 without
+    [noise]."""
     if "noise" not in d:
         return np.array([1.0]), np.array([1.0])
-    return np.array(d["noise"]["num"], float), g[1]
+    return np.array(d["noise"]["num"], float), np.array(d["plant"]["den"], float)
 
 
 def shift_axis_roots(den, eps):
@@ -208,7 +211,7 @@ def shift_axis_roots(den, eps):
 
 
 def regularised_weights(d, g, eps):
-    """Wq_eps and Wr_eps as (num, den) pairs, highest power first, with C/A0 folded in."""
+    """Wq_eps and Wr_eps as (num, den) pairs, highest power first, with C/A folded in."""
     w = d["weights"]
     c_num, c_den = noise_model(d, g)
     sq_num = np.polymul(np.array(w["s_num"], float), c_num)

@@ -57,10 +57,10 @@ design = { scenario = "smith", model_delay = 2.5, delay_bound = 0.5 }
     ),
     (
         "osc-pade",
-        // C = (s² + 1.4 s + 1)·P(s), P the order-2 Padé denominator for T = 1 s.
+        // C = s² + 1.4 s + 1 over the plant's A (the synthesis carries C·P over A·P).
         r#"name = "osc-pade"
 plant = { num = [1.0], den = [1.0, 0.2, 1.0], delay = 1.0 }
-noise = { num = [0.08333333333333333, 0.6166666666666667, 1.7833333333333332, 1.9, 1.0] }
+noise = { num = [1.0, 1.4, 1.0] }
 weights = { s_num = [1.0], s_den = [1.0, 0.0], m_num = [3.141592653589793, 1.0], m_den = [1.0] }
 design = { scenario = "pade", pade_order = 2 }
 "#,
