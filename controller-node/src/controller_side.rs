@@ -90,23 +90,12 @@ impl ControllerError {
     /// The process exit status: incompatible peer, run taken, peer lost, or failed.
     pub fn exit(&self) -> Exit {
         match self {
-            ControllerError::Transport(
-                TransportError::IncompatibleVersion { .. }
-                | TransportError::IncompatibleTypes { .. }
-                | TransportError::Iceoryx2VersionMismatch { .. }
-                | TransportError::PeriodMismatch { .. }
-                | TransportError::IdentityMismatch { .. }
-                | TransportError::RefusedIdentity { .. },
-            ) => Exit::Incompatible,
-            // This user's iceoryx2 root or shared memory: the message says what to change.
-            ControllerError::Transport(TransportError::Domain(_)) => Exit::Invalid,
-            ControllerError::Transport(TransportError::RunTaken { .. }) => Exit::RunTaken,
+            ControllerError::Transport(e) => e.exit(),
             // Only incompatible plants came: that is the reason, not their absence.
             ControllerError::NoPlant {
                 refused: Some(_), ..
             } => Exit::Incompatible,
             ControllerError::NoPlant { .. } | ControllerError::PlantLost { .. } => Exit::PeerLost,
-            _ => Exit::Failed,
         }
     }
 }

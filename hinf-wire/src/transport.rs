@@ -195,6 +195,25 @@ pub enum TransportError {
     },
 }
 
+impl TransportError {
+    /// The process exit status this error stands for (the same in both
+    /// processes): an incompatible peer, a run id taken, invalid input (this
+    /// user's iceoryx2 domain: the message says what to change), or failed.
+    pub fn exit(&self) -> Exit {
+        match self {
+            TransportError::IncompatibleVersion { .. }
+            | TransportError::IncompatibleTypes { .. }
+            | TransportError::Iceoryx2VersionMismatch { .. }
+            | TransportError::PeriodMismatch { .. }
+            | TransportError::IdentityMismatch { .. }
+            | TransportError::RefusedIdentity { .. } => Exit::Incompatible,
+            TransportError::Domain(_) => Exit::Invalid,
+            TransportError::RunTaken { .. } => Exit::RunTaken,
+            _ => Exit::Failed,
+        }
+    }
+}
+
 pub(crate) fn ipc_err(what: impl Into<String>, e: impl Debug) -> TransportError {
     TransportError::Ipc {
         what: what.into(),

@@ -160,17 +160,7 @@ impl PlantSimError {
     /// The process exit status for this error: incompatible peer, peer lost, or failed.
     pub fn exit(&self) -> Exit {
         match self {
-            PlantSimError::Transport(
-                TransportError::IncompatibleVersion { .. }
-                | TransportError::IncompatibleTypes { .. }
-                | TransportError::Iceoryx2VersionMismatch { .. }
-                | TransportError::PeriodMismatch { .. }
-                | TransportError::IdentityMismatch { .. }
-                | TransportError::RefusedIdentity { .. },
-            ) => Exit::Incompatible,
-            // This user's iceoryx2 root or shared memory: the message says what to change.
-            PlantSimError::Transport(TransportError::Domain(_)) => Exit::Invalid,
-            PlantSimError::Transport(TransportError::RunTaken { .. }) => Exit::RunTaken,
+            PlantSimError::Transport(e) => e.exit(),
             // Only unacceptable controllers came: that is the reason.
             PlantSimError::NoController {
                 refused: Some(_), ..

@@ -22,35 +22,10 @@ use hinf_wire::{
 };
 use integration_tests::{Proc, bin, read_run_json, scratch_dir, unique_run_id, workspace_root};
 
+use crate::loop_faults::{args, controller, design_file, plant};
+
 /// Bounds a hang (a failure guard, not a synchronisation).
 const HANG_GUARD: Duration = Duration::from_secs(60);
-
-/// The design the tests run: ts = 0.05 s.
-const DESIGN: &str = "smith-k0.5";
-
-fn design_file() -> String {
-    workspace_root()
-        .join("designs")
-        .join(format!("{DESIGN}.toml"))
-        .display()
-        .to_string()
-}
-
-fn args(list: &[&str]) -> Vec<String> {
-    list.iter().map(|s| s.to_string()).collect()
-}
-
-fn plant(run: &str, extra: &[&str]) -> Proc {
-    let mut a = args(&["--design", &design_file(), "--run-id", run]);
-    a.extend(args(extra));
-    Proc::spawn("plant-sim", &a)
-}
-
-fn controller(run: &str, extra: &[&str]) -> Proc {
-    let mut a = args(&["--design", DESIGN, "--run-id", run]);
-    a.extend(args(extra));
-    Proc::spawn("controller-node", &a)
-}
 
 fn signal(p: &Proc, sig: i32) {
     // SAFETY: kill(2) on a child we started and have not reaped.

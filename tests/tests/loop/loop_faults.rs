@@ -19,7 +19,7 @@ use integration_tests::{Proc, scratch_dir, unique_run_id, workspace_root};
 /// Bounds a hang (a failure guard, not a synchronisation).
 const HANG_GUARD: Duration = Duration::from_secs(60);
 
-/// The design every fault test runs: ts = 0.05 s.
+/// The design every fault and admission test runs (through `plant` and `controller`): ts = 0.05 s.
 const DESIGN: &str = "smith-k0.5";
 
 /// Its sample period, s (designs/smith-k0.5.toml).
@@ -38,7 +38,7 @@ const CONTROLLER_LOSS_PERIODS: u64 = 2;
 /// preset's pin window, with margin. A restart from rest misses by O(0.1–1).
 const BUMP_TOL: f64 = 1e-6;
 
-fn design_file() -> String {
+pub(crate) fn design_file() -> String {
     workspace_root()
         .join("designs")
         .join(format!("{DESIGN}.toml"))
@@ -46,17 +46,17 @@ fn design_file() -> String {
         .to_string()
 }
 
-fn args(list: &[&str]) -> Vec<String> {
+pub(crate) fn args(list: &[&str]) -> Vec<String> {
     list.iter().map(|s| s.to_string()).collect()
 }
 
-fn plant(run: &str, extra: &[&str]) -> Proc {
+pub(crate) fn plant(run: &str, extra: &[&str]) -> Proc {
     let mut a = args(&["--design", &design_file(), "--run-id", run]);
     a.extend(args(extra));
     Proc::spawn("plant-sim", &a)
 }
 
-fn controller(run: &str, extra: &[&str]) -> Proc {
+pub(crate) fn controller(run: &str, extra: &[&str]) -> Proc {
     let mut a = args(&["--design", DESIGN, "--run-id", run]);
     a.extend(args(extra));
     Proc::spawn("controller-node", &a)
