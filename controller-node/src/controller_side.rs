@@ -2,6 +2,7 @@
 //! to the first plant instance that answers, answer every measurement,
 //! refuse a second plant, tell a stalled plant from a dead one.
 
+use std::path::PathBuf;
 use std::time::Duration;
 
 use hinf_loop::args::{DEFAULT_LOCKSTEP_TIMEOUT, DEFAULT_PLANT_TIMEOUT_REALTIME, OnPlantLost};
@@ -9,6 +10,7 @@ use hinf_loop::deadline::Deadline;
 use hinf_loop::event::{AnomalyLog, Event, Side, emit};
 use hinf_loop::exit::Exit;
 use hinf_loop::mode::Wait;
+use hinf_loop::records::{Record, RecordWriter};
 use hinf_loop::run_id::RunId;
 use hinf_loop::summary::ControllerSummary;
 use hinf_wire::clock::Monotonic;
@@ -38,6 +40,9 @@ pub struct ControllerConfig {
     pub hello_timeout: Deadline,
     /// The plant identity the law was designed for (sent in the hello).
     pub plant_identity: u64,
+    /// Where to write the controller's records (k, t, r, y as measured, u
+    /// as answered, the measurement's status); none: not written.
+    pub records: Option<PathBuf>,
 }
 
 /// How often a controller repeats its [`Hello`] until the plant answers (a
@@ -84,6 +89,9 @@ pub enum ControllerError {
         /// Silence at detection, s.
         silent_s: f64,
     },
+    /// Writing the records failed.
+    #[error("writing the records: {0}")]
+    Records(#[from] std::io::Error),
 }
 
 impl ControllerError {
@@ -96,6 +104,7 @@ impl ControllerError {
                 refused: Some(_), ..
             } => Exit::Incompatible,
             ControllerError::NoPlant { .. } | ControllerError::PlantLost { .. } => Exit::PeerLost,
+            ControllerError::Records(_) => Exit::Failed,
         }
     }
 }
@@ -327,7 +336,19 @@ pub fn run(
         wake: cfg.wake,
         ts,
         steps: None,
+        iox2_config: Some(
+            hinf_wire::domain::domain()
+                .map_err(TransportError::from)?
+                .config_file()
+                .display()
+                .to_string(),
+        ),
     });
+    let mut records = cfg
+        .records
+        .as_deref()
+        .map(RecordWriter::create)
+        .transpose()?;
     let mut seq = SeqCounter::default();
     let mut anomalies = AnomalyLog::new(Side::Controller);
     let mut refusals = Refusals::default();
@@ -377,6 +398,9 @@ pub fn run(
         loop {
             let arrived = Monotonic::now();
             if m.status & plant_status::FINAL != 0 {
+                if let Some(w) = records.take() {
+                    w.finish()?;
+                }
                 summary.lost += seq.lost;
                 summary.duplicated += seq.duplicated;
                 summary.contiguous = summary.lost == 0 && summary.duplicated == 0;
@@ -414,6 +438,18 @@ pub fn run(
                 };
                 transport::publish(&ports.actuations, a)?;
                 transport::notify(&ports.u_ready, m.status & plant_status::EVENT_WAKE != 0)?;
+                if let Some(w) = records.as_mut() {
+                    // The plant's SAFE_ACTUATION bit is about its previous
+                    // period; a record's marks its own u, which is ours.
+                    w.write(&Record {
+                        k: m.seq,
+                        t: m.t,
+                        r: m.r,
+                        y: m.y,
+                        u,
+                        status: m.status & !plant_status::SAFE_ACTUATION,
+                    })?;
+                }
                 summary.samples += 1;
                 answered_here += 1;
             }

@@ -66,6 +66,7 @@ fn main() -> ExitCode {
         stall_limit: args.stall_limit,
         hello_timeout: args.hello_timeout,
         plant_identity,
+        records: args.records,
     };
     if let Some(prio) = args.rt_priority {
         match hinf_wire::sched::set_realtime(prio) {

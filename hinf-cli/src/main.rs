@@ -18,7 +18,7 @@ mod export;
 mod present;
 
 use command::{
-    analyze, bench, codegen, demo, figures, inspect, response, run, simulate, synth, tune,
+    analyze, bench, codegen, demo, figures, inspect, plant, response, run, simulate, synth, tune,
 };
 
 /// Robust H∞ control of time-delay processes: synthesis, analysis, code
@@ -51,6 +51,8 @@ pub enum Command {
     Codegen(codegen::CodegenArgs),
     /// Decode and validate a coefficient blob.
     Inspect(inspect::InspectArgs),
+    /// The ZOH-exact discrete plant, its schedule and order of operations, for a foreign simulator.
+    Plant(plant::PlantArgs),
     /// Run the loop across processes over iceoryx2.
     Run(run::RunArgs),
     /// Latency, jitter and synthesis benchmarks.
@@ -109,6 +111,7 @@ fn main() -> ExitCode {
         Some(Command::Figures(a)) => figures::run(a),
         Some(Command::Codegen(a)) => codegen::run(a),
         Some(Command::Inspect(a)) => inspect::run(a),
+        Some(Command::Plant(a)) => plant::run(a),
         Some(Command::Run(a)) => run::run(a),
         Some(Command::Bench(a)) => bench::run(a),
         Some(Command::Demo(a)) => demo::run(a),

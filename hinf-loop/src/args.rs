@@ -291,6 +291,10 @@ pub struct ControllerArgs {
     /// How long to look for a plant before giving up (a time or periods).
     #[arg(long, default_value_t = DEFAULT_HELLO_TIMEOUT)]
     pub hello_timeout: Deadline,
+    /// Write the controller's records (k,t,r,y,u,status: each answered
+    /// measurement and its u) to this CSV file, as the plant's run.csv.
+    #[arg(long)]
+    pub records: Option<PathBuf>,
 }
 
 /// Where the controller's coefficient set comes from.
@@ -320,6 +324,7 @@ impl ControllerArgs {
             stall_limit: DEFAULT_STALL_LIMIT,
             rt_priority: None,
             hello_timeout: DEFAULT_HELLO_TIMEOUT,
+            records: None,
         }
     }
 
@@ -336,6 +341,7 @@ impl ControllerArgs {
         a.flag("--stall-limit", self.stall_limit);
         a.opt("--rt-priority", self.rt_priority);
         a.flag("--hello-timeout", self.hello_timeout);
+        a.opt("--records", self.records.as_ref().map(|p| p.display()));
         a.0
     }
 }
@@ -410,6 +416,7 @@ mod tests {
         blob.plant_timeout = Some(Deadline::Time(Duration::from_millis(25)));
         blob.stall_limit = Deadline::Periods(40.0);
         blob.rt_priority = Some(3);
+        blob.records = Some("out/controller.csv".into());
         for a in [builtin, blob] {
             let argv = std::iter::once("controller-node".to_string()).chain(a.to_args());
             assert_eq!(ControllerArgs::try_parse_from(argv).unwrap(), a);

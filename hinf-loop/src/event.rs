@@ -52,6 +52,10 @@ pub enum Event {
         /// Samples to run (the plant only).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         steps: Option<u64>,
+        /// The iceoryx2 config file of this user's domain, for a foreign
+        /// peer to load (`hinf run --plant-cmd` passes it on).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        iox2_config: Option<String>,
     },
     /// A peer joined.
     Joined {
@@ -314,6 +318,7 @@ mod tests {
                 wake: Wait::Event,
                 ts: 0.05,
                 steps: Some(10),
+                iox2_config: Some("/run/user/0/hinf-iox2/iceoryx2.toml".into()),
             },
             Event::Joined {
                 k: 3,

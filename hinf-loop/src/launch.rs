@@ -475,6 +475,10 @@ pub struct Pair {
     /// What [`Pair::wait`] waited for in vain before it stopped both (a
     /// `ready` event or the end of the run), if anything.
     pub overdue: Option<String>,
+    /// Whether (plant, controller) must report `ready` within
+    /// [`READY_DEADLINE`]: a foreign plant (`hinf run --plant-cmd`) reports
+    /// no events.
+    pub expect_ready: [bool; 2],
 }
 
 impl Pair {
@@ -499,6 +503,7 @@ impl Pair {
             plant,
             controller,
             overdue: None,
+            expect_ready: [true, true],
         })
     }
 
@@ -536,6 +541,7 @@ impl Pair {
                 scanned[i] = r.seen.len();
                 if r.status.is_none()
                     && !ready[i]
+                    && self.expect_ready[i]
                     && self.overdue.is_none()
                     && started.elapsed() > READY_DEADLINE
                 {
@@ -614,6 +620,7 @@ mod tests {
             plant: forever("plant-sim"),
             controller: forever("controller-node"),
             overdue: None,
+            expect_ready: [true, true],
         };
         let pair = pair.wait(TERM_GRACE, SHORT_BOUND).unwrap();
         assert_eq!(

@@ -328,6 +328,13 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         wake: cfg.wake,
         ts,
         steps: Some(cfg.steps),
+        iox2_config: Some(
+            hinf_wire::domain::domain()
+                .map_err(TransportError::from)?
+                .config_file()
+                .display()
+                .to_string(),
+        ),
     });
 
     let mut admission = Admission::default();

@@ -6,6 +6,7 @@ pub mod codegen;
 pub mod demo;
 pub mod figures;
 pub mod inspect;
+pub mod plant;
 pub mod response;
 pub mod run;
 pub mod simulate;

@@ -50,6 +50,9 @@ use crate::design::Design;
 use crate::model::poly::Poly;
 use crate::model::rational::Rational;
 
+/// The matrix type of the sampled models (Φ).
+pub type Matrix = DMatrix<f64>;
+
 /// A delay of `T/ts` samples within this of an integer is that integer (the
 /// issue's tolerance: closer than this is rounding noise of `T/ts` in f64,
 /// farther is a real fraction that the modified z-transform handles).
@@ -436,6 +439,8 @@ pub struct DiscretePlant {
     load_time: f64,
     k: u64,
     y: f64,
+    /// n[k]: the measurement noise in `y`.
+    n: f64,
 }
 
 impl DiscretePlant {
@@ -480,6 +485,7 @@ impl DiscretePlant {
             x: DVector::zeros(nx),
         };
         let history = VecDeque::from(vec![0.0; model.delay.whole + 1]);
+        // At rest y[0] is the noise alone: n[0].
         let y = noise.next();
         Ok(DiscretePlant {
             x: DVector::zeros(model.order()),
@@ -490,6 +496,7 @@ impl DiscretePlant {
             load_time: spec.load_time,
             k: 0,
             y,
+            n: y,
         })
     }
 
@@ -535,11 +542,7 @@ impl DiscretePlant {
 
     /// Apply `u[k]` over `[k·ts, (k+1)·ts)`, advance to `k+1` and return `y[k+1]`.
     pub fn step(&mut self, u: f64) -> f64 {
-        let d = if self.time() >= self.load_time {
-            self.load_step
-        } else {
-            0.0
-        };
+        let d = self.load_now();
         self.history.push_back(u + d);
         // After the push: front = w[k−N−1], next = w[k−N].
         let w_prev = self.history[0];
@@ -548,8 +551,40 @@ impl DiscretePlant {
         let m = &self.model;
         self.x = &m.phi * &self.x + &m.gamma_prev * w_prev + &m.gamma_now * w_now;
         self.k += 1;
-        self.y = m.c.dot(&self.x) + self.noise.next();
+        self.n = self.noise.next();
+        self.y = m.c.dot(&self.x) + self.n;
         self.y
+    }
+
+    /// The load `d[k]` added to the input `u[k]` at the current sample:
+    /// `load_step` once `k·ts ≥ load_time`, else 0.
+    pub fn load_now(&self) -> f64 {
+        if self.time() >= self.load_time {
+            self.load_step
+        } else {
+            0.0
+        }
+    }
+
+    /// The measurement noise `n[k], n[k+1], …` (`count` values) from the
+    /// current sample on: the seeded, C/A-filtered sequence, all 0 without
+    /// noise. It does not depend on the input, so a simulator outside this
+    /// crate can take it as a table (`hinf plant --json`).
+    pub fn noise_ahead(&self, count: usize) -> Vec<f64> {
+        let mut noise = self.noise.clone();
+        std::iter::once(self.n)
+            .chain(std::iter::repeat_with(|| noise.next()))
+            .take(count)
+            .collect()
+    }
+
+    /// The inputs still to reach the plant, `w[k−N−1] … w[k−1]` (oldest
+    /// first; `N` whole samples of delay), and the state `x[k]`.
+    pub fn pending(&self) -> (Vec<f64>, Vec<f64>) {
+        (
+            self.history.iter().copied().collect(),
+            self.x.iter().copied().collect(),
+        )
     }
 }
 
@@ -645,6 +680,31 @@ mod tests {
             (0..20).map(|_| p.step(0.2)).collect::<Vec<_>>()
         };
         assert_eq!(run(), run());
+    }
+
+    #[test]
+    fn the_noise_table_is_the_noise_the_plant_adds() {
+        // At zero input the plant's output is 0, so y[k] is n[k] alone.
+        let spec = PlantSpec {
+            g: first_order(),
+            delay: 0.3,
+            ts: 0.1,
+            noise_filter: Some(Rational::new(
+                Poly::from_desc(&[1.0, 2.0]),
+                Poly::from_desc(&[1.0, 1.0]),
+            )),
+            noise_std: 0.1,
+            seed: 7,
+            load_step: 0.0,
+            load_time: 0.0,
+        };
+        let mut p = DiscretePlant::new(&spec).unwrap();
+        let steps = 30;
+        let table = p.noise_ahead(steps);
+        let mut seen = vec![p.output()];
+        seen.extend((1..steps).map(|_| p.step(0.0)));
+        assert_eq!(table, seen);
+        assert!(table.iter().any(|&n| n != 0.0));
     }
 
     #[test]
