@@ -82,7 +82,43 @@ pub struct RunArgs {
     /// Soak: no records, no plot; report whether the sequence numbers were contiguous.
     #[arg(long)]
     pub soak: bool,
+    /// Run a foreign plant instead of plant-sim: `sh -c CMD`, started once
+    /// controller-node is ready, with the environment HINF_RUN_ID,
+    /// HINF_MODE, HINF_WAIT, HINF_STEPS, HINF_TS, HINF_IOX2_CONFIG (the
+    /// domain's iceoryx2 config file), HINF_PLANT_JSON (`hinf plant --json`
+    /// of the design, written to DIR/plant.json), HINF_DESIGN and HINF_OUT
+    /// (DIR). run.csv is then the controller's records (each measurement
+    /// and its answer); a plant command that exits nonzero fails the run
+    /// and is named in run.json. The plant-sim flags (--controller-timeout,
+    /// --rt-priority for the plant) do not apply to it.
+    #[arg(long, value_name = "CMD")]
+    pub plant_cmd: Option<String>,
 }
+
+/// The environment of a `--plant-cmd` process: the run id.
+pub const ENV_RUN_ID: &str = "HINF_RUN_ID";
+/// `lockstep` or `realtime`.
+pub const ENV_MODE: &str = "HINF_MODE";
+/// How the controller waits: `event` or `poll`.
+pub const ENV_WAIT: &str = "HINF_WAIT";
+/// Samples to run.
+pub const ENV_STEPS: &str = "HINF_STEPS";
+/// The sample period, s (shortest round-trip text).
+pub const ENV_TS: &str = "HINF_TS";
+/// The path of this user's iceoryx2 config file (as controller-node reported it).
+pub const ENV_IOX2_CONFIG: &str = "HINF_IOX2_CONFIG";
+/// The path of the plant export (`hinf plant --json`) in `--out`.
+pub const ENV_PLANT_JSON: &str = "HINF_PLANT_JSON";
+/// The design file.
+pub const ENV_DESIGN: &str = "HINF_DESIGN";
+/// The output directory (`--out`).
+pub const ENV_OUT: &str = "HINF_OUT";
+
+/// The plant export a `--plant-cmd` process reads.
+const PLANT_JSON: &str = "plant.json";
+
+/// The name of a `--plant-cmd` process in messages and run.json.
+const PLANT_CMD_NAME: &str = "plant-cmd";
 
 /// Grace given to the surviving process after its peer failed, before it is
 /// stopped (it notices the loss itself within a few periods or its own timeout).
@@ -373,7 +409,7 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     // One run per --out at a time; a lock the kernel drops with its holder.
     let _lock = lock_out_dir(&args.out)?;
     // Nothing of an earlier run may pass as this run's.
-    for f in [RUN_CSV, RUN_JSON, RUN_SVG, CONTROLLER_BLOB] {
+    for f in [RUN_CSV, RUN_JSON, RUN_SVG, CONTROLLER_BLOB, PLANT_JSON] {
         match std::fs::remove_file(args.out.join(f)) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
                 return Err(Failure::Other(anyhow!(
@@ -385,7 +421,13 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
         }
     }
     // Both processes must be there before anything is generated.
-    for name in ["plant-sim", "controller-node"] {
+    let foreign = args.plant_cmd.as_deref();
+    let needed: &[&str] = if foreign.is_some() {
+        &["controller-node"]
+    } else {
+        &["plant-sim", "controller-node"]
+    };
+    for name in needed {
         sibling(name).map_err(|e| Failure::Other(e.into()))?;
     }
     let blob = controller_blob(&design, &args.out, args.model_delay.is_some())?;
@@ -414,10 +456,16 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     let started = Instant::now();
     // A pair that outlives every deadline of its own is stopped, not awaited for ever.
     let run_bound = plant_args.run_bound(steps, design.deploy.discrete.ts);
-    let pair = Pair::start(&plant_args, &ctl_args, [None, None])
-        .map_err(|e| Failure::Other(e.into()))?
-        .wait(PEER_FAILURE_GRACE, run_bound)
-        .map_err(|e| Failure::Other(e.into()))?;
+    let pair = match foreign {
+        None => Pair::start(&plant_args, &ctl_args, [None, None]),
+        Some(cmd) => {
+            ctl_args.records = plant_args.records.take();
+            start_foreign(cmd, args, &design, steps, &run, &ctl_args)?
+        }
+    }
+    .map_err(|e| Failure::Other(e.into()))?
+    .wait(PEER_FAILURE_GRACE, run_bound)
+    .map_err(|e| Failure::Other(e.into()))?;
     let wall_s = started.elapsed().as_secs_f64();
     let (plant, ctl) = (&pair.plant, &pair.controller);
     let plant_events = plant.events();
@@ -458,15 +506,29 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
             })
             .collect()
     };
-    let strangers: Vec<u32> = joined_by(&plant_events, ctl.pid())
-        .into_iter()
-        .chain(joined_by(&ctl_events, plant.pid()))
-        .collect();
+    // A foreign plant's pid is its own, not necessarily the shell's that
+    // hinf started: only plant-sim's binding is checked from outside.
+    let strangers: Vec<u32> = if foreign.is_some() {
+        Vec::new()
+    } else {
+        joined_by(&plant_events, ctl.pid())
+            .into_iter()
+            .chain(joined_by(&ctl_events, plant.pid()))
+            .collect()
+    };
     if !strangers.is_empty() {
         problems.push(format!(
             "{CROSSED_RUN}: this run's plant (pid {}) and controller (pid {}) were bound to processes {strangers:?}",
             plant.pid(),
             ctl.pid()
+        ));
+    }
+    if let (Some(cmd), Some(status)) = (foreign, plant.status())
+        && !status.success()
+    {
+        problems.push(format!(
+            "the plant command `{cmd}` exited with status {}",
+            exit_text(&child_exit(Some(status)))
         ));
     }
     let completed = strangers.is_empty()
@@ -503,15 +565,26 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
         .filter(|r| r.was_stopped())
         .map(|r| r.name().to_string())
         .collect();
-    let contiguous =
-        ps.as_ref().is_some_and(|p| p.contiguous) && cs.as_ref().is_some_and(|c| c.contiguous);
+    // A foreign plant reports nothing: the controller's side alone, and
+    // every step answered.
+    let contiguous = match foreign {
+        None => {
+            ps.as_ref().is_some_and(|p| p.contiguous) && cs.as_ref().is_some_and(|c| c.contiguous)
+        }
+        Some(_) => cs
+            .as_ref()
+            .is_some_and(|c| c.contiguous && c.samples == steps),
+    };
     let report = RunReport {
         name: design.name.clone(),
         run_id: run.to_string(),
         mode,
         wait,
         steps,
-        samples: ps.as_ref().map(|p| p.samples),
+        samples: match foreign {
+            None => ps.as_ref().map(|p| p.samples),
+            Some(_) => cs.as_ref().map(|c| c.samples),
+        },
         lost: cs.as_ref().map_or(0, |c| c.lost),
         superseded: ps.as_ref().map(|p| p.superseded),
         duplicated: ps.as_ref().map_or(0, |p| p.duplicated)
@@ -550,4 +623,70 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     )
     .with_context(|| format!("writing {}", json_path.display()))?;
     Ok(RunOutcome { report, json_path })
+}
+
+/// Start controller-node, wait for its `ready` (which names this user's
+/// iceoryx2 config), write the plant export and start `sh -c cmd` with the
+/// run's environment: the pair of a `--plant-cmd` run.
+fn start_foreign(
+    cmd: &str,
+    args: &RunArgs,
+    design: &Design,
+    steps: u64,
+    run: &RunId,
+    ctl_args: &ControllerArgs,
+) -> Result<Result<Pair, hinf_loop::launch::LaunchError>, Failure> {
+    use hinf_loop::launch::{Launch, READY_DEADLINE};
+    let export = crate::plant::Export::new(design, Some(steps), args.true_delay)?;
+    let plant_json = args.out.join(PLANT_JSON);
+    std::fs::write(&plant_json, export.to_json().to_string() + "\n")
+        .with_context(|| format!("writing {}", plant_json.display()))?;
+    let spawned = Launch::new(
+        "controller-node",
+        sibling("controller-node").map_err(|e| Failure::Other(e.into()))?,
+        ctl_args.to_args(),
+    )
+    .spawn();
+    let mut controller = match spawned {
+        Ok(c) => c,
+        Err(e) => return Ok(Err(e)),
+    };
+    let ready = controller.wait_event("ready", READY_DEADLINE, |e| {
+        matches!(e, Event::Ready { .. })
+    });
+    let config = match ready {
+        Ok(Event::Ready {
+            iox2_config: Some(c),
+            ..
+        }) => c,
+        Ok(_) => {
+            controller.kill();
+            return Err(Failure::Other(anyhow!(
+                "controller-node's ready event names no iceoryx2 config (an older controller-node?)"
+            )));
+        }
+        Err(e) => {
+            controller.kill();
+            return Ok(Err(e));
+        }
+    };
+    let out = std::path::absolute(&args.out).unwrap_or_else(|_| args.out.clone());
+    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let plant = Launch::new(PLANT_CMD_NAME, "/bin/sh", vec!["-c".into(), cmd.into()])
+        .with_env(ENV_RUN_ID, run.to_string())
+        .with_env(ENV_MODE, args.mode.to_string())
+        .with_env(ENV_WAIT, args.wait.to_string())
+        .with_env(ENV_STEPS, steps.to_string())
+        .with_env(ENV_TS, format!("{:?}", design.deploy.discrete.ts))
+        .with_env(ENV_IOX2_CONFIG, config)
+        .with_env(ENV_PLANT_JSON, absolute(&plant_json).display().to_string())
+        .with_env(ENV_DESIGN, absolute(&args.file).display().to_string())
+        .with_env(ENV_OUT, out.display().to_string())
+        .spawn();
+    Ok(plant.map(|plant| Pair {
+        plant,
+        controller,
+        overdue: None,
+        expect_ready: [false, true],
+    }))
 }
