@@ -1,5 +1,5 @@
 //! The `hinf` command line, run as a user would: synth, analyze, response,
-//! figures, codegen and inspect, the error reports and exit statuses they share, and the bounds
+//! figures, codegen, inspect and plant, the error reports and exit statuses they share, and the bounds
 //! on hostile input.
 
 mod analysis_cli;
@@ -8,6 +8,7 @@ mod codegen_cli;
 mod design_figures_cli;
 mod errors_cli;
 mod export_cli;
+mod plant_cli;
 mod q31_range;
 mod readme_defaults;
 mod response_cli;
