@@ -239,9 +239,7 @@ pub fn run(args: PlantArgs) -> CmdResult {
 /// The first sample of the run whose input carries the load, by the plant's
 /// own rule ([`DiscretePlant::load_now`]); `None` when none does.
 fn load_start(plant: &DiscretePlant, steps: u64) -> Option<u64> {
-    if plant.load().is_none() {
-        return None;
-    }
+    plant.load()?;
     let mut p = plant.clone();
     for k in 0..steps {
         if p.load_now() != 0.0 {

@@ -381,6 +381,15 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
             }
         }
     }
+    if args
+        .plant_cmd
+        .as_deref()
+        .is_some_and(|c| c.trim().is_empty())
+    {
+        return Err(Failure::Invalid(
+            "--plant-cmd is empty: give the shell command that starts the plant".into(),
+        ));
+    }
     if let Some(t1) = args.true_delay
         && !(t1.is_finite() && t1 >= 0.0)
     {

@@ -48,7 +48,11 @@ fn python_ready() -> bool {
         Err(e) => format!("python3 cannot be started ({e}): install Python 3.8 or newer"),
         Ok(o) if !o.status.success() => format!(
             "python3 has no iceoryx2 module ({}): install it with `python3 -m pip install '{WHEEL}'`",
-            String::from_utf8_lossy(&o.stderr).trim()
+            String::from_utf8_lossy(&o.stderr)
+                .trim()
+                .lines()
+                .last()
+                .unwrap_or("")
         ),
         Ok(_) => return true,
     };
