@@ -8,6 +8,7 @@
 //! | the plant model's algebra | [`model`] (`poly`, `roots`, `rational`, `pade`) | coefficients | polynomials, rational functions, Padé models |
 //! | the design file | [`design`] (`builtin`: the paper's designs) | TOML | [`design::Design`] |
 //! | the H∞ synthesis (the paper's steps 1–5) | [`synthesis`] (`spectral`, `diophantine`) | a design | [`synthesis::Synthesis`]: λ, bounds, C0(s), certificates |
+//! | the exact dead-time optimum (no Padé model) | [`exact`] (`reduction`, `realization`, `hankel`) | a design | [`exact::GammaExact`]: γ_exact |
 //! | robust stability and performance | [`analysis`] (`certificate`, `delay_nyquist`, `simulate`, `metrics`, `tune`) | a synthesis | [`analysis::Analysis`] |
 //! | deployment | [`deploy`] (`discretise`, `sections`, `quantise`, `emit_rust`) | a synthesis | [`deploy::Generated`]: the `controller_core` coefficient set, blob, Rust source, report |
 //! | discrete simulation | [`sim`] (`plant`, `stepper`) | a deployed law | trajectories and step metrics ([`analysis::metrics`]) |
@@ -26,6 +27,8 @@ pub mod model;
 pub mod design;
 
 pub mod synthesis;
+
+pub mod exact;
 
 pub mod analysis;
 

@@ -1,0 +1,192 @@
+//! The Hankel operator of a delayed rational symbol `e^(sT)·N(s)`: the test
+//! whether 1 is one of its singular values (a two-point boundary-value
+//! problem on [0, T] whose determinant is built from `e^(𝓗T)`), and a
+//! Hilbert–Schmidt bound on its norm (docs/exact-dead-time.md, §3–§4).
+
+use nalgebra::DMatrix;
+
+use super::realization::Split;
+
+/// The most a segment of the boundary-value march may grow a vector,
+/// `‖𝓗‖₁·T/m ≤` this (so `‖e^(𝓗T/m)‖ ≤ e^4 ≈ 55`): the QR step after each
+/// segment then loses at most ~2 digits to growth, and the determinant of
+/// eq. (17) keeps ~13 of f64's digits however long the delay (eq. (18)).
+pub const SEGMENT_GROWTH: f64 = 4.0;
+
+/// Smallest reciprocal pivot ratio of a Kronecker (Sylvester/Lyapunov)
+/// system accepted: the two spectra are separated by the jω axis, so the
+/// system is well conditioned unless a root is within rounding of it.
+pub const KRONECKER_RCOND_MIN: f64 = 1e-13;
+
+/// Solve `a·X + X·b = c` (a: p×p, b: q×q) through the Kronecker form
+/// `(I⊗a + bᵀ⊗I)·vec X = vec c`; `None` when singular (a and −b share an
+/// eigenvalue, up to [`KRONECKER_RCOND_MIN`]).
+pub fn sylvester(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let (p, q) = (a.nrows(), b.nrows());
+    if p == 0 || q == 0 {
+        return Some(DMatrix::zeros(p, q));
+    }
+    let ip = DMatrix::<f64>::identity(p, p);
+    let iq = DMatrix::<f64>::identity(q, q);
+    let k = iq.kronecker(a) + b.transpose().kronecker(&ip);
+    let lu = k.lu();
+    let n = p * q;
+    let max = (0..n).map(|i| lu.u()[(i, i)].abs()).fold(0.0, f64::max);
+    let min = (0..n)
+        .map(|i| lu.u()[(i, i)].abs())
+        .fold(f64::INFINITY, f64::min);
+    if !(min > KRONECKER_RCOND_MIN * max) {
+        return None;
+    }
+    let rhs = DMatrix::from_column_slice(n, 1, c.as_slice());
+    let x = lu.solve(&rhs)?;
+    Some(DMatrix::from_column_slice(p, q, x.as_slice()))
+}
+
+/// `e^m`, with the empty matrix handled.
+fn expm(m: &DMatrix<f64>) -> DMatrix<f64> {
+    if m.nrows() == 0 { m.clone() } else { m.exp() }
+}
+
+/// The orthonormal basis of the column span of `m` from its QR
+/// factorisation, with the signs fixed so that R has a positive diagonal
+/// (Householder QR is then continuous in `m`, which keeps eq. (17)
+/// continuous in γ).
+fn orthonormal(m: DMatrix<f64>) -> DMatrix<f64> {
+    let qr = m.qr();
+    let r = qr.r();
+    let mut q = qr.q();
+    for j in 0..q.ncols() {
+        if r[(j, j)] < 0.0 {
+            q.column_mut(j).neg_mut();
+        }
+    }
+    q
+}
+
+/// The data of the singularity test at one γ: the realisation of N (stable
+/// and anti-stable parts) and the delay, with the march's segment count.
+pub struct BoundaryProblem<'a> {
+    /// N = N_s + N_a.
+    pub split: &'a Split,
+    /// The delay T (in the problem's frequency scale), s.
+    pub delay: f64,
+}
+
+/// The number of segments (even, ≥ 2) of the march for a coupling matrix
+/// 𝓗 and delay T: `‖𝓗‖₁·T/m ≤` [`SEGMENT_GROWTH`].
+pub fn segments(h: &DMatrix<f64>, delay: f64) -> usize {
+    let norm1 = (0..h.ncols())
+        .map(|j| h.column(j).iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let m = (norm1 * delay / SEGMENT_GROWTH).ceil();
+    let m = if m.is_finite() { m as usize } else { 2 };
+    (m.max(2) + 1) & !1
+}
+
+impl BoundaryProblem<'_> {
+    /// 𝓗 of eq. (14): `[[A, B·C], [−B·C, −A]]` for the realisation
+    /// (A, B, C) of N = N_s + N_a, at singular value 1.
+    pub fn coupling(&self) -> DMatrix<f64> {
+        let (s, a) = (&self.split.stable, &self.split.anti);
+        let (ns, na) = (s.order(), a.order());
+        let n = ns + na;
+        let mut ad = DMatrix::zeros(n, n);
+        ad.view_mut((0, 0), (ns, ns)).copy_from(&s.a);
+        ad.view_mut((ns, ns), (na, na)).copy_from(&a.a);
+        let mut b = DMatrix::zeros(n, 1);
+        b.view_mut((0, 0), (ns, 1)).copy_from(&s.b);
+        b.view_mut((ns, 0), (na, 1)).copy_from(&a.b);
+        let mut c = DMatrix::zeros(1, n);
+        c.view_mut((0, 0), (1, ns)).copy_from(&s.c);
+        c.view_mut((0, ns), (1, na)).copy_from(&a.c);
+        let k = &b * &c;
+        let mut h = DMatrix::zeros(2 * n, 2 * n);
+        h.view_mut((0, 0), (n, n)).copy_from(&ad);
+        h.view_mut((0, n), (n, n)).copy_from(&k);
+        h.view_mut((n, 0), (n, n)).copy_from(&(-&k));
+        h.view_mut((n, n), (n, n)).copy_from(&(-&ad));
+        h
+    }
+
+    /// The determinant of eq. (17): zero exactly when 1 is a singular value
+    /// of the Hankel operator with symbol `e^(sT)·N(s)`, continuous in the
+    /// data, in [−1, 1]. `segments` is the (even) number of march segments.
+    /// `None` when the cross-Gramian equation (15) is singular.
+    pub fn determinant(&self, segments: usize) -> Option<f64> {
+        let (s, a) = (&self.split.stable, &self.split.anti);
+        let (ns, na) = (s.order(), a.order());
+        let n = ns + na;
+        if n == 0 {
+            return Some(1.0);
+        }
+        // Eq. (15): A_a·P + P·A_a = B_a·C_a.
+        let px = sylvester(&a.a, &a.a, &(&a.b * &a.c))?;
+        // Eq. (16): the boundary subspaces at z = 0 and z = T, in the
+        // coordinates w = [y_s; y_a; ŷ_s; ŷ_a].
+        let mut n0 = DMatrix::zeros(2 * n, n);
+        let mut nt = DMatrix::zeros(2 * n, n);
+        for i in 0..na {
+            n0[(ns + i, i)] = 1.0;
+            nt[(n + ns + i, i)] = 1.0;
+        }
+        for i in 0..ns {
+            n0[(n + i, na + i)] = 1.0;
+            nt[(i, na + i)] = 1.0;
+        }
+        n0.view_mut((n + ns, 0), (na, na)).copy_from(&(-&px));
+        nt.view_mut((ns, 0), (na, na)).copy_from(&(-&px));
+        let h = self.coupling();
+        let m = segments.max(2) & !1;
+        let step = self.delay / m as f64;
+        let forward = expm(&(&h * step));
+        let backward = expm(&(&h * (-step)));
+        let mut u = orthonormal(n0);
+        let mut v = orthonormal(nt);
+        for _ in 0..m / 2 {
+            u = orthonormal(&forward * &u);
+            v = orthonormal(&backward * &v);
+        }
+        let mut joined = DMatrix::zeros(2 * n, 2 * n);
+        joined.view_mut((0, 0), (2 * n, n)).copy_from(&u);
+        joined.view_mut((0, n), (2 * n, n)).copy_from(&v);
+        Some(joined.determinant())
+    }
+}
+
+/// The Hilbert–Schmidt norm of the Hankel operator with symbol
+/// `e^(sT)·(N_s + N_a)` (eq. (20)): `sqrt(∫₀^∞ x·h(x)² dx)` for its kernel
+/// `h(x) = n(T − x)`. An upper bound on the operator norm. `None` when a
+/// Lyapunov equation is singular.
+pub fn hilbert_schmidt(split: &Split, delay: f64) -> Option<f64> {
+    let (s, a) = (&split.stable, &split.anti);
+    // ∫₀^T (T − z)·(c e^(Az) b)² dz: the state v⊗v of d(v⊗v)/dz = (A⊕A)(v⊗v)
+    // integrated twice (Van Loan), v(0) = b.
+    let ns = s.order();
+    let finite = if ns == 0 || delay == 0.0 {
+        0.0
+    } else {
+        let n2 = ns * ns;
+        let i = DMatrix::<f64>::identity(ns, ns);
+        let mut z = DMatrix::zeros(n2 + 2, n2 + 2);
+        z.view_mut((0, 0), (n2, n2))
+            .copy_from(&(s.a.kronecker(&i) + i.kronecker(&s.a)));
+        z.view_mut((n2, 0), (1, n2)).copy_from(&s.c.kronecker(&s.c));
+        z[(n2 + 1, n2)] = 1.0;
+        let e = expm(&(z * delay));
+        let x0 = s.b.kronecker(&s.b);
+        (0..n2).map(|j| e[(n2 + 1, j)] * x0[(j, 0)]).sum::<f64>()
+    };
+    // ∫₀^∞ (y + T)·(c_a e^(−A_a y) b_a)² dy = c_a (P₁ + T·P₀) c_aᵀ with
+    // A_a P₀ + P₀ A_aᵀ = b_a b_aᵀ and A_a P₁ + P₁ A_aᵀ = P₀.
+    let tail = if a.order() == 0 {
+        0.0
+    } else {
+        let at = a.a.transpose();
+        let p0 = sylvester(&a.a, &at, &(&a.b * a.b.transpose()))?;
+        let p1 = sylvester(&a.a, &at, &p0)?;
+        (&a.c * (p1 + p0 * delay) * a.c.transpose())[(0, 0)]
+    };
+    let total = finite + tail;
+    (total.is_finite() && total >= 0.0).then(|| total.sqrt())
+}

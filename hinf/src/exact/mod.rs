@@ -1,0 +1,305 @@
+//! The exact dead-time H∞ optimum: the infimum of the synthesis functional
+//! `sup_ω sqrt(|Wq·S·C/A|² + |Wr·M·C/A|²)` over every controller that
+//! stabilises the real plant `B/A·e^(−sT)`, by the delay-type Nehari theory
+//! (no Padé model). The derivation, with the numbered equations the code
+//! cites, is docs/exact-dead-time.md.
+//!
+//! | file | holds |
+//! |---|---|
+//! | [`reduction`] | the assumptions, Dc, λ_lo and the rational parts L, N_γ of the Hankel symbols (§1–§2) |
+//! | [`realization`] | partial fractions into stable and anti-stable parts, companion realisations |
+//! | [`hankel`] | the singular-value test of the delayed Hankel operator (the determinant built from `e^(𝓗T)`) and its Hilbert–Schmidt bound (§3–§4) |
+//! | this file | the γ search (§5): [`gamma_exact`] |
+//!
+//! Accepted plants: G0 = B/A strictly stable (A Hurwitz), with any delay
+//! T ≥ 0; C strictly stable; weights with poles in the closed left
+//! half-plane (Wq = 1/s and an improper Wr = k·s included). Integrating and
+//! unstable plants are refused ([`ExactError::PlantNotStable`]): their Youla
+//! parametrisation with a delay needs a finite-memory Bezout solution that
+//! is not implemented.
+
+pub mod hankel;
+pub mod realization;
+pub mod reduction;
+
+use num_complex::Complex64;
+
+use crate::design::{DesignError, Problem};
+use crate::numeric::optimize::{Bracket, brent_root};
+use crate::synthesis::spectral::SpectralError;
+use hankel::BoundaryProblem;
+use reduction::Reduction;
+
+/// Relative width of the γ bracket at which the search stops (the
+/// polynomial synthesis' λ tolerance).
+pub const GAMMA_REL_TOL: f64 = crate::synthesis::LAMBDA_REL_TOL;
+
+/// The Hilbert–Schmidt bound of eq. (19) is raised by this factor so that
+/// the test at the upper end certainly passes (the bound itself is exact up
+/// to rounding; 1e-6 is far above it and costs nothing in the search).
+pub const UPPER_BOUND_MARGIN: f64 = 1e-6;
+
+/// Each step of the downward scan multiplies γ by this. The scan finds the
+/// first sign change of eq. (17) below the upper bound; it could step over
+/// two crossings (two singular values of the Hankel operator reaching 1
+/// within 3 % of γ of each other) only if the two largest were nearly equal,
+/// which the tests' problems are far from (the next crossing lies at least
+/// 15 % lower on every one measured; the one-block problem's at a third).
+pub const SCAN_RATIO: f64 = 0.97;
+
+/// Where the scan stops above λ_lo, relative: Aσ's roots are then about
+/// sqrt(1e-8) = 1e-4 (relative) off the jω axis, far above rounding (the
+/// synthesis' non-generic offset).
+pub const NONGENERIC_EPS: f64 = crate::synthesis::NONGENERIC_EPS;
+
+/// With λ_lo = 0 (no M weight) the scan stops at this fraction of the upper
+/// bound: the Hilbert–Schmidt norm exceeds the operator norm by far less
+/// than 1e6 for any kernel of the sizes accepted.
+pub const SCAN_FLOOR_FRACTION: f64 = 1e-6;
+
+/// Brent steps allowed: bisection alone needs < 60 for 1e-12 relative.
+pub const MAX_BRENT_STEPS: usize = 200;
+
+/// The exact optimum of a design's weights on its real delayed plant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GammaExact {
+    /// γ_exact: the infimum of sup_ω sqrt(X(ω)) over every controller that
+    /// stabilises `B/A·e^(−sT)`.
+    pub value: f64,
+    /// λ_lo = ‖C2/Dc‖∞: the part of the cost no controller affects (eq. (5)).
+    pub lambda_lo: f64,
+    /// The certified upper end of the search (eq. (19)).
+    pub upper_bound: f64,
+    /// False when the optimum is λ_lo itself (no crossing above it).
+    pub generic: bool,
+    /// True when every stable Youla parameter of finite cost is proper
+    /// (eq. (7)): Wr biproper or improper. When false (no M weight, or a
+    /// strictly proper Wr) the value is the infimum over stable Q of finite
+    /// cost, proper or not.
+    pub proper_parameter: bool,
+    /// Evaluations of the singularity test (eq. (17)).
+    pub evaluations: usize,
+    /// Segments of the boundary-value march (eq. (18)).
+    pub segments: usize,
+}
+
+/// Why the exact optimum could not be computed: an assumption of the theory
+/// that the design breaks (change the design), or a numerical failure.
+#[derive(Debug, thiserror::Error)]
+pub enum ExactError {
+    /// The design itself is invalid.
+    #[error(transparent)]
+    Design(#[from] DesignError),
+    /// A transfer function that must be proper is not.
+    #[error(
+        "{what} is improper (numerator degree {num_degree} > denominator degree {den_degree}): make it proper"
+    )]
+    NotProper {
+        /// Which.
+        what: &'static str,
+        /// Its numerator degree.
+        num_degree: usize,
+        /// Its denominator degree.
+        den_degree: usize,
+    },
+    /// G0 has a pole in Re s ≥ 0.
+    #[error(
+        "the exact dead-time optimum needs a stable plant G0 = B/A, but A has a root at s = {root}: integrating and unstable plants are not handled (use the pade scenario's λ as an estimate)"
+    )]
+    PlantNotStable {
+        /// The pole.
+        root: Complex64,
+    },
+    /// C has a root in Re s ≥ 0.
+    #[error(
+        "the noise model's C has a root at s = {root}: C must be strictly stable (move it into the left half-plane)"
+    )]
+    NoiseNotStable {
+        /// The root.
+        root: Complex64,
+    },
+    /// A weight with a pole in the open right half-plane.
+    #[error("weight denominator {which} has a root at s = {root} in the open right half-plane")]
+    UnstableWeight {
+        /// Which denominator.
+        which: &'static str,
+        /// The root.
+        root: Complex64,
+    },
+    /// A pole of Wq (e.g. the integrator) at a zero of the plant: S cannot
+    /// vanish there, so no controller has finite cost.
+    #[error(
+        "Wq has a pole at the plant zero s = {root}: no controller makes Wq·S finite (move the weight's pole or the plant's zero)"
+    )]
+    WeightPoleAtPlantZero {
+        /// The common root.
+        root: Complex64,
+    },
+    /// The symbol L of eq. (8) is not strictly proper.
+    #[error(
+        "the Nehari symbol L = Bq·C·B2*/(A·Aq·Dc*) is not strictly proper (degrees {num_degree} over {den_degree}): Wq·G0 must roll off faster than Wr at high frequency"
+    )]
+    NotStrictlyProper {
+        /// Numerator degree.
+        num_degree: usize,
+        /// Denominator degree.
+        den_degree: usize,
+    },
+    /// A spectral factor does not exist or was not accurate.
+    #[error("spectral factor {which}: {source}")]
+    Spectral {
+        /// Which factor.
+        which: &'static str,
+        /// Why.
+        source: SpectralError,
+    },
+    /// A linear system of the method was singular.
+    #[error("numerical failure in {what}")]
+    Numerical {
+        /// Which system.
+        what: &'static str,
+    },
+    /// The scan found no sign change between the bounds.
+    #[error("no crossing of the singular-value test between γ = {lo} and {hi}")]
+    NoCrossing {
+        /// Lower end scanned.
+        lo: f64,
+        /// Upper end scanned.
+        hi: f64,
+    },
+}
+
+impl ExactError {
+    /// True for the errors that the design must change to avoid (exit 2).
+    pub fn is_invalid_design(&self) -> bool {
+        !matches!(
+            self,
+            ExactError::Numerical { .. } | ExactError::NoCrossing { .. }
+        )
+    }
+}
+
+/// The singularity test as a function of γ, with the warm start of Aσ's
+/// roots and a count of evaluations.
+struct Test<'a> {
+    red: &'a Reduction,
+    segments: usize,
+    roots: Option<Vec<Complex64>>,
+    evaluations: usize,
+}
+
+impl Test<'_> {
+    /// Eq. (17) at γ: zero where 1 is a singular value of Γ_γ.
+    fn eval(&mut self, gamma: f64) -> Result<f64, ExactError> {
+        self.evaluations += 1;
+        let (a_sigma, roots) =
+            self.red
+                .a_sigma(gamma, self.roots.as_deref())
+                .map_err(|source| ExactError::Spectral {
+                    which: "Aσ (Dc·Dc* − γ⁻²·C2·C2*)",
+                    source,
+                })?;
+        self.roots = Some(roots);
+        let split = self.red.n_split(gamma, &a_sigma)?;
+        let bvp = BoundaryProblem {
+            split: &split,
+            delay: self.red.delay,
+        };
+        let d = bvp
+            .determinant(self.segments)
+            .ok_or(ExactError::Numerical {
+                what: "the cross-Gramian equation (15)",
+            })?;
+        if d.is_finite() {
+            Ok(d)
+        } else {
+            Err(ExactError::Numerical {
+                what: "the boundary-value determinant (17)",
+            })
+        }
+    }
+}
+
+/// The exact dead-time H∞ optimum of a design's weights on its real plant
+/// `B/A·e^(−sT)` (§5): the largest γ > λ_lo at which 1 is a singular value
+/// of the delayed Hankel operator Γ_γ, found by a downward scan from the
+/// certified upper bound of eq. (19) and Brent's method on the determinant
+/// of eq. (17). The design's scenario is ignored; `[noise]` is C/A of the
+/// real process (absent: C/A = 1).
+pub fn gamma_exact(problem: &Problem) -> Result<GammaExact, ExactError> {
+    let red = Reduction::new(problem)?;
+    let lo = red.lambda_lo;
+    let hs = hankel::hilbert_schmidt(&red.l_split()?, red.delay).ok_or(ExactError::Numerical {
+        what: "the Hilbert–Schmidt bound (20)",
+    })?;
+    let hi = (lo * lo + hs * hs).sqrt() * (1.0 + UPPER_BOUND_MARGIN);
+    let floor = if lo > 0.0 {
+        lo * (1.0 + NONGENERIC_EPS)
+    } else {
+        hi * SCAN_FLOOR_FRACTION
+    };
+    let result = |value, generic, test: &Test| GammaExact {
+        value,
+        lambda_lo: lo,
+        upper_bound: hi,
+        generic,
+        proper_parameter: red.proper_parameter,
+        evaluations: test.evaluations,
+        segments: test.segments,
+    };
+    if hs == 0.0 || hi <= floor {
+        let t = Test {
+            red: &red,
+            segments: 2,
+            roots: None,
+            evaluations: 0,
+        };
+        return Ok(result(lo, false, &t));
+    }
+    // The march's segment count from 𝓗 at the upper end, kept for the whole
+    // search so that eq. (17) is one continuous function of γ.
+    let segments = {
+        let (a_sigma, _) = red
+            .a_sigma(hi, None)
+            .map_err(|source| ExactError::Spectral {
+                which: "Aσ (Dc·Dc* − γ⁻²·C2·C2*)",
+                source,
+            })?;
+        let split = red.n_split(hi, &a_sigma)?;
+        let bvp = BoundaryProblem {
+            split: &split,
+            delay: red.delay,
+        };
+        hankel::segments(&bvp.coupling(), red.delay)
+    };
+    let mut test = Test {
+        red: &red,
+        segments,
+        roots: None,
+        evaluations: 0,
+    };
+    let f_hi = test.eval(hi)?;
+    let (mut g, mut fg) = (hi, f_hi);
+    let bracket = loop {
+        let next = (g * SCAN_RATIO).max(floor);
+        let f = test.eval(next)?;
+        if (f > 0.0) != (f_hi > 0.0) {
+            break Bracket {
+                a: next,
+                fa: f,
+                b: g,
+                fb: fg,
+            };
+        }
+        if next <= floor {
+            if lo > 0.0 {
+                return Ok(result(lo, false, &test));
+            }
+            return Err(ExactError::NoCrossing { lo: floor, hi });
+        }
+        (g, fg) = (next, f);
+    };
+    let x_tol = GAMMA_REL_TOL * bracket.b;
+    let value = brent_root(|x| test.eval(x), bracket, x_tol, 0.0, MAX_BRENT_STEPS)?;
+    Ok(result(value, true, &test))
+}

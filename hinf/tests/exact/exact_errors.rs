@@ -1,0 +1,1 @@
+//! Typed errors naming the assumption that fails.

@@ -1,0 +1,1 @@
+//! Agreement with the Padé-N limit of the polynomial synthesis.

@@ -1,0 +1,8 @@
+//! The exact dead-time optimum: closed forms, the Padé-N limit of the
+//! polynomial synthesis, limits and bounds, typed errors.
+
+mod common;
+mod exact_closed_forms;
+mod exact_errors;
+mod exact_limits;
+mod exact_pade;
