@@ -8,10 +8,12 @@ use nalgebra::DMatrix;
 use super::realization::Split;
 
 /// The most a segment of the boundary-value march may grow a vector,
-/// `‖𝓗‖₁·T/m ≤` this (so `‖e^(𝓗T/m)‖ ≤ e^4 ≈ 55`): the QR step after each
-/// segment then loses at most ~2 digits to growth, and the determinant of
-/// eq. (17) keeps ~13 of f64's digits however long the delay (eq. (18)).
-pub const SEGMENT_GROWTH: f64 = 4.0;
+/// `‖𝓗‖₁·T/m ≤` this (so `‖e^(𝓗T/m)‖ ≤ e^8 ≈ 3000`): the orthonormalisation
+/// after each segment then loses at most ~3.5 digits in the weakest
+/// direction, so the determinant of eq. (17) keeps ~12 of f64's digits
+/// however long the delay (eq. (18)). Measured: 4 instead of 8 doubles the
+/// cost and moves γ_exact of the paper's designs by < 3e-14 relative.
+pub const SEGMENT_GROWTH: f64 = 8.0;
 
 /// Smallest reciprocal pivot ratio of a Kronecker (Sylvester/Lyapunov)
 /// system accepted: the two spectra are separated by the jω axis, so the
@@ -31,11 +33,7 @@ pub fn sylvester(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Option
     let k = iq.kronecker(a) + b.transpose().kronecker(&ip);
     let lu = k.lu();
     let n = p * q;
-    let max = (0..n).map(|i| lu.u()[(i, i)].abs()).fold(0.0, f64::max);
-    let min = (0..n)
-        .map(|i| lu.u()[(i, i)].abs())
-        .fold(f64::INFINITY, f64::min);
-    if !(min > KRONECKER_RCOND_MIN * max) {
+    if pivot_ratio(&lu) <= KRONECKER_RCOND_MIN {
         return None;
     }
     let rhs = DMatrix::from_column_slice(n, 1, c.as_slice());
@@ -43,25 +41,104 @@ pub fn sylvester(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Option
     Some(DMatrix::from_column_slice(p, q, x.as_slice()))
 }
 
+/// The norm the segment exponential's argument is scaled to before its
+/// Taylor series: 5 squarings for `‖𝓗h‖₁ ≤` [`SEGMENT_GROWTH`] = 8.
+pub const TAYLOR_NORM: f64 = 0.25;
+
+/// Taylor terms of the scaled segment exponential: the remainder after
+/// degree 12 at norm 0.25 is below 0.25¹³/13! ≈ 2e-18, under f64's ε.
+pub const SEGMENT_TAYLOR_DEGREE: usize = 12;
+
+/// k! as f64.
+fn factorial(k: usize) -> f64 {
+    (1..=k).map(|i| i as f64).product()
+}
+
+/// The 1-norm (largest column sum).
+fn norm1(m: &DMatrix<f64>) -> f64 {
+    (0..m.ncols())
+        .map(|j| m.column(j).iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
+/// `e^m` by scaling and squaring: the Taylor series of `m/2^s` with
+/// `‖m/2^s‖₁ ≤` [`TAYLOR_NORM`] by Horner's rule, then `s` squarings
+/// (eq. (18)); for a segment's `‖m‖₁ ≤ 8` that is 11 products, fewer than a
+/// general Padé expm with its norm estimates of matrix powers.
+fn segment_exp(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = m.nrows();
+    let squarings = (norm1(m) / TAYLOR_NORM).log2().ceil().max(0.0) as i32;
+    let x = m / 2f64.powi(squarings);
+    // Paterson–Stockmeyer: Σ_k x^k/k! as a polynomial in x⁴ whose
+    // coefficients are cubic in x: 3 products for the powers, 3 for Horner.
+    let id = DMatrix::<f64>::identity(n, n);
+    let x2 = &x * &x;
+    let x3 = &x2 * &x;
+    let x4 = &x2 * &x2;
+    let powers = [&id, &x, &x2, &x3];
+    let block = |b: usize| {
+        let mut acc = DMatrix::<f64>::zeros(n, n);
+        for (i, p) in powers.iter().enumerate() {
+            let k = 4 * b + i;
+            if k <= SEGMENT_TAYLOR_DEGREE {
+                acc += *p * (1.0 / factorial(k));
+            }
+        }
+        acc
+    };
+    let blocks = SEGMENT_TAYLOR_DEGREE / 4;
+    let mut e = block(blocks);
+    for b in (0..blocks).rev() {
+        e = &x4 * &e + block(b);
+    }
+    for _ in 0..squarings {
+        e = &e * &e;
+    }
+    e
+}
+
+/// |min pivot|/|max pivot| of an LU factorisation (0 for a singular or
+/// non-finite one).
+pub fn pivot_ratio(lu: &nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>) -> f64 {
+    let u = lu.u();
+    let d = u.diagonal();
+    let max = d.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    let min = d.iter().map(|v| v.abs()).fold(f64::INFINITY, f64::min);
+    let ratio = min / max;
+    if ratio.is_finite() { ratio } else { 0.0 }
+}
+
 /// `e^m`, with the empty matrix handled.
 fn expm(m: &DMatrix<f64>) -> DMatrix<f64> {
     if m.nrows() == 0 { m.clone() } else { m.exp() }
 }
 
-/// The orthonormal basis of the column span of `m` from its QR
-/// factorisation, with the signs fixed so that R has a positive diagonal
-/// (Householder QR is then continuous in `m`, which keeps eq. (17)
-/// continuous in γ).
-fn orthonormal(m: DMatrix<f64>) -> DMatrix<f64> {
-    let qr = m.qr();
-    let r = qr.r();
-    let mut q = qr.q();
-    for j in 0..q.ncols() {
-        if r[(j, j)] < 0.0 {
-            q.column_mut(j).neg_mut();
+/// The orthonormal basis of the column span of `m` (full column rank):
+/// modified Gram–Schmidt, each column orthogonalised twice ("twice is
+/// enough": orthonormal to rounding for any condition below 1/ε). It is
+/// the Q of the QR factorisation with a positive diagonal of R, which is
+/// continuous in `m`, so eq. (17) stays continuous in γ.
+fn orthonormal(mut m: DMatrix<f64>) -> DMatrix<f64> {
+    let (rows, cols) = m.shape();
+    for j in 0..cols {
+        for _pass in 0..2 {
+            for k in 0..j {
+                let mut dot = 0.0;
+                for i in 0..rows {
+                    dot += m[(i, k)] * m[(i, j)];
+                }
+                for i in 0..rows {
+                    let v = m[(i, k)];
+                    m[(i, j)] -= dot * v;
+                }
+            }
+        }
+        let norm = m.column(j).norm();
+        if norm > 0.0 {
+            m.column_mut(j).unscale_mut(norm);
         }
     }
-    q
+    m
 }
 
 /// The data of the singularity test at one γ: the realisation of N (stable
@@ -76,10 +153,7 @@ pub struct BoundaryProblem<'a> {
 /// The number of segments (even, ≥ 2) of the march for a coupling matrix
 /// 𝓗 and delay T: `‖𝓗‖₁·T/m ≤` [`SEGMENT_GROWTH`].
 pub fn segments(h: &DMatrix<f64>, delay: f64) -> usize {
-    let norm1 = (0..h.ncols())
-        .map(|j| h.column(j).iter().map(|v| v.abs()).sum::<f64>())
-        .fold(0.0, f64::max);
-    let m = (norm1 * delay / SEGMENT_GROWTH).ceil();
+    let m = (norm1(h) * delay / SEGMENT_GROWTH).ceil();
     let m = if m.is_finite() { m as usize } else { 2 };
     (m.max(2) + 1) & !1
 }
@@ -139,13 +213,15 @@ impl BoundaryProblem<'_> {
         let h = self.coupling();
         let m = segments.max(2) & !1;
         let step = self.delay / m as f64;
-        let forward = expm(&(&h * step));
-        let backward = expm(&(&h * (-step)));
+        let forward = segment_exp(&(&h * step));
+        // The backward step e^(−𝓗h) as a solve with e^(𝓗h): well
+        // conditioned, since each segment grows by at most e^SEGMENT_GROWTH.
+        let backward = forward.clone().lu();
         let mut u = orthonormal(n0);
         let mut v = orthonormal(nt);
         for _ in 0..m / 2 {
             u = orthonormal(&forward * &u);
-            v = orthonormal(&backward * &v);
+            v = orthonormal(backward.solve(&v)?);
         }
         let mut joined = DMatrix::zeros(2 * n, 2 * n);
         joined.view_mut((0, 0), (2 * n, n)).copy_from(&u);

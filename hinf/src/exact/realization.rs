@@ -104,10 +104,7 @@ pub fn split(num: &Poly, ds: &Poly, da: &Poly) -> Option<Split> {
         sys.columns_mut(m, k).copy_from(&conv_matrix(ds, k, size));
         let rhs = DVector::from_iterator(size, (0..size).map(|i| num.coeff(i)));
         let lu = sys.lu();
-        let pivots: Vec<f64> = (0..size).map(|i| lu.u()[(i, i)].abs()).collect();
-        let max = pivots.iter().cloned().fold(0.0, f64::max);
-        let min = pivots.iter().cloned().fold(f64::INFINITY, f64::min);
-        if !(min > SPLIT_RCOND_MIN * max) {
+        if super::hankel::pivot_ratio(&lu) <= SPLIT_RCOND_MIN {
             return None;
         }
         let x = lu.solve(&rhs)?;
