@@ -12,7 +12,7 @@ use super::realization::Split;
 /// after each segment then loses at most ~3.5 digits in the weakest
 /// direction, so the determinant of eq. (17) keeps ~12 of f64's digits
 /// however long the delay (eq. (18)). Measured: 4 instead of 8 doubles the
-/// cost and moves γ_exact of the paper's designs by < 3e-14 relative.
+/// cost and moves γ_exact of the paper's designs by < 1e-13 relative.
 pub const SEGMENT_GROWTH: f64 = 8.0;
 
 /// Smallest reciprocal pivot ratio of a Kronecker (Sylvester/Lyapunov)
