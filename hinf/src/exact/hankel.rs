@@ -188,12 +188,17 @@ impl BoundaryProblem<'_> {
     /// data, in [−1, 1]. `segments` is the (even) number of march segments.
     /// `None` when the cross-Gramian equation (15) is singular.
     pub fn determinant(&self, segments: usize) -> Option<f64> {
+        if self.split.stable.order() + self.split.anti.order() == 0 {
+            return Some(1.0);
+        }
+        Some(self.march(segments)?.joined.determinant())
+    }
+
+    /// The boundary subspaces of eq. (16) marched to the midpoint.
+    fn march(&self, segments: usize) -> Option<March> {
         let (s, a) = (&self.split.stable, &self.split.anti);
         let (ns, na) = (s.order(), a.order());
         let n = ns + na;
-        if n == 0 {
-            return Some(1.0);
-        }
         // Eq. (15): A_a·P + P·A_a = B_a·C_a.
         let px = sylvester(&a.a, &a.a, &(&a.b * &a.c))?;
         // Eq. (16): the boundary subspaces at z = 0 and z = T, in the
@@ -226,8 +231,63 @@ impl BoundaryProblem<'_> {
         let mut joined = DMatrix::zeros(2 * n, 2 * n);
         joined.view_mut((0, 0), (2 * n, n)).copy_from(&u);
         joined.view_mut((0, n), (2 * n, n)).copy_from(&v);
-        Some(joined.determinant())
+        Some(March {
+            joined,
+            forward,
+            backward,
+            half_steps: m / 2,
+        })
     }
+
+    /// At a γ where eq. (17) vanishes: the solution of the boundary-value
+    /// problem (14), (16) at both ends, `w(0)` and `w(T)`, normalised to
+    /// unit midpoint norm, and the eigenvalue λ = ±1 of the Hankel operator
+    /// it belongs to (+1 for a solution symmetric under the mirror
+    /// `w ↦ [ŷ(T − z); y(T − z)]`, −1 for an antisymmetric one).
+    pub fn null_solution(&self, segments: usize) -> Option<NullSolution> {
+        let n = self.split.stable.order() + self.split.anti.order();
+        let march = self.march(segments)?;
+        let svd = march.joined.clone().svd(false, true);
+        let v_t = svd.v_t?;
+        let k = (0..2 * n)
+            .min_by(|&i, &j| svd.singular_values[i].total_cmp(&svd.singular_values[j]))?;
+        let coeffs = v_t.row(k).transpose();
+        let u = march.joined.view((0, 0), (2 * n, n));
+        let mid = u * coeffs.rows(0, n);
+        let (mut w0, mut wt) = (mid.clone(), mid);
+        for _ in 0..march.half_steps {
+            w0 = march.backward.solve(&w0)?;
+            wt = &march.forward * &wt;
+        }
+        let swap = |w: &nalgebra::DVector<f64>| {
+            let mut out = w.clone();
+            out.rows_mut(0, n).copy_from(&w.rows(n, n));
+            out.rows_mut(n, n).copy_from(&w.rows(0, n));
+            out
+        };
+        let lambda = if wt.dot(&swap(&w0)) >= 0.0 { 1.0 } else { -1.0 };
+        Some(NullSolution { w0, wt, lambda })
+    }
+}
+
+/// The march of eq. (18): the two orthonormal bases side by side at the
+/// midpoint, with the segment map used.
+struct March {
+    joined: DMatrix<f64>,
+    forward: DMatrix<f64>,
+    backward: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    half_steps: usize,
+}
+
+/// A solution of the boundary-value problem at a singular value 1.
+#[derive(Clone, Debug)]
+pub struct NullSolution {
+    /// w(0).
+    pub w0: nalgebra::DVector<f64>,
+    /// w(T).
+    pub wt: nalgebra::DVector<f64>,
+    /// The Hankel operator's eigenvalue, ±1.
+    pub lambda: f64,
 }
 
 /// The Hilbert–Schmidt norm of the Hankel operator with symbol

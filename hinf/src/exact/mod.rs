@@ -10,6 +10,7 @@
 //! | [`realization`] | partial fractions into stable and anti-stable parts, companion realisations |
 //! | [`hankel`] | the singular-value test of the delayed Hankel operator (the determinant built from `e^(𝓗T)`) and its Hilbert–Schmidt bound (§3–§4) |
 //! | this file | the γ search (§5): [`gamma_exact`] |
+//! | [`controller`] | the optimal Youla parameter and controller at γ_exact as frequency responses (§6) |
 //!
 //! Accepted plants: G0 = B/A strictly stable (A Hurwitz), with any delay
 //! T ≥ 0; C strictly stable; weights with poles in the closed left
@@ -18,6 +19,7 @@
 //! parametrisation with a delay needs a finite-memory Bezout solution that
 //! is not implemented.
 
+pub mod controller;
 pub mod hankel;
 pub mod realization;
 pub mod reduction;

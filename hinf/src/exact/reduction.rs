@@ -42,6 +42,14 @@ pub struct Reduction {
     pub l_num: Poly,
     /// Stable denominator of L: A·Aq (Aq when C = A).
     pub l_den: Poly,
+    /// Φ = C·Dc/(Aq·Ar·A²) of eq. (2), numerator (C/A cancelled when C = A).
+    pub phi_num: Poly,
+    /// Φ's denominator.
+    pub phi_den: Poly,
+    /// G0 = B/A in the scaled frequency: numerator.
+    pub g0_num: Poly,
+    /// G0's denominator.
+    pub g0_den: Poly,
     /// Every stable X of eq. (7) gives a proper Youla parameter Q (so a
     /// proper controller): `deg(Ar·A²·Aq) ≤ deg(C·Dc)`, true when Wr is
     /// biproper or improper.
@@ -158,6 +166,12 @@ impl Reduction {
             1.0
         };
         let sc = |p: &Poly| scale_s(p, sigma);
+        let (phi_num, phi_den) = if cancel {
+            (dc.clone(), &(aq * ar) * a)
+        } else {
+            (&c * &dc, &(&(aq * ar) * a) * a)
+        };
+        let (phi_num, phi_den, g0_num, g0_den) = (sc(&phi_num), sc(&phi_den), sc(b), sc(a));
         let (dc, c2, l_num, l_den) = (sc(&dc), sc(&(&(&c * bq) * br)), sc(&l_num), sc(&l_den));
         let lambda_lo = if c2.is_zero() {
             0.0
@@ -174,6 +188,10 @@ impl Reduction {
             dc,
             c2,
             lambda_lo,
+            phi_num,
+            phi_den,
+            g0_num,
+            g0_den,
             proper_parameter,
             l_num,
             l_den,
