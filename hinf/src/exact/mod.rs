@@ -44,9 +44,10 @@ pub const UPPER_BOUND_MARGIN: f64 = 1e-6;
 /// Each step of the downward scan multiplies γ by this. The scan finds the
 /// first sign change of eq. (17) below the upper bound; it could step over
 /// two crossings (two singular values of the Hankel operator reaching 1
-/// within 3 % of γ of each other) only if the two largest were nearly equal,
-/// which the tests' problems are far from (the next crossing lies at least
-/// 15 % lower on every one measured; the one-block problem's at a third).
+/// within 3 % of γ of each other) only if the two largest were nearly equal.
+/// Measured (a 400-point scan from λ_lo to 20 in the prototype): the paper's
+/// two designs have no other crossing above λ_lo at all; in the one-block
+/// problem the next one is at a third of γ_exact.
 pub const SCAN_RATIO: f64 = 0.97;
 
 /// Where the scan stops above λ_lo, relative: Aσ's roots are then about
