@@ -146,3 +146,50 @@ fn the_optimal_parameter_is_stable() {
         );
     }
 }
+
+/// With the plant delay T + δ instead of T, the loop of K = Q/(1 − G0·e^(−sT)Q)
+/// has the sensitivity `S·(1 + G0·(e^(−s(T+δ)) − e^(−sT))·Q)⁻¹`; Q, G0 stable,
+/// so by the small-gain theorem it stays stable while
+/// `sup_ω |G0·Q|·min(2, ω·|δ|) < 1` (|e^(−jωδ) − 1| ≤ min(2, ω|δ|)). The
+/// largest such |δ|, by bisection, on a 6001-point grid 1e-3…1e3 rad/s.
+fn small_gain_delay_bound(problem: &Problem, opt: &OptimalController) -> f64 {
+    let g0 = Rational::new(problem.plant.num.clone(), problem.plant.den.clone());
+    let gq: Vec<(f64, f64)> = (0..=6000)
+        .map(|i| {
+            let omega = 10f64.powf(-3.0 + 6.0 * i as f64 / 6000.0);
+            let s = Complex64::new(0.0, omega);
+            (omega, (g0.eval_c(s) * opt.parameter_jw(omega)).norm())
+        })
+        .collect();
+    let passes = |d: f64| gq.iter().all(|&(w, m)| m * (w * d).min(2.0) < 1.0);
+    let (mut lo, mut hi) = (0.0, 10.0 * problem.plant.delay);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if passes(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// The robustness question: an optimum that a 5 % delay error
+/// destabilises is not a recommendation. The small-gain bound is only
+/// sufficient, so this can fail only towards caution.
+const DELAY_ERROR_MIN_REL: f64 = 0.05;
+
+#[test]
+fn the_optimal_loop_is_certified_for_a_delay_error_of_five_percent() {
+    for (name, problem, opt) in designs() {
+        let bound = small_gain_delay_bound(&problem, &opt);
+        println!(
+            "{name}: stable for |δT| ≤ {bound:.4} s ({:.1} % of T) by small gain",
+            100.0 * bound / problem.plant.delay
+        );
+        assert!(
+            bound >= DELAY_ERROR_MIN_REL * problem.plant.delay,
+            "{name}: {bound}"
+        );
+    }
+}
