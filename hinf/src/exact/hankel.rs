@@ -1,0 +1,328 @@
+//! The Hankel operator of a delayed rational symbol `e^(sT)·N(s)`: the test
+//! whether 1 is one of its singular values (a two-point boundary-value
+//! problem on [0, T] whose determinant is built from `e^(𝓗T)`), and a
+//! Hilbert–Schmidt bound on its norm (docs/exact-dead-time.md, §3–§4).
+
+use nalgebra::DMatrix;
+
+use super::realization::Split;
+
+/// The most a segment of the boundary-value march may grow a vector,
+/// `‖𝓗‖₁·T/m ≤` this (so `‖e^(𝓗T/m)‖ ≤ e^8 ≈ 3000`): the orthonormalisation
+/// after each segment then loses at most ~3.5 digits in the weakest
+/// direction, so the determinant of eq. (17) keeps ~12 of f64's digits
+/// however long the delay (eq. (18)). Measured: 4 instead of 8 doubles the
+/// cost and moves γ_exact of the paper's designs by < 1e-13 relative.
+pub const SEGMENT_GROWTH: f64 = 8.0;
+
+/// Smallest reciprocal pivot ratio of a Kronecker (Sylvester/Lyapunov)
+/// system accepted: the two spectra are separated by the jω axis, so the
+/// system is well conditioned unless a root is within rounding of it.
+pub const KRONECKER_RCOND_MIN: f64 = 1e-13;
+
+/// Solve `a·X + X·b = c` (a: p×p, b: q×q) through the Kronecker form
+/// `(I⊗a + bᵀ⊗I)·vec X = vec c`; `None` when singular (a and −b share an
+/// eigenvalue, up to [`KRONECKER_RCOND_MIN`]).
+pub fn sylvester(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let (p, q) = (a.nrows(), b.nrows());
+    if p == 0 || q == 0 {
+        return Some(DMatrix::zeros(p, q));
+    }
+    let ip = DMatrix::<f64>::identity(p, p);
+    let iq = DMatrix::<f64>::identity(q, q);
+    let k = iq.kronecker(a) + b.transpose().kronecker(&ip);
+    let lu = k.lu();
+    let n = p * q;
+    if pivot_ratio(&lu) <= KRONECKER_RCOND_MIN {
+        return None;
+    }
+    let rhs = DMatrix::from_column_slice(n, 1, c.as_slice());
+    let x = lu.solve(&rhs)?;
+    Some(DMatrix::from_column_slice(p, q, x.as_slice()))
+}
+
+/// The norm the segment exponential's argument is scaled to before its
+/// Taylor series: 5 squarings for `‖𝓗h‖₁ ≤` [`SEGMENT_GROWTH`] = 8.
+pub const TAYLOR_NORM: f64 = 0.25;
+
+/// Taylor terms of the scaled segment exponential: the remainder after
+/// degree 12 at norm 0.25 is below 0.25¹³/13! ≈ 2e-18, under f64's ε.
+pub const SEGMENT_TAYLOR_DEGREE: usize = 12;
+
+/// k! as f64.
+fn factorial(k: usize) -> f64 {
+    (1..=k).map(|i| i as f64).product()
+}
+
+/// The 1-norm (largest column sum).
+fn norm1(m: &DMatrix<f64>) -> f64 {
+    (0..m.ncols())
+        .map(|j| m.column(j).iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
+/// `e^m` by scaling and squaring: the Taylor series of `m/2^s` with
+/// `‖m/2^s‖₁ ≤` [`TAYLOR_NORM`] by Horner's rule, then `s` squarings
+/// (eq. (18)); for a segment's `‖m‖₁ ≤ 8` that is 11 products, fewer than a
+/// general Padé expm with its norm estimates of matrix powers.
+fn segment_exp(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = m.nrows();
+    let squarings = (norm1(m) / TAYLOR_NORM).log2().ceil().max(0.0) as i32;
+    let x = m / 2f64.powi(squarings);
+    // Paterson–Stockmeyer: Σ_k x^k/k! as a polynomial in x⁴ whose
+    // coefficients are cubic in x: 3 products for the powers, 3 for Horner.
+    let id = DMatrix::<f64>::identity(n, n);
+    let x2 = &x * &x;
+    let x3 = &x2 * &x;
+    let x4 = &x2 * &x2;
+    let powers = [&id, &x, &x2, &x3];
+    let block = |b: usize| {
+        let mut acc = DMatrix::<f64>::zeros(n, n);
+        for (i, p) in powers.iter().enumerate() {
+            let k = 4 * b + i;
+            if k <= SEGMENT_TAYLOR_DEGREE {
+                acc += *p * (1.0 / factorial(k));
+            }
+        }
+        acc
+    };
+    let blocks = SEGMENT_TAYLOR_DEGREE / 4;
+    let mut e = block(blocks);
+    for b in (0..blocks).rev() {
+        e = &x4 * &e + block(b);
+    }
+    for _ in 0..squarings {
+        e = &e * &e;
+    }
+    e
+}
+
+/// |min pivot|/|max pivot| of an LU factorisation (0 for a singular or
+/// non-finite one).
+pub fn pivot_ratio(lu: &nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>) -> f64 {
+    let u = lu.u();
+    let d = u.diagonal();
+    let max = d.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    let min = d.iter().map(|v| v.abs()).fold(f64::INFINITY, f64::min);
+    let ratio = min / max;
+    if ratio.is_finite() { ratio } else { 0.0 }
+}
+
+/// `e^m`, with the empty matrix handled.
+fn expm(m: &DMatrix<f64>) -> DMatrix<f64> {
+    if m.nrows() == 0 { m.clone() } else { m.exp() }
+}
+
+/// The orthonormal basis of the column span of `m` (full column rank):
+/// modified Gram–Schmidt, each column orthogonalised twice ("twice is
+/// enough": orthonormal to rounding for any condition below 1/ε). It is
+/// the Q of the QR factorisation with a positive diagonal of R, which is
+/// continuous in `m`, so eq. (17) stays continuous in γ.
+fn orthonormal(mut m: DMatrix<f64>) -> DMatrix<f64> {
+    let (rows, cols) = m.shape();
+    for j in 0..cols {
+        for _pass in 0..2 {
+            for k in 0..j {
+                let mut dot = 0.0;
+                for i in 0..rows {
+                    dot += m[(i, k)] * m[(i, j)];
+                }
+                for i in 0..rows {
+                    let v = m[(i, k)];
+                    m[(i, j)] -= dot * v;
+                }
+            }
+        }
+        let norm = m.column(j).norm();
+        if norm > 0.0 {
+            m.column_mut(j).unscale_mut(norm);
+        }
+    }
+    m
+}
+
+/// The data of the singularity test at one γ: the realisation of N (stable
+/// and anti-stable parts) and the delay, with the march's segment count.
+pub struct BoundaryProblem<'a> {
+    /// N = N_s + N_a.
+    pub split: &'a Split,
+    /// The delay T (in the problem's frequency scale), s.
+    pub delay: f64,
+}
+
+/// The number of segments (even, ≥ 2) of the march for a coupling matrix
+/// 𝓗 and delay T: `‖𝓗‖₁·T/m ≤` [`SEGMENT_GROWTH`].
+pub fn segments(h: &DMatrix<f64>, delay: f64) -> usize {
+    let m = (norm1(h) * delay / SEGMENT_GROWTH).ceil();
+    let m = if m.is_finite() { m as usize } else { 2 };
+    (m.max(2) + 1) & !1
+}
+
+impl BoundaryProblem<'_> {
+    /// 𝓗 of eq. (14): `[[A, B·C], [−B·C, −A]]` for the realisation
+    /// (A, B, C) of N = N_s + N_a, at singular value 1.
+    pub fn coupling(&self) -> DMatrix<f64> {
+        let (s, a) = (&self.split.stable, &self.split.anti);
+        let (ns, na) = (s.order(), a.order());
+        let n = ns + na;
+        let mut ad = DMatrix::zeros(n, n);
+        ad.view_mut((0, 0), (ns, ns)).copy_from(&s.a);
+        ad.view_mut((ns, ns), (na, na)).copy_from(&a.a);
+        let mut b = DMatrix::zeros(n, 1);
+        b.view_mut((0, 0), (ns, 1)).copy_from(&s.b);
+        b.view_mut((ns, 0), (na, 1)).copy_from(&a.b);
+        let mut c = DMatrix::zeros(1, n);
+        c.view_mut((0, 0), (1, ns)).copy_from(&s.c);
+        c.view_mut((0, ns), (1, na)).copy_from(&a.c);
+        let k = &b * &c;
+        let mut h = DMatrix::zeros(2 * n, 2 * n);
+        h.view_mut((0, 0), (n, n)).copy_from(&ad);
+        h.view_mut((0, n), (n, n)).copy_from(&k);
+        h.view_mut((n, 0), (n, n)).copy_from(&(-&k));
+        h.view_mut((n, n), (n, n)).copy_from(&(-&ad));
+        h
+    }
+
+    /// The determinant of eq. (17): zero exactly when 1 is a singular value
+    /// of the Hankel operator with symbol `e^(sT)·N(s)`, continuous in the
+    /// data, in [−1, 1]. `segments` is the (even) number of march segments.
+    /// `None` when the cross-Gramian equation (15) is singular.
+    pub fn determinant(&self, segments: usize) -> Option<f64> {
+        if self.split.stable.order() + self.split.anti.order() == 0 {
+            return Some(1.0);
+        }
+        Some(self.march(segments)?.joined.determinant())
+    }
+
+    /// The boundary subspaces of eq. (16) marched to the midpoint.
+    fn march(&self, segments: usize) -> Option<March> {
+        let (s, a) = (&self.split.stable, &self.split.anti);
+        let (ns, na) = (s.order(), a.order());
+        let n = ns + na;
+        // Eq. (15): A_a·P + P·A_a = B_a·C_a.
+        let px = sylvester(&a.a, &a.a, &(&a.b * &a.c))?;
+        // Eq. (16): the boundary subspaces at z = 0 and z = T, in the
+        // coordinates w = [y_s; y_a; ŷ_s; ŷ_a].
+        let mut n0 = DMatrix::zeros(2 * n, n);
+        let mut nt = DMatrix::zeros(2 * n, n);
+        for i in 0..na {
+            n0[(ns + i, i)] = 1.0;
+            nt[(n + ns + i, i)] = 1.0;
+        }
+        for i in 0..ns {
+            n0[(n + i, na + i)] = 1.0;
+            nt[(i, na + i)] = 1.0;
+        }
+        n0.view_mut((n + ns, 0), (na, na)).copy_from(&(-&px));
+        nt.view_mut((ns, 0), (na, na)).copy_from(&(-&px));
+        let h = self.coupling();
+        let m = segments.max(2) & !1;
+        let step = self.delay / m as f64;
+        let forward = segment_exp(&(&h * step));
+        // The backward step e^(−𝓗h) as a solve with e^(𝓗h): well
+        // conditioned, since each segment grows by at most e^SEGMENT_GROWTH.
+        let backward = forward.clone().lu();
+        let mut u = orthonormal(n0);
+        let mut v = orthonormal(nt);
+        for _ in 0..m / 2 {
+            u = orthonormal(&forward * &u);
+            v = orthonormal(backward.solve(&v)?);
+        }
+        let mut joined = DMatrix::zeros(2 * n, 2 * n);
+        joined.view_mut((0, 0), (2 * n, n)).copy_from(&u);
+        joined.view_mut((0, n), (2 * n, n)).copy_from(&v);
+        Some(March {
+            joined,
+            forward,
+            backward,
+            half_steps: m / 2,
+        })
+    }
+
+    /// At a γ where eq. (17) vanishes: the solution of the boundary-value
+    /// problem (14), (16) at both ends, `w(0)` and `w(T)`, normalised to
+    /// unit midpoint norm, and the eigenvalue λ = ±1 of the Hankel operator
+    /// it belongs to (+1 for a solution symmetric under the mirror
+    /// `w ↦ [ŷ(T − z); y(T − z)]`, −1 for an antisymmetric one).
+    pub fn null_solution(&self, segments: usize) -> Option<NullSolution> {
+        let n = self.split.stable.order() + self.split.anti.order();
+        let march = self.march(segments)?;
+        let svd = march.joined.clone().svd(false, true);
+        let v_t = svd.v_t?;
+        let k = (0..2 * n)
+            .min_by(|&i, &j| svd.singular_values[i].total_cmp(&svd.singular_values[j]))?;
+        let coeffs = v_t.row(k).transpose();
+        let u = march.joined.view((0, 0), (2 * n, n));
+        let mid = u * coeffs.rows(0, n);
+        let (mut w0, mut wt) = (mid.clone(), mid);
+        for _ in 0..march.half_steps {
+            w0 = march.backward.solve(&w0)?;
+            wt = &march.forward * &wt;
+        }
+        let swap = |w: &nalgebra::DVector<f64>| {
+            let mut out = w.clone();
+            out.rows_mut(0, n).copy_from(&w.rows(n, n));
+            out.rows_mut(n, n).copy_from(&w.rows(0, n));
+            out
+        };
+        let lambda = if wt.dot(&swap(&w0)) >= 0.0 { 1.0 } else { -1.0 };
+        Some(NullSolution { w0, wt, lambda })
+    }
+}
+
+/// The march of eq. (18): the two orthonormal bases side by side at the
+/// midpoint, with the segment map used.
+struct March {
+    joined: DMatrix<f64>,
+    forward: DMatrix<f64>,
+    backward: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    half_steps: usize,
+}
+
+/// A solution of the boundary-value problem at a singular value 1.
+#[derive(Clone, Debug)]
+pub struct NullSolution {
+    /// w(0).
+    pub w0: nalgebra::DVector<f64>,
+    /// w(T).
+    pub wt: nalgebra::DVector<f64>,
+    /// The Hankel operator's eigenvalue, ±1.
+    pub lambda: f64,
+}
+
+/// The Hilbert–Schmidt norm of the Hankel operator with symbol
+/// `e^(sT)·(N_s + N_a)` (eq. (20)): `sqrt(∫₀^∞ x·h(x)² dx)` for its kernel
+/// `h(x) = n(T − x)`. An upper bound on the operator norm. `None` when a
+/// Lyapunov equation is singular.
+pub fn hilbert_schmidt(split: &Split, delay: f64) -> Option<f64> {
+    let (s, a) = (&split.stable, &split.anti);
+    // ∫₀^T (T − z)·(c e^(Az) b)² dz: the state v⊗v of d(v⊗v)/dz = (A⊕A)(v⊗v)
+    // integrated twice (Van Loan), v(0) = b.
+    let ns = s.order();
+    let finite = if ns == 0 || delay == 0.0 {
+        0.0
+    } else {
+        let n2 = ns * ns;
+        let i = DMatrix::<f64>::identity(ns, ns);
+        let mut z = DMatrix::zeros(n2 + 2, n2 + 2);
+        z.view_mut((0, 0), (n2, n2))
+            .copy_from(&(s.a.kronecker(&i) + i.kronecker(&s.a)));
+        z.view_mut((n2, 0), (1, n2)).copy_from(&s.c.kronecker(&s.c));
+        z[(n2 + 1, n2)] = 1.0;
+        let e = expm(&(z * delay));
+        let x0 = s.b.kronecker(&s.b);
+        (0..n2).map(|j| e[(n2 + 1, j)] * x0[(j, 0)]).sum::<f64>()
+    };
+    // ∫₀^∞ (y + T)·(c_a e^(−A_a y) b_a)² dy = c_a (P₁ + T·P₀) c_aᵀ with
+    // A_a P₀ + P₀ A_aᵀ = b_a b_aᵀ and A_a P₁ + P₁ A_aᵀ = P₀.
+    let tail = if a.order() == 0 {
+        0.0
+    } else {
+        let at = a.a.transpose();
+        let p0 = sylvester(&a.a, &at, &(&a.b * a.b.transpose()))?;
+        let p1 = sylvester(&a.a, &at, &p0)?;
+        (&a.c * (p1 + p0 * delay) * a.c.transpose())[(0, 0)]
+    };
+    let total = finite + tail;
+    (total.is_finite() && total >= 0.0).then(|| total.sqrt())
+}
