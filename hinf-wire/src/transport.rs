@@ -1,6 +1,7 @@
 //! The iceoryx2 side of the loop, shared by both processes: service names
-//! (with the run id), the one-slot mailbox settings, the ports of each side,
-//! the two wake-up strategies and the stale-resource cleanup.
+//! (with the run id), the services' settings, the ports of each side, the two
+//! wake-up strategies and the stale-resource cleanup. `docs/protocol.md` is
+//! the reference for a foreign client.
 //!
 //! Services of run `R` (all `ipc`):
 //! - `hinf/R/y`: [`Measurement`], plant → controller;
@@ -9,10 +10,22 @@
 //! - `hinf/R/y-ready`, `hinf/R/u-ready`: events, used when the receiving side
 //!   waits on events rather than busy polling.
 //!
-//! Every pub/sub service is a one-slot mailbox: no history, a subscriber
-//! buffer of one sample, safe overflow (the newest sample replaces an unread
-//! one; a publisher never blocks on a stalled peer). A replaced sample shows
-//! up as a sequence gap, which the receiver counts.
+//! Either side may create a service. Ours are created with no history, a
+//! subscriber buffer of at most [`SERVICE_MAX_BUFFER`] samples, safe overflow
+//! (the newest sample replaces the oldest unread one; a publisher never
+//! blocks on a stalled peer), [`MAX_PUBLISHERS_PER_SERVICE`] publisher and
+//! [`MAX_SUBSCRIBERS_PER_SERVICE`] subscribers; events with iceoryx2's
+//! defaults. The controller's measurement subscriber holds
+//! [`MEASUREMENT_QUEUE`] samples, the plant's actuation and hello
+//! subscribers one. A replaced sample shows up as a sequence gap, which the
+//! receiver counts.
+//!
+//! An existing service is opened with only what this side needs
+//! ([`MIN_NODES_PER_SERVICE`] nodes, no history, safe overflow, the payload
+//! type), so services a conforming foreign peer created — with iceoryx2's
+//! defaults, say — are opened; one that cannot serve the loop is a
+//! [`TransportError::IncompatibleService`] naming the setting, what it is and
+//! what it must be.
 //!
 //! Every node is created with this user's config ([`crate::domain`]), and
 //! the set-up of a side (its node and services) ends within
@@ -25,15 +38,18 @@ use std::sync::mpsc::{RecvTimeoutError, Sender, channel};
 use std::time::Duration;
 
 use iceoryx2::node::NodeState;
+use iceoryx2::port::listener::ListenerCreateError;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::notifier::{NotifierCreateError, NotifierNotifyError};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::prelude::*;
-use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
-use iceoryx2::service::builder::publish_subscribe::{
-    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
-};
+use iceoryx2::service::builder::event::EventOpenError;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
+use iceoryx2::service::static_config::StaticConfig;
+use iceoryx2::service::static_config::message_type_details::TypeDetail;
 
 use hinf_loop::args::{SETUP_DEADLINE, SETUP_HANG_LIMIT};
 use hinf_loop::event::{Event, emit};
@@ -69,8 +85,30 @@ pub const MAX_SUBSCRIBERS_PER_SERVICE: usize = 2;
 /// after removing the dead nodes' resources again.
 const CLAIM_ATTEMPTS: usize = 5;
 
-/// Samples a subscriber may hold: the most any service allows.
-const SERVICE_MAX_BUFFER: usize = MEASUREMENT_QUEUE;
+/// The subscriber buffer our services admit (`subscriber_max_buffer_size`):
+/// the largest one a side uses ([`MEASUREMENT_QUEUE`]).
+pub const SERVICE_MAX_BUFFER: usize = MEASUREMENT_QUEUE;
+
+/// The history of every pub/sub service: none. A subscriber that joins late
+/// must not be handed old samples (a dead controller's hello, an earlier
+/// session's measurements); a service with a history is refused.
+pub const SERVICE_HISTORY: usize = 0;
+
+/// Every pub/sub service overflows safely: a full subscriber buffer drops its
+/// oldest sample, so a publisher never blocks on a stalled peer. A service
+/// without safe overflow is refused.
+pub const SAFE_OVERFLOW: bool = true;
+
+/// The nodes a service must admit: the plant's and the controller's.
+pub const MIN_NODES_PER_SERVICE: usize = 2;
+
+/// The samples a subscriber of the loop holds at a time (it copies each out
+/// at once): what a service must allow (`subscriber_max_borrowed_samples`).
+const BORROWED_SAMPLES: usize = 1;
+
+/// The subscriber buffer the plant's `u` and `hello` subscribers ask for:
+/// the plant wants only the newest actuation and hello.
+pub const PLANT_SUBSCRIBER_BUFFER: usize = 1;
 
 /// Measurements the controller's subscriber holds. A controller stalled for
 /// up to this many periods (this VM stalls for tens of ms now and then) still
@@ -124,13 +162,40 @@ pub enum TransportError {
     },
     /// The service exists with another payload type or layout.
     #[error(
-        "incompatible wire type on service {service}: it carries another payload type than {ty} (both processes must use the same hinf-wire)"
+        "incompatible wire type on service {service}: it carries {found}, this process needs {required} (both sides must use the payload types of docs/protocol.md: the same name, size and alignment)"
     )]
     IncompatibleTypes {
         /// The service.
         service: String,
-        /// Our payload type's name.
-        ty: &'static str,
+        /// The existing service's payload (and user header, if any), or
+        /// "another payload type" when iceoryx2 does not say.
+        found: String,
+        /// Ours: type name, size and alignment.
+        required: String,
+    },
+    /// An existing service was created with a setting the loop cannot work with.
+    #[error(
+        "service {service} was created with {setting} = {found}; the loop needs {required} (the process that created it must use the settings of docs/protocol.md; end it and let either side create the service, or use another --run-id)"
+    )]
+    IncompatibleService {
+        /// The service.
+        service: String,
+        /// The setting, as iceoryx2's service builder names it.
+        setting: &'static str,
+        /// What the existing service has ("unknown" where iceoryx2 does not say).
+        found: String,
+        /// What the loop needs.
+        required: String,
+    },
+    /// An existing service cannot be used at all by this process.
+    #[error("service {service} cannot be used: {problem}; {fix}")]
+    ServiceUnusable {
+        /// The service.
+        service: String,
+        /// What is wrong, in words.
+        problem: &'static str,
+        /// What to change.
+        fix: &'static str,
     },
     /// The service was created by another iceoryx2 version.
     #[error(
@@ -197,12 +262,17 @@ pub enum TransportError {
 
 impl TransportError {
     /// The process exit status this error stands for (the same in both
-    /// processes): an incompatible peer, a run id taken, invalid input (this
-    /// user's iceoryx2 domain: the message says what to change), or failed.
+    /// processes): [`Exit::Incompatible`] for an incompatible peer (its
+    /// version, period or plant identity, or services it created with a
+    /// payload type or a setting the loop cannot work with),
+    /// [`Exit::RunTaken`] for a run id taken, [`Exit::Invalid`] for this
+    /// user's iceoryx2 domain (the message says what to change), else
+    /// [`Exit::Failed`] (a service that cannot be used at all included).
     pub fn exit(&self) -> Exit {
         match self {
             TransportError::IncompatibleVersion { .. }
             | TransportError::IncompatibleTypes { .. }
+            | TransportError::IncompatibleService { .. }
             | TransportError::Iceoryx2VersionMismatch { .. }
             | TransportError::PeriodMismatch { .. }
             | TransportError::IdentityMismatch { .. }
@@ -389,34 +459,346 @@ fn service_name(name: &str) -> Result<ServiceName, TransportError> {
     ServiceName::new(name).map_err(|e| ipc_err(format!("service name {name:?}"), e))
 }
 
-/// Whether an open-or-create failure is a transient race with another process.
-fn pubsub_is_transient(e: &PublishSubscribeOpenOrCreateError) -> bool {
-    use PublishSubscribeOpenError as O;
-    match e {
-        PublishSubscribeOpenOrCreateError::SystemInFlux => true,
-        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(o) => {
-            matches!(
-                o,
-                O::HangsInCreation | O::IsMarkedForDestruction | O::DoesNotExist
-            )
-        }
-        PublishSubscribeOpenOrCreateError::PublishSubscribeCreateError(_) => true,
-    }
-}
-
 pub(crate) type PubSub<T> =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>;
 pub(crate) type EventService = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
 
 /// The deadline error of opening `name`, with iceoryx2's last complaint.
-fn not_opened(name: &str, last: Option<impl Debug>) -> TransportError {
+fn not_opened(name: &str, last: Option<String>) -> TransportError {
     TransportError::Deadline {
-        what: format!("opening service {name} (last iceoryx2 error: {last:?})"),
+        what: format!(
+            "opening service {name} (last iceoryx2 error: {})",
+            last.as_deref().unwrap_or("none")
+        ),
         limit: SETUP_DEADLINE,
     }
 }
 
-/// Open or create pub/sub service `name`, retrying a race with another
+/// What iceoryx2 does not tell when it refuses to open a service.
+const UNKNOWN: &str = "unknown";
+
+/// The static config of the existing service `name` of `pattern`, if it can
+/// be read (for the values an open error does not carry).
+fn existing(name: &ServiceName, pattern: MessagingPattern) -> Option<StaticConfig> {
+    let config = domain::config().ok()?;
+    <Ipc as iceoryx2::service::Service>::details(name, config, pattern)
+        .ok()
+        .flatten()
+        .map(|d| d.static_details)
+}
+
+/// A type as a foreign client must declare it: name, size, alignment.
+fn type_text(t: &TypeDetail) -> String {
+    format!(
+        "{} ({} bytes, alignment {})",
+        t.type_name(),
+        t.size(),
+        t.alignment()
+    )
+}
+
+/// What an existing pub/sub service carries, in words.
+fn carried(c: &StaticConfig) -> String {
+    let details = c.publish_subscribe().message_type_details();
+    let mut text = type_text(&details.payload);
+    if details.user_header.size() != 0 {
+        text += &format!(" with user header {}", type_text(&details.user_header));
+    }
+    text
+}
+
+/// The payload type `T` as [`type_text`] writes it.
+fn our_type<T: ZeroCopySend>() -> String {
+    // SAFETY: reading the type's name has no preconditions.
+    let name = unsafe { <T as ZeroCopySend>::type_name() };
+    format!(
+        "{name} ({} bytes, alignment {})",
+        std::mem::size_of::<T>(),
+        std::mem::align_of::<T>()
+    )
+}
+
+/// Check the settings of an opened pub/sub service against what the loop
+/// needs (iceoryx2 checks only minimums; the loop also needs these exactly).
+fn check_pubsub_settings(
+    service: &str,
+    history: usize,
+    safe_overflow: bool,
+    max_nodes: usize,
+    borrowed: usize,
+) -> Result<(), TransportError> {
+    let bad = |setting, found: String, required: String| {
+        Err(TransportError::IncompatibleService {
+            service: service.to_string(),
+            setting,
+            found,
+            required,
+        })
+    };
+    if history != SERVICE_HISTORY {
+        return bad(
+            "history_size",
+            history.to_string(),
+            format!("{SERVICE_HISTORY} (a late subscriber must not get old samples)"),
+        );
+    }
+    if safe_overflow != SAFE_OVERFLOW {
+        return bad(
+            "enable_safe_overflow",
+            safe_overflow.to_string(),
+            format!("{SAFE_OVERFLOW} (a publisher must never block on a stalled peer)"),
+        );
+    }
+    if max_nodes < MIN_NODES_PER_SERVICE {
+        return bad(
+            "max_nodes",
+            max_nodes.to_string(),
+            format!("at least {MIN_NODES_PER_SERVICE} (the plant's and the controller's node)"),
+        );
+    }
+    if borrowed < BORROWED_SAMPLES {
+        return bad(
+            "subscriber_max_borrowed_samples",
+            borrowed.to_string(),
+            format!("at least {BORROWED_SAMPLES}"),
+        );
+    }
+    Ok(())
+}
+
+/// Check the settings of an opened event service (its notifiers and
+/// listeners are at least one each in iceoryx2; any event id, deadline and
+/// notifier lifecycle events are fine: an event is a doorbell).
+fn check_event_settings(service: &str, max_nodes: usize) -> Result<(), TransportError> {
+    if max_nodes < MIN_NODES_PER_SERVICE {
+        return Err(TransportError::IncompatibleService {
+            service: service.to_string(),
+            setting: "max_nodes",
+            found: max_nodes.to_string(),
+            required: format!(
+                "at least {MIN_NODES_PER_SERVICE} (the plant's and the controller's node)"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// What a failed open means: a race to retry (with iceoryx2's error), or a
+/// typed error.
+enum OpenFailure {
+    /// Another process is creating or removing the service: try again.
+    Retry(String),
+    /// The service cannot be opened.
+    Fail(TransportError),
+}
+
+/// The service does not let this process in at all.
+fn unusable(service: &str, problem: &'static str, fix: &'static str) -> OpenFailure {
+    OpenFailure::Fail(TransportError::ServiceUnusable {
+        service: service.to_string(),
+        problem,
+        fix,
+    })
+}
+
+/// The fix for a service of another user or in a broken state.
+const UNUSABLE_FIX: &str = "every process of a run must run as the same user with the config of docs/protocol.md; end the processes of this run id (their dead nodes are cleaned at the next start), or use another --run-id";
+
+/// Map every open error iceoryx2 0.10 gives for a pub/sub service.
+fn pubsub_open_failure<T: ZeroCopySend>(
+    service: &str,
+    sname: &ServiceName,
+    e: PublishSubscribeOpenError,
+) -> OpenFailure {
+    use PublishSubscribeOpenError as E;
+    let found =
+        |pick: fn(&iceoryx2::service::static_config::publish_subscribe::StaticConfig) -> String| {
+            existing(sname, MessagingPattern::PublishSubscribe)
+                .map_or(UNKNOWN.to_string(), |c| pick(c.publish_subscribe()))
+        };
+    let setting = |setting: &'static str, found: String, required: String| {
+        OpenFailure::Fail(TransportError::IncompatibleService {
+            service: service.to_string(),
+            setting,
+            found,
+            required,
+        })
+    };
+    let types = |found: String| {
+        OpenFailure::Fail(TransportError::IncompatibleTypes {
+            service: service.to_string(),
+            found,
+            required: our_type::<T>(),
+        })
+    };
+    let nodes = format!("at least {MIN_NODES_PER_SERVICE} (the plant's and the controller's node)");
+    match e {
+        E::DoesNotExist | E::Interrupt | E::HangsInCreation | E::IsMarkedForDestruction => {
+            OpenFailure::Retry(format!("{e:?}"))
+        }
+        E::IncompatibleTypes => types(
+            existing(sname, MessagingPattern::PublishSubscribe)
+                .map_or("another payload type".to_string(), |c| carried(&c)),
+        ),
+        // Type definitions belong to serialised (FlatBuffers) payloads; ours is fixed-size.
+        E::UnableToAcquireTypeDefinition | E::InvalidTypeDefinition => {
+            types("a serialised payload with a type definition".to_string())
+        }
+        E::IncompatibleMessagingPattern => setting(
+            "messaging pattern",
+            "another pattern".into(),
+            "publish-subscribe".into(),
+        ),
+        E::IncompatibleAttributes => setting(
+            "attributes",
+            UNKNOWN.into(),
+            "none (the loop requires no attribute)".into(),
+        ),
+        E::DoesNotSupportRequestedMinBufferSize => setting(
+            "subscriber_max_buffer_size",
+            found(|c| c.subscriber_max_buffer_size().to_string()),
+            "at least 1".into(),
+        ),
+        E::DoesNotSupportRequestedMinHistorySize => setting(
+            "history_size",
+            found(|c| c.history_size().to_string()),
+            SERVICE_HISTORY.to_string(),
+        ),
+        E::DoesNotSupportRequestedMinSubscriberBorrowedSamples => setting(
+            "subscriber_max_borrowed_samples",
+            found(|c| c.subscriber_max_borrowed_samples().to_string()),
+            format!("at least {BORROWED_SAMPLES}"),
+        ),
+        E::DoesNotSupportRequestedAmountOfPublishers => setting(
+            "max_publishers",
+            found(|c| c.max_publishers().to_string()),
+            "at least 1".into(),
+        ),
+        E::DoesNotSupportRequestedAmountOfSubscribers => setting(
+            "max_subscribers",
+            found(|c| c.max_subscribers().to_string()),
+            "at least 1".into(),
+        ),
+        E::DoesNotSupportRequestedAmountOfNodes => {
+            setting("max_nodes", found(|c| c.max_nodes().to_string()), nodes)
+        }
+        E::ExceedsMaxNumberOfNodes => setting(
+            "max_nodes",
+            found(|c| format!("{} (all in use)", c.max_nodes())),
+            format!("{nodes} and a free one for this process"),
+        ),
+        E::IncompatibleOverflowBehavior => setting(
+            "enable_safe_overflow",
+            found(|c| c.has_safe_overflow().to_string()),
+            SAFE_OVERFLOW.to_string(),
+        ),
+        E::VersionMismatch => OpenFailure::Fail(TransportError::Iceoryx2VersionMismatch {
+            service: service.to_string(),
+        }),
+        E::InsufficientPermissions => unusable(service, "this user may not open it", UNUSABLE_FIX),
+        E::ServiceInCorruptedState => {
+            unusable(service, "its files are missing or corrupted", UNUSABLE_FIX)
+        }
+        E::UnableToCreateServiceTag => unusable(
+            service,
+            "iceoryx2 could not record this node's use of it (the domain root's nodes directory)",
+            UNUSABLE_FIX,
+        ),
+        E::InternalFailure => OpenFailure::Fail(ipc_err(format!("opening service {service}"), e)),
+    }
+}
+
+/// Map every open error iceoryx2 0.10 gives for an event service.
+fn event_open_failure(service: &str, sname: &ServiceName, e: EventOpenError) -> OpenFailure {
+    use EventOpenError as E;
+    let found = |pick: fn(&iceoryx2::service::static_config::event::StaticConfig) -> String| {
+        existing(sname, MessagingPattern::Event).map_or(UNKNOWN.to_string(), |c| pick(c.event()))
+    };
+    let setting = |setting: &'static str, found: String, required: String| {
+        OpenFailure::Fail(TransportError::IncompatibleService {
+            service: service.to_string(),
+            setting,
+            found,
+            required,
+        })
+    };
+    let nodes = format!("at least {MIN_NODES_PER_SERVICE} (the plant's and the controller's node)");
+    // The loop requires nothing of a deadline, an event id or the notifier
+    // lifecycle events: iceoryx2 reports these only for requirements we never set.
+    let any = || "any (the loop requires nothing of it)".to_string();
+    match e {
+        E::DoesNotExist | E::Interrupt | E::HangsInCreation | E::IsMarkedForDestruction => {
+            OpenFailure::Retry(format!("{e:?}"))
+        }
+        E::IncompatibleMessagingPattern => setting(
+            "messaging pattern",
+            "another pattern".into(),
+            "event".into(),
+        ),
+        E::IncompatibleAttributes => setting(
+            "attributes",
+            UNKNOWN.into(),
+            "none (the loop requires no attribute)".into(),
+        ),
+        E::IncompatibleDeadline => {
+            setting("deadline", found(|c| format!("{:?}", c.deadline())), any())
+        }
+        E::IncompatibleNotifierCreatedEvent => setting(
+            "notifier_created_event",
+            found(|c| format!("{:?}", c.notifier_created_event())),
+            any(),
+        ),
+        E::IncompatibleNotifierDroppedEvent => setting(
+            "notifier_dropped_event",
+            found(|c| format!("{:?}", c.notifier_dropped_event())),
+            any(),
+        ),
+        E::IncompatibleNotifierDeadEvent => setting(
+            "notifier_dead_event",
+            found(|c| format!("{:?}", c.notifier_dead_event())),
+            any(),
+        ),
+        E::DoesNotSupportRequestedAmountOfNotifiers => setting(
+            "max_notifiers",
+            found(|c| c.max_notifiers().to_string()),
+            "at least 1".into(),
+        ),
+        E::DoesNotSupportRequestedAmountOfListeners => setting(
+            "max_listeners",
+            found(|c| c.max_listeners().to_string()),
+            "at least 1".into(),
+        ),
+        E::DoesNotSupportRequestedMaxEventId => setting(
+            "event_id_max_value",
+            found(|c| c.event_id_max_value().to_string()),
+            any(),
+        ),
+        E::DoesNotSupportRequestedAmountOfNodes => {
+            setting("max_nodes", found(|c| c.max_nodes().to_string()), nodes)
+        }
+        E::ExceedsMaxNumberOfNodes => setting(
+            "max_nodes",
+            found(|c| format!("{} (all in use)", c.max_nodes())),
+            format!("{nodes} and a free one for this process"),
+        ),
+        E::VersionMismatch => OpenFailure::Fail(TransportError::Iceoryx2VersionMismatch {
+            service: service.to_string(),
+        }),
+        E::InsufficientPermissions => unusable(service, "this user may not open it", UNUSABLE_FIX),
+        E::ServiceInCorruptedState => {
+            unusable(service, "its files are missing or corrupted", UNUSABLE_FIX)
+        }
+        E::UnableToCreateServiceTag => unusable(
+            service,
+            "iceoryx2 could not record this node's use of it (the domain root's nodes directory)",
+            UNUSABLE_FIX,
+        ),
+        E::InternalFailure => OpenFailure::Fail(ipc_err(format!("opening service {service}"), e)),
+    }
+}
+
+/// Open pub/sub service `name` with only what the loop needs, or create it
+/// with our settings when it does not exist; retry a race with another
 /// process until `until` ([`SETUP_DEADLINE`] after the side's set-up began).
 pub(crate) fn pubsub<T: Debug + Copy + ZeroCopySend>(
     node: &Node<Ipc>,
@@ -428,44 +810,47 @@ pub(crate) fn pubsub<T: Debug + Copy + ZeroCopySend>(
     guard_shared_memory()?;
     let mut last = None;
     while last.is_none() || !until.has_passed() {
-        let r = node
-            .service_builder(&sname)
-            .publish_subscribe::<T>()
-            .history_size(0)
-            .subscriber_max_buffer_size(SERVICE_MAX_BUFFER)
-            .enable_safe_overflow(true)
-            .max_publishers(MAX_PUBLISHERS_PER_SERVICE)
-            .max_subscribers(MAX_SUBSCRIBERS_PER_SERVICE)
-            .open_or_create();
-        match r {
-            Ok(s) => return Ok(s),
-            Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
-                PublishSubscribeOpenError::IncompatibleTypes,
-            )) => {
-                return Err(TransportError::IncompatibleTypes {
-                    service: name.to_string(),
-                    // SAFETY: reading the type's name has no preconditions.
-                    ty: unsafe { <T as ZeroCopySend>::type_name() },
-                });
+        let retry = match node.service_builder(&sname).publish_subscribe::<T>().open() {
+            Ok(s) => {
+                let c = s.static_config();
+                check_pubsub_settings(
+                    name,
+                    c.history_size(),
+                    c.has_safe_overflow(),
+                    c.max_nodes(),
+                    c.subscriber_max_borrowed_samples(),
+                )?;
+                return Ok(s);
             }
-            Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
-                PublishSubscribeOpenError::VersionMismatch,
-            )) => {
-                return Err(TransportError::Iceoryx2VersionMismatch {
-                    service: name.to_string(),
-                });
+            Err(PublishSubscribeOpenError::DoesNotExist) => {
+                match node
+                    .service_builder(&sname)
+                    .publish_subscribe::<T>()
+                    .history_size(SERVICE_HISTORY)
+                    .subscriber_max_buffer_size(SERVICE_MAX_BUFFER)
+                    .enable_safe_overflow(SAFE_OVERFLOW)
+                    .max_publishers(MAX_PUBLISHERS_PER_SERVICE)
+                    .max_subscribers(MAX_SUBSCRIBERS_PER_SERVICE)
+                    .create()
+                {
+                    Ok(s) => return Ok(s),
+                    // Another process created it meanwhile (or is at it): open it next time.
+                    Err(e) => format!("{e:?}"),
+                }
             }
-            Err(e) if pubsub_is_transient(&e) => {
-                last = Some(e);
-                std::thread::sleep(OPEN_RETRY);
-            }
-            Err(e) => return Err(ipc_err(format!("opening service {name}"), e)),
-        }
+            Err(e) => match pubsub_open_failure::<T>(name, &sname, e) {
+                OpenFailure::Retry(why) => why,
+                OpenFailure::Fail(err) => return Err(err),
+            },
+        };
+        last = Some(retry);
+        std::thread::sleep(OPEN_RETRY);
     }
     Err(not_opened(name, last))
 }
 
-/// Open or create event service `name`, retrying until `until`, as [`pubsub`].
+/// Open event service `name` (any settings with [`MIN_NODES_PER_SERVICE`]
+/// nodes), or create it with iceoryx2's defaults; retrying as [`pubsub`].
 pub(crate) fn event(
     node: &Node<Ipc>,
     name: &str,
@@ -475,20 +860,89 @@ pub(crate) fn event(
     guard_shared_memory()?;
     let mut last = None;
     while last.is_none() || !until.has_passed() {
-        match node.service_builder(&sname).event().open_or_create() {
-            Ok(s) => return Ok(s),
-            Err(EventOpenOrCreateError::EventOpenError(EventOpenError::VersionMismatch)) => {
-                return Err(TransportError::Iceoryx2VersionMismatch {
-                    service: name.to_string(),
-                });
+        let retry = match node.service_builder(&sname).event().open() {
+            Ok(s) => {
+                check_event_settings(name, s.static_config().max_nodes())?;
+                return Ok(s);
             }
-            Err(e) => {
-                last = Some(e);
-                std::thread::sleep(OPEN_RETRY);
+            Err(EventOpenError::DoesNotExist) => {
+                match node.service_builder(&sname).event().create() {
+                    Ok(s) => return Ok(s),
+                    Err(e) => format!("{e:?}"),
+                }
             }
-        }
+            Err(e) => match event_open_failure(name, &sname, e) {
+                OpenFailure::Retry(why) => why,
+                OpenFailure::Fail(err) => return Err(err),
+            },
+        };
+        last = Some(retry);
+        std::thread::sleep(OPEN_RETRY);
     }
     Err(not_opened(name, last))
+}
+
+/// The error of a port that cannot be created because the service's slots
+/// for that kind of port are all in use.
+fn slots_taken(service: &str, setting: &'static str, max: usize) -> TransportError {
+    TransportError::IncompatibleService {
+        service: service.to_string(),
+        setting,
+        found: format!("{max} (all in use by live ports)"),
+        required: "a free one for this process (is another process of this run id subscribed?)"
+            .to_string(),
+    }
+}
+
+/// A subscriber of `service` with a buffer of `buffer` samples.
+fn subscriber<T: Debug + Copy + ZeroCopySend>(
+    service: &PubSub<T>,
+    name: &str,
+    buffer: usize,
+) -> Result<Subscriber<Ipc, T, ()>, TransportError> {
+    match service.subscriber_builder().buffer_size(buffer).create() {
+        Ok(s) => Ok(s),
+        Err(SubscriberCreateError::ExceedsMaxSupportedSubscribers) => Err(slots_taken(
+            name,
+            "max_subscribers",
+            service.static_config().max_subscribers(),
+        )),
+        Err(e) => Err(ipc_err(format!("creating the {name} subscriber"), e)),
+    }
+}
+
+/// A listener of event service `name`.
+fn listener(service: &EventService, name: &str) -> Result<Listener<Ipc>, TransportError> {
+    match service.listener_builder().create() {
+        Ok(l) => Ok(l),
+        Err(ListenerCreateError::ExceedsMaxSupportedListeners) => Err(slots_taken(
+            name,
+            "max_listeners",
+            service.static_config().max_listeners(),
+        )),
+        Err(e) => Err(ipc_err(format!("creating the {name} listener"), e)),
+    }
+}
+
+/// A notifier of event service `name`.
+fn notifier(service: &EventService, name: &str) -> Result<Notifier<Ipc>, TransportError> {
+    match service.notifier_builder().create() {
+        Ok(n) => Ok(n),
+        Err(NotifierCreateError::ExceedsMaxSupportedNotifiers) => Err(slots_taken(
+            name,
+            "max_notifiers",
+            service.static_config().max_notifiers(),
+        )),
+        Err(e) => Err(ipc_err(format!("creating the {name} notifier"), e)),
+    }
+}
+
+/// The measurement queue of a controller on a `y` service that allows
+/// subscriber buffers of `service_max` samples: [`MEASUREMENT_QUEUE`], or
+/// less where a foreign creator allowed less (a stall of more periods then
+/// shows up as gaps; lockstep needs one).
+pub fn measurement_queue(service_max: usize) -> usize {
+    MEASUREMENT_QUEUE.min(service_max).max(1)
 }
 
 /// The side's set-up: `open` within [`SETUP_DEADLINE`] (its retries end
@@ -635,9 +1089,16 @@ impl<'a> Waiter<'a> {
 /// Notify the peer if it waits on events.
 pub fn notify(notifier: &Notifier<Ipc>, peer_waits_on_events: bool) -> Result<(), TransportError> {
     if peer_waits_on_events {
-        notifier
-            .notify()
-            .map_err(|e| ipc_err("notifying the peer", e))?;
+        match notifier.notify() {
+            // Delivered; a deadline a foreign creator set on the service was
+            // missed, or its clock not read: an event here is a doorbell, not a schedule.
+            Ok(_)
+            | Err(
+                NotifierNotifyError::MissedDeadline
+                | NotifierNotifyError::UnableToAcquireElapsedTime,
+            ) => {}
+            Err(e) => return Err(ipc_err("notifying the peer", e)),
+        }
     }
     Ok(())
 }
@@ -674,24 +1135,10 @@ impl PlantPorts {
         let u_ready = event(&node, &run.service("u-ready"), until)?;
         Ok(PlantPorts {
             measurements: claim(&y, run, "measurements", &plant_node_name(run))?,
-            actuations: u
-                .subscriber_builder()
-                .buffer_size(1)
-                .create()
-                .map_err(|e| ipc_err("creating the u subscriber", e))?,
-            hellos: hello
-                .subscriber_builder()
-                .buffer_size(1)
-                .create()
-                .map_err(|e| ipc_err("creating the hello subscriber", e))?,
-            y_ready: y_ready
-                .notifier_builder()
-                .create()
-                .map_err(|e| ipc_err("creating the y notifier", e))?,
-            u_ready: u_ready
-                .listener_builder()
-                .create()
-                .map_err(|e| ipc_err("creating the u listener", e))?,
+            actuations: subscriber(&u, &run.service("u"), PLANT_SUBSCRIBER_BUFFER)?,
+            hellos: subscriber(&hello, &run.service("hello"), PLANT_SUBSCRIBER_BUFFER)?,
+            y_ready: notifier(&y_ready, &run.service("y-ready"))?,
+            u_ready: listener(&u_ready, &run.service("u-ready"))?,
             node,
         })
     }
@@ -703,6 +1150,8 @@ pub struct ControllerPorts {
     pub node: Node<Ipc>,
     /// y\[k\] in.
     pub measurements: Subscriber<Ipc, Measurement, ()>,
+    /// The measurements its subscriber holds ([`measurement_queue`]).
+    pub measurement_queue: usize,
     /// u\[k\] out.
     pub actuations: Publisher<Ipc, Actuation, ()>,
     /// Announces this controller to the plant.
@@ -728,22 +1177,20 @@ impl ControllerPorts {
         let hello = pubsub::<Hello>(&node, &run.service("hello"), until)?;
         let y_ready = event(&node, &run.service("y-ready"), until)?;
         let u_ready = event(&node, &run.service("u-ready"), until)?;
+        let queue = measurement_queue(y.static_config().subscriber_max_buffer_size());
+        if queue < MEASUREMENT_QUEUE {
+            eprintln!(
+                "warning: service {} allows a subscriber buffer of {queue} (this loop creates it with {MEASUREMENT_QUEUE}): a controller stalled for more than {queue} periods finds older measurements replaced (counted as gaps)",
+                run.service("y")
+            );
+        }
         Ok(ControllerPorts {
-            measurements: y
-                .subscriber_builder()
-                .buffer_size(MEASUREMENT_QUEUE)
-                .create()
-                .map_err(|e| ipc_err("creating the y subscriber", e))?,
+            measurements: subscriber(&y, &run.service("y"), queue)?,
+            measurement_queue: queue,
             actuations: claim(&u, run, "actuations", &controller_node_name(run))?,
             hellos: claim(&hello, run, "hellos", &controller_node_name(run))?,
-            y_ready: y_ready
-                .listener_builder()
-                .create()
-                .map_err(|e| ipc_err("creating the y listener", e))?,
-            u_ready: u_ready
-                .notifier_builder()
-                .create()
-                .map_err(|e| ipc_err("creating the u notifier", e))?,
+            y_ready: listener(&y_ready, &run.service("y-ready"))?,
+            u_ready: notifier(&u_ready, &run.service("u-ready"))?,
             node,
         })
     }

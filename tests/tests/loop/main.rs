@@ -1,7 +1,8 @@
-//! The loop across processes: the CLI, admission (one plant and one controller per run id, refusals, stalls), lockstep bit-exactness, realtime, faults, other users, and the loop benchmarks (the stale-node test is a binary of its own, `loop_stale`).
+//! The loop across processes: the CLI, admission (one plant and one controller per run id, refusals, stalls), services a foreign peer created, lockstep bit-exactness, realtime, faults, other users, and the loop benchmarks (the stale-node test is a binary of its own, `loop_stale`).
 
 mod admission;
 mod bench_cli;
+mod foreign_services;
 mod loop_cli;
 mod loop_faults;
 mod loop_lockstep;
