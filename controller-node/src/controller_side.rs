@@ -4,7 +4,9 @@
 
 use std::time::Duration;
 
-use hinf_loop::args::{DEFAULT_LOCKSTEP_TIMEOUT, DEFAULT_PLANT_TIMEOUT_REALTIME, OnPlantLost};
+use hinf_loop::args::{
+    DEFAULT_LOCKSTEP_TIMEOUT, DEFAULT_PLANT_TIMEOUT_REALTIME, OnPlantLost, REALTIME_STARTUP_GRACE_S,
+};
 use hinf_loop::deadline::Deadline;
 use hinf_loop::event::{AnomalyLog, Event, Side, emit};
 use hinf_loop::exit::Exit;
@@ -14,8 +16,8 @@ use hinf_loop::summary::ControllerSummary;
 use hinf_wire::clock::Monotonic;
 use hinf_wire::transport::{self, ControllerPorts, SeqCounter, SeqVerdict, TransportError, Waiter};
 use hinf_wire::{
-    Actuation, Hello, Measurement, PROTOCOL_VERSION, Refusal, controller_status, hello_flags,
-    plant_status,
+    Actuation, HELLO_INTERVAL, Hello, Measurement, PROTOCOL_VERSION, Refusal, controller_status,
+    hello_flags, plant_status,
 };
 
 use crate::law::Law;
@@ -39,15 +41,6 @@ pub struct ControllerConfig {
     /// The plant identity the law was designed for (sent in the hello).
     pub plant_identity: u64,
 }
-
-/// How often a controller repeats its [`Hello`] until the plant answers (a
-/// hello sent before the plant's subscriber exists is lost).
-const HELLO_INTERVAL: Duration = Duration::from_millis(5);
-
-/// Realtime: the longest the controller waits for the sample after a plant's
-/// handshake sample, s (the plant starts its clock then; start-up stalls of a
-/// fresh process are not a dead plant).
-const STARTUP_GRACE_S: f64 = 0.5;
 
 /// Realtime busy polling: the fraction of a period before the next expected
 /// sample at which the controller stops sleeping and starts to spin (covers
@@ -437,7 +430,7 @@ pub fn run(
                 // After the handshake sample the plant starts its clock; its
                 // first periods may see start-up stalls: a grace period.
                 if answered_here <= 1 {
-                    timeout.max(STARTUP_GRACE_S)
+                    timeout.max(REALTIME_STARTUP_GRACE_S)
                 } else {
                     timeout
                 }

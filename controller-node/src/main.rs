@@ -1,12 +1,9 @@
 //! The `controller-node` process: controller-core on iceoryx2.
 //!
 //! Reports go to stdout as JSON event lines (`ready`, `joined`, `plant_lost`,
-//! `dropped`, `summary`, `error`), messages to stderr. Exit status: 0 the
-//! plant ended the run, 2 invalid input (design name, blob), 3 plant lost or
-//! never came, 4 incompatible plant (version, period; or it refused this
-//! law as designed for another plant), 6 the run id is taken (another
-//! controller serves it, or the plant is bound to another controller), 1
-//! anything else.
+//! `dropped`, `summary`, `error`), messages to stderr. The exit
+//! statuses are `hinf_loop::exit::Exit`, listed in `--help` (generated from
+//! `Exit::ALL`) and in docs/protocol.md.
 
 use std::process::ExitCode;
 

@@ -10,6 +10,7 @@ use clap::Parser;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 
 use crate::deadline::Deadline;
+use crate::exit::Exit;
 use crate::mode::{Mode, Wait};
 use crate::run_id::RunId;
 
@@ -27,6 +28,11 @@ pub const DEFAULT_PLANT_TIMEOUT_REALTIME: Deadline = Deadline::Periods(1.5);
 /// it checks whether the peer's process is alive (an answer takes
 /// microseconds; seconds mean the peer is gone or stalled).
 pub const DEFAULT_LOCKSTEP_TIMEOUT: Deadline = Deadline::Time(Duration::from_secs(2));
+
+/// Realtime: the least the controller waits for the sample after a
+/// plant's handshake sample, s, whatever its plant timeout (the plant starts
+/// its clock then; start-up stalls of a fresh process are not a dead plant).
+pub const REALTIME_STARTUP_GRACE_S: f64 = 0.5;
 
 /// How long a side waits out a silent peer whose process is alive (stopped,
 /// swapped out, debugged) before it declares it lost all the same.
@@ -106,7 +112,8 @@ named_values!(OnPlantLost, "on plant loss", OnPlantLost::Exit => "exit", OnPlant
 #[command(
     name = "plant-sim",
     version,
-    about = "The simulated plant B/A·e^(−sT1) with C/A noise, as a process on iceoryx2"
+    about = "The simulated plant B/A·e^(−sT1) with C/A noise, as a process on iceoryx2",
+    after_help = Exit::help()
 )]
 pub struct PlantArgs {
     /// The design file (plant, noise, load, reference, ts).
@@ -253,7 +260,8 @@ impl PlantArgs {
 #[command(
     name = "controller-node",
     version,
-    about = "The controller process: takes each measurement, steps controller-core, publishes the actuation"
+    about = "The controller process: takes each measurement, steps controller-core, publishes the actuation",
+    after_help = Exit::help()
 )]
 pub struct ControllerArgs {
     /// A built-in coefficient set, by design name (see --list).

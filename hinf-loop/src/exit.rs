@@ -59,6 +59,45 @@ impl Exit {
     }
 }
 
+impl Exit {
+    /// What the status means, in a sentence (`--help` and docs/protocol.md).
+    pub fn detail(self) -> &'static str {
+        match self {
+            Exit::Done => {
+                "the run completed: the plant ran its steps, the controller saw the plant's FINAL measurement"
+            }
+            Exit::Failed => {
+                "anything else: a transport failure, I/O, a service that cannot be used at all"
+            }
+            Exit::Invalid => {
+                "invalid input (design, blob, argument, this user's iceoryx2 root); nothing was run"
+            }
+            Exit::PeerLost => {
+                "the peer was lost (silent and its process gone, or stalled past the stall limit), or never came"
+            }
+            Exit::Incompatible => {
+                "the peer is incompatible: protocol version, sample period, plant identity, payload types, iceoryx2 version, or services created with settings the loop cannot work with"
+            }
+            Exit::Stopped => {
+                "stopped by SIGTERM before the run's end (the plant's records and summary are complete up to there)"
+            }
+            Exit::RunTaken => {
+                "the run id is taken: another plant or controller serves it, or the peer is bound to another one"
+            }
+        }
+    }
+
+    /// The exit statuses as the loop processes' `--help` lists them, one
+    /// line each, from [`Exit::ALL`].
+    pub fn help() -> String {
+        let mut text = String::from("Exit status:\n");
+        for e in Exit::ALL {
+            text += &format!("  {}  {}: {}\n", e.code(), e.meaning(), e.detail());
+        }
+        text
+    }
+}
+
 impl From<Exit> for std::process::ExitCode {
     fn from(e: Exit) -> Self {
         std::process::ExitCode::from(e.code())

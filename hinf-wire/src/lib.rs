@@ -254,6 +254,11 @@ pub struct Hello {
     pub plant_identity: u64,
 }
 
+/// How often a controller repeats its [`Hello`] until the first measurement
+/// of its session arrives (a hello sent before the plant's subscriber exists
+/// is lost; the plant keeps only the newest).
+pub const HELLO_INTERVAL: std::time::Duration = std::time::Duration::from_millis(5);
+
 /// Relative difference of two sample periods that is still the same period
 /// (both come from one design's f64, written to text and parsed back at most).
 pub const PERIOD_REL_TOL: f64 = 1e-9;

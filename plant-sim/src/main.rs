@@ -1,11 +1,9 @@
 //! The `plant-sim` process: the design's plant on iceoryx2.
 //!
 //! Reports go to stdout as JSON event lines (`ready`, `joined`,
-//! `controller_lost`, `summary`, `error`), messages to stderr. Exit status:
-//! 0 done, 2 invalid input, 3 controller lost or never came, 4 incompatible
-//! controller (version, period, plant identity), 5 stopped by SIGTERM, 6 the
-//! run id is taken (another plant serves it, or the controller is bound to
-//! another plant), 1 anything else.
+//! `controller_lost`, `summary`, `error`), messages to stderr. The exit
+//! statuses are `hinf_loop::exit::Exit`, listed in `--help` (generated from
+//! `Exit::ALL`) and in docs/protocol.md.
 
 use std::process::ExitCode;
 

@@ -1,4 +1,4 @@
-//! The loop across processes: the CLI, admission (one plant and one controller per run id, refusals, stalls), services a foreign peer created, lockstep bit-exactness, realtime, faults, other users, and the loop benchmarks (the stale-node test is a binary of its own, `loop_stale`).
+//! The loop across processes: the CLI, admission (one plant and one controller per run id, refusals, stalls), services a foreign peer created, the protocol reference held to the code, lockstep bit-exactness, realtime, faults, other users, and the loop benchmarks (the stale-node test is a binary of its own, `loop_stale`).
 
 mod admission;
 mod bench_cli;
@@ -10,4 +10,5 @@ mod loop_realtime;
 mod other_users;
 mod own_plants;
 mod plant_nonfinite;
+mod protocol_doc;
 mod run_faults;
