@@ -6,6 +6,11 @@
 //! controller announces itself with a [`Hello`] before the first sample, so
 //! nothing is published before the peer's subscriber exists.
 //!
+//! The protocol for a client in another language (the iceoryx2 config, the
+//! services and their settings, the layouts, every bit and code, the
+//! handshake, timing, timeouts and exit statuses) is `docs/protocol.md` in
+//! the repository, held to this crate by `tests/tests/loop/protocol_doc.rs`.
+//!
 //! # Admission (defined here, once)
 //!
 //! - **One sender a direction.** Each service admits one publisher
@@ -34,11 +39,12 @@
 //!   it is waited out up to the stall limit ([`transport::node_alive`]).
 //!
 //! Every message carries [`PROTOCOL_VERSION`]; a peer with another version is
-//! refused with a message naming both versions. The payload types carry an
+//! refused (reason [`Refusal::Version`]) with a message naming both versions. The payload types carry an
 //! explicit iceoryx2 type name (not the crate path: [`MEASUREMENT_TYPE_NAME`],
 //! [`ACTUATION_TYPE_NAME`], [`HELLO_TYPE_NAME`]), so a layout change shows up
 //! as iceoryx2's `IncompatibleTypes` (size/alignment check), which
-//! [`transport`] turns into a clear error too.
+//! [`transport`] turns into a clear error naming both layouts
+//! ([`transport::TransportError::IncompatibleTypes`]).
 //!
 //! `include/hinf_wire.h` has the same types, constants and the
 //! plant-identity recipe for C and C++ clients; `tests/c_header.rs` compiles
