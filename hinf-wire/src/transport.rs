@@ -1307,6 +1307,52 @@ mod tests {
     }
 
     #[test]
+    fn the_measurement_queue_is_ours_or_what_a_foreign_service_allows() {
+        assert_eq!(measurement_queue(SERVICE_MAX_BUFFER), MEASUREMENT_QUEUE);
+        assert_eq!(measurement_queue(4 * MEASUREMENT_QUEUE), MEASUREMENT_QUEUE);
+        // iceoryx2's default buffer is 2.
+        assert_eq!(measurement_queue(2), 2);
+        assert_eq!(measurement_queue(0), 1);
+    }
+
+    #[test]
+    fn each_setting_the_loop_cannot_work_with_is_named_with_what_it_must_be() {
+        let ok = (
+            SERVICE_HISTORY,
+            SAFE_OVERFLOW,
+            MIN_NODES_PER_SERVICE,
+            BORROWED_SAMPLES,
+        );
+        assert!(check_pubsub_settings("s", ok.0, ok.1, ok.2, ok.3).is_ok());
+        let cases = [
+            ((1, ok.1, ok.2, ok.3), "history_size", "1"),
+            (
+                (ok.0, !SAFE_OVERFLOW, ok.2, ok.3),
+                "enable_safe_overflow",
+                "false",
+            ),
+            ((ok.0, ok.1, 1, ok.3), "max_nodes", "1"),
+            (
+                (ok.0, ok.1, ok.2, 0),
+                "subscriber_max_borrowed_samples",
+                "0",
+            ),
+        ];
+        for ((history, overflow, nodes, borrowed), want_setting, want_found) in cases {
+            match check_pubsub_settings("s", history, overflow, nodes, borrowed) {
+                Err(TransportError::IncompatibleService { setting, found, .. }) => {
+                    assert_eq!((setting, found.as_str()), (want_setting, want_found))
+                }
+                other => panic!("{want_setting}: {other:?}"),
+            }
+        }
+        assert!(check_event_settings("s", MIN_NODES_PER_SERVICE).is_ok());
+        let e = check_event_settings("s", 1).unwrap_err();
+        assert_eq!(e.exit(), Exit::Incompatible);
+        assert!(e.to_string().contains("max_nodes = 1"), "{e}");
+    }
+
+    #[test]
     fn service_names_carry_the_run_id() {
         assert_eq!("abc".parse::<RunId>().unwrap().service("y"), "hinf/abc/y");
     }
