@@ -1,6 +1,6 @@
 //! The analysis of a synthesis: the paper's certificate, the tight one, the
-//! exact test with the true delay, the margins (delay, gain, phase, Ms) and
-//! the step metrics.
+//! exact test with the true delay, the margins (delay, gain, phase, Ms), the
+//! cost achieved on the real plant and the step metrics.
 
 pub mod certificate;
 pub mod delay_nyquist;
@@ -9,6 +9,7 @@ pub mod metrics;
 pub mod response;
 pub mod simulate;
 pub mod smith_offset;
+pub mod true_cost;
 pub mod tune;
 
 use serde::Serialize;
@@ -21,6 +22,7 @@ use crate::analysis::delay_nyquist::{
 use crate::analysis::margins::{Margins, margins_of};
 use crate::analysis::metrics::StepMetrics;
 use crate::analysis::simulate::{SimError, simulate};
+use crate::analysis::true_cost::{TrueCost, TrueCostError, supremum};
 use crate::design::{Scenario, SimSpec};
 use crate::synthesis::Synthesis;
 
@@ -36,6 +38,9 @@ pub enum AnalysisError {
     /// The simulation's inputs are invalid.
     #[error("simulation: {0}")]
     Sim(#[from] SimError),
+    /// The true cost could not be computed.
+    #[error("true cost: {0}")]
+    TrueCost(#[from] TrueCostError),
 }
 
 /// The analysis of one synthesis: a plain value the later stages take.
@@ -68,6 +73,10 @@ pub struct Analysis {
     /// smith only: the stable interval of the true plant delay T1 with the
     /// design's model delay (`None` also when the design's loop is unstable).
     pub true_delay_range: Option<DelayRange>,
+    /// The synthesis' cost functional sup_ω sqrt(X(ω)) achieved on the real
+    /// plant with the exact delay ([`mod@true_cost`]); `None` (`null`) when
+    /// the real loop is unstable.
+    pub true_cost: Option<TrueCost>,
     /// The step response of the continuous loop with the exact delay.
     pub step: StepMetrics,
 }
@@ -84,6 +93,11 @@ pub fn analyze(syn: &Synthesis, sim: &SimSpec) -> Result<Analysis, AnalysisError
             .fold(f64::INFINITY, f64::min)
     });
     let margins = margins_of(&real, &ny, &crossings)?;
+    let true_cost = if ny.stable {
+        Some(supremum(syn)?)
+    } else {
+        None
+    };
     let model_delay_range = match syn.problem.scenario {
         Scenario::Smith { model_delay, .. } => model_delay_range(
             &syn.g0.mul(&syn.controller),
@@ -112,6 +126,7 @@ pub fn analyze(syn: &Synthesis, sim: &SimSpec) -> Result<Analysis, AnalysisError
         model_delay_range,
         model_delay: syn.problem.smith_model_delay(),
         true_delay_range,
+        true_cost,
         step: simulate(syn, sim)?.metrics,
     })
 }
