@@ -27,10 +27,11 @@
 //! unstable (the exact Nyquist test, [`crate::analysis::delay_nyquist`]):
 //! a cost of an unstable loop means nothing.
 //!
-//! It is not bounded below by λ in general (λ is the optimum of a
-//! different plant) but it is bounded below by the exact dead-time optimum
-//! for the same weights. A design without delay (T1 = 0) gets λ back: its
-//! X is flat at λ².
+//! It is bounded below by the exact dead-time optimum for the same
+//! weights. λ is the optimum of a different plant and no bound in general;
+//! but an equalised design's X tends to λ² as ω → ∞ on the model and the
+//! plant alike (S → 1 on both), so its true cost is at least λ. A design
+//! without delay (T1 = 0) gets λ back: its X is flat at λ².
 //!
 //! # How the supremum is found
 //!
