@@ -7,6 +7,7 @@ use clap::Args;
 use crate::{CmdResult, Failure};
 use hinf::analysis::certificate::Certificate;
 use hinf::analysis::smith_offset::{SmithLoadOffset, smith_load_offset};
+use hinf::analysis::true_cost::TrueCost;
 use hinf::analysis::{Analysis, AnalysisError, analyze};
 use hinf::design::Design;
 use hinf::synthesis::synthesize;
@@ -31,6 +32,7 @@ fn failure(e: AnalysisError) -> Failure {
         AnalysisError::Sim(s) => crate::simulate::sim_is_invalid(s),
         AnalysisError::Certificate(c) => c.is_invalid_input(),
         AnalysisError::Nyquist(n) => n.is_invalid_input(),
+        AnalysisError::TrueCost(t) => t.is_invalid_input(),
     };
     if invalid {
         Failure::Invalid(e.to_string())
@@ -143,11 +145,26 @@ fn margin_lines(a: &Analysis) -> String {
     )
 }
 
+/// The true cost as the text report and the demo show it: the value and
+/// where, `n/a (unstable)` for an unstable real loop.
+pub(crate) fn true_cost_text(t: Option<&TrueCost>) -> String {
+    match t {
+        None => UNSTABLE.to_string(),
+        Some(t) if t.omega == 0.0 => format!("{:.4} as ω → 0", t.value),
+        Some(t) if t.omega.is_infinite() => format!("{:.4} as ω → ∞", t.value),
+        Some(t) => format!("{:.4} at ω = {:.4} rad/s", t.value, t.omega),
+    }
+}
+
 /// The readable report; `sim` is the design's `[sim]` (for the note on a
 /// step response that has not settled).
 pub fn summary(name: &str, a: &Analysis, sim: &hinf::design::SimSpec) -> String {
     let mut out = format!("design             {name} (scenario {})\n", a.scenario);
     out += &format!("lambda             {:.8}\n", a.lambda);
+    out += &format!(
+        "true cost          {} (λ's functional on the real plant, delay exact)\n",
+        true_cost_text(a.true_cost.as_ref())
+    );
     out += &cert_line("paper certificate", &a.certificates.paper);
     out += "\n";
     out += &cert_line("tight certificate", &a.certificates.tight);

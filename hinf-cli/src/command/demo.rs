@@ -113,7 +113,11 @@ pub fn run(args: DemoArgs) -> CmdResult {
     println!("\n{table}");
     report += "## The paper's designs\n\n";
     report += &markdown_table(&rows);
-    report += "\nMargins are `sup_ω |T(jω)|·b(ω)`: a certificate holds below 1. The delay margin \
+    report += "\nλ is the optimum of the synthesis model (the delay neglected, a Padé model, or \
+               the delay-free part behind the Smith predictor); the true cost is the same \
+               functional, `sup_ω sqrt(|Wq·S|² + |Wr·M|²)`, for the continuous controller (the Smith \
+               predictor included) on the real plant with the exact 3 s delay: what the design achieves. \
+               Margins are `sup_ω |T(jω)|·b(ω)`: a certificate holds below 1. The delay margin \
                is the extra plant delay the real loop tolerates (exact Nyquist test).\n\n";
 
     // 2. Tune the Smith design against a 1.5 s delay error.
@@ -263,10 +267,14 @@ fn cert_cell(holds: bool, margin: f64) -> String {
     format!("{margin:.4} {}", if holds { "✓" } else { "✗" })
 }
 
-const TABLE_HEADER: [&str; 11] = [
+/// Columns of the design table.
+const COLUMNS: usize = 12;
+
+const TABLE_HEADER: [&str; COLUMNS] = [
     "design",
     "scenario",
     "λ",
+    "true cost",
     "λ_lo … λ_hi",
     "order",
     "paper cert",
@@ -277,13 +285,15 @@ const TABLE_HEADER: [&str; 11] = [
     "settling 2%",
 ];
 
-fn cells(r: &Row) -> [String; 11] {
+fn cells(r: &Row) -> [String; COLUMNS] {
     let a = &r.analysis;
     let s = &r.syn;
     [
         r.design.name.clone(),
         a.scenario.to_string(),
         format!("{:.5}", s.lambda),
+        a.true_cost
+            .map_or("n/a (unstable)".to_string(), |t| format!("{:.5}", t.value)),
         format!("{:.4} … {:.4}", s.lambda_lo, s.lambda_hi),
         s.controller.den.degree().to_string(),
         cert_cell(a.certificates.paper.holds, a.certificates.paper.margin),
@@ -304,7 +314,7 @@ fn cells(r: &Row) -> [String; 11] {
 }
 
 fn design_table(rows: &[Row]) -> String {
-    let all: Vec<[String; 11]> = rows.iter().map(cells).collect();
+    let all: Vec<[String; COLUMNS]> = rows.iter().map(cells).collect();
     let mut width = TABLE_HEADER.map(|h| h.chars().count());
     for r in &all {
         for (w, c) in width.iter_mut().zip(r.iter()) {

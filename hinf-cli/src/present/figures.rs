@@ -6,11 +6,14 @@
 //!   delays T2 = 3, 3.5, 4, 4.5 s, for the weight 0.5·s (not robust to a 1.5 s
 //!   error) and for the tuned weight of `designs/smith-robust.toml`;
 //! - `bound-*`: |T(jω)| of each scenario against 1/b(ω), the geometry of the
-//!   paper's Figures 2 and 4 as a Bode-style plot.
+//!   paper's Figures 2 and 4 as a Bode-style plot;
+//! - `true-cost-vs-k`: the cost each scenario's design achieves on the real
+//!   plant against the M weight's gain k, for both weights (two panels).
 
 use std::path::{Path, PathBuf};
 
-use crate::present::plot::{Legend, LinePlot, PlotError, Series};
+use crate::present::cost_figures::{STEM, paper_sweeps, true_cost_vs_k};
+use crate::present::plot::{Legend, LinePlot, PlotError, Series, stacked_csv, stacked_svg};
 use hinf::analysis::certificate::{Bound, Form, certificate, complementary_sensitivity};
 use hinf::analysis::simulate::{LoopSpec, SimError, SimOptions, simulate_loop};
 use hinf::design::builtin::{SMITH_MODEL_DELAYS, SMITH_ROBUST_TOML};
@@ -65,6 +68,9 @@ pub enum FigureError {
         /// Why.
         msg: String,
     },
+    /// The weight-gain sweep failed.
+    #[error("the weight-gain sweep: {0}")]
+    Sweep(#[from] hinf::analysis::true_cost::SweepError),
     /// Drawing or writing a plot failed.
     #[error(transparent)]
     Plot(#[from] PlotError),
@@ -353,5 +359,30 @@ pub fn write_all(out: &Path) -> Result<Vec<PathBuf>, FigureError> {
     for (stem, plot) in all_figures()? {
         paths.extend(plot.write_both(out, stem)?);
     }
+    paths.extend(write_true_cost_vs_k(out)?);
     Ok(paths)
+}
+
+/// The achieved-cost panels of both paper weights (fig5-k50's plant), without
+/// the exact optimum (not computed yet).
+pub fn true_cost_panels() -> Result<Vec<LinePlot>, FigureError> {
+    let base = builtin("fig5-k50")?.problem;
+    Ok(paper_sweeps(&base)?
+        .iter()
+        .map(|(form, sweep)| true_cost_vs_k(*form, base.plant.delay, sweep, None))
+        .collect())
+}
+
+/// Write `true-cost-vs-k.svg` (the panels stacked) and its CSV into `out`.
+fn write_true_cost_vs_k(out: &Path) -> Result<[PathBuf; 2], FigureError> {
+    let panels = true_cost_panels()?;
+    let svg = out.join(format!("{STEM}.svg"));
+    let csv = out.join(format!("{STEM}.csv"));
+    for (path, text) in [(&svg, stacked_svg(&panels)?), (&csv, stacked_csv(&panels)?)] {
+        std::fs::write(path, text).map_err(|source| PlotError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+    }
+    Ok([svg, csv])
 }

@@ -1,4 +1,4 @@
-//! The `hinf` command line, run as a user would: synth, analyze, response,
+//! The `hinf` command line, run as a user would: synth, analyze (its true cost too), response,
 //! figures, codegen and inspect, the error reports and exit statuses they share, and the bounds
 //! on hostile input.
 
@@ -13,4 +13,5 @@ mod readme_defaults;
 mod response_cli;
 mod settled_cli;
 mod synth_cli;
+mod true_cost_cli;
 mod tune_cli;
