@@ -93,3 +93,43 @@ pub fn paper_sweeps(base: &Problem) -> Result<Vec<(MWeightForm, Vec<GainSeries>)
         .map(|form| Ok((form, weight_gain_sweep(base, form, &gains(form))?)))
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hinf::analysis::true_cost::{GainPoint, TrueCost};
+
+    fn series(scenario: &'static str) -> GainSeries {
+        GainSeries {
+            scenario,
+            points: [(1.0, Some(3.0)), (2.0, None), (4.0, Some(5.0))]
+                .map(|(k, v)| GainPoint {
+                    k,
+                    lambda: 1.0,
+                    true_cost: v.map(|value| TrueCost { value, omega: 1.0 }),
+                })
+                .to_vec(),
+        }
+    }
+
+    /// One solid series a scenario, an unstable point as a gap (NaN), and
+    /// the exact optimum as a dashed extra series only when given.
+    #[test]
+    fn the_exact_series_is_optional_and_dashed() {
+        let sweep = [series("neglect"), series("pade"), series("smith")];
+        let without = true_cost_vs_k(MWeightForm::Ks, 3.0, &sweep, None);
+        assert_eq!(without.series.len(), 3);
+        assert!(without.series[0].y[1].is_nan());
+        assert!(without.to_svg().is_ok());
+        let exact = [(1.0, 2.0), (4.0, 4.0)];
+        let with = true_cost_vs_k(MWeightForm::Pade, 3.0, &sweep, Some(&exact));
+        assert_eq!(with.series.len(), 4);
+        let last = &with.series[3];
+        assert_eq!(last.style, crate::present::plot::Style::Dashed);
+        assert_eq!(
+            (last.x.clone(), last.y.clone()),
+            (vec![1.0, 4.0], vec![2.0, 4.0])
+        );
+        assert!(with.to_svg().is_ok());
+    }
+}

@@ -460,3 +460,39 @@ pub fn weight_gain_sweep(
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The limit ω → ∞ is `null` in JSON (valid JSON, not a string), a finite ω a number.
+    #[test]
+    fn an_infinite_omega_is_null_in_json() {
+        let at_limit = TrueCost {
+            value: 2.5,
+            omega: f64::INFINITY,
+        };
+        assert_eq!(
+            serde_json::to_string(&at_limit).unwrap(),
+            r#"{"value":2.5,"omega":null}"#
+        );
+        let finite = TrueCost {
+            value: 2.5,
+            omega: 0.25,
+        };
+        assert_eq!(
+            serde_json::to_string(&finite).unwrap(),
+            r#"{"value":2.5,"omega":0.25}"#
+        );
+    }
+
+    /// The limit of a ratio of polynomials by degrees and leading coefficients.
+    #[test]
+    fn limits_follow_the_degrees() {
+        let s = Poly::from_desc(&[2.0, 0.0]);
+        let lag = Poly::from_desc(&[4.0, 1.0]);
+        assert_eq!(limit_abs(&[&s], &[&lag]), 0.5);
+        assert_eq!(limit_abs(&[&s, &s], &[&lag]), f64::INFINITY);
+        assert_eq!(limit_abs(&[&Poly::one()], &[&lag]), 0.0);
+    }
+}

@@ -106,6 +106,23 @@ fn sweep() -> Vec<f64> {
         .collect()
 }
 
+/// A lightly damped resonance (ζ = 0.05) with delay, the delay neglected:
+/// a narrow peak for the grid to find.
+const OSC_NEGLECT: &str = r#"
+name = "osc-neglect"
+plant = { num = [1.0], den = [1.0, 0.1, 1.0], delay = 1.0 }
+weights = { s_num = [1.0], s_den = [1.0, 0.0], m_num = [1.0, 0.0], m_den = [1.0] }
+design = { scenario = "neglect", delay_bound = 1.0 }
+"#;
+
+/// A second-order lag with delay and a second-order Padé model.
+const LAG2_PADE: &str = r#"
+name = "lag2-pade"
+plant = { num = [1.0], den = [10.0, 7.0, 1.0], delay = 2.0 }
+weights = { s_num = [1.0], s_den = [1.0, 0.0], m_num = [1.0, 1.0], m_den = [1.0] }
+design = { scenario = "pade", pade_order = 2 }
+"#;
+
 /// The supremum agrees with a dense sweep of S and M built independently
 /// (the controller's coefficients, the plant with e^(−jωT), the predictor
 /// written out), and no sample lies above it. Fails if true_cost evaluated
@@ -115,6 +132,8 @@ fn sweep() -> Vec<f64> {
 #[test]
 fn true_cost_agrees_with_an_independent_sweep() {
     let designs = [
+        Design::from_toml_str(OSC_NEGLECT).unwrap(),
+        Design::from_toml_str(LAG2_PADE).unwrap(),
         load("fig5-k50"),
         load("fig6-k10"),
         with_pade_order(load("fig6-k10"), 4),
