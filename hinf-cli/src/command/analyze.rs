@@ -150,6 +150,7 @@ fn margin_lines(a: &Analysis) -> String {
 pub(crate) fn true_cost_text(t: Option<&TrueCost>) -> String {
     match t {
         None => UNSTABLE.to_string(),
+        Some(t) if t.value.is_infinite() => "∞ (X diverges as ω → 0)".to_string(),
         Some(t) if t.omega == 0.0 => format!("{:.4} as ω → 0", t.value),
         Some(t) if t.omega.is_infinite() => format!("{:.4} as ω → ∞", t.value),
         Some(t) => format!("{:.4} at ω = {:.4} rad/s", t.value, t.omega),

@@ -292,8 +292,13 @@ fn cells(r: &Row) -> [String; COLUMNS] {
         r.design.name.clone(),
         a.scenario.to_string(),
         format!("{:.5}", s.lambda),
-        a.true_cost
-            .map_or("n/a (unstable)".to_string(), |t| format!("{:.5}", t.value)),
+        a.true_cost.map_or("n/a (unstable)".to_string(), |t| {
+            if t.value.is_finite() {
+                format!("{:.5}", t.value)
+            } else {
+                "∞".to_string()
+            }
+        }),
         format!("{:.4} … {:.4}", s.lambda_lo, s.lambda_hi),
         s.controller.den.degree().to_string(),
         cert_cell(a.certificates.paper.holds, a.certificates.paper.margin),

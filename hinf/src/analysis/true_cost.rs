@@ -49,7 +49,8 @@
 //!   proper C0, `|Wr·M|` tends to a nonzero constant). If it is the
 //!   largest value, `omega` is `f64::INFINITY`. The limit ω → 0 comes from
 //!   the grid's first point by one Richardson step in ω² (X is even in ω);
-//!   a supremum there is reported at `omega = 0`.
+//!   a supremum there is reported at `omega = 0`, and a divergence there
+//!   (X growing like a power of 1/ω) as an infinite value.
 //! - **Grid.** Log spaced, [`POINTS_PER_DECADE`] a decade, and where the
 //!   delay makes X ripple, also at most `Δφ/T` apart in ω: the ripple's
 //!   relative amplitude is bounded by `r(ω) = |R(jω)|·Σ|cₖ|` (the loop's
@@ -76,6 +77,13 @@ use crate::synthesis::Synthesis;
 /// in ω, so it has reached its ω → 0 limit to about (10^−4)² = 1e-8
 /// relative there (the synthesis' equalizing check grid starts as low).
 pub const LOW_DECADES: f64 = 4.0;
+/// sqrt(X) rising by more than this (relative) from 2·lo down to lo, the
+/// grid's first frequency, diverges as ω → 0: a finite limit varies there by
+/// about 1e-8 (`c·ω²`, [`LOW_DECADES`] below the slowest time scale), a
+/// divergence like 1/ω^p by 2^p − 1 ≥ 1 for p ≥ 1 (the classic Smith
+/// predictor on an integrating plant, against the integrating disturbance
+/// its noise model C/A carries, gives p = 1).
+pub const LOW_FREQUENCY_GROWTH: f64 = 1e-3;
 /// Decades of the grid above the fastest time scale: X is within about
 /// 1e-8 relative of its ω → ∞ limit there, and the ripple is
 /// `r ≈ (10^−4)^(relative degree)`.
@@ -107,7 +115,10 @@ pub const MAX_GRID_POINTS: usize = 1 << 20;
 /// The supremum of `sqrt(X(ω))` on the real loop and where it is.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct TrueCost {
-    /// sup_ω sqrt(X(ω)), the same units as λ.
+    /// sup_ω sqrt(X(ω)), the same units as λ; `f64::INFINITY` (`null` in
+    /// JSON, with `omega` 0) when X diverges as ω → 0: the real loop does
+    /// not reject what the weights and the noise model ask at steady state.
+    #[serde(serialize_with = "finite_or_null")]
     pub value: f64,
     /// Where the supremum is, rad/s: `0` for the limit ω → 0,
     /// `f64::INFINITY` for the limit ω → ∞ (`null` in JSON).
@@ -115,7 +126,7 @@ pub struct TrueCost {
     pub omega: f64,
 }
 
-/// A non-finite frequency (the limit ω → ∞) as JSON `null`.
+/// A non-finite number (the limit ω → ∞, an infinite cost) as JSON `null`.
 fn finite_or_null<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
     if x.is_finite() {
         s.serialize_f64(*x)
@@ -186,13 +197,20 @@ pub fn high_frequency_limit(syn: &Synthesis) -> f64 {
     (s_term * s_term + m_term * m_term).sqrt()
 }
 
-/// sqrt(X) in the limit ω → 0 from the grid's first frequency `lo`: sqrt(X)
-/// is even and smooth in ω there, `f0 + c·ω² + O(ω⁴)`, so one Richardson
-/// step in ω² on `lo` and `2·lo` removes the ω² term (for the smith designs
-/// it is 3e-9 relative at `lo`, and going lower instead loses digits in the
-/// predictor's `1 − e^(−jωT2)`).
+/// sqrt(X) in the limit ω → 0 from the grid's first frequency `lo`. A
+/// finite limit: sqrt(X) is even and smooth in ω there, `f0 + c·ω² + O(ω⁴)`,
+/// so one Richardson step in ω² on `lo` and `2·lo` removes the ω² term (for
+/// the smith designs it is 3e-9 relative at `lo`, and going lower instead
+/// loses digits in the predictor's `1 − e^(−jωT2)`). An infinite one: sqrt(X)
+/// grows like a power of 1/ω (a factor 2^p from `2·lo` to `lo`, see
+/// [`LOW_FREQUENCY_GROWTH`]), and the limit is `f64::INFINITY`.
 fn low_frequency_limit<F: Fn(f64) -> f64>(f: &F, lo: f64) -> f64 {
-    (4.0 * f(lo) - f(2.0 * lo)) / 3.0
+    let (at_lo, at_2lo) = (f(lo), f(2.0 * lo));
+    if at_lo > at_2lo * (1.0 + LOW_FREQUENCY_GROWTH) {
+        f64::INFINITY
+    } else {
+        (4.0 * at_lo - at_2lo) / 3.0
+    }
 }
 
 /// The magnitudes of the nonzero roots of every polynomial of the loop and the cost.
@@ -319,7 +337,8 @@ pub fn supremum(syn: &Synthesis) -> Result<TrueCost, TrueCostError> {
         }
     }
     let limit = high_frequency_limit(syn);
-    if limit >= best.value {
+    // Strict: an infinite ω → 0 limit stays where it is.
+    if limit > best.value {
         best = TrueCost {
             value: limit,
             omega: f64::INFINITY,

@@ -65,15 +65,19 @@ fn horner(ascending: &[f64], s: Complex64) -> Complex64 {
         .fold(Complex64::new(0.0, 0.0), |acc, &c| acc * s + c)
 }
 
-/// sqrt(|Wq·S|² + |Wr·M|²) built here from the design's coefficients and
-/// the controller's, the predictor written out for smith, N = C/A = 1.
+/// sqrt(|Wq·S·N|² + |Wr·M·N|²) built here from the design's coefficients
+/// and the controller's, the predictor written out for smith, N = C/A of
+/// the design's `[noise]` (1 without).
 fn independent_cost(syn: &Synthesis, w: f64) -> f64 {
     let p = &syn.problem;
-    assert!(p.noise.is_none(), "the sweep assumes C/A = 1");
     let s = Complex64::new(0.0, w);
     let ratio = |num: &hinf::model::poly::Poly, den: &hinf::model::poly::Poly| {
         horner(num.coeffs(), s) / horner(den.coeffs(), s)
     };
+    let noise = p
+        .noise
+        .as_ref()
+        .map_or(Complex64::new(1.0, 0.0), |c| ratio(c, &p.plant.den));
     let process = ratio(&p.plant.num, &p.plant.den);
     let plant = process * (-s * p.plant.delay).exp();
     let c0 = ratio(&syn.controller.num, &syn.controller.den);
@@ -88,7 +92,7 @@ fn independent_cost(syn: &Synthesis, w: f64) -> f64 {
     let m = k * sens;
     let wq = ratio(&p.weights.s_num, &p.weights.s_den);
     let wr = ratio(&p.weights.m_num, &p.weights.m_den);
-    ((wq * sens).norm_sqr() + (wr * m).norm_sqr()).sqrt()
+    ((wq * sens * noise).norm_sqr() + (wr * m * noise).norm_sqr()).sqrt()
 }
 
 /// The sweep's frequencies: a linear part, a log part and the far point.
@@ -122,6 +126,25 @@ plant = { num = [1.0], den = [10.0, 7.0, 1.0], delay = 2.0 }
 weights = { s_num = [1.0], s_den = [1.0, 0.0], m_num = [1.0, 1.0], m_den = [1.0] }
 design = { scenario = "pade", pade_order = 2 }
 "#;
+
+/// An integrating plant with the integrating disturbance C/A = (s+1)/s
+/// that `[noise]` proposes for it.
+fn integrating(scenario: &str) -> String {
+    format!(
+        r#"
+name = "integrating-{scenario}"
+plant = {{ num = [1.0], den = [1.0, 1.0, 0.0], delay = 1.0 }}
+noise = {{ num = [1.0, 2.0, 1.0] }}
+weights = {{ s_num = [1.0], s_den = [1.0, 0.0], m_num = [3.0, 0.0], m_den = [1.0] }}
+design = {{ scenario = "{scenario}", delay_bound = 1.0{extra} }}
+"#,
+        extra = if scenario == "smith" {
+            ", model_delay = 1.0"
+        } else {
+            ""
+        }
+    )
+}
 
 /// The supremum agrees with a dense sweep of S and M built independently
 /// (the controller's coefficients, the plant with e^(−jωT), the predictor
@@ -328,4 +351,46 @@ fn the_weight_gain_sweep_is_the_designs() {
             }
         }
     }
+}
+
+/// Decades of ω over which the divergence is measured in
+/// [`classic_smith_on_an_integrating_plant_costs_infinity`].
+const DIVERGENCE_DECADES: f64 = 1.0;
+/// sqrt(X) growing like 1/ω rises tenfold over [`DIVERGENCE_DECADES`]; a
+/// finite limit would not move at all there. Half of it separates the two.
+const DIVERGENCE_RATIO: f64 = 5.0;
+
+/// The classic Smith predictor on an integrating plant leaves a steady
+/// error under a load (analyze's `smith_load_offset`), so against the
+/// integrating disturbance of its noise model X grows like 1/ω² as ω → 0:
+/// the true cost is infinite, at ω = 0 (the independent formula grows
+/// tenfold a decade). The same weights with the delay neglected reject it
+/// and have a finite true cost.
+#[test]
+fn classic_smith_on_an_integrating_plant_costs_infinity() {
+    let smith = synthesize(
+        &Design::from_toml_str(&integrating("smith"))
+            .unwrap()
+            .problem,
+    )
+    .unwrap();
+    let (w_lo, w_hi) = (1e-7, 1e-7 * 10f64.powf(DIVERGENCE_DECADES));
+    assert!(
+        independent_cost(&smith, w_lo) > DIVERGENCE_RATIO * independent_cost(&smith, w_hi),
+        "the independent formula does not diverge"
+    );
+    let tc = true_cost(&smith)
+        .unwrap()
+        .expect("stable with the true delay");
+    assert!(tc.value.is_infinite() && tc.omega == 0.0, "{tc:?}");
+    let neglect = synthesize(
+        &Design::from_toml_str(&integrating("neglect"))
+            .unwrap()
+            .problem,
+    )
+    .unwrap();
+    let tc = true_cost(&neglect)
+        .unwrap()
+        .expect("stable with the true delay");
+    assert!(tc.value.is_finite(), "{tc:?}");
 }
