@@ -157,6 +157,25 @@ pub(crate) fn true_cost_text(t: Option<&TrueCost>) -> String {
     }
 }
 
+/// γ_exact as the text report shows it, or why the exact theory was not applied.
+pub(crate) fn gamma_exact_text(a: &Analysis) -> String {
+    match (a.gamma_exact, &a.gamma_exact_unavailable) {
+        (Some(g), _) => {
+            format!("{g:.8} (γ_exact: the least cost of any controller on the real plant)")
+        }
+        (None, Some(why)) => format!("n/a ({why})"),
+        (None, None) => "n/a".to_string(),
+    }
+}
+
+/// true cost / γ_exact as the text report and the demo show it.
+pub(crate) fn suboptimality_text(a: &Analysis) -> String {
+    match a.suboptimality {
+        Some(r) => format!("{r:.4} (true cost / γ_exact; 1 is the best possible)"),
+        None => "n/a".to_string(),
+    }
+}
+
 /// The readable report; `sim` is the design's `[sim]` (for the note on a
 /// step response that has not settled).
 pub fn summary(name: &str, a: &Analysis, sim: &hinf::design::SimSpec) -> String {
@@ -166,6 +185,8 @@ pub fn summary(name: &str, a: &Analysis, sim: &hinf::design::SimSpec) -> String 
         "true cost          {} (λ's functional on the real plant, delay exact)\n",
         true_cost_text(a.true_cost.as_ref())
     );
+    out += &format!("exact optimum      {}\n", gamma_exact_text(a));
+    out += &format!("suboptimality      {}\n", suboptimality_text(a));
     out += &cert_line("paper certificate", &a.certificates.paper);
     out += "\n";
     out += &cert_line("tight certificate", &a.certificates.tight);

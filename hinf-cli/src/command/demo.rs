@@ -117,6 +117,9 @@ pub fn run(args: DemoArgs) -> CmdResult {
                the delay-free part behind the Smith predictor); the true cost is the same \
                functional, `sup_ω sqrt(|Wq·S|² + |Wr·M|²)`, for the continuous controller (the Smith \
                predictor included) on the real plant with the exact 3 s delay: what the design achieves. \
+               γ_exact is the least value of that functional any controller achieves on the real \
+               delayed plant (the exact dead-time optimum, docs/exact-dead-time.md), and \
+               true/γ_exact how far the design is from it. \
                Margins are `sup_ω |T(jω)|·b(ω)`: a certificate holds below 1. The delay margin \
                is the extra plant delay the real loop tolerates (exact Nyquist test).\n\n";
 
@@ -268,13 +271,15 @@ fn cert_cell(holds: bool, margin: f64) -> String {
 }
 
 /// Columns of the design table.
-const COLUMNS: usize = 12;
+const COLUMNS: usize = 14;
 
 const TABLE_HEADER: [&str; COLUMNS] = [
     "design",
     "scenario",
     "λ",
     "true cost",
+    "γ_exact",
+    "true/γ_exact",
     "λ_lo … λ_hi",
     "order",
     "paper cert",
@@ -299,6 +304,10 @@ fn cells(r: &Row) -> [String; COLUMNS] {
                 "∞".to_string()
             }
         }),
+        a.gamma_exact
+            .map_or("n/a".to_string(), |g| format!("{g:.5}")),
+        a.suboptimality
+            .map_or("n/a".to_string(), |r| format!("{r:.3}")),
         format!("{:.4} … {:.4}", s.lambda_lo, s.lambda_hi),
         s.controller.den.degree().to_string(),
         cert_cell(a.certificates.paper.holds, a.certificates.paper.margin),

@@ -3,7 +3,7 @@
 //! weights), with an optional reference series (the exact dead-time optimum).
 
 use crate::present::plot::{LinePlot, Series};
-use hinf::analysis::true_cost::{GainSeries, SweepError, weight_gain_sweep};
+use hinf::analysis::true_cost::{GainSeries, SweepError, exact_gain_sweep, weight_gain_sweep};
 use hinf::design::Problem;
 use hinf::design::m_weight::MWeightForm;
 
@@ -86,11 +86,22 @@ pub fn true_cost_vs_k(
     p
 }
 
-/// The sweep of both paper weights for `base`'s plant: (form, series).
-pub fn paper_sweeps(base: &Problem) -> Result<Vec<(MWeightForm, Vec<GainSeries>)>, SweepError> {
+/// One panel's data: the weight form, each scenario's series, and the
+/// exact optimum (k, γ_exact) at the same gains.
+pub type PaperSweep = (MWeightForm, Vec<GainSeries>, Vec<(f64, f64)>);
+
+/// The sweep of both paper weights for `base`'s plant.
+pub fn paper_sweeps(base: &Problem) -> Result<Vec<PaperSweep>, SweepError> {
     [MWeightForm::Ks, MWeightForm::Pade]
         .into_iter()
-        .map(|form| Ok((form, weight_gain_sweep(base, form, &gains(form))?)))
+        .map(|form| {
+            let ks = gains(form);
+            Ok((
+                form,
+                weight_gain_sweep(base, form, &ks)?,
+                exact_gain_sweep(base, form, &ks)?,
+            ))
+        })
         .collect()
 }
 

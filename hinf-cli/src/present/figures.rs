@@ -363,13 +363,13 @@ pub fn write_all(out: &Path) -> Result<Vec<PathBuf>, FigureError> {
     Ok(paths)
 }
 
-/// The achieved-cost panels of both paper weights (fig5-k50's plant), without
-/// the exact optimum (not computed yet).
+/// The achieved-cost panels of both paper weights (fig5-k50's plant), each
+/// with the exact dead-time optimum as its dashed reference.
 pub fn true_cost_panels() -> Result<Vec<LinePlot>, FigureError> {
     let base = builtin("fig5-k50")?.problem;
     Ok(paper_sweeps(&base)?
         .iter()
-        .map(|(form, sweep)| true_cost_vs_k(*form, base.plant.delay, sweep, None))
+        .map(|(form, sweep, exact)| true_cost_vs_k(*form, base.plant.delay, sweep, Some(exact)))
         .collect())
 }
 

@@ -217,3 +217,76 @@ fn figures_draw_the_true_cost_against_k() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The exact dead-time optimum of the paper's weights (docs/exact-dead-time.md;
+/// the Padé-N limit of the polynomial synthesis, N = 4…8, and an independent
+/// slycot computation agree on these digits: /work/shared notes and issue #16).
+const FIG5_K50_GAMMA_EXACT: f64 = 9.54268528;
+/// The same for fig6-k10's weights.
+const FIG6_K10_GAMMA_EXACT: f64 = 11.3114825;
+/// The check values above are given to 9 significant digits.
+const CHECK_DIGITS: f64 = 1e-8;
+
+/// `analyze --json` gives γ_exact beside the true cost, and their ratio:
+/// every design costs at least γ_exact on the real plant (it is the infimum
+/// over all stabilising controllers), and the ratio is the two keys' ratio.
+#[test]
+fn analyze_gives_gamma_exact_and_the_suboptimality() {
+    for (file, check) in [
+        ("designs/fig5-k50.toml", Some(FIG5_K50_GAMMA_EXACT)),
+        ("designs/fig6-k10.toml", Some(FIG6_K10_GAMMA_EXACT)),
+        ("designs/smith-robust.toml", None),
+    ] {
+        let a = json(&["analyze", file, "--json"]);
+        let gamma = a["gamma_exact"].as_f64().expect("gamma_exact is a number");
+        if let Some(c) = check {
+            assert!(
+                (gamma - c).abs() <= CHECK_DIGITS * c,
+                "{file}: γ_exact {gamma}, check {c}"
+            );
+        }
+        let cost = a["true_cost"]["value"].as_f64().unwrap();
+        assert!(
+            cost >= gamma,
+            "{file}: true cost {cost} below γ_exact {gamma}"
+        );
+        let r = a["suboptimality"].as_f64().unwrap();
+        assert!((r - cost / gamma).abs() <= SAME_VALUE * r, "{file}: {r}");
+        assert!(a["gamma_exact_unavailable"].is_null());
+    }
+    // Text: the three lines, in order, right after λ.
+    let out = hinf(&["analyze", "designs/fig5-k50.toml"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = text.lines().collect();
+    let at = |key: &str| lines.iter().position(|l| l.starts_with(key)).unwrap();
+    assert_eq!(
+        [at("true cost"), at("exact optimum"), at("suboptimality")],
+        [at("lambda") + 1, at("lambda") + 2, at("lambda") + 3]
+    );
+}
+
+/// Where the exact theory does not apply (here an integrating plant: its
+/// delayed Youla parametrisation is not implemented), `gamma_exact` is `null`
+/// and `gamma_exact_unavailable` names the assumption; the analysis goes on.
+#[test]
+fn gamma_exact_is_null_with_the_reason_where_the_theory_does_not_apply() {
+    let dir = std::env::temp_dir().join(format!("hinf-gamma-null-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("integrating.toml");
+    std::fs::write(
+        &file,
+        r#"
+name = "integrating"
+plant = { num = [0.2], den = [1.0, 0.0], delay = 2.0 }
+weights = { s_num = [1.0], s_den = [1.0, 0.0], m_num = [1.0, 0.0], m_den = [1.0] }
+noise = { num = [1.0, 0.5] }
+design = { scenario = "pade", pade_order = 1, delay_bound = 2.0 }
+"#,
+    )
+    .unwrap();
+    let a = json(&["analyze", file.to_str().unwrap(), "--json"]);
+    assert!(a["gamma_exact"].is_null() && a["suboptimality"].is_null());
+    let why = a["gamma_exact_unavailable"].as_str().unwrap();
+    assert!(why.contains("stable"), "{why}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,6 +1,7 @@
 //! The analysis of a synthesis: the paper's certificate, the tight one, the
 //! exact test with the true delay, the margins (delay, gain, phase, Ms), the
-//! cost achieved on the real plant and the step metrics.
+//! cost achieved on the real plant beside the exact dead-time optimum
+//! ([`crate::exact`]) and the step metrics.
 
 pub mod certificate;
 pub mod delay_nyquist;
@@ -24,6 +25,7 @@ use crate::analysis::metrics::StepMetrics;
 use crate::analysis::simulate::{SimError, simulate};
 use crate::analysis::true_cost::{TrueCost, TrueCostError, supremum};
 use crate::design::{Scenario, SimSpec};
+use crate::exact::gamma_exact;
 use crate::synthesis::Synthesis;
 
 /// What can fail in an analysis.
@@ -77,6 +79,16 @@ pub struct Analysis {
     /// plant with the exact delay ([`mod@true_cost`]); `None` (`null`) when
     /// the real loop is unstable.
     pub true_cost: Option<TrueCost>,
+    /// γ_exact: the least value of the same functional over every controller
+    /// that stabilises the real delayed plant ([`crate::exact::gamma_exact`]);
+    /// `None` (`null`) where the exact theory does not apply, with the reason
+    /// in `gamma_exact_unavailable`.
+    pub gamma_exact: Option<f64>,
+    /// Why `gamma_exact` is absent (the assumption the exact theory refused).
+    pub gamma_exact_unavailable: Option<String>,
+    /// true_cost / γ_exact (≥ 1): how far the design is from the best any
+    /// controller achieves on the real plant; `None` when either is absent.
+    pub suboptimality: Option<f64>,
     /// The step response of the continuous loop with the exact delay.
     pub step: StepMetrics,
 }
@@ -97,6 +109,14 @@ pub fn analyze(syn: &Synthesis, sim: &SimSpec) -> Result<Analysis, AnalysisError
         Some(supremum(syn)?)
     } else {
         None
+    };
+    let (gamma, gamma_exact_unavailable) = match gamma_exact(&syn.problem) {
+        Ok(g) => (Some(g.value), None),
+        Err(e) => (None, Some(e.to_string())),
+    };
+    let suboptimality = match (&true_cost, gamma) {
+        (Some(t), Some(g)) if t.value.is_finite() => Some(t.value / g),
+        _ => None,
     };
     let model_delay_range = match syn.problem.scenario {
         Scenario::Smith { model_delay, .. } => model_delay_range(
@@ -127,6 +147,9 @@ pub fn analyze(syn: &Synthesis, sim: &SimSpec) -> Result<Analysis, AnalysisError
         model_delay: syn.problem.smith_model_delay(),
         true_delay_range,
         true_cost,
+        gamma_exact: gamma,
+        gamma_exact_unavailable,
+        suboptimality,
         step: simulate(syn, sim)?.metrics,
     })
 }

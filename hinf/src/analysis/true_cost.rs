@@ -407,6 +407,40 @@ pub enum SweepError {
         /// Why.
         source: Box<TrueCostError>,
     },
+    /// The exact optimum could not be computed.
+    #[error("exact optimum at k = {k}: {source}")]
+    Exact {
+        /// The gain.
+        k: f64,
+        /// Why.
+        source: Box<crate::exact::ExactError>,
+    },
+}
+
+/// γ_exact of `base`'s plant, noise and S weight with the M weight `form` at
+/// each gain of `ks`: the reference line of the achieved-cost figure, (k, γ_exact).
+pub fn exact_gain_sweep(
+    base: &crate::design::Problem,
+    form: crate::design::m_weight::MWeightForm,
+    ks: &[f64],
+) -> Result<Vec<(f64, f64)>, SweepError> {
+    let delay = base.plant.delay;
+    let mut problem = base.clone();
+    ks.iter()
+        .map(|&k| {
+            let m = crate::design::m_weight::MWeight { form, k };
+            let (num, den) = m
+                .expand(delay)
+                .map_err(|source| SweepError::Weight { k, source })?;
+            let w = &mut problem.weights;
+            (w.m_num, w.m_den, w.m_shorthand) = (num, den, Some(m));
+            let g = crate::exact::gamma_exact(&problem).map_err(|source| SweepError::Exact {
+                k,
+                source: Box::new(source),
+            })?;
+            Ok((k, g.value))
+        })
+        .collect()
 }
 
 /// The three scenarios of the paper for a plant with delay T: the delay
