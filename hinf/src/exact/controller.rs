@@ -19,11 +19,11 @@ use crate::model::poly::Poly;
 pub struct OptimalController {
     /// γ_exact and its search.
     pub gamma: GammaExact,
-    red: Reduction,
-    a_sigma: Poly,
-    split: Split,
-    h: DMatrix<f64>,
-    solution: NullSolution,
+    pub(super) red: Reduction,
+    pub(super) a_sigma: Poly,
+    pub(super) split: Split,
+    pub(super) h: DMatrix<f64>,
+    pub(super) solution: NullSolution,
 }
 
 /// The optimal controller of a design's weights on its real plant (§6).

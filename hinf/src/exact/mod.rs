@@ -21,8 +21,10 @@
 
 pub mod controller;
 pub mod hankel;
+pub mod nyquist;
 pub mod realization;
 pub mod reduction;
+pub mod structure;
 
 use num_complex::Complex64;
 

@@ -7,3 +7,4 @@ mod exact_controller;
 mod exact_errors;
 mod exact_limits;
 mod exact_pade;
+mod exact_structure;
