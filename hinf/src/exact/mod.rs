@@ -11,6 +11,8 @@
 //! | [`hankel`] | the singular-value test of the delayed Hankel operator (the determinant built from `e^(𝓗T)`) and its Hilbert–Schmidt bound (§3–§4) |
 //! | this file | the γ search (§5): [`gamma_exact`] |
 //! | [`controller`] | the optimal Youla parameter and controller at γ_exact as frequency responses (§6) |
+//! | [`structure`] | that controller as a runnable structure: stable rational parts in feedback with a finite-memory block (Mirkin's completion operator), §7 |
+//! | [`nyquist`] | the exact Nyquist test of its loop with the true delay and the delay range it tolerates (§8) |
 //!
 //! Accepted plants: G0 = B/A strictly stable (A Hurwitz), with any delay
 //! T ≥ 0; C strictly stable; weights with poles in the closed left

@@ -128,13 +128,19 @@ impl FiniteMemory {
         )
     }
 
-    /// The impulse response `C·e^(At)·e^(−AT)B` at t in [0, T] (zero
-    /// outside), 1/s: what a discrete implementation samples.
+    /// The impulse response `C·e^(A(t − T))·B` at t in [0, T] (zero
+    /// outside), 1/s: what a discrete implementation samples. Propagated
+    /// from the nearer end of the window (from `e^(−AT)B` at t = 0, from B
+    /// at t = T), so the exponential grows over at most T/2.
     pub fn impulse(&self, t: f64) -> f64 {
         if !(0.0..=self.delay).contains(&t) {
             return 0.0;
         }
-        let x = (&self.a * t).exp() * &self.b_start;
+        let x = if t <= 0.5 * self.delay {
+            (&self.a * t).exp() * &self.b_start
+        } else {
+            (&self.a * (t - self.delay)).exp() * &self.b
+        };
         self.c.dot(&x)
     }
 }

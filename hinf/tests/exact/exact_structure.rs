@@ -229,3 +229,50 @@ fn the_exact_loop_tolerates_the_delay_errors_its_crossings_give() {
         }
     }
 }
+
+/// Simpson intervals on the block's window for its Laplace transform.
+const QUADRATURE_INTERVALS: usize = 1000;
+
+/// The block's transform by quadrature of its kernel against eq. (24),
+/// relative to sup |Π| on the frequencies probed: Simpson's error
+/// h⁴·|f⁗|/180 at h = T/1000 on a kernel whose modes are below ~2.3 rad/s
+/// is ~1e-11 (measured 6e-11 at T/600); 1e-8 leaves a factor 100.
+const QUADRATURE_REL: f64 = 1e-8;
+
+#[test]
+fn the_finite_memory_block_is_the_transform_of_its_kernel_on_the_window() {
+    for (name, _, _, k) in designs().into_iter().take(2) {
+        let fm = &k.finite_memory;
+        let h = fm.delay / QUADRATURE_INTERVALS as f64;
+        let kernel: Vec<f64> = (0..=QUADRATURE_INTERVALS)
+            .map(|i| fm.impulse(fm.delay * i as f64 / QUADRATURE_INTERVALS as f64))
+            .collect();
+        let mut worst = 0.0_f64;
+        let mut size = 0.0_f64;
+        for omega in [0.0, 0.03, 0.3, 1.0, 3.0] {
+            let s = Complex64::new(0.0, omega);
+            let sum: Complex64 = kernel
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| {
+                    let w = if i == 0 || i == QUADRATURE_INTERVALS {
+                        1.0
+                    } else if i % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
+                    (-s * (i as f64 * h)).exp() * v * w
+                })
+                .sum::<Complex64>()
+                * (h / 3.0);
+            let direct = fm.eval(s);
+            worst = worst.max((sum - direct).norm());
+            size = size.max(direct.norm());
+        }
+        println!("{name}: sup |∫kernel − Π|/sup |Π| = {:e}", worst / size);
+        assert!(worst <= QUADRATURE_REL * size, "{name}: {worst} vs {size}");
+        assert_eq!(fm.impulse(-1e-9), 0.0);
+        assert_eq!(fm.impulse(fm.delay * (1.0 + 1e-9)), 0.0);
+    }
+}
