@@ -37,7 +37,8 @@ pub const MAX_PHASE_STEP: f64 = std::f64::consts::FRAC_PI_4;
 /// Halvings allowed per initial segment.
 pub const MAX_DEPTH: usize = 40;
 
-/// Initial points on each straight part of the contour (log-spaced).
+/// Log-spaced points on each straight part of the contour (more are added
+/// where a delay demands them, see `contour`).
 pub const AXIS_POINTS: usize = 4000;
 
 /// A winding number further than this from an integer means the contour
@@ -97,9 +98,18 @@ fn winding(f: &dyn Fn(Complex64) -> Complex64, path: &[Complex64]) -> f64 {
 
 /// The boundary of `{Re s > 0, INDENT_RADIUS < |s| < radius}`,
 /// counterclockwise: the arc from −jR through R to jR, down the axis to
-/// jε, round 0 through ε, down to −jR.
-fn contour(radius: f64) -> Vec<Complex64> {
-    let arc = AXIS_POINTS / 2;
+/// jε, round 0 through ε, down to −jR. Besides the log-spaced points, the
+/// spacing is at most `MAX_PHASE_STEP/(2·longest)` everywhere (`longest`
+/// the largest delay, s), so a delay factor `e^(−sτ)` turns by at most
+/// π/8 between neighbours and no full turn can hide between two samples.
+fn contour(radius: f64, longest: f64) -> Vec<Complex64> {
+    let spacing = if longest > 0.0 {
+        MAX_PHASE_STEP / (2.0 * longest)
+    } else {
+        f64::INFINITY
+    };
+    let by_spacing = |length: f64| (length / spacing).ceil() as usize;
+    let arc = (AXIS_POINTS / 2).max(by_spacing(std::f64::consts::PI * radius));
     let mut path: Vec<Complex64> = (0..=arc)
         .map(|i| {
             let theta = -std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * i as f64 / arc as f64;
@@ -107,13 +117,19 @@ fn contour(radius: f64) -> Vec<Complex64> {
         })
         .collect();
     let log_span = (radius / INDENT_RADIUS).ln();
-    let axis = |i: usize| INDENT_RADIUS * (log_span * i as f64 / AXIS_POINTS as f64).exp();
-    path.extend((0..AXIS_POINTS).rev().map(|i| Complex64::new(0.0, axis(i))));
+    let mut axis: Vec<f64> = (0..=AXIS_POINTS)
+        .map(|i| INDENT_RADIUS * (log_span * i as f64 / AXIS_POINTS as f64).exp())
+        .collect();
+    let linear = by_spacing(radius);
+    axis.extend((1..linear).map(|i| radius * i as f64 / linear as f64));
+    axis.retain(|w| (INDENT_RADIUS..=radius).contains(w));
+    axis.sort_by(f64::total_cmp);
+    path.extend(axis.iter().rev().map(|&w| Complex64::new(0.0, w)));
     path.extend((1..64).map(|i| {
         let theta = std::f64::consts::FRAC_PI_2 - std::f64::consts::PI * i as f64 / 64.0;
         Complex64::from_polar(INDENT_RADIUS, theta)
     }));
-    path.extend((0..=AXIS_POINTS).map(|i| Complex64::new(0.0, -axis(i))));
+    path.extend(axis.iter().map(|&w| Complex64::new(0.0, -w)));
     path
 }
 
@@ -189,7 +205,7 @@ pub fn loop_count(
     true_delay: f64,
 ) -> Result<LoopCount, ExactError> {
     let radius = tail_radius(k, g0)?;
-    let path = contour(radius);
+    let path = contour(radius, k.delay.max(true_delay));
     let open = |s: Complex64| k.loop_denominator(s);
     let closed = |s: Complex64| {
         k.loop_denominator(s) + g0.eval_c(s) * (-s * true_delay).exp() * k.forward.eval_c(s)

@@ -346,3 +346,35 @@ pub fn exact_controller(problem: &Problem) -> Result<(GammaExact, ExactControlle
     let k = opt.structure()?;
     Ok((opt.gamma.clone(), k))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rounding of a 3×3 recursion and a degree-3 polynomial with entries
+    /// of order 1: a few ε times the condition; 1e-12 is far above it.
+    const FADDEEV_REL: f64 = 1e-12;
+
+    /// Faddeev–LeVerrier's numerator over the characteristic polynomial
+    /// against an LU solve of the resolvent, on a non-companion matrix.
+    #[test]
+    fn the_resolvent_numerator_matches_a_direct_solve() {
+        let a = DMatrix::from_row_slice(3, 3, &[-1.0, 2.0, 0.5, 0.0, -3.0, 1.0, 0.3, -0.2, 0.7]);
+        let roots = a.clone().complex_eigenvalues();
+        let chi = Poly::from_roots(roots.as_slice());
+        let (c, x) = (
+            DVector::from_vec(vec![1.0, -2.0, 0.5]),
+            DVector::from_vec(vec![0.2, 1.0, -1.5]),
+        );
+        let num = resolvent_numerator(&a, &chi, &c, &x);
+        for s in [Complex64::new(0.0, 1.0), Complex64::new(2.0, -0.5)] {
+            let (_, [direct, _]) = resolvent(&a, s, [&x, &x]).unwrap();
+            let want: Complex64 = (0..3).map(|i| direct[i] * c[i]).sum();
+            let got = num.eval_c(s) / chi.eval_c(s);
+            assert!(
+                (got - want).norm() <= FADDEEV_REL * want.norm(),
+                "{got} vs {want}"
+            );
+        }
+    }
+}
