@@ -239,6 +239,17 @@ impl BoundaryProblem<'_> {
         })
     }
 
+    /// The two smallest singular values of the matrix of eq. (17) (the two
+    /// marched orthonormal bases side by side): at a singular value 1 of
+    /// the Hankel operator the smallest vanishes, and the second one
+    /// measures how far that singular value is from being multiple.
+    pub fn smallest_singular_values(&self, segments: usize) -> Option<(f64, f64)> {
+        let march = self.march(segments)?;
+        let mut sv: Vec<f64> = march.joined.singular_values().iter().copied().collect();
+        sv.sort_by(f64::total_cmp);
+        Some((*sv.first()?, *sv.get(1)?))
+    }
+
     /// At a γ where eq. (17) vanishes: the solution of the boundary-value
     /// problem (14), (16) at both ends, `w(0)` and `w(T)`, normalised to
     /// unit midpoint norm, and the eigenvalue λ = ±1 of the Hankel operator

@@ -8,7 +8,7 @@ use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
 use super::controller::{OptimalController, optimal_controller};
-use super::hankel::sylvester;
+use super::hankel::{BoundaryProblem, sylvester};
 use super::{ExactError, GammaExact};
 use crate::design::Problem;
 use crate::model::poly::Poly;
@@ -233,6 +233,21 @@ fn col(m: &DMatrix<f64>) -> DVector<f64> {
 }
 
 impl OptimalController {
+    /// The two smallest singular values of eq. (17)'s matrix at γ_exact:
+    /// `(≈ 0, gap)`. A gap far from 0 shows that 1 is a simple singular
+    /// value of the Hankel operator there, so the AAK optimum of eq. (22)
+    /// is unique and the structure may be formed at δ = 0 (§7).
+    pub fn null_gap(&self) -> Result<(f64, f64), ExactError> {
+        let bvp = BoundaryProblem {
+            split: &self.split,
+            delay: self.red.delay,
+        };
+        bvp.smallest_singular_values(self.gamma.segments)
+            .ok_or(ExactError::Numerical {
+                what: "the cross-Gramian equation (15)",
+            })
+    }
+
     /// The controller in the structure of eq. (27), at γ_exact itself
     /// (δ = 0: the largest singular value is simple and v̂ has no zero in
     /// Re s ≥ 0, so the AAK optimum of eq. (22) is not degenerate there).

@@ -276,3 +276,23 @@ fn the_finite_memory_block_is_the_transform_of_its_kernel_on_the_window() {
         assert_eq!(fm.impulse(fm.delay * (1.0 + 1e-9)), 0.0);
     }
 }
+
+/// At γ_exact the matrix of eq. (17) (orthonormal columns, entries ≤ 1) is
+/// singular to the search's tolerance: Brent stops within 1e-12 relative
+/// in γ, and the smallest singular value moves by about that times its
+/// slope of order 1 (measured ≤ 1.2e-14)...
+const NULL_MAX: f64 = 1e-8;
+
+/// ...and its next singular value stays away from 0 (a double singular
+/// value 1 of the Hankel operator would make it vanish too; measured
+/// 0.43…0.71 on the four designs), so δ = 0 is not degenerate.
+const GAP_MIN: f64 = 1e-3;
+
+#[test]
+fn the_singular_value_one_is_simple_at_gamma_exact() {
+    for (name, _, opt, _) in designs() {
+        let (null, gap) = opt.null_gap().expect("gap");
+        println!("{name}: smallest singular values of (17) at γ_exact: {null:e}, {gap:e}");
+        assert!(null <= NULL_MAX && gap >= GAP_MIN, "{name}: {null}, {gap}");
+    }
+}
