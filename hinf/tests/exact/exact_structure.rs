@@ -113,6 +113,11 @@ fn the_structure_attains_gamma_exact_on_the_real_plant() {
 fn the_exact_loop_with_the_true_delay_passes_the_nyquist_test() {
     for (name, problem, _, k) in designs() {
         let g = g0(&problem);
+        // The rational parts are stable (the finite-memory block is entire):
+        // K's unstable poles can only come from the feedback of eq. (28).
+        assert!(k.forward.den.is_hurwitz(), "{name}: M̃ unstable");
+        assert!(k.delayed_feedback.den.is_hurwitz(), "{name}: R_d unstable");
+        assert!(k.neutral_ratio.abs() < 1.0, "{name}: neutral loop");
         let count = loop_count(&k, &g, problem.plant.delay).expect("count");
         println!("{name}: {count:?}");
         assert_eq!(count.closed_loop_rhp_poles, 0, "{name}: {count:?}");
