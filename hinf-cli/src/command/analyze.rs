@@ -9,7 +9,7 @@ use hinf::analysis::certificate::Certificate;
 use hinf::analysis::smith_offset::{SmithLoadOffset, smith_load_offset};
 use hinf::analysis::true_cost::TrueCost;
 use hinf::analysis::{Analysis, AnalysisError, analyze};
-use hinf::design::Design;
+use hinf::design::{Design, Overrides};
 use hinf::synthesis::synthesize;
 
 /// Arguments of `hinf analyze`.
@@ -20,6 +20,13 @@ pub struct AnalyzeArgs {
     /// Print exactly one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
+    /// A delay the loop adds outside the process, s (a network link's
+    /// measured maximum): replaces the design's `[plant] transport_delay`
+    /// in every analysis of the real loop (certificates' default K, Nyquist
+    /// tests, margins, ranges, true cost, γ_exact); the synthesis model is
+    /// unchanged.
+    #[arg(long, value_name = "S")]
+    pub transport_delay: Option<f64>,
 }
 
 /// Map an analysis error onto the exit-status classes: the step response's
@@ -42,8 +49,11 @@ fn failure(e: AnalysisError) -> Failure {
 }
 
 /// Load, synthesise and analyse a design file, with the CLI's error classes.
-pub(crate) fn load_and_analyze(file: &std::path::Path) -> Result<(Design, Analysis), Failure> {
-    let design = Design::load(file)?;
+pub(crate) fn load_and_analyze(
+    file: &std::path::Path,
+    overrides: &Overrides,
+) -> Result<(Design, Analysis), Failure> {
+    let design = Design::load_with(file, overrides)?;
     let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
     let a = analyze(&syn, &design.sim).map_err(failure)?;
     Ok((design, a))
@@ -181,6 +191,14 @@ pub(crate) fn suboptimality_text(a: &Analysis) -> String {
 pub fn summary(name: &str, a: &Analysis, sim: &hinf::design::SimSpec) -> String {
     let mut out = format!("design             {name} (scenario {})\n", a.scenario);
     out += &format!("lambda             {:.8}\n", a.lambda);
+    if a.transport_delay > 0.0 {
+        out += &format!(
+            "loop delay         {} s (the plant's {} s + transport {} s; the synthesis model keeps the plant's)\n",
+            a.loop_delay,
+            a.loop_delay - a.transport_delay,
+            a.transport_delay
+        );
+    }
     out += &format!(
         "true cost          {} (λ's functional on the real plant, delay exact)\n",
         true_cost_text(a.true_cost.as_ref())
@@ -252,7 +270,10 @@ pub fn summary(name: &str, a: &Analysis, sim: &hinf::design::SimSpec) -> String 
 
 /// Run `hinf analyze`.
 pub fn run(args: AnalyzeArgs) -> CmdResult {
-    let (design, a) = load_and_analyze(&args.file)?;
+    let overrides = Overrides {
+        transport_delay: args.transport_delay,
+    };
+    let (design, a) = load_and_analyze(&args.file, &overrides)?;
     // The synthesis is deterministic and takes milliseconds: run again here
     // rather than widen load_and_analyze, which other commands share.
     let smith_load_offset = synthesize(&design.problem)

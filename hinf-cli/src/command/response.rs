@@ -86,7 +86,7 @@ pub fn run(args: ResponseArgs) -> CmdResult {
             scenario: design.problem.scenario_name(),
             discrete: args.discrete,
             ts,
-            true_delay: design.problem.plant.delay,
+            true_delay: design.problem.plant.loop_delay(),
             model_delay: design.problem.smith_model_delay(),
             points: &points,
         };

@@ -14,5 +14,6 @@ mod readme_defaults;
 mod response_cli;
 mod settled_cli;
 mod synth_cli;
+mod transport_delay_cli;
 mod true_cost_cli;
 mod tune_cli;

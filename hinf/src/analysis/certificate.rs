@@ -220,8 +220,10 @@ pub struct Certificate {
     pub worst_omega: f64,
     /// K, s (neglect, smith), or the Padé model's T.
     pub delay_bound: f64,
-    /// True when the certified set contains the real loop: K ≥ delay for
-    /// neglect, K ≥ |delay − model_delay| for smith, always for pade. A
+    /// True when the certified set contains the real loop: K ≥ the loop's
+    /// delay (the plant's plus `transport_delay`) for neglect, K ≥ |loop
+    /// delay − model_delay| for smith, for pade when there is no transport
+    /// delay (its certificate is of the modelled delay). A
     /// certificate that holds says nothing about a real loop outside it.
     pub covers_true_delay: bool,
     /// k1 of the line used (pade, paper form).
@@ -369,12 +371,14 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
         Scenario::Pade { .. } => (Kind::Pade, p.plant.delay),
     };
     let covers_true_delay = match p.scenario {
-        Scenario::Neglect { delay_bound } => delay_bound >= p.plant.delay,
+        Scenario::Neglect { delay_bound } => delay_bound >= p.plant.loop_delay(),
         Scenario::Smith {
             model_delay,
             delay_bound,
-        } => delay_bound >= (p.plant.delay - model_delay).abs(),
-        Scenario::Pade { .. } => true,
+        } => delay_bound >= (p.plant.loop_delay() - model_delay).abs(),
+        // The Padé certificate is of the modelled delay; a transport delay
+        // outside it is the delay margin's to cover.
+        Scenario::Pade { .. } => p.plant.transport_delay == 0.0,
     };
     let finish = |bound: Bound, margin: f64, worst_omega: f64, lines: Option<PadeLines>| {
         let (k1, k2) = match bound {

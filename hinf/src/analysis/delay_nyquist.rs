@@ -270,10 +270,10 @@ impl DelayLoop {
         match p.scenario {
             Scenario::Smith { model_delay, .. } => DelayLoop::smith(
                 syn.g0.mul(&syn.controller),
-                p.plant.delay,
+                p.plant.loop_delay(),
                 t2.unwrap_or(model_delay),
             ),
-            _ => DelayLoop::plain(plant.mul(&syn.controller), p.plant.delay),
+            _ => DelayLoop::plain(plant.mul(&syn.controller), p.plant.loop_delay()),
         }
     }
 

@@ -52,6 +52,12 @@ pub struct Analysis {
     pub scenario: &'static str,
     /// λ_opt of the synthesis.
     pub lambda: f64,
+    /// `[plant] transport_delay`, s: the delay the loop adds outside the
+    /// process (0 without a link).
+    pub transport_delay: f64,
+    /// The real loop's delay every field below is computed with, s: the
+    /// plant's delay plus `transport_delay`.
+    pub loop_delay: f64,
     /// The paper's certificate (section 3) and the tight version.
     pub certificates: Certificates,
     /// The Nyquist test of the real loop with the true delay.
@@ -110,7 +116,7 @@ pub fn analyze(syn: &Synthesis, sim: &SimSpec) -> Result<Analysis, AnalysisError
     } else {
         None
     };
-    let (gamma, gamma_exact_unavailable) = match gamma_exact(&syn.problem) {
+    let (gamma, gamma_exact_unavailable) = match gamma_exact(&syn.problem.with_loop_delay()) {
         Ok(g) => (Some(g.value), None),
         Err(e) => (None, Some(e.to_string())),
     };
@@ -121,7 +127,7 @@ pub fn analyze(syn: &Synthesis, sim: &SimSpec) -> Result<Analysis, AnalysisError
     let model_delay_range = match syn.problem.scenario {
         Scenario::Smith { model_delay, .. } => model_delay_range(
             &syn.g0.mul(&syn.controller),
-            syn.problem.plant.delay,
+            syn.problem.plant.loop_delay(),
             model_delay,
         )?,
         _ => None,
@@ -129,7 +135,7 @@ pub fn analyze(syn: &Synthesis, sim: &SimSpec) -> Result<Analysis, AnalysisError
     let true_delay_range = match syn.problem.scenario {
         Scenario::Smith { model_delay, .. } => true_delay_range(
             &syn.g0.mul(&syn.controller),
-            syn.problem.plant.delay,
+            syn.problem.plant.loop_delay(),
             model_delay,
         )?,
         _ => None,
@@ -137,6 +143,8 @@ pub fn analyze(syn: &Synthesis, sim: &SimSpec) -> Result<Analysis, AnalysisError
     Ok(Analysis {
         scenario: syn.problem.scenario_name(),
         lambda: syn.lambda,
+        transport_delay: syn.problem.plant.transport_delay,
+        loop_delay: syn.problem.plant.loop_delay(),
         certificates: Certificates::of(syn)?,
         stable_with_true_delay: ny.stable,
         nyquist: ny,

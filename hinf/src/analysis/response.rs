@@ -240,7 +240,7 @@ pub fn controller_at(syn: &Synthesis, omega: f64) -> Complex64 {
 /// The true plant `P(jω)·e^(−jωT1)`.
 pub fn plant_at(syn: &Synthesis, omega: f64) -> Complex64 {
     let jw = Complex64::new(0.0, omega);
-    process(syn).eval_jw(omega) * (-jw * syn.problem.plant.delay).exp()
+    process(syn).eval_jw(omega) * (-jw * syn.problem.plant.loop_delay()).exp()
 }
 
 /// The real loop at ω.
@@ -308,7 +308,7 @@ pub fn rational_phase(r: &Rational, omega: f64) -> f64 {
 /// would be misread).
 pub fn loop_phase(syn: &Synthesis, omegas: &[f64]) -> Vec<f64> {
     let p = process(syn);
-    let t1 = syn.problem.plant.delay;
+    let t1 = syn.problem.plant.loop_delay();
     let predictor = |w: f64| -> Complex64 {
         match syn.problem.scenario {
             Scenario::Smith { model_delay, .. } => {

@@ -263,7 +263,7 @@ impl LoopSpec {
         let p = &syn.problem;
         LoopSpec {
             plant: Rational::new(p.plant.num.clone(), p.plant.den.clone()),
-            delay: p.plant.delay,
+            delay: p.plant.loop_delay(),
             controller: syn.controller.clone(),
             smith: match p.scenario {
                 Scenario::Smith { model_delay, .. } => Some((syn.g0.clone(), model_delay)),

@@ -240,7 +240,7 @@ fn time_scales(syn: &Synthesis) -> Vec<f64> {
 
 /// The longest delay of the real loop, s (T1, and T2 for smith).
 fn longest_delay(syn: &Synthesis) -> f64 {
-    let t1 = syn.problem.plant.delay;
+    let t1 = syn.problem.plant.loop_delay();
     match syn.problem.scenario {
         Scenario::Smith { model_delay, .. } => t1.max(model_delay),
         _ => t1,
@@ -434,9 +434,11 @@ pub fn exact_gain_sweep(
                 .map_err(|source| SweepError::Weight { k, source })?;
             let w = &mut problem.weights;
             (w.m_num, w.m_den, w.m_shorthand) = (num, den, Some(m));
-            let g = crate::exact::gamma_exact(&problem).map_err(|source| SweepError::Exact {
-                k,
-                source: Box::new(source),
+            let g = crate::exact::gamma_exact(&problem.with_loop_delay()).map_err(|source| {
+                SweepError::Exact {
+                    k,
+                    source: Box::new(source),
+                }
             })?;
             Ok((k, g.value))
         })

@@ -192,7 +192,7 @@ pub struct TuneResult {
 /// one is tune's until the two are joined.
 pub fn sensitivity_peak(syn: &Synthesis) -> Result<(f64, f64), CertificateError> {
     let p = &syn.problem;
-    let t1 = p.plant.delay;
+    let t1 = p.plant.loop_delay();
     let one = Complex64::new(1.0, 0.0);
     let delay = |w: f64, t: f64| Complex64::new(0.0, -w * t).exp();
     let (s_mag, longest): (Box<dyn Fn(f64) -> f64>, f64) = match p.scenario {

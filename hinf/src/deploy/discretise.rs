@@ -734,7 +734,7 @@ impl Discrete {
         {
             return Err(DiscretiseError::SmithModelNotStable { re: p.re, im: p.im });
         }
-        let t1 = design.problem.plant.delay;
+        let t1 = design.problem.plant.loop_delay();
         let terms = loop_terms(design, smith.as_ref(), t1)?;
         let check = sampled_nyquist(&controller, &terms)?;
         let true_delay_samples = SampleDelay::new(t1, ts)?.samples();

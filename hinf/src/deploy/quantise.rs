@@ -819,7 +819,7 @@ pub fn realise(
 
     // The quantised loop with the true delay.
     let cq = sections::to_ztf(&controller.q31_as_float(f), controller.physical_gain);
-    let mut terms = loop_terms(design, None, design.problem.plant.delay)?;
+    let mut terms = loop_terms(design, None, design.problem.plant.loop_delay())?;
     let d = law.smith.as_ref().map_or(0, |m| m.delay_samples);
     if let (Some(m), Some(sm)) = (&model, &law.smith) {
         let g0q = sections::to_ztf(&m.q31_as_float(f), m.physical_gain);

@@ -86,7 +86,7 @@ impl DeployedLaw {
 /// The sampled true plant of a design (ZOH-exact, with its delay T1) at the
 /// design's sample period.
 pub fn sampled_plant(design: &Design) -> Result<Lagged, DiscretiseError> {
-    discretise::plant_term(design, design.problem.plant.delay)
+    discretise::plant_term(design, design.problem.plant.loop_delay())
 }
 
 /// What can stop a deployed response.

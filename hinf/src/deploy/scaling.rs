@@ -337,7 +337,11 @@ fn correction_l1(terms: &[Lagged]) -> f64 {
 
 /// The signal ranges of `design`'s deployed loop with the law `law` (see the module docs).
 pub fn loop_ranges(design: &Design, law: &Discrete) -> Result<LoopRanges, ScalingError> {
-    let terms = loop_terms(design, law.smith.as_ref(), design.problem.plant.delay)?;
+    let terms = loop_terms(
+        design,
+        law.smith.as_ref(),
+        design.problem.plant.loop_delay(),
+    )?;
     let from_r = impulse_l1(law, &terms, true)?;
     let from_d = impulse_l1(law, &terms, false)?;
     let gains = |i: usize| Gains {

@@ -6,6 +6,7 @@
 //! num = [2.0]             # B(s), highest power first
 //! den = [1.0, 3.0, 2.0]   # A(s)
 //! delay = 3.0             # s, ≥ 0
+//! transport_delay = 0.0   # s, ≥ 0, optional: what a link adds to the loop (analysis only)
 //! [noise]                 # optional: C(s), C/A the disturbance model. Absent: C = A
 //! num = [1.0, 3.0, 2.0]
 //! [weights]               # Wq = s_num/s_den weights S; Wr = m_num/m_den weights M = C0·S
@@ -17,7 +18,7 @@
 //! scenario = "neglect"    # "neglect" | "pade" | "smith"
 //! pade_order = 1          # pade only
 //! model_delay = 3.0       # smith only (default: plant.delay)
-//! delay_bound = 3.0       # K (defaults: neglect: delay; smith: |delay − model_delay|; pade: delay)
+//! delay_bound = 3.0       # K (defaults: neglect: delay + transport_delay; smith: |delay + transport_delay − model_delay|; pade: delay)
 //! [discrete]              # optional
 //! ts = 0.05               # s
 //! method = "tustin"       # "tustin" | "zoh" | "matched"
@@ -56,11 +57,26 @@ pub struct Plant {
     pub num: Poly,
     /// A(s).
     pub den: Poly,
-    /// The true delay T, s.
+    /// The true delay T, s: the process's own dead time, and the delay the
+    /// synthesis models (Padé, Smith predictor, exact).
     pub delay: f64,
+    /// The delay the loop adds outside the process, s (a network link's
+    /// measured delay, `[plant] transport_delay`, default 0). The analysis
+    /// of the real loop uses [`Plant::loop_delay`]; the synthesis model and
+    /// the simulated process (plant-sim) do not include it, since a real
+    /// link adds it.
+    pub transport_delay: f64,
 }
 
 impl Plant {
+    /// The real loop's delay, s: the process's delay plus the transport delay.
+    /// Every analysis of the real loop (Nyquist tests, margins, the
+    /// true-delay range, the true cost, γ_exact, the certificates' default
+    /// K and their coverage) uses it.
+    pub fn loop_delay(&self) -> f64 {
+        self.delay + self.transport_delay
+    }
+
     /// The [plant identity](controller_core::identity) of `B/A` sampled at
     /// `ts` s: what a coefficient set and the loop's handshake carry. The
     /// delay is not part of it.
@@ -160,6 +176,14 @@ pub struct SimSpec {
     pub noise_std: f64,
     /// Noise seed (default 1).
     pub seed: u64,
+}
+
+/// Values a command line sets in place of the design file's (`hinf analyze
+/// --transport-delay S`), applied before the defaults that depend on them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Overrides {
+    /// `[plant] transport_delay`, s.
+    pub transport_delay: Option<f64>,
 }
 
 /// A validated design.
@@ -605,6 +629,7 @@ mod raw {
         pub num: Vec<f64>,
         pub den: Vec<f64>,
         pub delay: f64,
+        pub transport_delay: Option<f64>,
     }
 
     #[derive(Deserialize)]
@@ -834,9 +859,19 @@ impl Design {
     /// Parse and validate a design from TOML text. A TOML syntax or schema
     /// error carries its line and column in the text.
     pub fn from_toml_str(text: &str) -> Result<Design, DesignError> {
+        Design::from_toml_str_with(text, &Overrides::default())
+    }
+
+    /// As [`Design::from_toml_str`], with the command line's [`Overrides`]
+    /// applied to the file's values before the defaults that depend on them
+    /// (the certificates' K) are derived.
+    pub fn from_toml_str_with(text: &str, overrides: &Overrides) -> Result<Design, DesignError> {
         use serde::Deserialize as _;
         let de = toml::de::Deserializer::parse(text).map_err(|e| DesignError::syntax(text, &e))?;
-        let file = raw::File::deserialize(de).map_err(|e| DesignError::schema(text, &e))?;
+        let mut file = raw::File::deserialize(de).map_err(|e| DesignError::schema(text, &e))?;
+        if let Some(t) = overrides.transport_delay {
+            file.plant.transport_delay = Some(t);
+        }
         Design::from_raw(file)
     }
 
@@ -844,11 +879,16 @@ impl Design {
     /// ([`DesignError::Read`], or [`DesignError::File`] around the problem
     /// found in the text).
     pub fn load(path: &std::path::Path) -> Result<Design, DesignError> {
+        Design::load_with(path, &Overrides::default())
+    }
+
+    /// As [`Design::load`], with [`Overrides`].
+    pub fn load_with(path: &std::path::Path, overrides: &Overrides) -> Result<Design, DesignError> {
         let text = std::fs::read_to_string(path).map_err(|source| DesignError::Read {
             path: path.to_path_buf(),
             source,
         })?;
-        Design::from_toml_str(&text).map_err(|error| DesignError::File {
+        Design::from_toml_str_with(&text, overrides).map_err(|error| DesignError::File {
             path: path.to_path_buf(),
             error: Box::new(error),
         })
@@ -859,6 +899,10 @@ impl Design {
             num: poly_field("plant.num", &f.plant.num)?,
             den: poly_field("plant.den", &f.plant.den)?,
             delay: delay_field("plant.delay", f.plant.delay)?,
+            transport_delay: match f.plant.transport_delay {
+                Some(t) => delay_field("plant.transport_delay", t)?,
+                None => 0.0,
+            },
         };
         let noise = match f.noise {
             Some(n) => Some(poly_field("noise.num", &n.num)?),
@@ -892,7 +936,7 @@ impl Design {
                     });
                 }
                 Scenario::Neglect {
-                    delay_bound: bound(plant.delay)?,
+                    delay_bound: bound(plant.loop_delay())?,
                 }
             }
             raw::Scenario::Pade => {
@@ -927,7 +971,7 @@ impl Design {
                 };
                 Scenario::Smith {
                     model_delay,
-                    delay_bound: bound((plant.delay - model_delay).abs())?,
+                    delay_bound: bound((plant.loop_delay() - model_delay).abs())?,
                 }
             }
         };
@@ -1096,6 +1140,7 @@ impl Problem {
         check_poly("plant.num", &self.plant.num)?;
         check_poly("plant.den", &self.plant.den)?;
         delay_field("plant.delay", self.plant.delay)?;
+        delay_field("plant.transport_delay", self.plant.transport_delay)?;
         if let Some(c) = &self.noise {
             check_poly("noise.num", c)?;
         }
@@ -1172,6 +1217,16 @@ impl Problem {
         }
     }
 
+    /// The same problem with the transport delay folded into the plant's
+    /// delay: the real loop as the exact theory sees it (γ_exact of the
+    /// loop a link closes).
+    pub fn with_loop_delay(&self) -> Problem {
+        let mut p = self.clone();
+        p.plant.delay = p.plant.loop_delay();
+        p.plant.transport_delay = 0.0;
+        p
+    }
+
     /// The Smith predictor's model delay T2, s (smith only).
     pub fn smith_model_delay(&self) -> Option<f64> {
         match self.scenario {
@@ -1191,7 +1246,11 @@ fn design_toml(d: &Design) -> String {
     let mut s = format!("name = {:?}\n\n[plant]\n", d.name);
     let _ = writeln!(s, "num = {}", toml_list(&d.problem.plant.num));
     let _ = writeln!(s, "den = {}", toml_list(&d.problem.plant.den));
-    let _ = writeln!(s, "delay = {:?}\n", d.problem.plant.delay);
+    let _ = writeln!(s, "delay = {:?}", d.problem.plant.delay);
+    if d.problem.plant.transport_delay != 0.0 {
+        let _ = writeln!(s, "transport_delay = {:?}", d.problem.plant.transport_delay);
+    }
+    s.push('\n');
     if let Some(c) = &d.problem.noise {
         let _ = writeln!(s, "[noise]\nnum = {}\n", toml_list(c));
     }

@@ -143,7 +143,7 @@ prop_compose! {
         Design {
             name: "prop".into(),
             problem: Problem {
-                plant: Plant { num, den, delay },
+                plant: Plant { num, den, delay, transport_delay: 0.0 },
                 noise,
                 weights: Weights {
                     s_num: Poly::one(),
