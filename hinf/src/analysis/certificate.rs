@@ -104,6 +104,9 @@ pub enum Kind {
     Pade,
     /// Smith predictor with a delay mismatch.
     Smith,
+    /// The exact dead-time optimum with a delay error (its T is the real
+    /// loop's, delay included: [`crate::analysis::exact_loop`]).
+    Exact,
 }
 
 /// The uncertainty bound b(ω).
@@ -367,6 +370,7 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
         Scenario::Neglect { delay_bound } => (Kind::Neglect, delay_bound),
         Scenario::Smith { delay_bound, .. } => (Kind::Smith, delay_bound),
         Scenario::Pade { .. } => (Kind::Pade, p.plant.delay),
+        Scenario::Exact { delay_bound } => (Kind::Exact, delay_bound),
     };
     let covers_true_delay = match p.scenario {
         Scenario::Neglect { delay_bound } => delay_bound >= p.plant.delay,
@@ -374,7 +378,7 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
             model_delay,
             delay_bound,
         } => delay_bound >= (p.plant.delay - model_delay).abs(),
-        Scenario::Pade { .. } => true,
+        Scenario::Pade { .. } | Scenario::Exact { .. } => true,
     };
     let finish = |bound: Bound, margin: f64, worst_omega: f64, lines: Option<PadeLines>| {
         let (k1, k2) = match bound {
@@ -396,7 +400,7 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
         }
     };
     match (kind, form) {
-        (Kind::Neglect | Kind::Smith, _) => {
+        (Kind::Neglect | Kind::Smith | Kind::Exact, _) => {
             let k = delay_bound;
             let bound = match form {
                 Form::Paper => Bound::Arc { k },

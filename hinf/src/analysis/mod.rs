@@ -5,6 +5,7 @@
 
 pub mod certificate;
 pub mod delay_nyquist;
+pub mod exact_loop;
 pub mod margins;
 pub mod metrics;
 pub mod response;

@@ -228,6 +228,9 @@ fn zero_bound_reason(design: &Design) -> &'static str {
         Scenario::Pade { .. } => {
             "the Padé certificate's K is plant.delay, which is 0: a plant without delay needs no delay certificate"
         }
+        Scenario::Exact { .. } => {
+            "K is [design] delay_bound (default 0 for exact); set it to the delay error the loop must tolerate"
+        }
     }
 }
 

@@ -22,6 +22,10 @@ pub const DESIGN_FILES: &[(&str, &str)] = &[
         include_str!("../../../designs/fig5-k100.toml"),
     ),
     (
+        "fig5-exact.toml",
+        include_str!("../../../designs/fig5-exact.toml"),
+    ),
+    (
         "fig6-k5.toml",
         include_str!("../../../designs/fig6-k5.toml"),
     ),

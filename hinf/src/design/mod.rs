@@ -14,10 +14,11 @@
 //! m_num = [50.0, 0.0]     # or, for the paper's two forms, instead of m_num/m_den:
 //! m_den = [1.0]           # m = { form = "ks", k = 50.0 } (k·s) or { form = "pade", … } (k(1 + (π/T)s))
 //! [design]
-//! scenario = "neglect"    # "neglect" | "pade" | "smith"
+//! scenario = "neglect"    # "neglect" | "pade" | "smith" | "exact"
 //! pade_order = 1          # pade only
 //! model_delay = 3.0       # smith only (default: plant.delay)
-//! delay_bound = 3.0       # K (defaults: neglect: delay; smith: |delay − model_delay|; pade: delay)
+//! delay_bound = 3.0       # K (defaults: neglect: delay; smith: |delay − model_delay|; pade: delay;
+//!                         #    exact: 0, the delay error its certificate covers)
 //! [discrete]              # optional
 //! ts = 0.05               # s
 //! method = "tustin"       # "tustin" | "zoh" | "matched"
@@ -106,6 +107,14 @@ pub enum Scenario {
         /// T2, s.
         model_delay: f64,
         /// K, s: the largest delay error to tolerate.
+        delay_bound: f64,
+    },
+    /// The exact dead-time optimum ([`crate::exact`]): the controller that
+    /// attains γ_exact on the real plant, in the structure of a modified
+    /// Smith predictor. Needs a stable G0.
+    Exact {
+        /// K, s: the delay error (true delay in [T − K, T + K]) its
+        /// certificate covers.
         delay_bound: f64,
     },
 }
@@ -644,6 +653,7 @@ mod raw {
         Neglect,
         Pade,
         Smith,
+        Exact,
     }
 
     #[derive(Deserialize)]
@@ -930,6 +940,22 @@ impl Design {
                     delay_bound: bound((plant.delay - model_delay).abs())?,
                 }
             }
+            raw::Scenario::Exact => {
+                for (key, given) in [
+                    ("pade_order", d.pade_order.is_some()),
+                    ("model_delay", d.model_delay.is_some()),
+                ] {
+                    if given {
+                        return Err(DesignError::MisplacedKey {
+                            key,
+                            scenario: "exact",
+                        });
+                    }
+                }
+                Scenario::Exact {
+                    delay_bound: bound(0.0)?,
+                }
+            }
         };
         let discrete = match f.discrete {
             None => DiscreteSpec::default(),
@@ -1129,6 +1155,9 @@ impl Problem {
                 delay_field("design.model_delay", model_delay)?;
                 delay_field("design.delay_bound", delay_bound)?;
             }
+            Scenario::Exact { delay_bound } => {
+                delay_field("design.delay_bound", delay_bound)?;
+            }
         }
         Ok(())
     }
@@ -1139,10 +1168,11 @@ impl Problem {
             Scenario::Neglect { .. } => "neglect",
             Scenario::Pade { .. } => "pade",
             Scenario::Smith { .. } => "smith",
+            Scenario::Exact { .. } => "exact",
         }
     }
 
-    /// The synthesis model G0: B/A for neglect and smith, B·P(−s)/(A·P(s)) for pade.
+    /// The synthesis model G0: B/A for neglect, smith and exact, B·P(−s)/(A·P(s)) for pade.
     pub fn synthesis_model(&self) -> Rational {
         let b = self.plant.num.clone();
         let a = self.plant.den.clone();
@@ -1168,7 +1198,8 @@ impl Problem {
         match self.scenario {
             Scenario::Neglect { delay_bound }
             | Scenario::Pade { delay_bound, .. }
-            | Scenario::Smith { delay_bound, .. } => delay_bound,
+            | Scenario::Smith { delay_bound, .. }
+            | Scenario::Exact { delay_bound } => delay_bound,
         }
     }
 
@@ -1230,6 +1261,12 @@ fn design_toml(d: &Design) -> String {
             let _ = writeln!(
                 s,
                 "[design]\nscenario = \"smith\"\nmodel_delay = {model_delay:?}\ndelay_bound = {delay_bound:?}\n"
+            );
+        }
+        Scenario::Exact { delay_bound } => {
+            let _ = writeln!(
+                s,
+                "[design]\nscenario = \"exact\"\ndelay_bound = {delay_bound:?}\n"
             );
         }
     }
@@ -1361,6 +1398,35 @@ scenario = "neglect"
                 .smith_model_delay(),
             None
         );
+    }
+
+    /// `scenario = "exact"`: its delay bound (default 0), B/A as its model,
+    /// the round trip, and the other scenarios' keys refused by name.
+    #[test]
+    fn the_exact_scenario_parses_and_refuses_the_other_keys() {
+        let d = with_design("scenario = \"exact\"\n");
+        assert_eq!(d.problem.scenario, Scenario::Exact { delay_bound: 0.0 });
+        assert_eq!(d.problem.scenario_name(), "exact");
+        assert_eq!(d.problem.synthesis_model().den, d.problem.plant.den);
+        let given = with_design("scenario = \"exact\"\ndelay_bound = 0.15\n");
+        assert_eq!(given.problem.delay_bound(), 0.15);
+        assert_eq!(Design::from_toml_str(&given.to_toml()).unwrap(), given);
+        for key in ["pade_order = 1", "model_delay = 3.0"] {
+            let text = PAPER.replace(
+                "scenario = \"neglect\"\n",
+                &format!("scenario = \"exact\"\n{key}\n"),
+            );
+            let e = Design::from_toml_str(&text).unwrap_err();
+            let name = key.split(' ').next().unwrap();
+            assert!(
+                matches!(e, DesignError::MisplacedKey { key, scenario: "exact" } if key == name),
+                "{e:?}"
+            );
+            assert_eq!(
+                e.to_string(),
+                format!("key `{name}` does not apply to scenario \"exact\"")
+            );
+        }
     }
 
     #[test]

@@ -1,5 +1,6 @@
 //! The H∞ synthesis: bounds, the λ iteration and the controller (steps 3–5).
 
+pub mod designed;
 pub mod diophantine;
 pub mod plant_checks;
 pub mod spectral;
@@ -284,6 +285,12 @@ pub enum SynthError {
         /// λ_hi.
         hi: f64,
     },
+    /// A design of `scenario = "exact"` given to the polynomial synthesis,
+    /// which would otherwise solve the delay-free model silently.
+    #[error(
+        "scenario = \"exact\" has no polynomial synthesis: its controller is the exact dead-time optimum (hinf::synthesis::designed::design, or hinf::exact::exact_controller)"
+    )]
+    ExactScenario,
     /// The controller denominator lost the factor Aq.
     #[error(
         "certificate failed: Aq does not divide the controller denominator (residual {residual:.3e})"
@@ -310,6 +317,7 @@ impl SynthError {
                 | SynthError::DcOnAxis { .. }
                 | SynthError::NotCoprime { .. }
                 | SynthError::ImproperController { .. }
+                | SynthError::ExactScenario
         )
     }
 }
@@ -866,6 +874,9 @@ pub fn synthesize(problem: &Problem) -> Result<Synthesis, SynthError> {
 /// [`synthesize`] without the Padé-order reading of a failed check.
 fn synthesize_checked(problem: &Problem) -> Result<Synthesis, SynthError> {
     problem.validate()?;
+    if let Scenario::Exact { .. } = problem.scenario {
+        return Err(SynthError::ExactScenario);
+    }
     if let (Scenario::Smith { .. }, Some(root)) =
         (&problem.scenario, plant_checks::rhp_plant_pole(problem))
     {
@@ -895,6 +906,9 @@ fn synthesize_checked(problem: &Problem) -> Result<Synthesis, SynthError> {
 /// the synthesis state it. Any C of the model's degree, strictly stable.
 pub fn synthesize_over_model(problem: &Problem, c: &Poly) -> Result<Synthesis, SynthError> {
     problem.validate()?;
+    if let Scenario::Exact { .. } = problem.scenario {
+        return Err(SynthError::ExactScenario);
+    }
     if let (Scenario::Smith { .. }, Some(root)) =
         (&problem.scenario, plant_checks::rhp_plant_pole(problem))
     {

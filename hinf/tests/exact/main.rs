@@ -4,6 +4,7 @@
 mod common;
 mod exact_closed_forms;
 mod exact_controller;
+mod exact_design;
 mod exact_errors;
 mod exact_limits;
 mod exact_pade;

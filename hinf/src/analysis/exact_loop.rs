@@ -1,0 +1,380 @@
+//! The analysis of an exact design ([`ExactSynthesis`]): the loop of the
+//! real plant `G0·e^(−sT)` with the exact controller
+//! `K = M̃/(1 + Π + e^(−sT)·R_d)`, evaluated from its structure.
+//!
+//! - **True cost**: the synthesis functional `sup_ω sqrt(|Wq·S·N|² +
+//!   |Wr·M·N|²)` (N = C/A) with S, M of that loop: γ_exact for the optimum
+//!   (the theory's controller is equalising, X = γ² at every ω).
+//! - **Exact Nyquist test** with the true delay ([`loop_count`]), its counts
+//!   in the shape of [`NyquistReport`].
+//! - **Delay margin and true-delay range** from the gain crossings
+//!   ([`delay_range`]): the loop stays stable for true delays in
+//!   `[max(0, T − margin_down), T + margin_up]`.
+//! - **Margins** (Ms, gain and phase margins) of the real loop, with the
+//!   conventions of [`crate::analysis::margins`].
+//! - **Certificates**: the delay error `delay_bound` K as multiplicative
+//!   uncertainty `e^(−jωδ) − 1`, |δ| ≤ K, of the real loop (delay included):
+//!   `sup |T|·ωK < 1` (paper form) and `sup |T|·2 sin(min(ωK, π)/2) < 1`
+//!   (tight), the neglect certificate's shapes on the delayed loop's T.
+//!
+//! The step response is not computed: the simulation machinery
+//! ([`crate::analysis::simulate`]) runs rational controllers (and the Smith
+//! predictor), and the finite-memory block Π needs a distributed-delay
+//! (convolution over its window) simulation that is not written yet.
+//! Frequencies are in rad/s, delays in s.
+
+use num_complex::Complex64;
+use serde::Serialize;
+
+use crate::analysis::certificate::{
+    Bound, Certificate, CertificateError, Certificates, Form, Kind, certificate_grid,
+    sup_over_omega,
+};
+use crate::analysis::delay_nyquist::{
+    CROSSING_REL_TOL, DelayRange, GainCrossing, NyquistReport,
+};
+use crate::analysis::margins::{Margins, PHASE_CROSSING_WINDOW, PhaseCrossing, phase_margin_deg};
+use crate::analysis::metrics::StepMetrics;
+use crate::analysis::response::{FrequencyRange, LoopResponse, ResponsePoint};
+use crate::analysis::true_cost::TrueCost;
+use crate::exact::ExactError;
+use crate::exact::nyquist::{delay_range, loop_count};
+use crate::synthesis::designed::ExactSynthesis;
+
+/// Why the step response of an exact design is absent (the `step` field is
+/// `null`); see the module docs.
+pub const STEP_UNAVAILABLE: &str = "the exact controller's finite-memory block needs a distributed-delay simulation, not implemented: the step response is left out";
+
+/// Why an exact design's analysis failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ExactAnalysisError {
+    /// The analysis grid for the delay (or the delay bound) is too large.
+    #[error("certificate: {0}")]
+    Certificate(#[from] CertificateError),
+    /// The exact Nyquist test could not be decided.
+    #[error("exact test: {0}")]
+    Nyquist(#[from] ExactError),
+}
+
+impl ExactAnalysisError {
+    /// True for the design's fault (a delay beyond the grid's limit).
+    pub fn is_invalid_input(&self) -> bool {
+        match self {
+            ExactAnalysisError::Certificate(c) => c.is_invalid_input(),
+            ExactAnalysisError::Nyquist(_) => false,
+        }
+    }
+}
+
+/// The analysis of an exact design: the fields of [`crate::analysis::Analysis`]
+/// that mean the same (same names in JSON), and the exact design's own.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ExactAnalysis {
+    /// "exact".
+    pub scenario: &'static str,
+    /// γ_exact: the least cost of any controller on the real plant, which
+    /// this controller attains.
+    pub gamma_exact: f64,
+    /// λ_lo: the part of the cost no controller affects.
+    pub lambda_lo: f64,
+    /// The delay-error certificates (paper: arc ωK, tight: chord) of the
+    /// real loop's T.
+    pub certificates: Certificates,
+    /// The exact Nyquist test of the real loop with the true delay.
+    pub stable_with_true_delay: bool,
+    /// Its counts (P: K's right-half-plane poles, N clockwise, Z = P + N).
+    pub nyquist: NyquistReport,
+    /// The extra plant delay the loop tolerates, s (`None`: unstable;
+    /// infinite, `null` in JSON, without a gain crossing).
+    pub delay_margin: Option<f64>,
+    /// Ms, the gain and the phase margin of the real loop.
+    #[serde(flatten)]
+    pub margins: Margins,
+    /// Every gain crossing of the real loop.
+    pub gain_crossings: Vec<GainCrossing>,
+    /// The stable interval of the true plant delay with the controller's
+    /// model delay (`None` when the loop is unstable).
+    pub true_delay_range: Option<DelayRange>,
+    /// The controller's model delay T, s (the plant's delay of the design).
+    pub model_delay: f64,
+    /// The functional on the real plant (`None` when unstable).
+    pub true_cost: Option<TrueCost>,
+    /// true_cost / γ_exact (1 up to the search's tolerance).
+    pub suboptimality: Option<f64>,
+    /// κ₁/κ₀: the neutral feedthrough of the controller's delayed feedback
+    /// (|·| < 1: its high-frequency poles are at Re s = ln|κ₁/κ₀|/T).
+    pub neutral_ratio: f64,
+    /// The step response: `None`, see [`STEP_UNAVAILABLE`].
+    pub step: Option<StepMetrics>,
+    /// Why `step` is absent.
+    pub step_unavailable: &'static str,
+}
+
+/// The whole loop at ω: K from the structure, the true plant
+/// `G0(jω)·e^(−jωT)`, L = P·K, S = 1/(1 + L), T = L·S, M = K·S.
+pub fn loop_at(syn: &ExactSynthesis, omega: f64) -> LoopResponse {
+    let k = syn.controller.response(omega);
+    let jw = Complex64::new(0.0, omega);
+    let plant = syn.g0.eval_c(jw) * (-jw * syn.problem.plant.delay).exp();
+    let l = plant * k;
+    let s = 1.0 / (1.0 + l);
+    LoopResponse {
+        omega,
+        controller: k,
+        plant,
+        loop_gain: l,
+        s,
+        t: l * s,
+        m: k * s,
+    }
+}
+
+/// The frequency response of the exact loop on `range` (the columns of
+/// `hinf response`).
+pub fn continuous_response(syn: &ExactSynthesis, range: &FrequencyRange) -> Vec<ResponsePoint> {
+    range
+        .omegas()
+        .into_iter()
+        .map(|w| {
+            let l = loop_at(syn, w);
+            ResponsePoint::of(w, l.controller, l.plant)
+        })
+        .collect()
+}
+
+/// sqrt(X(ω)) of the exact loop on the real plant.
+pub fn cost_at(syn: &ExactSynthesis, omega: f64) -> f64 {
+    let p = &syn.problem;
+    let w = &p.weights;
+    let l = loop_at(syn, omega);
+    let c = p.noise.as_ref().unwrap_or(&p.plant.den);
+    let n = c.eval_jw(omega) / p.plant.den.eval_jw(omega);
+    let wq = w.s_num.eval_jw(omega) / w.s_den.eval_jw(omega);
+    let wr = w.m_num.eval_jw(omega) / w.m_den.eval_jw(omega);
+    ((wq * l.s * n).norm_sqr() + (wr * l.m * n).norm_sqr()).sqrt()
+}
+
+/// The analysis grid: the certificate grid (log 1e-4…1e6 rad/s and a
+/// linear part resolving the longer of the plant delay and the delay
+/// bound), with the chord's kink at π/K.
+pub fn analysis_grid(syn: &ExactSynthesis) -> Result<Vec<f64>, CertificateError> {
+    let k = syn.problem.delay_bound();
+    let kink = if k > 0.0 {
+        std::f64::consts::PI / k
+    } else {
+        0.0
+    };
+    certificate_grid(syn.problem.plant.delay.max(k), &[kink])
+}
+
+/// The supremum of sqrt(X) over the grid, refined at its largest maxima
+/// (whether or not the loop is stable).
+pub fn supremum(syn: &ExactSynthesis, grid: &[f64]) -> TrueCost {
+    let (value, omega) = sup_over_omega(&|w: f64| cost_at(syn, w), grid);
+    TrueCost { value, omega }
+}
+
+/// The delay-error certificates of the real loop on `grid` (see the module docs).
+pub fn certificates(syn: &ExactSynthesis, grid: &[f64]) -> Certificates {
+    let k = syn.problem.delay_bound();
+    let t_mag: Vec<f64> = grid.iter().map(|&w| loop_at(syn, w).t.norm()).collect();
+    let one = |form: Form, bound: Bound| {
+        let f = |w: f64| loop_at(syn, w).t.norm() * bound.eval(w);
+        let vals: Vec<f64> = grid.iter().zip(&t_mag).map(|(&w, t)| t * bound.eval(w)).collect();
+        let (margin, worst_omega) = sup_with_values(&f, grid, &vals);
+        Certificate {
+            kind: Kind::Exact,
+            form,
+            holds: margin < 1.0,
+            margin,
+            worst_omega,
+            delay_bound: k,
+            // The certified set, true delays in [T − K, T + K], holds the
+            // real loop (δ = 0) whatever K.
+            covers_true_delay: true,
+            k1: None,
+            k2: None,
+            pade_lines: None,
+            bound,
+        }
+    };
+    Certificates {
+        paper: one(Form::Paper, Bound::Arc { k }),
+        tight: one(Form::Tight, Bound::Chord { k }),
+    }
+}
+
+/// [`sup_over_omega`] with the grid values already computed.
+fn sup_with_values<F: Fn(f64) -> f64>(f: &F, grid: &[f64], vals: &[f64]) -> (f64, f64) {
+    // The grid values are reused by evaluating through a lookup first.
+    let lookup = |w: f64| match grid.binary_search_by(|g| g.total_cmp(&w)) {
+        Ok(i) => vals[i],
+        Err(_) => f(w),
+    };
+    sup_over_omega(&lookup, grid)
+}
+
+/// The gain crossings of the loop (|L(jω)| = 1, from [`delay_range`]'s
+/// scan), each with its phase margin in [0, 2π) and PM/ω.
+fn gain_crossings(syn: &ExactSynthesis, omegas: &[f64]) -> Vec<GainCrossing> {
+    omegas
+        .iter()
+        .map(|&w| {
+            let pm = (loop_at(syn, w).loop_gain.arg() + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU);
+            GainCrossing {
+                omega: w,
+                phase_margin: pm,
+                delay_margin: pm / w,
+            }
+        })
+        .collect()
+}
+
+/// The phase crossings of L on `grid` (L on the negative real axis), each
+/// bisected to [`CROSSING_REL_TOL`] on the sign of arg(−L).
+fn phase_crossings(syn: &ExactSynthesis, grid: &[f64]) -> Vec<PhaseCrossing> {
+    let h = |w: f64| (-loop_at(syn, w).loop_gain).arg();
+    let near = |x: f64| x.is_finite() && x.abs() < PHASE_CROSSING_WINDOW;
+    let mut out = Vec::new();
+    let Some(&first) = grid.first() else {
+        return out;
+    };
+    let mut prev = (first, h(first));
+    for &w in &grid[1..] {
+        let hw = h(w);
+        if near(prev.1) && near(hw) && (prev.1 > 0.0) != (hw > 0.0) {
+            let s_lo = prev.1 > 0.0;
+            let (mut lo, mut hi) = (prev.0, w);
+            while hi - lo > CROSSING_REL_TOL * hi {
+                let m = 0.5 * (lo + hi);
+                if (h(m) > 0.0) == s_lo {
+                    lo = m;
+                } else {
+                    hi = m;
+                }
+            }
+            let wc = 0.5 * (lo + hi);
+            out.push(PhaseCrossing {
+                omega: wc,
+                gain_margin: 1.0 / loop_at(syn, wc).loop_gain.norm(),
+            });
+        }
+        prev = (w, hw);
+    }
+    out
+}
+
+/// Ms, the gain and phase margins of the loop (`None` everywhere when unstable).
+fn margins(
+    syn: &ExactSynthesis,
+    grid: &[f64],
+    stable: bool,
+    crossings: &[GainCrossing],
+) -> Margins {
+    let searched_to = grid.last().copied().unwrap_or(0.0);
+    if !stable {
+        return Margins {
+            ms: None,
+            ms_omega: None,
+            gain_margin: None,
+            gain_margin_db: None,
+            gain_margin_omega: None,
+            phase_margin: None,
+            phase_margin_omega: None,
+            phase_crossings: Vec::new(),
+            phase_crossings_searched_to: searched_to,
+        };
+    }
+    let (ms, ms_omega) = sup_over_omega(&|w: f64| loop_at(syn, w).s.norm(), grid);
+    let pcs = phase_crossings(syn, grid);
+    let worst_gm = pcs.iter().min_by(|a, b| {
+        a.gain_margin
+            .ln()
+            .abs()
+            .total_cmp(&b.gain_margin.ln().abs())
+    });
+    let worst_pm = crossings.iter().min_by(|a, b| {
+        phase_margin_deg(a)
+            .abs()
+            .total_cmp(&phase_margin_deg(b).abs())
+    });
+    Margins {
+        ms: Some(ms),
+        ms_omega: Some(ms_omega),
+        gain_margin: worst_gm.map(|c| c.gain_margin),
+        gain_margin_db: worst_gm.map(|c| 20.0 * c.gain_margin.log10()),
+        gain_margin_omega: worst_gm.map(|c| c.omega),
+        phase_margin: worst_pm.map(phase_margin_deg),
+        phase_margin_omega: worst_pm.map(|c| c.omega),
+        phase_crossings: pcs,
+        phase_crossings_searched_to: searched_to,
+    }
+}
+
+/// The exact Nyquist test of the loop with the true delay, as a [`NyquistReport`].
+pub fn nyquist(syn: &ExactSynthesis) -> Result<NyquistReport, ExactError> {
+    let c = loop_count(&syn.controller, &syn.g0, syn.problem.plant.delay)?;
+    // K's poles at s = 0 (Aq's, the integrator of Wq = 1/s) are indented.
+    let axis_poles = syn
+        .problem
+        .weights
+        .s_den
+        .coeffs()
+        .iter()
+        .take_while(|c| **c == 0.0)
+        .count();
+    Ok(NyquistReport {
+        stable: c.closed_loop_rhp_poles == 0,
+        open_loop_rhp_poles: c.open_loop_rhp_poles.max(0) as usize,
+        axis_poles,
+        clockwise_encirclements: -c.encirclements,
+        unstable_roots: c.closed_loop_rhp_poles,
+    })
+}
+
+/// The true cost of an exact design: the supremum on [`analysis_grid`] when
+/// the loop with the true delay is stable, `None` when it is not.
+pub fn true_cost(syn: &ExactSynthesis) -> Result<Option<TrueCost>, ExactAnalysisError> {
+    if !nyquist(syn)?.stable {
+        return Ok(None);
+    }
+    Ok(Some(supremum(syn, &analysis_grid(syn)?)))
+}
+
+/// Analyse an exact design (see the module docs).
+pub fn analyze_exact(syn: &ExactSynthesis) -> Result<ExactAnalysis, ExactAnalysisError> {
+    let grid = analysis_grid(syn)?;
+    let ny = nyquist(syn)?;
+    let range = delay_range(&syn.controller, &syn.g0);
+    let crossings = gain_crossings(syn, &range.crossings);
+    let t = syn.problem.plant.delay;
+    let true_cost = ny.stable.then(|| supremum(syn, &grid));
+    let gamma = syn.gamma.value;
+    Ok(ExactAnalysis {
+        scenario: syn.problem.scenario_name(),
+        gamma_exact: gamma,
+        lambda_lo: syn.gamma.lambda_lo,
+        certificates: certificates(syn, &grid),
+        stable_with_true_delay: ny.stable,
+        nyquist: ny,
+        delay_margin: ny.stable.then_some(range.margin_up),
+        margins: margins(syn, &grid, ny.stable, &crossings),
+        gain_crossings: crossings,
+        true_delay_range: ny.stable.then(|| DelayRange {
+            lo: (t - range.margin_down).max(0.0),
+            hi: t + range.margin_up,
+            lo_at_zero: t - range.margin_down <= 0.0,
+            hi_at_scan_end: !range.margin_up.is_finite(),
+            scan_end: t + range.margin_up,
+        }),
+        model_delay: syn.controller.delay,
+        true_cost,
+        suboptimality: true_cost
+            .filter(|c| c.value.is_finite())
+            .map(|c| c.value / gamma),
+        neutral_ratio: syn.controller.neutral_ratio,
+        step: None,
+        step_unavailable: STEP_UNAVAILABLE,
+    })
+}
