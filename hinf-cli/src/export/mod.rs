@@ -22,12 +22,14 @@
 //! about an approximation of the delay, so it is not checked (`hinf analyze`
 //! decides with the exact delay).
 
+mod exact;
 mod matlab;
 mod python;
 
 use hinf::design::{Design, Scenario};
 use hinf::synthesis::Synthesis;
 
+pub use exact::{exact_matlab_script, exact_python_script};
 pub use matlab::matlab_script;
 pub use python::python_script;
 
