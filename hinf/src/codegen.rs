@@ -146,8 +146,9 @@ fn from_manifest(p: &Path) -> PathBuf {
 /// The build-script entry point: generate every `designs_dir/*.toml` into
 /// `out_dir` (see the module docs), printing `cargo:rerun-if-changed` for the
 /// directory and each file. Relative paths are resolved from
-/// `CARGO_MANIFEST_DIR`. Every design is attempted; the error lists each one
-/// that failed, by file and violated condition.
+/// `CARGO_MANIFEST_DIR`. Every design is attempted (those of scenario
+/// `exact`, whose deployment is not wired yet, are skipped); the error lists
+/// each one that failed, by file and violated condition.
 pub fn generate_dir(
     designs_dir: impl AsRef<Path>,
     out_dir: impl AsRef<Path>,
@@ -169,6 +170,11 @@ pub fn write_dir(designs_dir: &Path, out_dir: &Path) -> Result<Vec<GeneratedFile
     let mut out = Vec::new();
     let mut failures = Vec::new();
     for path in design_files(designs_dir)? {
+        // Exact designs have no deployable law yet: skipped, not failed
+        // (`crate::synthesis::designed::check_deployable`).
+        if is_exact(&path) {
+            continue;
+        }
         match deploy::generate(&path) {
             Ok(generated) => out.push(GeneratedFile {
                 design: path,
@@ -210,6 +216,14 @@ pub fn write_dir(designs_dir: &Path, out_dir: &Path) -> Result<Vec<GeneratedFile
     let p = out_dir.join(format!("{ALL_STEM}.rs"));
     std::fs::write(&p, all).map_err(io(&p))?;
     Ok(out)
+}
+
+/// True when `path` is a valid design of scenario `exact` (an invalid file
+/// is left to [`deploy::generate`] to report).
+fn is_exact(path: &Path) -> bool {
+    crate::design::Design::load(path).is_ok_and(|d| {
+        crate::synthesis::designed::check_deployable(&d.problem).is_err()
+    })
 }
 
 /// End a build script for a failed generation: one `cargo::error=` line per

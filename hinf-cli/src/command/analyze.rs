@@ -6,11 +6,12 @@ use clap::Args;
 
 use crate::{CmdResult, Failure};
 use hinf::analysis::certificate::Certificate;
+use hinf::analysis::exact_loop::{ExactAnalysis, ExactAnalysisError, analyze_exact};
 use hinf::analysis::smith_offset::{SmithLoadOffset, smith_load_offset};
 use hinf::analysis::true_cost::TrueCost;
 use hinf::analysis::{Analysis, AnalysisError, analyze};
 use hinf::design::Design;
-use hinf::synthesis::synthesize;
+use hinf::synthesis::designed::Designed;
 
 /// Arguments of `hinf analyze`.
 #[derive(Debug, Args)]
@@ -41,11 +42,36 @@ fn failure(e: AnalysisError) -> Failure {
     }
 }
 
-/// Load, synthesise and analyse a design file, with the CLI's error classes.
-pub(crate) fn load_and_analyze(file: &std::path::Path) -> Result<(Design, Analysis), Failure> {
-    let design = Design::load(file)?;
-    let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
-    let a = analyze(&syn, &design.sim).map_err(failure)?;
+/// The exact design's analysis errors: a delay beyond the grid's limit is
+/// invalid input (exit 2), a failed Nyquist count numerical (exit 1).
+fn exact_failure(e: ExactAnalysisError) -> Failure {
+    if e.is_invalid_input() {
+        Failure::Invalid(e.to_string())
+    } else {
+        Failure::Other(anyhow::anyhow!("{e}"))
+    }
+}
+
+/// The analysis of either kind of design.
+pub(crate) enum Analysed {
+    /// A polynomial design and its analysis; the Smith load offset.
+    Polynomial(Box<Analysis>, Option<SmithLoadOffset>),
+    /// An exact design.
+    Exact(Box<ExactAnalysis>),
+}
+
+/// Load, synthesise and analyse a design file by its scenario, with the
+/// CLI's error classes.
+pub(crate) fn load_and_analyze(file: &std::path::Path) -> Result<(Design, Analysed), Failure> {
+    let (design, designed) = crate::synth::load_designed(file)?;
+    let a = match designed {
+        Designed::Polynomial(syn) => {
+            let a = analyze(&syn, &design.sim).map_err(failure)?;
+            let offset = smith_load_offset(&syn, &design.sim);
+            Analysed::Polynomial(Box::new(a), offset)
+        }
+        Designed::Exact(e) => Analysed::Exact(Box::new(analyze_exact(&e).map_err(exact_failure)?)),
+    };
     Ok((design, a))
 }
 
@@ -59,6 +85,14 @@ struct Named<'a> {
     /// integrating plant (absent otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
     smith_load_offset: Option<SmithLoadOffset>,
+}
+
+/// `--json` of an exact design.
+#[derive(serde::Serialize)]
+struct NamedExact<'a> {
+    name: &'a str,
+    #[serde(flatten)]
+    analysis: &'a ExactAnalysis,
 }
 
 /// The text line of a [`SmithLoadOffset`].
@@ -109,9 +143,22 @@ const UNSTABLE: &str = "n/a (unstable)";
 
 /// Ms, the gain, phase and delay margins: `n/a (unstable)` for an unstable loop.
 fn margin_lines(a: &Analysis) -> String {
-    let m = &a.margins;
+    loop_margin_lines(
+        &a.margins,
+        a.stable_with_true_delay,
+        &a.gain_crossings,
+        a.delay_margin,
+    )
+}
+
+/// [`margin_lines`] from the pieces either kind of analysis has.
+fn loop_margin_lines(
+    m: &hinf::analysis::margins::Margins,
+    stable: bool,
+    gain_crossings: &[hinf::analysis::delay_nyquist::GainCrossing],
+    delay_margin: Option<f64>,
+) -> String {
     let or_unstable = |v: Option<String>| v.unwrap_or_else(|| UNSTABLE.to_string());
-    let stable = a.stable_with_true_delay;
     let ms = or_unstable(
         m.ms.zip(m.ms_omega)
             .map(|(ms, w)| format!("{ms:.4} at ω = {w:.4} rad/s")),
@@ -132,10 +179,10 @@ fn margin_lines(a: &Analysis) -> String {
     };
     let crossings = format!(
         "{} gain crossing{}",
-        a.gain_crossings.len(),
-        if a.gain_crossings.len() == 1 { "" } else { "s" }
+        gain_crossings.len(),
+        if gain_crossings.len() == 1 { "" } else { "s" }
     );
-    let dm = match a.delay_margin {
+    let dm = match delay_margin {
         Some(d) if d.is_finite() => format!("{d:.4} s ({crossings})"),
         Some(_) => format!("infinite ({crossings})"),
         None => UNSTABLE.to_string(),
@@ -250,24 +297,102 @@ pub fn summary(name: &str, a: &Analysis, sim: &hinf::design::SimSpec) -> String 
     out
 }
 
+/// The readable report of an exact design: γ_exact beside the true cost
+/// and the suboptimality, then what a delay error does to it.
+pub fn exact_summary(name: &str, a: &ExactAnalysis) -> String {
+    let mut out = format!("design             {name} (scenario {})\n", a.scenario);
+    out += &format!(
+        "exact optimum      {:.8} (γ_exact: the least cost of any controller on the real plant; this controller attains it)\n",
+        a.gamma_exact
+    );
+    out += &format!(
+        "true cost          {} (the functional on the real plant, delay exact)\n",
+        true_cost_text(a.true_cost.as_ref())
+    );
+    out += &format!(
+        "suboptimality      {}\n",
+        a.suboptimality.map_or("n/a".to_string(), |r| format!(
+            "{r:.10} (true cost / γ_exact; 1 is the best possible)"
+        ))
+    );
+    out += &cert_line("paper certificate", &a.certificates.paper);
+    out += "\n";
+    out += &cert_line("tight certificate", &a.certificates.tight);
+    out += "\n";
+    out += &format!(
+        "true delay         {} (Nyquist with the true delay: P = {}, N = {}, Z = {})\n",
+        if a.stable_with_true_delay {
+            "stable"
+        } else {
+            "UNSTABLE"
+        },
+        a.nyquist.open_loop_rhp_poles,
+        a.nyquist.clockwise_encirclements,
+        a.nyquist.unstable_roots
+    );
+    out += &loop_margin_lines(
+        &a.margins,
+        a.stable_with_true_delay,
+        &a.gain_crossings,
+        a.delay_margin,
+    );
+    match &a.true_delay_range {
+        Some(r) => {
+            out += &format!(
+                "true delay range   T1 in [{}, {}] s with the controller's model delay T = {:.4} s\n",
+                if r.lo_at_zero {
+                    "0 (every shorter delay)".to_string()
+                } else {
+                    format!("{:.4}", r.lo)
+                },
+                if r.hi_at_scan_end {
+                    "∞ (no gain crossing)".to_string()
+                } else {
+                    format!("{:.4}", r.hi)
+                },
+                a.model_delay
+            );
+        }
+        None => out += &format!("true delay range   {UNSTABLE}\n"),
+    }
+    out += &format!(
+        "neutral ratio      κ₁/κ₀ = {:.3e} (the delayed feedback's feedthrough, |·| < 1)\n",
+        a.neutral_ratio
+    );
+    out += &format!("step               n/a ({})\n", a.step_unavailable);
+    out
+}
+
 /// Run `hinf analyze`.
 pub fn run(args: AnalyzeArgs) -> CmdResult {
-    let (design, a) = load_and_analyze(&args.file)?;
-    // The synthesis is deterministic and takes milliseconds: run again here
-    // rather than widen load_and_analyze, which other commands share.
-    let smith_load_offset = synthesize(&design.problem)
-        .ok()
-        .and_then(|syn| smith_load_offset(&syn, &design.sim));
+    let (design, analysed) = load_and_analyze(&args.file)?;
+    let (a, smith_load_offset) = match analysed {
+        Analysed::Polynomial(a, offset) => (a, offset),
+        Analysed::Exact(a) => {
+            if args.json {
+                let named = NamedExact {
+                    name: &design.name,
+                    analysis: &a,
+                };
+                let v = serde_json::to_value(&named).map_err(|e| Failure::Other(e.into()))?;
+                println!("{v}");
+            } else {
+                print!("{}", exact_summary(&design.name, &a));
+            }
+            return Ok(());
+        }
+    };
+    let a = &*a;
     if args.json {
         let named = Named {
             name: &design.name,
-            analysis: &a,
+            analysis: a,
             smith_load_offset,
         };
         let v = serde_json::to_value(&named).map_err(|e| Failure::Other(e.into()))?;
         println!("{v}");
     } else {
-        print!("{}", summary(&design.name, &a, &design.sim));
+        print!("{}", summary(&design.name, a, &design.sim));
         if let Some(o) = &smith_load_offset {
             print!("{}", offset_line(o));
         }

@@ -32,8 +32,15 @@ pub(crate) fn failure(e: DeployError) -> Failure {
     }
 }
 
+/// A verb that deploys refuses an exact design, naming why (exit 2).
+pub(crate) fn refuse_exact(design: &hinf::design::Design) -> Result<(), Failure> {
+    hinf::synthesis::designed::check_deployable(&design.problem)
+        .map_err(|e| Failure::Invalid(format!("design `{}`: {e}", design.name)))
+}
+
 /// Run `hinf codegen`.
 pub fn run(args: CodegenArgs) -> CmdResult {
+    refuse_exact(&hinf::design::Design::load(&args.file)?)?;
     let g = deploy::generate(&args.file).map_err(failure)?;
     let paths = deploy::write(&g, &args.out).map_err(failure)?;
     let r = &g.realisation.report;

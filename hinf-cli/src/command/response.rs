@@ -10,8 +10,7 @@ use hinf::analysis::response::{
     DEFAULT_FROM, DEFAULT_POINTS, DEFAULT_TO, FrequencyRange, ResponsePoint, continuous_response,
 };
 use hinf::deploy::response::{DeployedResponseError, discrete_response};
-use hinf::design::Design;
-use hinf::synthesis::synthesize;
+use hinf::synthesis::designed::Designed;
 
 /// Arguments of `hinf response`.
 #[derive(Debug, Args)]
@@ -68,8 +67,20 @@ fn csv(points: &[ResponsePoint]) -> String {
 pub fn run(args: ResponseArgs) -> CmdResult {
     let range = FrequencyRange::new(args.from, args.to, args.points)
         .map_err(|e| Failure::Invalid(e.to_string()))?;
-    let design = Design::load(&args.file)?;
-    let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
+    let (design, designed) = crate::synth::load_designed(&args.file)?;
+    let syn = match designed {
+        Designed::Polynomial(syn) => Some(syn),
+        Designed::Exact(e) if !args.discrete => {
+            let points = hinf::analysis::exact_loop::continuous_response(&e, &range);
+            return print_points(&args, &design, &points, None, Some(e.controller.delay));
+        }
+        Designed::Exact(_) => None,
+    };
+    let Some(syn) = syn else {
+        return Err(Failure::Invalid(
+            hinf::synthesis::designed::ExactNotDeployable.to_string(),
+        ));
+    };
     let (points, ts) = if args.discrete {
         let g = hinf::deploy::generate_synthesis(&design, &syn).map_err(crate::codegen::failure)?;
         let points = discrete_response(&design, &g.set, &range).map_err(|e| match e {
@@ -80,6 +91,24 @@ pub fn run(args: ResponseArgs) -> CmdResult {
     } else {
         (continuous_response(&syn, &range), None)
     };
+    print_points(
+        &args,
+        &design,
+        &points,
+        ts,
+        design.problem.smith_model_delay(),
+    )
+}
+
+/// Print the points as `--json` or CSV; `model_delay` is the Smith
+/// predictor's or the exact controller's model delay.
+fn print_points(
+    args: &ResponseArgs,
+    design: &hinf::design::Design,
+    points: &[ResponsePoint],
+    ts: Option<f64>,
+    model_delay: Option<f64>,
+) -> CmdResult {
     if args.json {
         let j = Json {
             name: &design.name,
@@ -87,13 +116,13 @@ pub fn run(args: ResponseArgs) -> CmdResult {
             discrete: args.discrete,
             ts,
             true_delay: design.problem.plant.delay,
-            model_delay: design.problem.smith_model_delay(),
-            points: &points,
+            model_delay,
+            points,
         };
         let v = serde_json::to_value(&j).map_err(|e| Failure::Other(e.into()))?;
         println!("{v}");
     } else {
-        print!("{}", csv(&points));
+        print!("{}", csv(points));
     }
     Ok(())
 }

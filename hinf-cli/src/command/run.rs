@@ -366,6 +366,7 @@ pub fn run(args: RunArgs) -> CmdResult {
 /// run.json and run.svg into `args.out`. Prints nothing on stdout.
 pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     let mut design = Design::load(&args.file)?;
+    crate::codegen::refuse_exact(&design)?;
     if let Some(t2) = args.model_delay {
         match &mut design.problem.scenario {
             Scenario::Smith { model_delay, .. } if t2.is_finite() && t2 >= 0.0 => *model_delay = t2,

@@ -109,6 +109,15 @@ fn discrete_run(d: &Design, syn: &hinf::synthesis::Synthesis) -> Result<SimResul
 /// Run `hinf simulate`.
 pub fn run(args: SimulateArgs) -> CmdResult {
     let design = Design::load(&args.file)?;
+    if args.discrete {
+        crate::codegen::refuse_exact(&design)?;
+    } else if let hinf::design::Scenario::Exact { .. } = design.problem.scenario {
+        return Err(Failure::Invalid(format!(
+            "design `{}`: scenario exact: {}",
+            design.name,
+            hinf::analysis::exact_loop::STEP_UNAVAILABLE
+        )));
+    }
     let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
     let run: SimResult = if args.discrete {
         discrete_run(&design, &syn)?

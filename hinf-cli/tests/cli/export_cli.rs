@@ -75,6 +75,12 @@ fn design_files(dir: &Path) -> Vec<PathBuf> {
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        // Exact designs export another script (exact_export_cli).
+        .filter(|p| {
+            !std::fs::read_to_string(p)
+                .unwrap()
+                .contains("scenario = \"exact\"")
+        })
         .collect();
     files.sort();
     assert!(files.len() >= 9, "the paper's designs: {files:?}");

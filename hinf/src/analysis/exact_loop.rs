@@ -33,7 +33,9 @@ use crate::analysis::certificate::{
 use crate::analysis::delay_nyquist::{
     CROSSING_REL_TOL, DelayRange, GainCrossing, NyquistReport,
 };
-use crate::analysis::margins::{Margins, PHASE_CROSSING_WINDOW, PhaseCrossing, phase_margin_deg};
+use crate::analysis::margins::{
+    MARGIN_GAIN_FLOOR, Margins, PHASE_CROSSING_WINDOW, PhaseCrossing, phase_margin_deg,
+};
 use crate::analysis::metrics::StepMetrics;
 use crate::analysis::response::{FrequencyRange, LoopResponse, ResponsePoint};
 use crate::analysis::true_cost::TrueCost;
@@ -272,7 +274,14 @@ fn margins(
     stable: bool,
     crossings: &[GainCrossing],
 ) -> Margins {
-    let searched_to = grid.last().copied().unwrap_or(0.0);
+    // Phase crossings are searched where |L| ≥ MARGIN_GAIN_FLOOR on the grid
+    // (beyond, any crossing has a gain margin above 100, as in `margins`).
+    let last_loud = grid
+        .iter()
+        .rposition(|&w| loop_at(syn, w).loop_gain.norm() >= MARGIN_GAIN_FLOOR)
+        .map_or(0, |i| (i + 1).min(grid.len() - 1));
+    let searched = &grid[..=last_loud];
+    let searched_to = searched.last().copied().unwrap_or(0.0);
     if !stable {
         return Margins {
             ms: None,
@@ -287,7 +296,7 @@ fn margins(
         };
     }
     let (ms, ms_omega) = sup_over_omega(&|w: f64| loop_at(syn, w).s.norm(), grid);
-    let pcs = phase_crossings(syn, grid);
+    let pcs = phase_crossings(syn, searched);
     let worst_gm = pcs.iter().min_by(|a, b| {
         a.gain_margin
             .ln()

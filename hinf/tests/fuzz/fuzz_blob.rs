@@ -23,6 +23,8 @@ fn seeds() -> &'static [Vec<u8>] {
         let mut designs: Vec<Design> = DESIGN_FILES
             .iter()
             .map(|(_, text)| Design::from_toml_str(text).unwrap())
+            // Exact designs have no blob until their deployment is wired.
+            .filter(|d| !matches!(d.problem.scenario, Scenario::Exact { .. }))
             .collect();
         let mut extra = Vec::new();
         for d in &designs {
