@@ -3,6 +3,7 @@
 //! weights), with an optional reference series (the exact dead-time optimum).
 
 use crate::present::plot::{LinePlot, Series};
+use hinf::analysis::exact_loop::exact_gain_series;
 use hinf::analysis::true_cost::{GainSeries, SweepError, exact_gain_sweep, weight_gain_sweep};
 use hinf::design::Problem;
 use hinf::design::m_weight::MWeightForm;
@@ -15,6 +16,10 @@ pub const KS_GAINS: (f64, f64) = (10.0, 1000.0);
 pub const PADE_GAINS: (f64, f64) = (1.0, 100.0);
 /// Points per decade of k.
 pub const GAIN_POINTS_PER_DECADE: f64 = 20.0;
+/// The exact design's series takes every this-th gain (5 a decade): its
+/// points sit on γ_exact, and each costs an exact synthesis and a 2000-point
+/// sweep of the structure (about 40 ms).
+pub const EXACT_GAIN_STRIDE: usize = 4;
 
 /// The figure's file stem.
 pub const STEM: &str = "true-cost-vs-k";
@@ -62,6 +67,7 @@ pub fn true_cost_vs_k(
             "neglect" => format!("delay neglected, {weight}"),
             "pade" => format!("Padé 1, {weight}"),
             "smith" => format!("Smith (T2 = T), {weight}"),
+            "exact" => format!("exact design, {weight}"),
             other => format!("{other}, {weight}"),
         };
         p = p.with_series(Series::new(
@@ -90,17 +96,18 @@ pub fn true_cost_vs_k(
 /// exact optimum (k, γ_exact) at the same gains.
 pub type PaperSweep = (MWeightForm, Vec<GainSeries>, Vec<(f64, f64)>);
 
-/// The sweep of both paper weights for `base`'s plant.
+/// The sweep of both paper weights for `base`'s plant: the three polynomial
+/// scenarios at every gain, the exact design at every
+/// [`EXACT_GAIN_STRIDE`]-th.
 pub fn paper_sweeps(base: &Problem) -> Result<Vec<PaperSweep>, SweepError> {
     [MWeightForm::Ks, MWeightForm::Pade]
         .into_iter()
         .map(|form| {
             let ks = gains(form);
-            Ok((
-                form,
-                weight_gain_sweep(base, form, &ks)?,
-                exact_gain_sweep(base, form, &ks)?,
-            ))
+            let mut sweep = weight_gain_sweep(base, form, &ks)?;
+            let thinned: Vec<f64> = ks.iter().copied().step_by(EXACT_GAIN_STRIDE).collect();
+            sweep.push(exact_gain_series(base, form, &thinned)?);
+            Ok((form, sweep, exact_gain_sweep(base, form, &ks)?))
         })
         .collect()
 }

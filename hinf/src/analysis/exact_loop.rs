@@ -387,3 +387,58 @@ pub fn analyze_exact(syn: &ExactSynthesis) -> Result<ExactAnalysis, ExactAnalysi
         step_unavailable: STEP_UNAVAILABLE,
     })
 }
+
+/// The log part of [`analysis_grid`], points a decade: the sweep's grid.
+/// The exact optimum's X is flat (to 1e-8 on the paper's designs), so the
+/// delay's ripple that the linear part resolves is absent.
+pub const SWEEP_POINTS_PER_DECADE: f64 = 200.0;
+
+/// The exact design of `base`'s plant, noise and S weight with the M weight
+/// `form` at each gain of `ks`, and its true cost: the `exact` series of the
+/// achieved-cost figure (its λ is γ_exact, the optimum on the real plant).
+/// The true cost is the supremum on the log grid 1e-4…1e6 rad/s
+/// ([`SWEEP_POINTS_PER_DECADE`]); the exact Nyquist test is not repeated at
+/// each gain (about a second each): `hinf analyze` runs it on a design.
+pub fn exact_gain_series(
+    base: &crate::design::Problem,
+    form: crate::design::m_weight::MWeightForm,
+    ks: &[f64],
+) -> Result<crate::analysis::true_cost::GainSeries, crate::analysis::true_cost::SweepError> {
+    use crate::analysis::true_cost::{GainPoint, GainSeries, SweepError};
+    let delay = base.plant.delay;
+    let mut problem = base.clone();
+    problem.scenario = crate::design::Scenario::Exact {
+        delay_bound: base.delay_bound(),
+    };
+    let grid = crate::numeric::grid::log_grid(
+        crate::analysis::certificate::GRID_OMEGA_MIN,
+        crate::analysis::certificate::GRID_OMEGA_MAX,
+        SWEEP_POINTS_PER_DECADE,
+    );
+    let points = ks
+        .iter()
+        .map(|&k| {
+            let m = crate::design::m_weight::MWeight { form, k };
+            let (num, den) = m
+                .expand(delay)
+                .map_err(|source| SweepError::Weight { k, source })?;
+            let w = &mut problem.weights;
+            (w.m_num, w.m_den, w.m_shorthand) = (num, den, Some(m));
+            let syn = crate::synthesis::designed::exact_synthesis(&problem).map_err(|source| {
+                SweepError::Exact {
+                    k,
+                    source: Box::new(source),
+                }
+            })?;
+            Ok(GainPoint {
+                k,
+                lambda: syn.gamma.value,
+                true_cost: Some(supremum(&syn, &grid)),
+            })
+        })
+        .collect::<Result<Vec<_>, SweepError>>()?;
+    Ok(GainSeries {
+        scenario: "exact",
+        points,
+    })
+}
