@@ -20,11 +20,13 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use crate::command::run;
 use crate::{CmdResult, Failure};
 use hinf::analysis::certificate::Form;
+use hinf::analysis::exact_loop::{ExactAnalysis, analyze_exact};
 use hinf::analysis::metrics::StepMetrics;
 use hinf::analysis::{Analysis, analyze};
 use hinf::design::builtin;
 use hinf::design::{Design, Scenario};
-use hinf::synthesis::{Synthesis, synthesize};
+use hinf::synthesis::Synthesis;
+use hinf::synthesis::designed::{Designed, design};
 use hinf_loop::report::RunReport;
 
 /// Arguments of `hinf demo`.
@@ -61,8 +63,15 @@ const TUNED_NAME: &str = "smith-tuned";
 
 struct Row {
     design: Design,
-    syn: Synthesis,
-    analysis: Analysis,
+    kind: RowKind,
+}
+
+/// A table row's synthesis and analysis, by the design's kind.
+enum RowKind {
+    /// A polynomial design.
+    Polynomial(Box<Synthesis>, Box<Analysis>),
+    /// An exact design (no coefficient set yet).
+    Exact(Box<ExactAnalysis>),
 }
 
 fn spinner(msg: &str) -> ProgressBar {
@@ -121,7 +130,12 @@ pub fn run(args: DemoArgs) -> CmdResult {
                delayed plant (the exact dead-time optimum, docs/exact-dead-time.md), and \
                true/γ_exact how far the design is from it. \
                Margins are `sup_ω |T(jω)|·b(ω)`: a certificate holds below 1. The delay margin \
-               is the extra plant delay the real loop tolerates (exact Nyquist test).\n\n";
+               is the extra plant delay the real loop tolerates (exact Nyquist test). \
+               The `exact` row is the controller that attains γ_exact (scenario `exact`, a \
+               modified Smith predictor with a finite-memory block Π, `hinf synth \
+               designs/fig5-exact.toml`): it has no λ of a model, its certificates are its \
+               delay error `delay_bound` on the real loop, and its step response and coefficient \
+               set are not computed yet.\n\n";
 
     // 2. Tune the Smith design against a 1.5 s delay error.
     let pb = spinner("auto-tuning the Smith design against a 1.5 s delay error");
@@ -175,8 +189,13 @@ pub fn run(args: DemoArgs) -> CmdResult {
     let pb = spinner("discretising, quantising and generating coefficient sets");
     let coeff_dir = out.join("coefficients");
     let mut generated = Vec::new();
+    let mut skipped = Vec::new();
     for row in rows.iter().chain(std::iter::once(&tuned_row)) {
-        let g = hinf::deploy::generate_synthesis(&row.design, &row.syn)
+        let RowKind::Polynomial(syn, _) = &row.kind else {
+            skipped.push(row.design.name.clone());
+            continue;
+        };
+        let g = hinf::deploy::generate_synthesis(&row.design, syn)
             .map_err(|e| anyhow!("{}: {e}", row.design.name))?;
         hinf::deploy::write(&g, &coeff_dir).map_err(|e| anyhow!("{e}"))?;
         generated.push((g.name.clone(), g.blob.len(), g.set.format));
@@ -189,9 +208,16 @@ pub fn run(args: DemoArgs) -> CmdResult {
             coeff_dir.display()
         ),
     );
+    let not_deployed = hinf::synthesis::designed::ExactNotDeployable;
+    for name in &skipped {
+        eprintln!("  skipped {name}: {not_deployed}");
+    }
     report += "## Coefficient sets\n\n| design | format | blob bytes |\n|---|---|---|\n";
     for (name, len, format) in &generated {
         let _ = writeln!(report, "| {name} | {format} | {len} |");
+    }
+    for name in &skipped {
+        let _ = writeln!(report, "| {name} | — | skipped: {not_deployed} |");
     }
     let _ = writeln!(
         report,
@@ -238,16 +264,19 @@ pub fn run(args: DemoArgs) -> CmdResult {
     Ok(())
 }
 
-fn analyse(design: Design) -> Result<Row, Failure> {
-    let name = design.name.clone();
-    let syn = synthesize(&design.problem).map_err(|e| Failure::Other(anyhow!("{name}: {e}")))?;
-    let analysis =
-        analyze(&syn, &design.sim).map_err(|e| Failure::Other(anyhow!("{name}: {e}")))?;
-    Ok(Row {
-        design,
-        syn,
-        analysis,
-    })
+fn analyse(d: Design) -> Result<Row, Failure> {
+    let name = d.name.clone();
+    let fail = |e: &dyn std::fmt::Display| Failure::Other(anyhow!("{name}: {e}"));
+    let kind = match design(&d.problem).map_err(|e| fail(&e))? {
+        Designed::Polynomial(syn) => {
+            let analysis = analyze(&syn, &d.sim).map_err(|e| fail(&e))?;
+            RowKind::Polynomial(Box::new(syn), Box::new(analysis))
+        }
+        Designed::Exact(e) => {
+            RowKind::Exact(Box::new(analyze_exact(&e).map_err(|e| fail(&e))?))
+        }
+    };
+    Ok(Row { design: d, kind })
 }
 
 fn with_delay_bound(d: &Design, k: f64) -> Design {
@@ -290,20 +319,55 @@ const TABLE_HEADER: [&str; COLUMNS] = [
     "settling 2%",
 ];
 
+/// The true cost as a table cell.
+fn cost_cell(t: Option<hinf::analysis::true_cost::TrueCost>) -> String {
+    t.map_or("n/a (unstable)".to_string(), |t| {
+        if t.value.is_finite() {
+            format!("{:.5}", t.value)
+        } else {
+            "∞".to_string()
+        }
+    })
+}
+
+/// An exact design's row: no λ (it is designed on the real plant), an
+/// infinite-dimensional controller, no step response yet.
+fn exact_cells(name: &str, a: &ExactAnalysis) -> [String; COLUMNS] {
+    [
+        name.to_string(),
+        a.scenario.to_string(),
+        "—".to_string(),
+        cost_cell(a.true_cost),
+        format!("{:.5}", a.gamma_exact),
+        a.suboptimality
+            .map_or("n/a".to_string(), |r| format!("{r:.3}")),
+        format!("{:.4} … —", a.lambda_lo),
+        "∞ (Π)".to_string(),
+        cert_cell(a.certificates.paper.holds, a.certificates.paper.margin),
+        cert_cell(a.certificates.tight.holds, a.certificates.tight.margin),
+        if a.stable_with_true_delay {
+            "stable"
+        } else {
+            "UNSTABLE"
+        }
+        .to_string(),
+        a.delay_margin
+            .map_or("n/a (unstable)".to_string(), |d| fmt_opt_s(finite(d))),
+        "n/a".to_string(),
+        "n/a".to_string(),
+    ]
+}
+
 fn cells(r: &Row) -> [String; COLUMNS] {
-    let a = &r.analysis;
-    let s = &r.syn;
+    let (s, a) = match &r.kind {
+        RowKind::Polynomial(s, a) => (s, a),
+        RowKind::Exact(a) => return exact_cells(&r.design.name, a),
+    };
     [
         r.design.name.clone(),
         a.scenario.to_string(),
         format!("{:.5}", s.lambda),
-        a.true_cost.map_or("n/a (unstable)".to_string(), |t| {
-            if t.value.is_finite() {
-                format!("{:.5}", t.value)
-            } else {
-                "∞".to_string()
-            }
-        }),
+        cost_cell(a.true_cost),
         a.gamma_exact
             .map_or("n/a".to_string(), |g| format!("{g:.5}")),
         a.suboptimality
