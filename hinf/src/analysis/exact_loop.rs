@@ -357,6 +357,12 @@ pub fn analyze_exact(syn: &ExactSynthesis) -> Result<ExactAnalysis, ExactAnalysi
     let ny = nyquist(syn)?;
     let range = delay_range(&syn.controller, &syn.g0);
     let crossings = gain_crossings(syn, &range.crossings);
+    // The smallest PM/ω, as `analyze` has it (equal to `range.margin_up` up
+    // to the rounding of the phase's wrap).
+    let margin_up = crossings
+        .iter()
+        .map(|c| c.delay_margin)
+        .fold(f64::INFINITY, f64::min);
     let t = syn.problem.plant.delay;
     let true_cost = ny.stable.then(|| supremum(syn, &grid));
     let gamma = syn.gamma.value;
@@ -367,15 +373,15 @@ pub fn analyze_exact(syn: &ExactSynthesis) -> Result<ExactAnalysis, ExactAnalysi
         certificates: certificates(syn, &grid),
         stable_with_true_delay: ny.stable,
         nyquist: ny,
-        delay_margin: ny.stable.then_some(range.margin_up),
+        delay_margin: ny.stable.then_some(margin_up),
         margins: margins(syn, &grid, ny.stable, &crossings),
         gain_crossings: crossings,
         true_delay_range: ny.stable.then(|| DelayRange {
             lo: (t - range.margin_down).max(0.0),
-            hi: t + range.margin_up,
+            hi: t + margin_up,
             lo_at_zero: t - range.margin_down <= 0.0,
-            hi_at_scan_end: !range.margin_up.is_finite(),
-            scan_end: t + range.margin_up,
+            hi_at_scan_end: !margin_up.is_finite(),
+            scan_end: t + margin_up,
         }),
         model_delay: syn.controller.delay,
         true_cost,
