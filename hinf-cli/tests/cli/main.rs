@@ -7,6 +7,7 @@ mod bounds_cli;
 mod codegen_cli;
 mod design_figures_cli;
 mod errors_cli;
+mod exact_cli;
 mod export_cli;
 mod plant_cli;
 mod q31_range;
