@@ -221,9 +221,8 @@ pub fn write_dir(designs_dir: &Path, out_dir: &Path) -> Result<Vec<GeneratedFile
 /// True when `path` is a valid design of scenario `exact` (an invalid file
 /// is left to [`deploy::generate`] to report).
 fn is_exact(path: &Path) -> bool {
-    crate::design::Design::load(path).is_ok_and(|d| {
-        crate::synthesis::designed::check_deployable(&d.problem).is_err()
-    })
+    crate::design::Design::load(path)
+        .is_ok_and(|d| crate::synthesis::designed::check_deployable(&d.problem).is_err())
 }
 
 /// End a build script for a failed generation: one `cargo::error=` line per

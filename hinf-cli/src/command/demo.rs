@@ -272,9 +272,7 @@ fn analyse(d: Design) -> Result<Row, Failure> {
             let analysis = analyze(&syn, &d.sim).map_err(|e| fail(&e))?;
             RowKind::Polynomial(Box::new(syn), Box::new(analysis))
         }
-        Designed::Exact(e) => {
-            RowKind::Exact(Box::new(analyze_exact(&e).map_err(|e| fail(&e))?))
-        }
+        Designed::Exact(e) => RowKind::Exact(Box::new(analyze_exact(&e).map_err(|e| fail(&e))?)),
     };
     Ok(Row { design: d, kind })
 }

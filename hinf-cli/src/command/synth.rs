@@ -175,7 +175,11 @@ fn exact_summary(name: &str, e: &ExactSynthesis) -> String {
     for (i, r) in rows(fm).iter().enumerate() {
         out += &format!(
             "{}[{}]\n",
-            if i == 0 { "  A         " } else { "            " },
+            if i == 0 {
+                "  A         "
+            } else {
+                "            "
+            },
             joined(r.iter())
         );
     }

@@ -64,12 +64,11 @@ pub const FIR_RTOL: f64 = 1e-8;
 /// Frequencies of `candidates` clear of A's eigenvalues.
 fn clear_of_eigenvalues(e: &ExactSynthesis, candidates: &[f64]) -> Vec<f64> {
     let fm = &e.controller.finite_memory;
-    let norm = fm
-        .a
-        .column_iter()
-        .map(|c| c.lp_norm(1))
-        .fold(0.0, f64::max)
-        .max(1.0);
+    let norm =
+        fm.a.column_iter()
+            .map(|c| c.lp_norm(1))
+            .fold(0.0, f64::max)
+            .max(1.0);
     let eig = fm.a.clone().complex_eigenvalues();
     candidates
         .iter()
@@ -104,7 +103,13 @@ fn numbers(d: &Design, e: &ExactSynthesis, matlab: bool) -> Numbers {
     let mat = |rows: Vec<Vec<f64>>| {
         let r: Vec<String> = rows.iter().map(|r| list(r)).collect();
         if matlab {
-            format!("[{}]", r.iter().map(|x| x.trim_matches(['[', ']']).to_string()).collect::<Vec<_>>().join("; "))
+            format!(
+                "[{}]",
+                r.iter()
+                    .map(|x| x.trim_matches(['[', ']']).to_string())
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )
         } else {
             format!("[{}]", r.join(", "))
         }
@@ -138,13 +143,33 @@ fn numbers(d: &Design, e: &ExactSynthesis, matlab: bool) -> Numbers {
     );
     put("A", list(&p.plant.den.to_desc()), "");
     put("DELAY", format!("{:?}", p.plant.delay), "s, the true delay");
-    put("WQ_NUM", list(&w.s_num.to_desc()), "Wq = WQ_NUM/WQ_DEN on S");
+    put(
+        "WQ_NUM",
+        list(&w.s_num.to_desc()),
+        "Wq = WQ_NUM/WQ_DEN on S",
+    );
     put("WQ_DEN", list(&w.s_den.to_desc()), "");
-    put("WR_NUM", list(&w.m_num.to_desc()), "Wr = WR_NUM/WR_DEN on M = K*S");
+    put(
+        "WR_NUM",
+        list(&w.m_num.to_desc()),
+        "Wr = WR_NUM/WR_DEN on M = K*S",
+    );
     put("WR_DEN", list(&w.m_den.to_desc()), "");
-    put("NOISE_NUM", list(&noise.to_desc()), "C of the noise model C/A (C = A without [noise])");
-    put("GAMMA", format!("{:?}", e.gamma.value), "gamma_exact: the cost K attains");
-    put("FWD_NUM", list(&k.forward.num.to_desc()), "M~, the forward rational part");
+    put(
+        "NOISE_NUM",
+        list(&noise.to_desc()),
+        "C of the noise model C/A (C = A without [noise])",
+    );
+    put(
+        "GAMMA",
+        format!("{:?}", e.gamma.value),
+        "gamma_exact: the cost K attains",
+    );
+    put(
+        "FWD_NUM",
+        list(&k.forward.num.to_desc()),
+        "M~, the forward rational part",
+    );
     put("FWD_DEN", list(&k.forward.den.to_desc()), "");
     put(
         "RD_NUM",
@@ -152,14 +177,26 @@ fn numbers(d: &Design, e: &ExactSynthesis, matlab: bool) -> Numbers {
         "R_d, the rational part behind e^(-s*T) in the feedback",
     );
     put("RD_DEN", list(&k.delayed_feedback.den.to_desc()), "");
-    put("T", format!("{:?}", k.delay), "s, the controller's model delay");
+    put(
+        "T",
+        format!("{:?}", k.delay),
+        "s, the controller's model delay",
+    );
     put(
         "FM_A",
-        mat(fm.a.row_iter().map(|r| r.iter().copied().collect()).collect()),
+        mat(fm
+            .a
+            .row_iter()
+            .map(|r| r.iter().copied().collect())
+            .collect()),
         "Pi(s) = FM_C (sI - FM_A)^-1 (FM_B_START - e^(-s*FM_T) FM_B)",
     );
     put("FM_B", col(fm.b.iter().copied().collect()), "");
-    put("FM_B_START", col(fm.b_start.iter().copied().collect()), "e^(-A*T) b, bounded");
+    put(
+        "FM_B_START",
+        col(fm.b_start.iter().copied().collect()),
+        "e^(-A*T) b, bounded",
+    );
     put(
         "FM_C",
         list(&fm.c.iter().copied().collect::<Vec<f64>>()),
@@ -171,7 +208,11 @@ fn numbers(d: &Design, e: &ExactSynthesis, matlab: bool) -> Numbers {
         list(&taps),
         &format!("its impulse response c e^(A(t-T)) b at t = FM_T*i/{FIR_TAPS}, i = 0..{FIR_TAPS}"),
     );
-    put("CHECK_OMEGAS", list(&checks), "rad/s, clear of FM_A's eigenvalues");
+    put(
+        "CHECK_OMEGAS",
+        list(&checks),
+        "rad/s, clear of FM_A's eigenvalues",
+    );
     put(
         "K_HINF_RE",
         list(&k_hinf.iter().map(|z| z.re).collect::<Vec<_>>()),
@@ -188,8 +229,16 @@ fn numbers(d: &Design, e: &ExactSynthesis, matlab: bool) -> Numbers {
         format!("{K_RTOL:?}"),
         "the same formula from the printed numbers: rounding's margin",
     );
-    put("COST_RTOL", format!("{COST_RTOL:?}"), "the issue's 1e-6 (hinf measures ~1e-8)");
-    put("FIR_RTOL", format!("{FIR_RTOL:?}"), "MATLAB's structure against the same FIR sum");
+    put(
+        "COST_RTOL",
+        format!("{COST_RTOL:?}"),
+        "the issue's 1e-6 (hinf measures ~1e-8)",
+    );
+    put(
+        "FIR_RTOL",
+        format!("{FIR_RTOL:?}"),
+        "MATLAB's structure against the same FIR sum",
+    );
     Numbers { text: s }
 }
 

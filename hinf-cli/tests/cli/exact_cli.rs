@@ -69,7 +69,10 @@ fn synth_json_describes_the_structure() {
     assert_eq!(fm["b_start"].as_array().unwrap().len(), n);
     assert_eq!(fm["c"].as_array().unwrap().len(), n);
     let window = fm["delay"].as_f64().unwrap();
-    assert!((window - 3.0).abs() <= 1e-12 * 3.0, "the plant's delay: {window}");
+    assert!(
+        (window - 3.0).abs() <= 1e-12 * 3.0,
+        "the plant's delay: {window}"
+    );
     assert!(v["neutral_ratio"].as_f64().unwrap().abs() < 1.0);
     // The text summary: γ_exact instead of λ, the parts and the realisation.
     let out = hinf(&["synth", &repo_design()]);
@@ -109,7 +112,12 @@ fn analyze_json_gives_gamma_exact_and_the_delay_error_it_tolerates() {
     }
     assert!(a["ms"].as_f64().unwrap() >= 1.0);
     assert!(a["step"].is_null());
-    assert!(a["step_unavailable"].as_str().unwrap().contains("finite-memory"));
+    assert!(
+        a["step_unavailable"]
+            .as_str()
+            .unwrap()
+            .contains("finite-memory")
+    );
     // Text: γ_exact, the true cost and the suboptimality, then the delay lines.
     let out = hinf(&["analyze", &repo_design()]);
     let text = String::from_utf8_lossy(&out.stdout);
@@ -166,7 +174,9 @@ fn a_key_of_another_scenario_is_refused_by_name() {
         let name = key.split(' ').next().unwrap();
         assert!(
             err.contains(&p)
-                && err.contains(&format!("key `{name}` does not apply to scenario \"exact\"")),
+                && err.contains(&format!(
+                    "key `{name}` does not apply to scenario \"exact\""
+                )),
             "{err}"
         );
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
@@ -177,7 +187,12 @@ fn a_key_of_another_scenario_is_refused_by_name() {
 #[test]
 fn an_integrating_plant_is_refused_with_the_theory_s_reason() {
     let dir = scratch("integrating");
-    let p = variant(&dir, "i.toml", "den = [1.0, 3.0, 2.0]", "den = [1.0, 1.0, 0.0]");
+    let p = variant(
+        &dir,
+        "i.toml",
+        "den = [1.0, 3.0, 2.0]",
+        "den = [1.0, 1.0, 0.0]",
+    );
     for verb in ["synth", "analyze", "response"] {
         let out = hinf(&[verb, &p]);
         assert_eq!(out.status.code(), Some(2), "{verb}");
@@ -257,7 +272,9 @@ fn exports_are_whole_and_the_python_one_checks_itself() {
     );
     assert!(stdout.contains("all checks passed"), "{stdout}");
     if stdout.contains("python-control is not installed") {
-        println!("python-control is not importable: the script's check of the rational parts was skipped");
+        println!(
+            "python-control is not importable: the script's check of the rational parts was skipped"
+        );
     }
     // γ off by 1e-4: the cost is then not flat at it.
     let gamma: f64 = py

@@ -30,9 +30,7 @@ use crate::analysis::certificate::{
     Bound, Certificate, CertificateError, Certificates, Form, Kind, certificate_grid,
     sup_over_omega,
 };
-use crate::analysis::delay_nyquist::{
-    CROSSING_REL_TOL, DelayRange, GainCrossing, NyquistReport,
-};
+use crate::analysis::delay_nyquist::{CROSSING_REL_TOL, DelayRange, GainCrossing, NyquistReport};
 use crate::analysis::margins::{
     MARGIN_GAIN_FLOOR, Margins, PHASE_CROSSING_WINDOW, PhaseCrossing, phase_margin_deg,
 };
@@ -182,7 +180,11 @@ pub fn certificates(syn: &ExactSynthesis, grid: &[f64]) -> Certificates {
     let t_mag: Vec<f64> = grid.iter().map(|&w| loop_at(syn, w).t.norm()).collect();
     let one = |form: Form, bound: Bound| {
         let f = |w: f64| loop_at(syn, w).t.norm() * bound.eval(w);
-        let vals: Vec<f64> = grid.iter().zip(&t_mag).map(|(&w, t)| t * bound.eval(w)).collect();
+        let vals: Vec<f64> = grid
+            .iter()
+            .zip(&t_mag)
+            .map(|(&w, t)| t * bound.eval(w))
+            .collect();
         let (margin, worst_omega) = sup_with_values(&f, grid, &vals);
         Certificate {
             kind: Kind::Exact,

@@ -132,9 +132,15 @@ fn the_margins_obey_the_inequalities_of_the_sensitivity_peak() {
         // At a phase crossing |S| = 1/|1 − 1/GM|; at a gain crossing
         // |S| = 1/(2 sin(PM/2)): neither exceeds the peak.
         let gm = m.gain_margin.unwrap();
-        assert!(ms >= 1.0 / (1.0 - 1.0 / gm).abs() * (1.0 - SUP_ROUNDING), "{name}");
+        assert!(
+            ms >= 1.0 / (1.0 - 1.0 / gm).abs() * (1.0 - SUP_ROUNDING),
+            "{name}"
+        );
         let pm = m.phase_margin.unwrap().to_radians();
-        assert!(ms >= 1.0 / (2.0 * (pm / 2.0).sin()) * (1.0 - SUP_ROUNDING), "{name}");
+        assert!(
+            ms >= 1.0 / (2.0 * (pm / 2.0).sin()) * (1.0 - SUP_ROUNDING),
+            "{name}"
+        );
     }
 }
 
@@ -145,7 +151,10 @@ fn the_certificates_bound_the_delay_error_on_the_real_loop() {
         let k = e.problem.delay_bound();
         assert_eq!((paper.delay_bound, tight.delay_bound), (k, k));
         // The chord is never longer than the arc.
-        assert!(tight.margin <= paper.margin * (1.0 + SUP_ROUNDING), "{name}");
+        assert!(
+            tight.margin <= paper.margin * (1.0 + SUP_ROUNDING),
+            "{name}"
+        );
         // The refined sup is at least a dense grid's largest |T|·ωK.
         let dense = (0..=6 * DENSE_POINTS_PER_DECADE)
             .map(|i| 10f64.powf(-3.0 + i as f64 / DENSE_POINTS_PER_DECADE as f64));
