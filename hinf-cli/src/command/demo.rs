@@ -270,7 +270,7 @@ fn analyse(d: Design) -> Result<Row, Failure> {
     let kind = match design(&d.problem).map_err(|e| fail(&e))? {
         Designed::Polynomial(syn) => {
             let analysis = analyze(&syn, &d.sim).map_err(|e| fail(&e))?;
-            RowKind::Polynomial(Box::new(syn), Box::new(analysis))
+            RowKind::Polynomial(syn, Box::new(analysis))
         }
         Designed::Exact(e) => RowKind::Exact(Box::new(analyze_exact(&e).map_err(|e| fail(&e))?)),
     };

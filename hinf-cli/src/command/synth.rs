@@ -261,7 +261,7 @@ fn summary(name: &str, s: &Synthesis) -> String {
 pub fn run(args: SynthArgs) -> CmdResult {
     let (design, designed) = load_designed(&args.file)?;
     let s = match designed {
-        Designed::Polynomial(s) => s,
+        Designed::Polynomial(s) => *s,
         Designed::Exact(e) => {
             if args.json {
                 println!("{}", exact_to_json(&design.name, &e));

@@ -43,9 +43,9 @@ pub fn exact_synthesis(problem: &Problem) -> Result<ExactSynthesis, ExactError> 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Designed {
     /// A rational controller C0 (neglect, pade; smith with its predictor).
-    Polynomial(Synthesis),
+    Polynomial(Box<Synthesis>),
     /// The exact dead-time optimum (scenario `exact`).
-    Exact(ExactSynthesis),
+    Exact(Box<ExactSynthesis>),
 }
 
 /// Why a design could not be synthesised, by kind.
@@ -74,8 +74,8 @@ impl DesignedError {
 /// polynomial scenarios, [`exact_synthesis`] for `exact`.
 pub fn design(problem: &Problem) -> Result<Designed, DesignedError> {
     match problem.scenario {
-        Scenario::Exact { .. } => Ok(Designed::Exact(exact_synthesis(problem)?)),
-        _ => Ok(Designed::Polynomial(synthesize(problem)?)),
+        Scenario::Exact { .. } => Ok(Designed::Exact(Box::new(exact_synthesis(problem)?))),
+        _ => Ok(Designed::Polynomial(Box::new(synthesize(problem)?))),
     }
 }
 

@@ -42,7 +42,7 @@ fn with_delay(d: &Design, delay: f64) -> Design {
         Scenario::Neglect { delay_bound } | Scenario::Pade { delay_bound, .. } => {
             *delay_bound = delay
         }
-        Scenario::Smith { .. } => {}
+        Scenario::Smith { .. } | Scenario::Exact { .. } => {}
     }
     d
 }

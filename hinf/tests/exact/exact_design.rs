@@ -49,7 +49,7 @@ fn designs() -> &'static [(String, ExactSynthesis, ExactAnalysis)] {
                     panic!("{name}: not dispatched to the exact synthesis")
                 };
                 let a = analyze_exact(&e).expect("analysis");
-                (name.to_string(), e, a)
+                (name.to_string(), *e, a)
             })
             .collect()
     })
@@ -190,7 +190,7 @@ fn the_polynomial_synthesis_refuses_an_exact_problem() {
     let Designed::Polynomial(s) = design(&neglect).unwrap() else {
         panic!("neglect dispatched to the exact synthesis")
     };
-    assert_eq!(s, synthesize(&neglect).unwrap());
+    assert_eq!(*s, synthesize(&neglect).unwrap());
     assert!(check_deployable(&neglect).is_ok());
 }
 
