@@ -18,7 +18,7 @@
 //!   (tight), the neglect certificate's shapes on the delayed loop's T.
 //!
 //! The step response is not computed: the simulation machinery
-//! ([`crate::analysis::simulate`]) runs rational controllers (and the Smith
+//! ([`mod@crate::analysis::simulate`]) runs rational controllers (and the Smith
 //! predictor), and the finite-memory block Π needs a distributed-delay
 //! (convolution over its window) simulation that is not written yet.
 //! Frequencies are in rad/s, delays in s.
