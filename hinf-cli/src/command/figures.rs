@@ -36,6 +36,12 @@ pub fn run(args: FiguresArgs) -> CmdResult {
     let mut drawn = Vec::new();
     for file in &args.files {
         let design = Design::load(file)?;
+        if let hinf::design::Scenario::Exact { .. } = design.problem.scenario {
+            return Err(Failure::Invalid(format!(
+                "design `{}`: scenario exact: its figures are not drawn yet (`hinf response` gives its frequency response, `hinf analyze` its margins)",
+                design.name
+            )));
+        }
         let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
         // A delay beyond the certificate grid's limit is the design's fault (exit 2), as in analyze.
         if let Err(e) = Certificates::of(&syn)

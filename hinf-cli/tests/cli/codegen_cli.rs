@@ -116,7 +116,16 @@ fn an_invalid_design_is_invalid_input() {
 fn generate_dir_writes_every_design_and_the_index() {
     let out = scratch("dir");
     let files = hinf::codegen::write_dir(&designs(), &out).unwrap();
-    let n = hinf::codegen::design_files(&designs()).unwrap().len();
+    // Every design but the exact ones, whose deployment is not wired yet.
+    let all_files = hinf::codegen::design_files(&designs()).unwrap();
+    let n = all_files
+        .iter()
+        .filter(|p| {
+            let d = hinf::design::Design::load(p).unwrap();
+            hinf::synthesis::designed::check_deployable(&d.problem).is_ok()
+        })
+        .count();
+    assert!(n < all_files.len(), "designs/fig5-exact.toml is skipped");
     assert_eq!(files.len(), n);
     let all = std::fs::read_to_string(out.join("all.rs")).unwrap();
     for f in &files {

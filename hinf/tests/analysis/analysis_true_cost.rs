@@ -253,6 +253,11 @@ fn without_delay_the_true_cost_is_lambda() {
 fn the_high_frequency_limit_is_lambda() {
     for (file, text) in hinf::design::builtin::DESIGN_FILES {
         let d = Design::from_toml_str(text).unwrap();
+        // An exact design has no λ of a model (its true cost is tested in
+        // the exact tests: equal to γ_exact).
+        if let Scenario::Exact { .. } = d.problem.scenario {
+            continue;
+        }
         let syn = synthesize(&d.problem).unwrap();
         let limit = high_frequency_limit(&syn);
         assert!(
