@@ -256,6 +256,25 @@ fn exports_are_whole_and_the_python_one_checks_itself() {
         .count();
     let closed = trimmed().filter(|l| *l == "end").count();
     assert_eq!(opened, closed, "matlab: blocks opened and closed");
+    // Octave runs the MATLAB script (all but MATLAB's internal-delay structure).
+    let mpath = dir.join("x_exact.m");
+    std::fs::write(&mpath, &m).unwrap();
+    match Command::new("octave-cli")
+        .arg("--no-gui")
+        .arg(&mpath)
+        .output()
+    {
+        Ok(out) => {
+            let stdout = String::from_utf8_lossy(&out.stdout);
+            assert!(
+                out.status.code() == Some(0) && stdout.contains("all checks passed"),
+                "octave: {stdout}\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            assert!(stdout.contains("M~ and R_d: stable"), "{stdout}");
+        }
+        Err(_) => println!("octave-cli is not installed: the MATLAB export is not run"),
+    }
     let py = script("python");
     let path = dir.join("exact.py");
     std::fs::write(&path, &py).unwrap();
