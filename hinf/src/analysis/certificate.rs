@@ -104,6 +104,9 @@ pub enum Kind {
     Pade,
     /// Smith predictor with a delay mismatch.
     Smith,
+    /// The exact dead-time optimum with a delay error (its T is the real
+    /// loop's, delay included: [`crate::analysis::exact_loop`]).
+    Exact,
 }
 
 /// The uncertainty bound b(ω).
@@ -369,6 +372,7 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
         Scenario::Neglect { delay_bound } => (Kind::Neglect, delay_bound),
         Scenario::Smith { delay_bound, .. } => (Kind::Smith, delay_bound),
         Scenario::Pade { .. } => (Kind::Pade, p.plant.delay),
+        Scenario::Exact { delay_bound } => (Kind::Exact, delay_bound),
     };
     let covers_true_delay = match p.scenario {
         Scenario::Neglect { delay_bound } => delay_bound >= p.plant.loop_delay(),
@@ -379,6 +383,7 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
         // The Padé certificate is of the modelled delay; a transport delay
         // outside it is the delay margin's to cover.
         Scenario::Pade { .. } => p.plant.transport_delay == 0.0,
+        Scenario::Exact { delay_bound } => delay_bound >= p.plant.transport_delay,
     };
     let finish = |bound: Bound, margin: f64, worst_omega: f64, lines: Option<PadeLines>| {
         let (k1, k2) = match bound {
@@ -400,7 +405,7 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
         }
     };
     match (kind, form) {
-        (Kind::Neglect | Kind::Smith, _) => {
+        (Kind::Neglect | Kind::Smith | Kind::Exact, _) => {
             let k = delay_bound;
             let bound = match form {
                 Form::Paper => Bound::Arc { k },
