@@ -383,7 +383,8 @@ pub fn certificate(syn: &Synthesis, form: Form) -> Result<Certificate, Certifica
         // The Padé certificate is of the modelled delay; a transport delay
         // outside it is the delay margin's to cover.
         Scenario::Pade { .. } => p.plant.transport_delay == 0.0,
-        Scenario::Exact { delay_bound } => delay_bound >= p.plant.transport_delay,
+        // The exact design's certificate is of the real loop itself (exact_loop.rs).
+        Scenario::Exact { .. } => true,
     };
     let finish = |bound: Bound, margin: f64, worst_omega: f64, lines: Option<PadeLines>| {
         let (k1, k2) = match bound {
