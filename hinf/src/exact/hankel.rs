@@ -119,26 +119,40 @@ fn expm(m: &DMatrix<f64>) -> DMatrix<f64> {
 /// the Q of the QR factorisation with a positive diagonal of R, which is
 /// continuous in `m`, so eq. (17) stays continuous in γ.
 fn orthonormal(mut m: DMatrix<f64>) -> DMatrix<f64> {
-    let (rows, cols) = m.shape();
-    for j in 0..cols {
+    let rows = m.nrows();
+    if rows == 0 {
+        return m;
+    }
+    // Column-major storage: column j is `data[j·rows..(j + 1)·rows]`.
+    let data = m.as_mut_slice();
+    for j in 0..data.len() / rows {
+        let (done, rest) = data.split_at_mut(j * rows);
+        let col = &mut rest[..rows];
         for _pass in 0..2 {
-            for k in 0..j {
-                let mut dot = 0.0;
-                for i in 0..rows {
-                    dot += m[(i, k)] * m[(i, j)];
-                }
-                for i in 0..rows {
-                    let v = m[(i, k)];
-                    m[(i, j)] -= dot * v;
+            for prev in done.chunks_exact(rows) {
+                let dot: f64 = prev.iter().zip(col.iter()).map(|(p, c)| p * c).sum();
+                for (c, p) in col.iter_mut().zip(prev) {
+                    *c -= dot * p;
                 }
             }
         }
-        let norm = m.column(j).norm();
+        let norm = col.iter().map(|c| c * c).sum::<f64>().sqrt();
         if norm > 0.0 {
-            m.column_mut(j).unscale_mut(norm);
+            col.iter_mut().for_each(|c| *c /= norm);
         }
     }
     m
+}
+
+/// The mirror `S = [[0, I], [I, 0]]` applied to the rows of `m` (2n rows):
+/// `[y; ŷ] ↦ [ŷ; y]`. `S·𝓗·S = −𝓗` (eq. (14)), so `e^(−𝓗z) = S·e^(𝓗z)·S`,
+/// and `N_T = S·N₀` (eq. (16)).
+fn mirror(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = m.nrows() / 2;
+    let mut out = m.clone();
+    out.rows_mut(0, n).copy_from(&m.rows(n, n));
+    out.rows_mut(n, n).copy_from(&m.rows(0, n));
+    out
 }
 
 /// The data of the singularity test at one γ: the realisation of N (stable
@@ -191,7 +205,14 @@ impl BoundaryProblem<'_> {
         if self.split.stable.order() + self.split.anti.order() == 0 {
             return Some(1.0);
         }
-        Some(self.march(segments)?.joined.determinant())
+        // joined = [[u₁, u₂], [u₂, u₁]] (the backward basis is the mirror of
+        // the forward one), whose determinant is det(u₁ + u₂)·det(u₁ − u₂):
+        // two n×n determinants instead of one 2n×2n.
+        let march = self.march(segments)?;
+        let n = march.joined.nrows() / 2;
+        let u = march.joined.columns(0, n);
+        let (u1, u2) = (u.rows(0, n), u.rows(n, n));
+        Some((u1 + u2).determinant() * (u1 - u2).determinant())
     }
 
     /// The boundary subspaces of eq. (16) marched to the midpoint.
@@ -201,40 +222,33 @@ impl BoundaryProblem<'_> {
         let n = ns + na;
         // Eq. (15): A_a·P + P·A_a = B_a·C_a.
         let px = sylvester(&a.a, &a.a, &(&a.b * &a.c))?;
-        // Eq. (16): the boundary subspaces at z = 0 and z = T, in the
-        // coordinates w = [y_s; y_a; ŷ_s; ŷ_a].
+        // Eq. (16): the boundary subspace at z = 0, in the coordinates
+        // w = [y_s; y_a; ŷ_s; ŷ_a] (the one at z = T is its mirror).
         let mut n0 = DMatrix::zeros(2 * n, n);
-        let mut nt = DMatrix::zeros(2 * n, n);
         for i in 0..na {
             n0[(ns + i, i)] = 1.0;
-            nt[(n + ns + i, i)] = 1.0;
         }
         for i in 0..ns {
             n0[(n + i, na + i)] = 1.0;
-            nt[(i, na + i)] = 1.0;
         }
         n0.view_mut((n + ns, 0), (na, na)).copy_from(&(-&px));
-        nt.view_mut((ns, 0), (na, na)).copy_from(&(-&px));
+        // N_T = S·N₀ and e^(−𝓗z) = S·e^(𝓗z)·S (S the mirror): the march
+        // from z = T backward is the mirror of the march from z = 0
+        // forward, so only the latter is computed.
         let h = self.coupling();
         let m = segments.max(2) & !1;
         let step = self.delay / m as f64;
         let forward = segment_exp(&(&h * step));
-        // The backward step e^(−𝓗h) as a solve with e^(𝓗h): well
-        // conditioned, since each segment grows by at most e^SEGMENT_GROWTH.
-        let backward = forward.clone().lu();
         let mut u = orthonormal(n0);
-        let mut v = orthonormal(nt);
         for _ in 0..m / 2 {
             u = orthonormal(&forward * &u);
-            v = orthonormal(backward.solve(&v)?);
         }
         let mut joined = DMatrix::zeros(2 * n, 2 * n);
+        joined.view_mut((0, n), (2 * n, n)).copy_from(&mirror(&u));
         joined.view_mut((0, 0), (2 * n, n)).copy_from(&u);
-        joined.view_mut((0, n), (2 * n, n)).copy_from(&v);
         Some(March {
             joined,
             forward,
-            backward,
             half_steps: m / 2,
         })
     }
@@ -266,16 +280,17 @@ impl BoundaryProblem<'_> {
         let u = march.joined.view((0, 0), (2 * n, n));
         let mid = u * coeffs.rows(0, n);
         let (mut w0, mut wt) = (mid.clone(), mid);
-        for _ in 0..march.half_steps {
-            w0 = march.backward.solve(&w0)?;
-            wt = &march.forward * &wt;
-        }
         let swap = |w: &nalgebra::DVector<f64>| {
             let mut out = w.clone();
             out.rows_mut(0, n).copy_from(&w.rows(n, n));
             out.rows_mut(n, n).copy_from(&w.rows(0, n));
             out
         };
+        for _ in 0..march.half_steps {
+            // e^(−𝓗h)·w = S·e^(𝓗h)·S·w.
+            w0 = swap(&(&march.forward * swap(&w0)));
+            wt = &march.forward * &wt;
+        }
         let lambda = if wt.dot(&swap(&w0)) >= 0.0 { 1.0 } else { -1.0 };
         Some(NullSolution { w0, wt, lambda })
     }
@@ -286,7 +301,6 @@ impl BoundaryProblem<'_> {
 struct March {
     joined: DMatrix<f64>,
     forward: DMatrix<f64>,
-    backward: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
     half_steps: usize,
 }
 
