@@ -8,7 +8,7 @@
 use num_complex::Complex64;
 
 use super::ExactError;
-use super::structure::ExactController;
+use super::structure::{BlockEvaluator, ExactController};
 use crate::model::rational::Rational;
 
 /// The radius of the half-circle that takes the contour round K's
@@ -75,25 +75,30 @@ pub struct DelayRange {
     pub crossings: Vec<f64>,
 }
 
-/// `Σ` of the phase steps of f along the polyline `path`, in turns,
-/// refined where a step exceeds [`MAX_PHASE_STEP`].
-fn winding(f: &dyn Fn(Complex64) -> Complex64, path: &[Complex64]) -> f64 {
-    let mut total = 0.0;
-    for w in path.windows(2) {
-        let mut stack = vec![(w[0], f(w[0]), w[1], f(w[1]), 0)];
-        while let Some((a, fa, b, fb, depth)) = stack.pop() {
-            let step = (fb / fa).arg();
-            if step.abs() > MAX_PHASE_STEP && depth < MAX_DEPTH {
-                let mid = (a + b) * 0.5;
-                let fm = f(mid);
-                stack.push((mid, fm, b, fb, depth + 1));
-                stack.push((a, fa, mid, fm, depth + 1));
-            } else {
-                total += step;
+/// `Σ` of the phase steps of each of the three components of f along the
+/// polyline `path`, in turns, each refined on its own where its step
+/// exceeds [`MAX_PHASE_STEP`] (the path's points are evaluated once for
+/// all three).
+fn winding(f: &dyn Fn(Complex64) -> [Complex64; 3], path: &[Complex64]) -> [f64; 3] {
+    let values: Vec<[Complex64; 3]> = path.iter().map(|&s| f(s)).collect();
+    let mut totals = [0.0; 3];
+    for (c, total) in totals.iter_mut().enumerate() {
+        for (w, v) in path.windows(2).zip(values.windows(2)) {
+            let mut stack = vec![(w[0], v[0][c], w[1], v[1][c], 0)];
+            while let Some((a, fa, b, fb, depth)) = stack.pop() {
+                let step = (fb / fa).arg();
+                if step.abs() > MAX_PHASE_STEP && depth < MAX_DEPTH {
+                    let mid = (a + b) * 0.5;
+                    let fm = f(mid)[c];
+                    stack.push((mid, fm, b, fb, depth + 1));
+                    stack.push((a, fa, mid, fm, depth + 1));
+                } else {
+                    *total += step;
+                }
             }
         }
     }
-    total / std::f64::consts::TAU
+    totals.map(|t| t / std::f64::consts::TAU)
 }
 
 /// The boundary of `{Re s > 0, INDENT_RADIUS < |s| < radius}`,
@@ -195,6 +200,41 @@ fn tail_radius(k: &ExactController, g0: &Rational) -> Result<f64, ExactError> {
     })
 }
 
+/// The loop's parts prepared for evaluation along a contour or a frequency
+/// scan: the finite-memory block through its [`BlockEvaluator`] (one
+/// Hessenberg reduction instead of a dense LU per point), the values the
+/// same as [`ExactController::eval`]'s.
+struct Parts<'a> {
+    k: &'a ExactController,
+    g0: &'a Rational,
+    block: BlockEvaluator,
+}
+
+impl<'a> Parts<'a> {
+    fn new(k: &'a ExactController, g0: &'a Rational) -> Parts<'a> {
+        Parts {
+            k,
+            g0,
+            block: k.finite_memory.evaluator(),
+        }
+    }
+
+    /// `1 + Π(s) + e^(−sT)·R_d(s)`, as [`ExactController::loop_denominator`].
+    fn loop_denominator(&self, s: Complex64) -> Complex64 {
+        1.0 + self.block.eval(s) + (-s * self.k.delay).exp() * self.k.delayed_feedback.eval_c(s)
+    }
+
+    /// `G0(s)·e^(−sτ)·M̃(s)`.
+    fn plant_forward(&self, s: Complex64, delay: f64) -> Complex64 {
+        self.g0.eval_c(s) * (-s * delay).exp() * self.k.forward.eval_c(s)
+    }
+
+    /// The loop gain `G0·e^(−sτ)·K`.
+    fn loop_gain(&self, s: Complex64, delay: f64) -> Complex64 {
+        self.plant_forward(s, delay) / self.loop_denominator(s)
+    }
+}
+
 /// The exact Nyquist test of the loop with the true plant delay
 /// `true_delay` (s): K's right-half-plane poles by the argument principle
 /// on `1 + Π + e^(−sT)R_d`, the encirclements of −1 by `G0·e^(−sτ)·K`, and
@@ -206,14 +246,17 @@ pub fn loop_count(
 ) -> Result<LoopCount, ExactError> {
     let radius = tail_radius(k, g0)?;
     let path = contour(radius, k.delay.max(true_delay));
-    let open = |s: Complex64| k.loop_denominator(s);
-    let closed = |s: Complex64| {
-        k.loop_denominator(s) + g0.eval_c(s) * (-s * true_delay).exp() * k.forward.eval_c(s)
+    let parts = Parts::new(k, g0);
+    // [1 + Π + e^(−sT)R_d, that + G0·e^(−sτ)·M̃, 1 + G0·e^(−sτ)·K].
+    let counted = |s: Complex64| {
+        let open = parts.loop_denominator(s);
+        let forward = parts.plant_forward(s, true_delay);
+        [open, open + forward, 1.0 + forward / open]
     };
-    let nyquist = |s: Complex64| 1.0 + g0.eval_c(s) * (-s * true_delay).exp() * k.eval(s);
-    let p = rounded(winding(&open, &path), "the count of K's unstable poles")?;
-    let n = rounded(winding(&nyquist, &path), "the encirclements of −1")?;
-    let z = rounded(winding(&closed, &path), "the count of closed-loop poles")?;
+    let [open, closed, nyquist] = winding(&counted, &path);
+    let p = rounded(open, "the count of K's unstable poles")?;
+    let n = rounded(nyquist, "the encirclements of −1")?;
+    let z = rounded(closed, "the count of closed-loop poles")?;
     Ok(LoopCount {
         open_loop_rhp_poles: p,
         encirclements: n,
@@ -237,10 +280,8 @@ pub const CROSSING_BISECTIONS: usize = 60;
 /// `δ = ((arg L(jω_c) − π) mod 2π)/ω_c` (and that minus `2π/ω_c`); the
 /// smallest positive and the largest negative over all crossovers.
 pub fn delay_range(k: &ExactController, g0: &Rational) -> DelayRange {
-    let l = |w: f64| {
-        let s = Complex64::new(0.0, w);
-        g0.eval_c(s) * (-s * k.delay).exp() * k.eval(s)
-    };
+    let parts = Parts::new(k, g0);
+    let l = |w: f64| parts.loop_gain(Complex64::new(0.0, w), k.delay);
     let (lo, hi) = CROSSING_RANGE;
     let decades = (hi / lo).log10();
     let count = (decades * CROSSING_POINTS_PER_DECADE as f64) as usize;

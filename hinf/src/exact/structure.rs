@@ -145,6 +145,147 @@ impl FiniteMemory {
     }
 }
 
+/// The finite-memory block prepared for many evaluations (a Nyquist
+/// contour, a frequency scan): A is brought to upper Hessenberg form
+/// `A = Q·H·Qᵀ` once, so each value of eq. (24) costs an O(n²) Hessenberg
+/// solve instead of a dense O(n³) LU. It takes the same values as
+/// [`FiniteMemory::eval`], by the same rules (resolvent form away from the
+/// eigenvalues of A, the mean over a small circle near them).
+#[derive(Clone, Debug)]
+pub struct BlockEvaluator {
+    /// H = Qᵀ·A·Q, row-major.
+    h: Vec<f64>,
+    /// Qᵀ·B.
+    end: Vec<f64>,
+    /// Qᵀ·e^(−AT)B.
+    start: Vec<f64>,
+    /// Qᵀ·C.
+    c: Vec<f64>,
+    /// The window T, s.
+    delay: f64,
+    /// ‖A‖₁ (of A itself: the radius of the mean-value circle).
+    norm1: f64,
+}
+
+impl BlockEvaluator {
+    /// The block's value at complex s (rad/s), as [`FiniteMemory::eval`].
+    pub fn eval(&self, s: Complex64) -> Complex64 {
+        match self.eval_resolvent(s) {
+            Some(v) => v,
+            None => {
+                let r = MEAN_VALUE_RADIUS_REL * self.norm1.max(f64::MIN_POSITIVE);
+                let sum: Complex64 = (0..MEAN_VALUE_NODES)
+                    .map(|k| {
+                        let theta = std::f64::consts::TAU * k as f64 / MEAN_VALUE_NODES as f64;
+                        self.eval_resolvent(s + Complex64::from_polar(r, theta))
+                            .unwrap_or(Complex64::new(f64::NAN, 0.0))
+                    })
+                    .sum();
+                sum / MEAN_VALUE_NODES as f64
+            }
+        }
+    }
+
+    /// Eq. (24) by one Hessenberg solve of `(sI − H)·[x₀, x_T] = Qᵀ[e^(−AT)B, B]`
+    /// (Gaussian elimination with partial pivoting between neighbouring
+    /// rows, the only ones a Hessenberg column couples); `None` when its
+    /// pivot ratio is within [`RESOLVENT_RCOND_MIN`].
+    fn eval_resolvent(&self, s: Complex64) -> Option<Complex64> {
+        let n = self.c.len();
+        if n == 0 {
+            return Some(Complex64::new(0.0, 0.0));
+        }
+        let zero = Complex64::new(0.0, 0.0);
+        let mut m: Vec<Complex64> = self.h.iter().map(|&v| Complex64::new(-v, 0.0)).collect();
+        for k in 0..n {
+            m[k * n + k] += s;
+        }
+        let mut x: Vec<[Complex64; 2]> = self
+            .start
+            .iter()
+            .zip(&self.end)
+            .map(|(&a, &b)| [Complex64::new(a, 0.0), Complex64::new(b, 0.0)])
+            .collect();
+        for k in 0..n - 1 {
+            let (top, below) = m.split_at_mut((k + 1) * n);
+            let (row_k, row_k1) = (&mut top[k * n..], &mut below[..n]);
+            if row_k1[k].norm_sqr() > row_k[k].norm_sqr() {
+                row_k[k..].swap_with_slice(&mut row_k1[k..]);
+                x.swap(k, k + 1);
+            }
+            if row_k[k] == zero {
+                return None;
+            }
+            let l = row_k1[k] / row_k[k];
+            row_k1[k] = zero;
+            for j in k + 1..n {
+                row_k1[j] -= l * row_k[j];
+            }
+            let xk = x[k];
+            x[k + 1][0] -= l * xk[0];
+            x[k + 1][1] -= l * xk[1];
+        }
+        let pivots = (0..n).map(|k| m[k * n + k].norm_sqr());
+        let max = pivots.clone().fold(0.0, f64::max);
+        let min = pivots.fold(f64::INFINITY, f64::min);
+        let ratio = (min / max).sqrt();
+        if !ratio.is_finite() || ratio <= RESOLVENT_RCOND_MIN {
+            return None;
+        }
+        for k in (0..n).rev() {
+            let mut acc = x[k];
+            for j in k + 1..n {
+                acc[0] -= m[k * n + j] * x[j][0];
+                acc[1] -= m[k * n + j] * x[j][1];
+            }
+            let d = m[k * n + k];
+            x[k] = [acc[0] / d, acc[1] / d];
+        }
+        let delay = (-s * self.delay).exp();
+        Some(
+            x.iter()
+                .zip(&self.c)
+                .map(|(xk, &ck)| (xk[0] - xk[1] * delay) * ck)
+                .sum(),
+        )
+    }
+}
+
+impl FiniteMemory {
+    /// The block prepared for many evaluations ([`BlockEvaluator`]).
+    pub fn evaluator(&self) -> BlockEvaluator {
+        let n = self.a.nrows();
+        let norm1 = self
+            .a
+            .column_iter()
+            .map(|c| c.lp_norm(1))
+            .fold(0.0, f64::max);
+        if n == 0 {
+            return BlockEvaluator {
+                h: Vec::new(),
+                end: Vec::new(),
+                start: Vec::new(),
+                c: Vec::new(),
+                delay: self.delay,
+                norm1,
+            };
+        }
+        let hess = self.a.clone().hessenberg();
+        let q = hess.q();
+        let h = hess.h();
+        let qt = q.transpose();
+        let vec = |v: &DVector<f64>| (&qt * v).iter().copied().collect::<Vec<f64>>();
+        BlockEvaluator {
+            h: (0..n * n).map(|k| h[(k / n, k % n)]).collect(),
+            end: vec(&self.b),
+            start: vec(&self.b_start),
+            c: vec(&self.c),
+            delay: self.delay,
+            norm1,
+        }
+    }
+}
+
 /// The optimal controller at γ_exact in the structure of eq. (27):
 ///
 /// ```text
@@ -369,6 +510,51 @@ mod tests {
     /// Rounding of a 3×3 recursion and a degree-3 polynomial with entries
     /// of order 1: a few ε times the condition; 1e-12 is far above it.
     const FADDEEV_REL: f64 = 1e-12;
+
+    /// Two solves of the same resolvent (Hessenberg and dense LU) of a
+    /// well-conditioned 4×4 block agree to a few ε times its condition.
+    const EVALUATOR_REL: f64 = 1e-12;
+
+    /// The Hessenberg evaluator against the dense-LU [`FiniteMemory::eval`]
+    /// on a non-normal A with eigenvalues in both half-planes, away from
+    /// and at an eigenvalue (where both take the mean over a circle, which
+    /// is the block's value there because the block is entire).
+    #[test]
+    fn the_block_evaluator_matches_the_dense_evaluation() {
+        let a = DMatrix::from_row_slice(
+            4,
+            4,
+            &[
+                -1.0, 2.0, 0.5, 0.1, 0.0, -3.0, 1.0, 0.4, 0.3, -0.2, 0.7, 2.0, 1.0, 0.5, -0.6, 0.2,
+            ],
+        );
+        let (b, delay) = (DVector::from_vec(vec![0.2, 1.0, -1.5, 0.3]), 1.3);
+        // e^(−AT)·B, so that the block is entire (as eq. (24)'s is).
+        let b_start = (&a * -delay).exp() * &b;
+        let block = FiniteMemory {
+            a: a.clone(),
+            b,
+            b_start,
+            c: DVector::from_vec(vec![1.0, -2.0, 0.5, 0.7]),
+            delay,
+        };
+        let fast = block.evaluator();
+        let eig = a.complex_eigenvalues()[0];
+        let points = [
+            Complex64::new(0.0, 0.3),
+            Complex64::new(0.0, -7.0),
+            Complex64::new(2.0, 5.0),
+            Complex64::new(40.0, -1.0),
+            eig,
+        ];
+        for s in points {
+            let (want, got) = (block.eval(s), fast.eval(s));
+            assert!(
+                (got - want).norm() <= EVALUATOR_REL * want.norm().max(1.0),
+                "at {s}: {got} vs {want}"
+            );
+        }
+    }
 
     /// Faddeev–LeVerrier's numerator over the characteristic polynomial
     /// against an LU solve of the resolvent, on a non-companion matrix.
