@@ -41,6 +41,44 @@ pub fn sylvester(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Option
     Some(DMatrix::from_column_slice(p, q, x.as_slice()))
 }
 
+/// The cross-Gramian equation (15), `A_a·P + P·A_a = R`, for one A_a with
+/// its Kronecker system factored once: A_a (the companion matrix of Dc*)
+/// is the same at every γ, only the right-hand side `B_a·C_a` moves.
+pub struct CrossGramian {
+    a: DMatrix<f64>,
+    lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+}
+
+impl CrossGramian {
+    /// Factor the system of `a·X + X·a = ·`; `None` when it is singular (up
+    /// to [`KRONECKER_RCOND_MIN`], as [`sylvester`]).
+    pub fn new(a: &DMatrix<f64>) -> Option<CrossGramian> {
+        let p = a.nrows();
+        if p == 0 {
+            return Some(CrossGramian {
+                a: a.clone(),
+                lu: None,
+            });
+        }
+        let id = DMatrix::<f64>::identity(p, p);
+        let lu = (id.kronecker(a) + a.transpose().kronecker(&id)).lu();
+        (pivot_ratio(&lu) > KRONECKER_RCOND_MIN).then(|| CrossGramian {
+            a: a.clone(),
+            lu: Some(lu),
+        })
+    }
+
+    /// P with `A_a·P + P·A_a = rhs`, for the A_a it was built for.
+    fn solve(&self, rhs: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+        let p = self.a.nrows();
+        let Some(lu) = &self.lu else {
+            return Some(DMatrix::zeros(p, p));
+        };
+        let x = lu.solve(&DMatrix::from_column_slice(p * p, 1, rhs.as_slice()))?;
+        Some(DMatrix::from_column_slice(p, p, x.as_slice()))
+    }
+}
+
 /// The norm the segment exponential's argument is scaled to before its
 /// Taylor series: 5 squarings for `‖𝓗h‖₁ ≤` [`SEGMENT_GROWTH`] = 8.
 pub const TAYLOR_NORM: f64 = 0.25;
@@ -113,30 +151,53 @@ fn expm(m: &DMatrix<f64>) -> DMatrix<f64> {
     if m.nrows() == 0 { m.clone() } else { m.exp() }
 }
 
+/// `Σ aᵢ·bᵢ` with four partial sums (independent chains the CPU can
+/// overlap; the order of the additions is fixed, so the result is
+/// deterministic).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = a4
+        .remainder()
+        .iter()
+        .zip(b4.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in a4.zip(b4) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
 /// The orthonormal basis of the column span of `m` (full column rank):
-/// modified Gram–Schmidt, each column orthogonalised twice ("twice is
-/// enough": orthonormal to rounding for any condition below 1/ε). It is
-/// the Q of the QR factorisation with a positive diagonal of R, which is
-/// continuous in `m`, so eq. (17) stays continuous in γ.
+/// classical Gram–Schmidt with reorthogonalisation (each column projected
+/// out twice; "twice is enough": orthonormal to rounding for any condition
+/// below 1/ε). It is the Q of the QR factorisation with a positive
+/// diagonal of R, which is continuous in `m`, so eq. (17) stays continuous
+/// in γ.
 fn orthonormal(mut m: DMatrix<f64>) -> DMatrix<f64> {
     let rows = m.nrows();
     if rows == 0 {
         return m;
     }
+    let mut coeffs = Vec::with_capacity(m.ncols());
     // Column-major storage: column j is `data[j·rows..(j + 1)·rows]`.
     let data = m.as_mut_slice();
     for j in 0..data.len() / rows {
         let (done, rest) = data.split_at_mut(j * rows);
         let col = &mut rest[..rows];
         for _pass in 0..2 {
-            for prev in done.chunks_exact(rows) {
-                let dot: f64 = prev.iter().zip(col.iter()).map(|(p, c)| p * c).sum();
+            coeffs.clear();
+            coeffs.extend(done.chunks_exact(rows).map(|prev| dot(prev, col)));
+            for (prev, &r) in done.chunks_exact(rows).zip(&coeffs) {
                 for (c, p) in col.iter_mut().zip(prev) {
-                    *c -= dot * p;
+                    *c -= r * p;
                 }
             }
         }
-        let norm = col.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let norm = dot(col, col).sqrt();
         if norm > 0.0 {
             col.iter_mut().for_each(|c| *c /= norm);
         }
@@ -202,13 +263,20 @@ impl BoundaryProblem<'_> {
     /// data, in [−1, 1]. `segments` is the (even) number of march segments.
     /// `None` when the cross-Gramian equation (15) is singular.
     pub fn determinant(&self, segments: usize) -> Option<f64> {
+        self.determinant_with(segments, None)
+    }
+
+    /// [`BoundaryProblem::determinant`] with the cross-Gramian system of
+    /// eq. (15) factored beforehand (used when it is for this A_a; solved
+    /// afresh otherwise).
+    pub fn determinant_with(&self, segments: usize, gramian: Option<&CrossGramian>) -> Option<f64> {
         if self.split.stable.order() + self.split.anti.order() == 0 {
             return Some(1.0);
         }
         // joined = [[u₁, u₂], [u₂, u₁]] (the backward basis is the mirror of
         // the forward one), whose determinant is det(u₁ + u₂)·det(u₁ − u₂):
         // two n×n determinants instead of one 2n×2n.
-        let march = self.march(segments)?;
+        let march = self.march(segments, gramian)?;
         let n = march.joined.nrows() / 2;
         let u = march.joined.columns(0, n);
         let (u1, u2) = (u.rows(0, n), u.rows(n, n));
@@ -216,12 +284,16 @@ impl BoundaryProblem<'_> {
     }
 
     /// The boundary subspaces of eq. (16) marched to the midpoint.
-    fn march(&self, segments: usize) -> Option<March> {
+    fn march(&self, segments: usize, gramian: Option<&CrossGramian>) -> Option<March> {
         let (s, a) = (&self.split.stable, &self.split.anti);
         let (ns, na) = (s.order(), a.order());
         let n = ns + na;
         // Eq. (15): A_a·P + P·A_a = B_a·C_a.
-        let px = sylvester(&a.a, &a.a, &(&a.b * &a.c))?;
+        let rhs = &a.b * &a.c;
+        let px = match gramian {
+            Some(g) if g.a == a.a => g.solve(&rhs)?,
+            _ => sylvester(&a.a, &a.a, &rhs)?,
+        };
         // Eq. (16): the boundary subspace at z = 0, in the coordinates
         // w = [y_s; y_a; ŷ_s; ŷ_a] (the one at z = T is its mirror).
         let mut n0 = DMatrix::zeros(2 * n, n);
@@ -258,7 +330,7 @@ impl BoundaryProblem<'_> {
     /// the Hankel operator the smallest vanishes, and the second one
     /// measures how far that singular value is from being multiple.
     pub fn smallest_singular_values(&self, segments: usize) -> Option<(f64, f64)> {
-        let march = self.march(segments)?;
+        let march = self.march(segments, None)?;
         let mut sv: Vec<f64> = march.joined.singular_values().iter().copied().collect();
         sv.sort_by(f64::total_cmp);
         Some((*sv.first()?, *sv.get(1)?))
@@ -271,7 +343,7 @@ impl BoundaryProblem<'_> {
     /// `w ↦ [ŷ(T − z); y(T − z)]`, −1 for an antisymmetric one).
     pub fn null_solution(&self, segments: usize) -> Option<NullSolution> {
         let n = self.split.stable.order() + self.split.anti.order();
-        let march = self.march(segments)?;
+        let march = self.march(segments, None)?;
         let svd = march.joined.clone().svd(false, true);
         let v_t = svd.v_t?;
         let k = (0..2 * n)

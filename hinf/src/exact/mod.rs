@@ -192,6 +192,9 @@ struct Test<'a> {
     red: &'a Reduction,
     segments: usize,
     roots: Option<Vec<Complex64>>,
+    /// Eq. (15)'s system for A_a (γ-independent), factored at the first
+    /// evaluation.
+    gramian: Option<hankel::CrossGramian>,
     evaluations: usize,
 }
 
@@ -212,8 +215,11 @@ impl Test<'_> {
             split: &split,
             delay: self.red.delay,
         };
+        if self.gramian.is_none() {
+            self.gramian = hankel::CrossGramian::new(&split.anti.a);
+        }
         let d = bvp
-            .determinant(self.segments)
+            .determinant_with(self.segments, self.gramian.as_ref())
             .ok_or(ExactError::Numerical {
                 what: "the cross-Gramian equation (15)",
             })?;
@@ -259,6 +265,7 @@ pub fn gamma_exact(problem: &Problem) -> Result<GammaExact, ExactError> {
             red: &red,
             segments: 2,
             roots: None,
+            gramian: None,
             evaluations: 0,
         };
         return Ok(result(lo, false, &t));
@@ -283,6 +290,7 @@ pub fn gamma_exact(problem: &Problem) -> Result<GammaExact, ExactError> {
         red: &red,
         segments,
         roots: None,
+        gramian: None,
         evaluations: 0,
     };
     let f_hi = test.eval(hi)?;
