@@ -80,12 +80,13 @@ impl CrossGramian {
 }
 
 /// The norm the segment exponential's argument is scaled to before its
-/// Taylor series: 5 squarings for `‖𝓗h‖₁ ≤` [`SEGMENT_GROWTH`] = 8.
-pub const TAYLOR_NORM: f64 = 0.25;
+/// Taylor series: 4 squarings for `‖𝓗h‖₁ ≤` [`SEGMENT_GROWTH`] = 8.
+pub const TAYLOR_NORM: f64 = 0.5;
 
 /// Taylor terms of the scaled segment exponential: the remainder after
-/// degree 12 at norm 0.25 is below 0.25¹³/13! ≈ 2e-18, under f64's ε.
-pub const SEGMENT_TAYLOR_DEGREE: usize = 12;
+/// degree 15 at norm 0.5 is below 0.5¹⁶/16! ≈ 7e-19, under f64's ε; four
+/// Paterson–Stockmeyer blocks of four terms.
+pub const SEGMENT_TAYLOR_DEGREE: usize = 15;
 
 /// k! as f64.
 fn factorial(k: usize) -> f64 {
@@ -99,9 +100,16 @@ fn norm1(m: &DMatrix<f64>) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// `acc += f·m`, element-wise.
+fn add_scaled(acc: &mut DMatrix<f64>, f: f64, m: &DMatrix<f64>) {
+    for (a, &v) in acc.as_mut_slice().iter_mut().zip(m.as_slice()) {
+        *a += f * v;
+    }
+}
+
 /// `e^m` by scaling and squaring: the Taylor series of `m/2^s` with
 /// `‖m/2^s‖₁ ≤` [`TAYLOR_NORM`] by Horner's rule, then `s` squarings
-/// (eq. (18)); for a segment's `‖m‖₁ ≤ 8` that is 11 products, fewer than a
+/// (eq. (18)); for a segment's `‖m‖₁ ≤ 8` that is 10 products, fewer than a
 /// general Padé expm with its norm estimates of matrix powers.
 fn segment_exp(m: &DMatrix<f64>) -> DMatrix<f64> {
     let n = m.nrows();
@@ -109,17 +117,21 @@ fn segment_exp(m: &DMatrix<f64>) -> DMatrix<f64> {
     let x = m / 2f64.powi(squarings);
     // Paterson–Stockmeyer: Σ_k x^k/k! as a polynomial in x⁴ whose
     // coefficients are cubic in x: 3 products for the powers, 3 for Horner.
-    let id = DMatrix::<f64>::identity(n, n);
     let x2 = &x * &x;
     let x3 = &x2 * &x;
     let x4 = &x2 * &x2;
-    let powers = [&id, &x, &x2, &x3];
+    let powers = [&x, &x2, &x3];
     let block = |b: usize| {
+        // Σ_{i<4} x^(4b+i)/(4b+i)!, the identity's term on the diagonal.
         let mut acc = DMatrix::<f64>::zeros(n, n);
+        let f0 = 1.0 / factorial(4 * b);
+        for i in 0..n {
+            acc[(i, i)] = f0;
+        }
         for (i, p) in powers.iter().enumerate() {
-            let k = 4 * b + i;
+            let k = 4 * b + i + 1;
             if k <= SEGMENT_TAYLOR_DEGREE {
-                acc += *p * (1.0 / factorial(k));
+                add_scaled(&mut acc, 1.0 / factorial(k), p);
             }
         }
         acc
@@ -127,7 +139,8 @@ fn segment_exp(m: &DMatrix<f64>) -> DMatrix<f64> {
     let blocks = SEGMENT_TAYLOR_DEGREE / 4;
     let mut e = block(blocks);
     for b in (0..blocks).rev() {
-        e = &x4 * &e + block(b);
+        e = &x4 * &e;
+        add_scaled(&mut e, 1.0, &block(b));
     }
     for _ in 0..squarings {
         e = &e * &e;
@@ -205,17 +218,6 @@ fn orthonormal(mut m: DMatrix<f64>) -> DMatrix<f64> {
     m
 }
 
-/// The mirror `S = [[0, I], [I, 0]]` applied to the rows of `m` (2n rows):
-/// `[y; ŷ] ↦ [ŷ; y]`. `S·𝓗·S = −𝓗` (eq. (14)), so `e^(−𝓗z) = S·e^(𝓗z)·S`,
-/// and `N_T = S·N₀` (eq. (16)).
-fn mirror(m: &DMatrix<f64>) -> DMatrix<f64> {
-    let n = m.nrows() / 2;
-    let mut out = m.clone();
-    out.rows_mut(0, n).copy_from(&m.rows(n, n));
-    out.rows_mut(n, n).copy_from(&m.rows(0, n));
-    out
-}
-
 /// The data of the singularity test at one γ: the realisation of N (stable
 /// and anti-stable parts) and the delay, with the march's segment count.
 pub struct BoundaryProblem<'a> {
@@ -273,14 +275,8 @@ impl BoundaryProblem<'_> {
         if self.split.stable.order() + self.split.anti.order() == 0 {
             return Some(1.0);
         }
-        // joined = [[u₁, u₂], [u₂, u₁]] (the backward basis is the mirror of
-        // the forward one), whose determinant is det(u₁ + u₂)·det(u₁ − u₂):
-        // two n×n determinants instead of one 2n×2n.
-        let march = self.march(segments, gramian)?;
-        let n = march.joined.nrows() / 2;
-        let u = march.joined.columns(0, n);
-        let (u1, u2) = (u.rows(0, n), u.rows(n, n));
-        Some((u1 + u2).determinant() * (u1 - u2).determinant())
+        let [plus, minus] = self.march(segments, gramian)?.factors();
+        Some(plus.determinant() * minus.determinant())
     }
 
     /// The boundary subspaces of eq. (16) marched to the midpoint.
@@ -315,11 +311,8 @@ impl BoundaryProblem<'_> {
         for _ in 0..m / 2 {
             u = orthonormal(&forward * &u);
         }
-        let mut joined = DMatrix::zeros(2 * n, 2 * n);
-        joined.view_mut((0, n), (2 * n, n)).copy_from(&mirror(&u));
-        joined.view_mut((0, 0), (2 * n, n)).copy_from(&u);
         Some(March {
-            joined,
+            u,
             forward,
             half_steps: m / 2,
         })
@@ -330,8 +323,9 @@ impl BoundaryProblem<'_> {
     /// the Hankel operator the smallest vanishes, and the second one
     /// measures how far that singular value is from being multiple.
     pub fn smallest_singular_values(&self, segments: usize) -> Option<(f64, f64)> {
-        let march = self.march(segments, None)?;
-        let mut sv: Vec<f64> = march.joined.singular_values().iter().copied().collect();
+        let [plus, minus] = self.march(segments, None)?.factors();
+        let mut sv: Vec<f64> = plus.singular_values().iter().copied().collect();
+        sv.extend(minus.singular_values().iter());
         sv.sort_by(f64::total_cmp);
         Some((*sv.first()?, *sv.get(1)?))
     }
@@ -344,13 +338,19 @@ impl BoundaryProblem<'_> {
     pub fn null_solution(&self, segments: usize) -> Option<NullSolution> {
         let n = self.split.stable.order() + self.split.anti.order();
         let march = self.march(segments, None)?;
-        let svd = march.joined.clone().svd(false, true);
-        let v_t = svd.v_t?;
-        let k = (0..2 * n)
-            .min_by(|&i, &j| svd.singular_values[i].total_cmp(&svd.singular_values[j]))?;
-        let coeffs = v_t.row(k).transpose();
-        let u = march.joined.view((0, 0), (2 * n, n));
-        let mid = u * coeffs.rows(0, n);
+        // The null vector of [u, S·u] is [z; ±z]/√2 for the null vector z
+        // of u₁ ± u₂ (the factor with the smaller least singular value).
+        let smallest = |f: DMatrix<f64>| -> Option<(f64, nalgebra::DVector<f64>)> {
+            let svd = f.svd(false, true);
+            let k = (0..n)
+                .min_by(|&i, &j| svd.singular_values[i].total_cmp(&svd.singular_values[j]))?;
+            Some((svd.singular_values[k], svd.v_t?.row(k).transpose()))
+        };
+        let [plus, minus] = march.factors();
+        let (sp, zp) = smallest(plus)?;
+        let (sm, zm) = smallest(minus)?;
+        let z = if sp <= sm { zp } else { zm };
+        let mid = &march.u * z * std::f64::consts::FRAC_1_SQRT_2;
         let (mut w0, mut wt) = (mid.clone(), mid);
         let swap = |w: &nalgebra::DVector<f64>| {
             let mut out = w.clone();
@@ -368,12 +368,25 @@ impl BoundaryProblem<'_> {
     }
 }
 
-/// The march of eq. (18): the two orthonormal bases side by side at the
-/// midpoint, with the segment map used.
+/// The march of eq. (18): the forward orthonormal basis at the midpoint
+/// (the backward one is its mirror `S·u`), with the segment map used.
 struct March {
-    joined: DMatrix<f64>,
+    u: DMatrix<f64>,
     forward: DMatrix<f64>,
     half_steps: usize,
+}
+
+impl March {
+    /// `u₁ ± u₂` for `u = [u₁; u₂]`: the matrix of eq. (17), `[u, S·u] =
+    /// [[u₁, u₂], [u₂, u₁]]`, is orthogonally similar to
+    /// `diag(u₁ + u₂, u₁ − u₂)` (by `[[I, I], [I, −I]]/√2` on both sides),
+    /// so its determinant is the product of theirs and its singular values
+    /// the union of theirs.
+    fn factors(&self) -> [DMatrix<f64>; 2] {
+        let n = self.u.ncols();
+        let (u1, u2) = (self.u.rows(0, n), self.u.rows(n, n));
+        [u1 + u2, u1 - u2]
+    }
 }
 
 /// A solution of the boundary-value problem at a singular value 1.
@@ -422,4 +435,66 @@ pub fn hilbert_schmidt(split: &Split, delay: f64) -> Option<f64> {
     };
     let total = finite + tail;
     (total.is_finite() && total >= 0.0).then(|| total.sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two exponentials of a matrix of norm 8 (entries of e^8 ≈ 3000) by
+    /// different methods agree to a few ε times that growth; 1e-12
+    /// relative to the largest entry is far above it.
+    const EXP_REL: f64 = 1e-12;
+
+    /// The mirror `S = [[0, I], [I, 0]]` applied to the rows of `m` (2n rows):
+    /// `[y; ŷ] ↦ [ŷ; y]`. `S·𝓗·S = −𝓗` (eq. (14)), so `e^(−𝓗z) = S·e^(𝓗z)·S`,
+    /// and `N_T = S·N₀` (eq. (16)).
+    fn mirror(m: &DMatrix<f64>) -> DMatrix<f64> {
+        let n = m.nrows() / 2;
+        let mut out = m.clone();
+        out.rows_mut(0, n).copy_from(&m.rows(n, n));
+        out.rows_mut(n, n).copy_from(&m.rows(0, n));
+        out
+    }
+
+    /// A deterministic non-normal 2n×2n matrix with entries in [−1, 1].
+    fn test_matrix(size: usize) -> DMatrix<f64> {
+        DMatrix::from_fn(size, size, |i, j| {
+            ((i * 7 + j * 13 + i * j) % 17) as f64 / 8.0 - 1.0
+        })
+    }
+
+    /// The segment exponential (Paterson–Stockmeyer Taylor, scaling and
+    /// squaring) against nalgebra's Padé expm.
+    #[test]
+    fn the_segment_exponential_matches_a_pade_exponential() {
+        let m = test_matrix(18);
+        let m = &m * (SEGMENT_GROWTH / norm1(&m));
+        let (got, want) = (segment_exp(&m), m.exp());
+        let scale = want.amax();
+        assert!(
+            (&got - &want).amax() <= EXP_REL * scale,
+            "{:e}",
+            (&got - &want).amax() / scale
+        );
+    }
+
+    /// The mirror identity the march relies on: S·𝓗·S = −𝓗 for the
+    /// coupling matrix of a split with both parts.
+    #[test]
+    fn the_coupling_matrix_is_similar_to_its_negative_under_the_mirror() {
+        use crate::model::poly::Poly;
+        let split = super::super::realization::split(
+            &Poly::from_desc(&[1.0, 0.5, 2.0]),
+            &Poly::from_desc(&[1.0, 3.0, 2.0]),
+            &Poly::from_desc(&[1.0, -1.5]),
+        )
+        .expect("split");
+        let bvp = BoundaryProblem {
+            split: &split,
+            delay: 1.0,
+        };
+        let h = bvp.coupling();
+        assert_eq!(mirror(&mirror(&h).transpose()).transpose(), -h);
+    }
 }
