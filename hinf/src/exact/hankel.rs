@@ -24,21 +24,44 @@ pub const KRONECKER_RCOND_MIN: f64 = 1e-13;
 /// `(I⊗a + bᵀ⊗I)·vec X = vec c`; `None` when singular (a and −b share an
 /// eigenvalue, up to [`KRONECKER_RCOND_MIN`]).
 pub fn sylvester(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-    let (p, q) = (a.nrows(), b.nrows());
-    if p == 0 || q == 0 {
-        return Some(DMatrix::zeros(p, q));
+    Kronecker::new(a, b)?.solve(c)
+}
+
+/// The Sylvester operator `X ↦ a·X + X·b` with its Kronecker system
+/// factored once, for several right-hand sides.
+struct Kronecker {
+    shape: (usize, usize),
+    lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+}
+
+impl Kronecker {
+    /// `None` when singular (up to [`KRONECKER_RCOND_MIN`], as [`sylvester`]).
+    fn new(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<Kronecker> {
+        let (p, q) = (a.nrows(), b.nrows());
+        if p == 0 || q == 0 {
+            return Some(Kronecker {
+                shape: (p, q),
+                lu: None,
+            });
+        }
+        let lu = (DMatrix::<f64>::identity(q, q).kronecker(a)
+            + b.transpose().kronecker(&DMatrix::<f64>::identity(p, p)))
+        .lu();
+        (pivot_ratio(&lu) > KRONECKER_RCOND_MIN).then_some(Kronecker {
+            shape: (p, q),
+            lu: Some(lu),
+        })
     }
-    let ip = DMatrix::<f64>::identity(p, p);
-    let iq = DMatrix::<f64>::identity(q, q);
-    let k = iq.kronecker(a) + b.transpose().kronecker(&ip);
-    let lu = k.lu();
-    let n = p * q;
-    if pivot_ratio(&lu) <= KRONECKER_RCOND_MIN {
-        return None;
+
+    /// X with `a·X + X·b = c`.
+    fn solve(&self, c: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+        let (p, q) = self.shape;
+        let Some(lu) = &self.lu else {
+            return Some(DMatrix::zeros(p, q));
+        };
+        let x = lu.solve(&DMatrix::from_column_slice(p * q, 1, c.as_slice()))?;
+        Some(DMatrix::from_column_slice(p, q, x.as_slice()))
     }
-    let rhs = DMatrix::from_column_slice(n, 1, c.as_slice());
-    let x = lu.solve(&rhs)?;
-    Some(DMatrix::from_column_slice(p, q, x.as_slice()))
 }
 
 /// The cross-Gramian equation (15), `A_a·P + P·A_a = R`, for one A_a with
@@ -46,36 +69,22 @@ pub fn sylvester(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Option
 /// is the same at every γ, only the right-hand side `B_a·C_a` moves.
 pub struct CrossGramian {
     a: DMatrix<f64>,
-    lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    system: Kronecker,
 }
 
 impl CrossGramian {
     /// Factor the system of `a·X + X·a = ·`; `None` when it is singular (up
     /// to [`KRONECKER_RCOND_MIN`], as [`sylvester`]).
     pub fn new(a: &DMatrix<f64>) -> Option<CrossGramian> {
-        let p = a.nrows();
-        if p == 0 {
-            return Some(CrossGramian {
-                a: a.clone(),
-                lu: None,
-            });
-        }
-        let id = DMatrix::<f64>::identity(p, p);
-        let lu = (id.kronecker(a) + a.transpose().kronecker(&id)).lu();
-        (pivot_ratio(&lu) > KRONECKER_RCOND_MIN).then(|| CrossGramian {
+        Some(CrossGramian {
             a: a.clone(),
-            lu: Some(lu),
+            system: Kronecker::new(a, a)?,
         })
     }
 
     /// P with `A_a·P + P·A_a = rhs`, for the A_a it was built for.
     fn solve(&self, rhs: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-        let p = self.a.nrows();
-        let Some(lu) = &self.lu else {
-            return Some(DMatrix::zeros(p, p));
-        };
-        let x = lu.solve(&DMatrix::from_column_slice(p * p, 1, rhs.as_slice()))?;
-        Some(DMatrix::from_column_slice(p, p, x.as_slice()))
+        self.system.solve(rhs)
     }
 }
 
@@ -428,9 +437,10 @@ pub fn hilbert_schmidt(split: &Split, delay: f64) -> Option<f64> {
     let tail = if a.order() == 0 {
         0.0
     } else {
-        let at = a.a.transpose();
-        let p0 = sylvester(&a.a, &at, &(&a.b * a.b.transpose()))?;
-        let p1 = sylvester(&a.a, &at, &p0)?;
+        // One factorisation of the Lyapunov operator for both solves.
+        let lyap = Kronecker::new(&a.a, &a.a.transpose())?;
+        let p0 = lyap.solve(&(&a.b * a.b.transpose()))?;
+        let p1 = lyap.solve(&p0)?;
         (&a.c * (p1 + p0 * delay) * a.c.transpose())[(0, 0)]
     };
     let total = finite + tail;

@@ -190,6 +190,7 @@ impl ExactError {
 /// roots and a count of evaluations.
 struct Test<'a> {
     red: &'a Reduction,
+    /// The march's segments; 0 until the first evaluation sets it.
     segments: usize,
     roots: Option<Vec<Complex64>>,
     /// Eq. (15)'s system for A_a (γ-independent), factored at the first
@@ -217,6 +218,9 @@ impl Test<'_> {
         };
         if self.gramian.is_none() {
             self.gramian = hankel::CrossGramian::new(&split.anti.a);
+        }
+        if self.segments == 0 {
+            self.segments = hankel::segments(&bvp.coupling(), self.red.delay);
         }
         let d = bvp
             .determinant_with(self.segments, self.gramian.as_ref())
@@ -270,25 +274,12 @@ pub fn gamma_exact(problem: &Problem) -> Result<GammaExact, ExactError> {
         };
         return Ok(result(lo, false, &t));
     }
-    // The march's segment count from 𝓗 at the upper end, kept for the whole
-    // search so that eq. (17) is one continuous function of γ.
-    let segments = {
-        let (a_sigma, _) = red
-            .a_sigma(hi, None)
-            .map_err(|source| ExactError::Spectral {
-                which: "Aσ (Dc·Dc* − γ⁻²·C2·C2*)",
-                source,
-            })?;
-        let split = red.n_split(hi, &a_sigma)?;
-        let bvp = BoundaryProblem {
-            split: &split,
-            delay: red.delay,
-        };
-        hankel::segments(&bvp.coupling(), red.delay)
-    };
+    // The march's segment count is set from 𝓗 at the first evaluation, the
+    // upper end, and kept for the whole search so that eq. (17) is one
+    // continuous function of γ.
     let mut test = Test {
         red: &red,
-        segments,
+        segments: 0,
         roots: None,
         gramian: None,
         evaluations: 0,
