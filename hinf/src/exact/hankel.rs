@@ -116,45 +116,86 @@ fn add_scaled(acc: &mut DMatrix<f64>, f: f64, m: &DMatrix<f64>) {
     }
 }
 
-/// `e^m` by scaling and squaring: the Taylor series of `m/2^s` with
-/// `‖m/2^s‖₁ ≤` [`TAYLOR_NORM`] by Horner's rule, then `s` squarings
-/// (eq. (18)); for a segment's `‖m‖₁ ≤ 8` that is 10 products, fewer than a
-/// general Padé expm with its norm estimates of matrix powers.
-fn segment_exp(m: &DMatrix<f64>) -> DMatrix<f64> {
-    let n = m.nrows();
-    let squarings = (norm1(m) / TAYLOR_NORM).log2().ceil().max(0.0) as i32;
-    let x = m / 2f64.powi(squarings);
-    // Paterson–Stockmeyer: Σ_k x^k/k! as a polynomial in x⁴ whose
-    // coefficients are cubic in x: 3 products for the powers, 3 for Horner.
-    let x2 = &x * &x;
-    let x3 = &x2 * &x;
-    let x4 = &x2 * &x2;
-    let powers = [&x, &x2, &x3];
-    let block = |b: usize| {
-        // Σ_{i<4} x^(4b+i)/(4b+i)!, the identity's term on the diagonal.
+/// `Σ_{j≤7} c_j·M^j` for the powers `[M, M², M³]` and `M⁴` of an n×n `M`
+/// (Paterson–Stockmeyer: one product besides the shared powers).
+fn poly7(c: &[f64; 8], powers: &[&DMatrix<f64>; 3], m4: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = m4.nrows();
+    let block = |k: usize| {
         let mut acc = DMatrix::<f64>::zeros(n, n);
-        let f0 = 1.0 / factorial(4 * b);
         for i in 0..n {
-            acc[(i, i)] = f0;
+            acc[(i, i)] = c[4 * k];
         }
         for (i, p) in powers.iter().enumerate() {
-            let k = 4 * b + i + 1;
-            if k <= SEGMENT_TAYLOR_DEGREE {
-                add_scaled(&mut acc, 1.0 / factorial(k), p);
-            }
+            add_scaled(&mut acc, c[4 * k + i + 1], p);
         }
         acc
     };
-    let blocks = SEGMENT_TAYLOR_DEGREE / 4;
-    let mut e = block(blocks);
-    for b in (0..blocks).rev() {
-        e = &x4 * &e;
-        add_scaled(&mut e, 1.0, &block(b));
-    }
+    let mut out = m4 * block(1);
+    add_scaled(&mut out, 1.0, &block(0));
+    out
+}
+
+/// `e^m` for `m = 𝓗·h` of the coupling form `[[A, K], [−K, −A]]` (eq. (14)),
+/// by scaling and squaring. In the orthogonal basis `P = [[I, I], [I, −I]]/√2`
+/// it is `m′ = P·m·P = [[0, X], [Y, 0]]`, `X = A − K`, `Y = A + K`, whose even
+/// powers are block diagonal: `m′^(2j) = diag((XY)^j, (YX)^j)`. So the
+/// Taylor series of degree [`SEGMENT_TAYLOR_DEGREE`] = 15 of `m′/2^s`
+/// (`‖m′/2^s‖₁ ≤` [`TAYLOR_NORM`]) is
+/// `[[C(XY), X·S(YX)], [Y·S(XY), C(YX)]]` with `C(M) = Σ_{j≤7} M^j/(2j)!`,
+/// `S(M) = Σ_{j≤7} M^j/(2j+1)!`: 14 products of n×n matrices (under two of
+/// 2n×2n) instead of six of 2n×2n; then `s` squarings (eq. (18)) and back
+/// by P.
+fn segment_exp(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = m.nrows() / 2;
+    let (a, k) = (m.view((0, 0), (n, n)), m.view((0, n), (n, n)));
+    debug_assert!(
+        (m.view((n, n), (n, n)) + a).amax() == 0.0 && (m.view((n, 0), (n, n)) + k).amax() == 0.0
+    );
+    let (x, y) = (a - k, a + k);
+    let squarings = (norm1(&x).max(norm1(&y)) / TAYLOR_NORM)
+        .log2()
+        .ceil()
+        .max(0.0) as i32;
+    let scale = 0.5f64.powi(squarings);
+    let (x, y) = (x * scale, y * scale);
+    let even: [f64; 8] = std::array::from_fn(|j| 1.0 / factorial(2 * j));
+    let odd: [f64; 8] = std::array::from_fn(|j| 1.0 / factorial(2 * j + 1));
+    debug_assert_eq!(2 * 7 + 1, SEGMENT_TAYLOR_DEGREE);
+    // [C(M), S(M)] from the shared powers of M.
+    let series = |mm: &DMatrix<f64>| {
+        let m2 = mm * mm;
+        let m3 = &m2 * mm;
+        let m4 = &m2 * &m2;
+        let powers = [mm, &m2, &m3];
+        [poly7(&even, &powers, &m4), poly7(&odd, &powers, &m4)]
+    };
+    let [c_xy, s_xy] = series(&(&x * &y));
+    let [c_yx, s_yx] = series(&(&y * &x));
+    let mut e = DMatrix::zeros(2 * n, 2 * n);
+    e.view_mut((0, 0), (n, n)).copy_from(&c_xy);
+    e.view_mut((0, n), (n, n)).copy_from(&(&x * s_yx));
+    e.view_mut((n, 0), (n, n)).copy_from(&(&y * s_xy));
+    e.view_mut((n, n), (n, n)).copy_from(&c_yx);
     for _ in 0..squarings {
         e = &e * &e;
     }
-    e
+    // P·e·P with e = [[p, q], [r, t]]: ½[[p+q+r+t, p−q+r−t], [p+q−r−t, p−q−r+t]].
+    let (p, q, r, t) = (
+        e.view((0, 0), (n, n)),
+        e.view((0, n), (n, n)),
+        e.view((n, 0), (n, n)),
+        e.view((n, n), (n, n)),
+    );
+    let mut out = DMatrix::zeros(2 * n, 2 * n);
+    out.view_mut((0, 0), (n, n))
+        .copy_from(&((p + q + r + t) * 0.5));
+    out.view_mut((0, n), (n, n))
+        .copy_from(&((p - q + r - t) * 0.5));
+    out.view_mut((n, 0), (n, n))
+        .copy_from(&((p + q - r - t) * 0.5));
+    out.view_mut((n, n), (n, n))
+        .copy_from(&((p - q - r + t) * 0.5));
+    out
 }
 
 /// |min pivot|/|max pivot| of an LU factorisation (0 for a singular or
@@ -467,18 +508,26 @@ mod tests {
         out
     }
 
-    /// A deterministic non-normal 2n×2n matrix with entries in [−1, 1].
+    /// A deterministic non-normal matrix with entries in [−1, 1].
     fn test_matrix(size: usize) -> DMatrix<f64> {
         DMatrix::from_fn(size, size, |i, j| {
             ((i * 7 + j * 13 + i * j) % 17) as f64 / 8.0 - 1.0
         })
     }
 
-    /// The segment exponential (Paterson–Stockmeyer Taylor, scaling and
-    /// squaring) against nalgebra's Padé expm.
+    /// The segment exponential (the block Taylor series in the basis P,
+    /// scaling and squaring) against nalgebra's Padé expm, on a matrix of
+    /// the coupling form `[[A, K], [−K, −A]]` with a non-normal A.
     #[test]
     fn the_segment_exponential_matches_a_pade_exponential() {
-        let m = test_matrix(18);
+        let n = 9;
+        let a = test_matrix(n);
+        let k = test_matrix(n).transpose() * 0.5;
+        let mut m = DMatrix::zeros(2 * n, 2 * n);
+        m.view_mut((0, 0), (n, n)).copy_from(&a);
+        m.view_mut((0, n), (n, n)).copy_from(&k);
+        m.view_mut((n, 0), (n, n)).copy_from(&(-&k));
+        m.view_mut((n, n), (n, n)).copy_from(&(-&a));
         let m = &m * (SEGMENT_GROWTH / norm1(&m));
         let (got, want) = (segment_exp(&m), m.exp());
         let scale = want.amax();
