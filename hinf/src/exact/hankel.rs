@@ -147,11 +147,12 @@ fn poly7(c: &[f64; 8], powers: &[&DMatrix<f64>; 3], m4: &DMatrix<f64>) -> DMatri
 /// by P.
 fn segment_exp(m: &DMatrix<f64>) -> DMatrix<f64> {
     let n = m.nrows() / 2;
-    let (a, k) = (m.view((0, 0), (n, n)), m.view((0, n), (n, n)));
     debug_assert!(
-        (m.view((n, n), (n, n)) + a).amax() == 0.0 && (m.view((n, 0), (n, n)) + k).amax() == 0.0
+        (m.view((n, n), (n, n)) + m.view((0, 0), (n, n))).amax() == 0.0
+            && (m.view((n, 0), (n, n)) + m.view((0, n), (n, n))).amax() == 0.0
     );
-    let (x, y) = (a - k, a + k);
+    let x = DMatrix::from_fn(n, n, |i, j| m[(i, j)] - m[(i, j + n)]);
+    let y = DMatrix::from_fn(n, n, |i, j| m[(i, j)] + m[(i, j + n)]);
     let squarings = (norm1(&x).max(norm1(&y)) / TAYLOR_NORM)
         .log2()
         .ceil()
@@ -180,22 +181,20 @@ fn segment_exp(m: &DMatrix<f64>) -> DMatrix<f64> {
         e = &e * &e;
     }
     // P·e·P with e = [[p, q], [r, t]]: ½[[p+q+r+t, p−q+r−t], [p+q−r−t, p−q−r+t]].
-    let (p, q, r, t) = (
-        e.view((0, 0), (n, n)),
-        e.view((0, n), (n, n)),
-        e.view((n, 0), (n, n)),
-        e.view((n, n), (n, n)),
-    );
-    let mut out = DMatrix::zeros(2 * n, 2 * n);
-    out.view_mut((0, 0), (n, n))
-        .copy_from(&((p + q + r + t) * 0.5));
-    out.view_mut((0, n), (n, n))
-        .copy_from(&((p - q + r - t) * 0.5));
-    out.view_mut((n, 0), (n, n))
-        .copy_from(&((p + q - r - t) * 0.5));
-    out.view_mut((n, n), (n, n))
-        .copy_from(&((p - q - r + t) * 0.5));
-    out
+    DMatrix::from_fn(2 * n, 2 * n, |i, j| {
+        let (i0, j0) = (i % n, j % n);
+        let (p, q, r, t) = (
+            e[(i0, j0)],
+            e[(i0, j0 + n)],
+            e[(i0 + n, j0)],
+            e[(i0 + n, j0 + n)],
+        );
+        let (sq, sr) = (
+            if j < n { 1.0 } else { -1.0 },
+            if i < n { 1.0 } else { -1.0 },
+        );
+        0.5 * ((p + sq * q) + sr * (r + sq * t))
+    })
 }
 
 /// |min pivot|/|max pivot| of an LU factorisation (0 for a singular or
@@ -434,8 +433,11 @@ impl March {
     /// the union of theirs.
     fn factors(&self) -> [DMatrix<f64>; 2] {
         let n = self.u.ncols();
-        let (u1, u2) = (self.u.rows(0, n), self.u.rows(n, n));
-        [u1 + u2, u1 - u2]
+        let u = &self.u;
+        [
+            DMatrix::from_fn(n, n, |i, j| u[(i, j)] + u[(i + n, j)]),
+            DMatrix::from_fn(n, n, |i, j| u[(i, j)] - u[(i + n, j)]),
+        ]
     }
 }
 
