@@ -9,7 +9,7 @@ use num_complex::Complex64;
 use super::hankel::{BoundaryProblem, NullSolution};
 use super::realization::Split;
 use super::reduction::Reduction;
-use super::{ExactError, GammaExact, gamma_exact};
+use super::{ExactError, GammaExact};
 use crate::design::Problem;
 use crate::model::poly::Poly;
 
@@ -29,21 +29,32 @@ pub struct OptimalController {
 /// The optimal controller of a design's weights on its real plant (§6).
 /// Only the generic case (γ_exact > λ_lo) has it in this form.
 pub fn optimal_controller(problem: &Problem) -> Result<OptimalController, ExactError> {
-    let gamma = gamma_exact(problem)?;
+    let super::Search {
+        gamma,
+        red,
+        at_value,
+    } = super::search(problem)?;
     if !gamma.generic {
         return Err(ExactError::NoCrossing {
             lo: gamma.lambda_lo,
             hi: gamma.upper_bound,
         });
     }
-    let red = Reduction::new(problem)?;
-    let (a_sigma, _) = red
-        .a_sigma(gamma.value, None)
-        .map_err(|source| ExactError::Spectral {
-            which: "Aσ (Dc·Dc* − γ⁻²·C2·C2*)",
-            source,
-        })?;
-    let split = red.n_split(gamma.value, &a_sigma)?;
+    // Aσ and N_γ at γ_exact from the search (Brent returns a point it
+    // evaluated); formed afresh only if it did not.
+    let (a_sigma, split) = match at_value {
+        Some(found) => found,
+        None => {
+            let (a_sigma, _) =
+                red.a_sigma(gamma.value, None)
+                    .map_err(|source| ExactError::Spectral {
+                        which: "Aσ (Dc·Dc* − γ⁻²·C2·C2*)",
+                        source,
+                    })?;
+            let split = red.n_split(gamma.value, &a_sigma)?;
+            (a_sigma, split)
+        }
+    };
     let bvp = BoundaryProblem {
         split: &split,
         delay: red.delay,

@@ -31,9 +31,11 @@ pub mod structure;
 use num_complex::Complex64;
 
 use crate::design::{DesignError, Problem};
+use crate::model::poly::Poly;
 use crate::numeric::optimize::{Bracket, brent_root};
 use crate::synthesis::spectral::SpectralError;
 use hankel::BoundaryProblem;
+use realization::Split;
 use reduction::Reduction;
 
 /// Relative width of the γ bracket at which the search stops (the
@@ -197,6 +199,9 @@ struct Test<'a> {
     /// evaluation.
     gramian: Option<hankel::CrossGramian>,
     evaluations: usize,
+    /// Every γ evaluated with its Aσ and split of N_γ, so that the
+    /// controller of §6 reuses those at γ_exact.
+    evaluated: Vec<(f64, Poly, Split)>,
 }
 
 impl Test<'_> {
@@ -228,6 +233,7 @@ impl Test<'_> {
                 what: "the cross-Gramian equation (15)",
             })?;
         if d.is_finite() {
+            self.evaluated.push((gamma, a_sigma, split));
             Ok(d)
         } else {
             Err(ExactError::Numerical {
@@ -244,6 +250,21 @@ impl Test<'_> {
 /// of eq. (17). The design's scenario is ignored; `[noise]` is C/A of the
 /// real process (absent: C/A = 1).
 pub fn gamma_exact(problem: &Problem) -> Result<GammaExact, ExactError> {
+    search(problem).map(|found| found.gamma)
+}
+
+/// The γ search with what the controller of §6 needs from it.
+pub(crate) struct Search {
+    /// Its result.
+    pub gamma: GammaExact,
+    /// The reduction it searched.
+    pub red: Reduction,
+    /// Aσ and the split of N_γ at γ_exact, when it was an evaluated point.
+    pub at_value: Option<(Poly, Split)>,
+}
+
+/// [`gamma_exact`] keeping the reduction and the data at γ_exact.
+pub(crate) fn search(problem: &Problem) -> Result<Search, ExactError> {
     let red = Reduction::new(problem)?;
     let lo = red.lambda_lo;
     let hs = hankel::hilbert_schmidt(&red.l_split()?, red.delay).ok_or(ExactError::Numerical {
@@ -255,35 +276,63 @@ pub fn gamma_exact(problem: &Problem) -> Result<GammaExact, ExactError> {
     } else {
         hi * SCAN_FLOOR_FRACTION
     };
+    let proper_parameter = red.proper_parameter;
     let result = |value, generic, test: &Test| GammaExact {
         value,
         lambda_lo: lo,
         upper_bound: hi,
         generic,
-        proper_parameter: red.proper_parameter,
+        proper_parameter,
         evaluations: test.evaluations,
         segments: test.segments,
     };
-    if hs == 0.0 || hi <= floor {
-        let t = Test {
+    let (gamma, mut evaluated) = {
+        let mut test = Test {
             red: &red,
-            segments: 2,
+            segments: 0,
             roots: None,
             gramian: None,
             evaluations: 0,
+            evaluated: Vec::new(),
         };
-        return Ok(result(lo, false, &t));
-    }
-    // The march's segment count is set from 𝓗 at the first evaluation, the
-    // upper end, and kept for the whole search so that eq. (17) is one
-    // continuous function of γ.
-    let mut test = Test {
-        red: &red,
-        segments: 0,
-        roots: None,
-        gramian: None,
-        evaluations: 0,
+        let found = if hs == 0.0 || hi <= floor {
+            // No kernel, or no room above λ_lo: nothing to search.
+            test.segments = 2;
+            None
+        } else {
+            scan_and_solve(&mut test, lo, hi, floor)?
+        };
+        (
+            found.map_or_else(|| result(lo, false, &test), |v| result(v, true, &test)),
+            test.evaluated,
+        )
     };
+    let at_value = gamma
+        .generic
+        .then(|| {
+            evaluated
+                .iter()
+                .position(|(g, _, _)| *g == gamma.value)
+                .map(|i| evaluated.swap_remove(i))
+        })
+        .flatten()
+        .map(|(_, a_sigma, split)| (a_sigma, split));
+    Ok(Search {
+        gamma,
+        red,
+        at_value,
+    })
+}
+
+/// The scan and Brent's method of §5 on `test` (its segment count set at
+/// the first evaluation, the upper end): `Some(γ_exact)`, or `None` when
+/// the optimum is λ_lo itself (non-generic).
+fn scan_and_solve(
+    test: &mut Test,
+    lo: f64,
+    hi: f64,
+    floor: f64,
+) -> Result<Option<f64>, ExactError> {
     let f_hi = test.eval(hi)?;
     let (mut g, mut fg) = (hi, f_hi);
     let bracket = loop {
@@ -299,13 +348,41 @@ pub fn gamma_exact(problem: &Problem) -> Result<GammaExact, ExactError> {
         }
         if next <= floor {
             if lo > 0.0 {
-                return Ok(result(lo, false, &test));
+                return Ok(None);
             }
             return Err(ExactError::NoCrossing { lo: floor, hi });
         }
         (g, fg) = (next, f);
     };
     let x_tol = GAMMA_REL_TOL * bracket.b;
-    let value = brent_root(|x| test.eval(x), bracket, x_tol, 0.0, MAX_BRENT_STEPS)?;
-    Ok(result(value, true, &test))
+    brent_root(|x| test.eval(x), bracket, x_tol, 0.0, MAX_BRENT_STEPS).map(Some)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::Design;
+
+    /// Aσ from warm- and cold-started roots of the same degree-4 spectral
+    /// factor: both are accurate to rounding (~1e-15 relative), so 1e-12
+    /// leaves room.
+    const A_SIGMA_REL: f64 = 1e-12;
+
+    /// The search hands the controller of §6 the Aσ and split it evaluated
+    /// at γ_exact (Brent's method returns an evaluated point), and they are
+    /// the ones formed afresh there.
+    #[test]
+    fn the_search_keeps_the_data_at_gamma_exact() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../designs/fig5-k50.toml");
+        let problem = Design::load(&path).expect("design").problem;
+        let found = search(&problem).expect("search");
+        let (a_sigma, split) = found.at_value.expect("γ_exact was an evaluated point");
+        let value = found.gamma.value;
+        let fresh = found.red.n_split(value, &a_sigma).expect("split");
+        assert_eq!(fresh, split);
+        let (cold, _) = found.red.a_sigma(value, None).expect("Aσ");
+        let rel = (&cold - &a_sigma).norm_inf() / cold.norm_inf();
+        assert!(rel <= A_SIGMA_REL, "Aσ warm vs cold: {rel:e}");
+    }
 }
