@@ -31,9 +31,11 @@ pub mod structure;
 use num_complex::Complex64;
 
 use crate::design::{DesignError, Problem};
+use crate::model::poly::Poly;
 use crate::numeric::optimize::{Bracket, brent_root};
 use crate::synthesis::spectral::SpectralError;
 use hankel::BoundaryProblem;
+use realization::Split;
 use reduction::Reduction;
 
 /// Relative width of the γ bracket at which the search stops (the
@@ -190,9 +192,16 @@ impl ExactError {
 /// roots and a count of evaluations.
 struct Test<'a> {
     red: &'a Reduction,
+    /// The march's segments; 0 until the first evaluation sets it.
     segments: usize,
     roots: Option<Vec<Complex64>>,
+    /// Eq. (15)'s system for A_a (γ-independent), factored at the first
+    /// evaluation.
+    gramian: Option<hankel::CrossGramian>,
     evaluations: usize,
+    /// Every γ evaluated with its Aσ and split of N_γ, so that the
+    /// controller of §6 reuses those at γ_exact.
+    evaluated: Vec<(f64, Poly, Split)>,
 }
 
 impl Test<'_> {
@@ -212,12 +221,19 @@ impl Test<'_> {
             split: &split,
             delay: self.red.delay,
         };
+        if self.gramian.is_none() {
+            self.gramian = hankel::CrossGramian::new(&split.anti.a);
+        }
+        if self.segments == 0 {
+            self.segments = hankel::segments(&bvp.coupling(), self.red.delay);
+        }
         let d = bvp
-            .determinant(self.segments)
+            .determinant_with(self.segments, self.gramian.as_ref())
             .ok_or(ExactError::Numerical {
                 what: "the cross-Gramian equation (15)",
             })?;
         if d.is_finite() {
+            self.evaluated.push((gamma, a_sigma, split));
             Ok(d)
         } else {
             Err(ExactError::Numerical {
@@ -234,6 +250,21 @@ impl Test<'_> {
 /// of eq. (17). The design's scenario is ignored; `[noise]` is C/A of the
 /// real process (absent: C/A = 1).
 pub fn gamma_exact(problem: &Problem) -> Result<GammaExact, ExactError> {
+    search(problem).map(|found| found.gamma)
+}
+
+/// The γ search with what the controller of §6 needs from it.
+pub(crate) struct Search {
+    /// Its result.
+    pub gamma: GammaExact,
+    /// The reduction it searched.
+    pub red: Reduction,
+    /// Aσ and the split of N_γ at γ_exact, when it was an evaluated point.
+    pub at_value: Option<(Poly, Split)>,
+}
+
+/// [`gamma_exact`] keeping the reduction and the data at γ_exact.
+pub(crate) fn search(problem: &Problem) -> Result<Search, ExactError> {
     let red = Reduction::new(problem)?;
     let lo = red.lambda_lo;
     let hs = hankel::hilbert_schmidt(&red.l_split()?, red.delay).ok_or(ExactError::Numerical {
@@ -245,46 +276,63 @@ pub fn gamma_exact(problem: &Problem) -> Result<GammaExact, ExactError> {
     } else {
         hi * SCAN_FLOOR_FRACTION
     };
+    let proper_parameter = red.proper_parameter;
     let result = |value, generic, test: &Test| GammaExact {
         value,
         lambda_lo: lo,
         upper_bound: hi,
         generic,
-        proper_parameter: red.proper_parameter,
+        proper_parameter,
         evaluations: test.evaluations,
         segments: test.segments,
     };
-    if hs == 0.0 || hi <= floor {
-        let t = Test {
+    let (gamma, mut evaluated) = {
+        let mut test = Test {
             red: &red,
-            segments: 2,
+            segments: 0,
             roots: None,
+            gramian: None,
             evaluations: 0,
+            evaluated: Vec::new(),
         };
-        return Ok(result(lo, false, &t));
-    }
-    // The march's segment count from 𝓗 at the upper end, kept for the whole
-    // search so that eq. (17) is one continuous function of γ.
-    let segments = {
-        let (a_sigma, _) = red
-            .a_sigma(hi, None)
-            .map_err(|source| ExactError::Spectral {
-                which: "Aσ (Dc·Dc* − γ⁻²·C2·C2*)",
-                source,
-            })?;
-        let split = red.n_split(hi, &a_sigma)?;
-        let bvp = BoundaryProblem {
-            split: &split,
-            delay: red.delay,
+        let found = if hs == 0.0 || hi <= floor {
+            // No kernel, or no room above λ_lo: nothing to search.
+            test.segments = 2;
+            None
+        } else {
+            scan_and_solve(&mut test, lo, hi, floor)?
         };
-        hankel::segments(&bvp.coupling(), red.delay)
+        (
+            found.map_or_else(|| result(lo, false, &test), |v| result(v, true, &test)),
+            test.evaluated,
+        )
     };
-    let mut test = Test {
-        red: &red,
-        segments,
-        roots: None,
-        evaluations: 0,
-    };
+    let at_value = gamma
+        .generic
+        .then(|| {
+            evaluated
+                .iter()
+                .position(|(g, _, _)| *g == gamma.value)
+                .map(|i| evaluated.swap_remove(i))
+        })
+        .flatten()
+        .map(|(_, a_sigma, split)| (a_sigma, split));
+    Ok(Search {
+        gamma,
+        red,
+        at_value,
+    })
+}
+
+/// The scan and Brent's method of §5 on `test` (its segment count set at
+/// the first evaluation, the upper end): `Some(γ_exact)`, or `None` when
+/// the optimum is λ_lo itself (non-generic).
+fn scan_and_solve(
+    test: &mut Test,
+    lo: f64,
+    hi: f64,
+    floor: f64,
+) -> Result<Option<f64>, ExactError> {
     let f_hi = test.eval(hi)?;
     let (mut g, mut fg) = (hi, f_hi);
     let bracket = loop {
@@ -300,13 +348,41 @@ pub fn gamma_exact(problem: &Problem) -> Result<GammaExact, ExactError> {
         }
         if next <= floor {
             if lo > 0.0 {
-                return Ok(result(lo, false, &test));
+                return Ok(None);
             }
             return Err(ExactError::NoCrossing { lo: floor, hi });
         }
         (g, fg) = (next, f);
     };
     let x_tol = GAMMA_REL_TOL * bracket.b;
-    let value = brent_root(|x| test.eval(x), bracket, x_tol, 0.0, MAX_BRENT_STEPS)?;
-    Ok(result(value, true, &test))
+    brent_root(|x| test.eval(x), bracket, x_tol, 0.0, MAX_BRENT_STEPS).map(Some)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::Design;
+
+    /// Aσ from warm- and cold-started roots of the same degree-4 spectral
+    /// factor: both are accurate to rounding (~1e-15 relative), so 1e-12
+    /// leaves room.
+    const A_SIGMA_REL: f64 = 1e-12;
+
+    /// The search hands the controller of §6 the Aσ and split it evaluated
+    /// at γ_exact (Brent's method returns an evaluated point), and they are
+    /// the ones formed afresh there.
+    #[test]
+    fn the_search_keeps_the_data_at_gamma_exact() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../designs/fig5-k50.toml");
+        let problem = Design::load(&path).expect("design").problem;
+        let found = search(&problem).expect("search");
+        let (a_sigma, split) = found.at_value.expect("γ_exact was an evaluated point");
+        let value = found.gamma.value;
+        let fresh = found.red.n_split(value, &a_sigma).expect("split");
+        assert_eq!(fresh, split);
+        let (cold, _) = found.red.a_sigma(value, None).expect("Aσ");
+        let rel = (&cold - &a_sigma).norm_inf() / cold.norm_inf();
+        assert!(rel <= A_SIGMA_REL, "Aσ warm vs cold: {rel:e}");
+    }
 }
