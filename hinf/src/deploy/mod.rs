@@ -17,6 +17,7 @@
 //! over a directory of design files.
 
 pub mod discretise;
+pub mod exact_law;
 pub mod quantise;
 pub mod response;
 pub mod scaling;

@@ -3,5 +3,6 @@
 mod codegen;
 mod discrete_dsim;
 mod discrete_loop;
+mod exact_law;
 mod quantise_report;
 mod scaling;
