@@ -91,6 +91,7 @@ fn design() -> CoefficientSet {
     let gain = 0.157;
     let model = zoh_model();
     CoefficientSet {
+        exact: None,
         version: FORMAT_VERSION,
         design_hash: 0,
         plant_identity: 0,
@@ -105,6 +106,7 @@ fn design() -> CoefficientSet {
         u_min: -10.0,
         u_max: 10.0,
         q31: Some(Q31Tables {
+            exact: None,
             coeff_frac_bits: FRAC,
             input_full_scale: 16.0,
             output_full_scale: 16.0,

@@ -16,6 +16,7 @@
 //! ```
 //! use controller_core::coefficients::*;
 //! let set = CoefficientSet {
+//!     exact: None,
 //!     version: FORMAT_VERSION,
 //!     design_hash: 0x1234,
 //!     plant_identity: 0x5678,
@@ -55,10 +56,13 @@ pub const MIN_BLOB_LEN: usize = MAGIC.len() + 1 + CRC_LEN;
 
 /// A buffer this large holds any valid blob.
 ///
-/// Upper bound of the postcard encoding: fixed fields plus three float and three Q31
+/// Upper bound of the postcard encoding: fixed fields plus four float and four Q31
 /// cascades of [`MAX_SECTIONS`](crate::coefficients::MAX_SECTIONS) sections (40 bytes a float
-/// section, at most 25 a Q31 section with varints), length prefixes and option tags.
-pub const MAX_BLOB_LEN: usize = 1024 + 3 * 8 * (40 + 25);
+/// section, at most 25 a Q31 section with varints; the fourth pair is the exact law's R),
+/// the exact law's [`MAX_FIR_TAPS`](crate::coefficients::MAX_FIR_TAPS) taps (8 bytes a float
+/// tap, at most 5 a Q31 varint), length prefixes and option tags.
+pub const MAX_BLOB_LEN: usize =
+    1024 + 4 * 8 * (40 + 25) + crate::coefficients::MAX_FIR_TAPS * (8 + 5);
 
 /// Why a blob was not written or not accepted.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -34,6 +34,7 @@
 //! use controller_core::coefficients::*;
 //! use controller_core::heapless::Vec;
 //! const SET: CoefficientSet = CoefficientSet {
+//!     exact: None,
 //!     version: FORMAT_VERSION,
 //!     design_hash: 0x0123_4567_89AB_CDEF,
 //!     plant_identity: 0,
@@ -44,6 +45,7 @@
 //!     u_min: -1.0,
 //!     u_max: 1.0,
 //!     q31: Some(Q31Tables {
+//!         exact: None,
 //!         coeff_frac_bits: 29,
 //!         input_full_scale: 2.0,
 //!         output_full_scale: 2.0,
@@ -110,8 +112,16 @@ use serde::{Deserialize, Serialize};
 
 /// The coefficient-set format version this crate writes and accepts.
 ///
-/// Version 2 added [`CoefficientSet::plant_identity`].
-pub const FORMAT_VERSION: u16 = 2;
+/// Version 2 added [`CoefficientSet::plant_identity`]; version 3 the exact dead-time law
+/// ([`CoefficientSet::exact`], [`Q31Tables::exact`]).
+pub const FORMAT_VERSION: u16 = 3;
+
+/// Maximum number of FIR taps of the exact law's finite-memory block ([`ExactModel::taps`]).
+///
+/// Sized for the paper's designs: a model delay T of 3 to 10 s at ts = 0.05 s needs
+/// ⌈T/ts + ½⌉ = 61 to 201 taps (centred rule); 256, a power of two, is also the delay line's
+/// capacity in the runtime.
+pub const MAX_FIR_TAPS: usize = 256;
 
 /// Maximum number of sections in one cascade (controller, model or delayed model).
 ///
@@ -285,6 +295,60 @@ impl SmithModel {
     }
 }
 
+/// The exact dead-time law's feedback parts (`crate::finite_memory`): with the set's
+/// `controller` cascade as M(z),
+///
+/// ```text
+/// x[k] = e[k] − Σ_{i<L} taps[i]·x[k−i] − (R·x)[k − delay_samples],    u[k] = (M·x)[k]
+/// ```
+///
+/// solved for x\[k\] exactly (`taps[0]` multiplies the current x, so the runtime divides by
+/// `1 + taps[0]`, which must not vanish; `delay_samples ≥ 1`, so R never sees the current x).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ExactModel {
+    /// Π's weights: `taps[i]` multiplies x\[k−i\] (dimensionless, the integrals of the
+    /// block's impulse response over the samples' parts of its window).
+    pub taps: Vec<f64, MAX_FIR_TAPS>,
+    /// R(z): the delayed feedback part with the fractional-delay all-pass folded in.
+    pub delayed_feedback: Cascade,
+    /// The whole samples N of the model delay before R (≥ 1).
+    pub delay_samples: u32,
+}
+
+impl ExactModel {
+    /// Delay-line entries of x the runtime needs: x\[k−1\] … x\[k−max(L−1, N)\].
+    pub fn delay_line_len(&self) -> u32 {
+        (self.taps.len().saturating_sub(1) as u32).max(self.delay_samples)
+    }
+}
+
+/// The exact law's Q31 tables, in the runtime's form (all gains folded in):
+///
+/// ```text
+/// acc = e_gain·e − Σ_{i≥1} taps[i−1]·x[k−i] − 2^f·ρ + err,    x = sat(acc >> f)
+/// ```
+///
+/// with `f = tap_frac_bits`, e in Q31 of the input full scale, x in Q31 of
+/// [`ExactQ31::x_full_scale`], `ρ = (R'·x)[k − N]` from the `delayed_feedback` sections
+/// (R·g: from x to ρ, both in x's scale) and `g = 1/(1 + w_0)`: `e_gain = g·input/x_full
+/// scale`, `taps[i−1] = g·w_i`, in Q(31−f).f. The i64 accumulator keeps the low `f` bits
+/// as `err` for the next sample (first-order error feedback, no DC bias), and its bound
+/// `|e_gain| + Σ|taps| + 2^f < 2^32` is validated. M runs on x as the Q31 `controller`
+/// sections (x/x_full_scale → u/output_full_scale).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ExactQ31 {
+    /// Fractional bits f of `e_gain` and `taps`.
+    pub tap_frac_bits: u8,
+    /// The physical value of x that maps to Q31 full scale (x is in e's unit).
+    pub x_full_scale: f64,
+    /// `g·input_full_scale/x_full_scale` in Q(31−f).f.
+    pub e_gain: i32,
+    /// `g·w_i` for i = 1 … L−1, in Q(31−f).f (one fewer than [`ExactModel::taps`]).
+    pub taps: Vec<i32, MAX_FIR_TAPS>,
+    /// R·g, gain folded in, in the set's `coeff_frac_bits`.
+    pub delayed_feedback: Vec<SectionQ31, MAX_SECTIONS>,
+}
+
 /// One Q31 section: the same convention as [`Section`], coefficients in Q(31−f).f with
 /// `f = Q31Tables::coeff_frac_bits`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -348,6 +412,8 @@ pub struct Q31Tables {
     pub model: Vec<SectionQ31, MAX_SECTIONS>,
     /// The fractional-delay model, present iff [`SmithModel::delayed_model`] is.
     pub delayed_model: Option<Vec<SectionQ31, MAX_SECTIONS>>,
+    /// The exact law's tables, present iff [`CoefficientSet::exact`] is.
+    pub exact: Option<ExactQ31>,
 }
 
 /// One discretised law, ready for the runtime.
@@ -374,6 +440,9 @@ pub struct CoefficientSet {
     pub u_max: f64,
     /// The integer tables; required when `format` is [`NumberFormat::Q31`].
     pub q31: Option<Q31Tables>,
+    /// The exact dead-time law's feedback parts (`controller` is then its M(z)); `None`
+    /// for the other laws. Excludes `smith`.
+    pub exact: Option<ExactModel>,
 }
 
 /// Which cascade of a set a [`SetError`] refers to.
@@ -385,6 +454,8 @@ pub enum CascadeKind {
     Model,
     /// The fractional-delay model.
     DelayedModel,
+    /// The exact law's delayed feedback R(z).
+    DelayedFeedback,
 }
 
 impl fmt::Display for CascadeKind {
@@ -393,6 +464,7 @@ impl fmt::Display for CascadeKind {
             CascadeKind::Controller => "controller",
             CascadeKind::Model => "model",
             CascadeKind::DelayedModel => "delayed model",
+            CascadeKind::DelayedFeedback => "exact law's delayed feedback",
         })
     }
 }
@@ -450,6 +522,15 @@ pub enum SetError {
     /// The Q31 tables' structure (model present, delayed model present) differs from the
     /// float form.
     Q31StructureMismatch,
+    /// A set carries both a Smith model and the exact law.
+    ExactWithSmith,
+    /// The exact law has no FIR taps.
+    ExactNoTaps,
+    /// The exact law's loop cannot be solved for x\[k\]: `1 + taps[0] == 0`, or
+    /// `delay_samples == 0` (R would need the current x).
+    ExactAlgebraicLoop,
+    /// The exact law's Q31 accumulator bound `|e_gain| + Σ|taps| + 2^f < 2^32` fails.
+    ExactQ31AccumulatorOverflow,
 }
 
 impl fmt::Display for SetError {
@@ -508,6 +589,16 @@ impl fmt::Display for SetError {
             SetError::Q31StructureMismatch => {
                 f.write_str("the Q31 tables' structure differs from the float form")
             }
+            SetError::ExactWithSmith => {
+                f.write_str("a set cannot carry both a Smith model and the exact law")
+            }
+            SetError::ExactNoTaps => f.write_str("the exact law has no FIR taps"),
+            SetError::ExactAlgebraicLoop => f.write_str(
+                "the exact law's loop has no solution for x[k]: 1 + taps[0] = 0 or delay_samples = 0",
+            ),
+            SetError::ExactQ31AccumulatorOverflow => f.write_str(
+                "the exact law's Q31 taps: |e_gain| + Σ|taps| + 2^f must be below 2^32",
+            ),
         }
     }
 }
@@ -639,6 +730,27 @@ impl CoefficientSet {
                 return Err(SetError::DelayExceedsCapacity { needed, capacity });
             }
         }
+        if let Some(x) = &self.exact {
+            if self.smith.is_some() {
+                return Err(SetError::ExactWithSmith);
+            }
+            let w0 = *x.taps.first().ok_or(SetError::ExactNoTaps)?;
+            if !x.taps.iter().all(|w| w.is_finite()) {
+                return Err(SetError::NonFinite("taps"));
+            }
+            if 1.0 + w0 == 0.0 || x.delay_samples == 0 {
+                return Err(SetError::ExactAlgebraicLoop);
+            }
+            check_cascade(
+                &x.delayed_feedback,
+                CascadeKind::DelayedFeedback,
+                "delayed feedback",
+            )?;
+            let needed = x.delay_line_len();
+            if needed > capacity {
+                return Err(SetError::DelayExceedsCapacity { needed, capacity });
+            }
+        }
         match (&self.q31, self.format) {
             (None, NumberFormat::Q31) => Err(SetError::MissingQ31Tables),
             (None, _) => Ok(()),
@@ -659,6 +771,34 @@ impl CoefficientSet {
         check_full_scale(q.output_full_scale, "output_full_scale")?;
         let f = q.coeff_frac_bits;
         check_q31_cascade(&q.controller, CascadeKind::Controller, f)?;
+        match (&self.exact, &q.exact) {
+            (None, None) => {}
+            (Some(x), Some(xq)) => {
+                if !Q31_FRAC_BITS_RANGE.contains(&xq.tap_frac_bits) {
+                    return Err(SetError::FracBitsOutOfRange(xq.tap_frac_bits));
+                }
+                check_finite(xq.x_full_scale, "x_full_scale")?;
+                if xq.x_full_scale <= 0.0 {
+                    return Err(SetError::NonPositiveFullScale);
+                }
+                check_full_scale(xq.x_full_scale, "x_full_scale")?;
+                if xq.taps.len() + 1 != x.taps.len() {
+                    return Err(SetError::Q31StructureMismatch);
+                }
+                let sum = xq
+                    .taps
+                    .iter()
+                    .chain(core::iter::once(&xq.e_gain))
+                    .map(|&c| i64::from(c).abs())
+                    .sum::<i64>()
+                    + (1i64 << xq.tap_frac_bits);
+                if sum >= Q31_COEFF_ABS_SUM_LIMIT {
+                    return Err(SetError::ExactQ31AccumulatorOverflow);
+                }
+                check_q31_cascade(&xq.delayed_feedback, CascadeKind::DelayedFeedback, f)?;
+            }
+            _ => return Err(SetError::Q31StructureMismatch),
+        }
         match &self.smith {
             None => {
                 if !q.model.is_empty() || q.delayed_model.is_some() {

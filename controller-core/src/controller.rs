@@ -81,6 +81,7 @@
 //! use controller_core::kernel::F64;
 //! // C0(z) = 0.1 / (1 − z⁻¹): a pure integrator.
 //! let set = CoefficientSet {
+//!     exact: None,
 //!     version: FORMAT_VERSION, design_hash: 0, plant_identity: 0, ts: 0.1, format: NumberFormat::F64,
 //!     controller: Cascade::from_array(0.1, [Section::new(1.0, 0.0, 0.0, -1.0, 0.0)]),
 //!     smith: None, u_min: -1.0, u_max: 1.0, q31: None,

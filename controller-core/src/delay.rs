@@ -131,6 +131,22 @@ impl<T: Copy, const N: usize> DelayLine<T, N> {
         old
     }
 
+    /// The held samples from the newest (`at(0)`) to the oldest (`at(N − 1)`), without an
+    /// index check per sample: the ring as its two slices.
+    ///
+    /// ```
+    /// use controller_core::delay::DelayLine;
+    /// let mut d = DelayLine::<i32, 3>::new(0);
+    /// for x in 1..=4 { d.push(x); }
+    /// assert!(d.newest_first().copied().eq([4, 3, 2]));
+    /// ```
+    #[inline]
+    pub fn newest_first(&self) -> impl Iterator<Item = &T> {
+        // buf[..=head] holds the newest samples (newest last), buf[head + 1..] the oldest.
+        let (recent, old) = self.buf.split_at((self.head + 1).min(N));
+        recent.iter().rev().chain(old.iter().rev())
+    }
+
     /// Sets every held sample to `x`.
     pub fn fill(&mut self, x: T) {
         self.buf = [x; N];

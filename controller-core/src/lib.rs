@@ -16,6 +16,8 @@
 //! * [`controller`]: [`Controller`](controller::Controller) (u = C0(r − y)) and
 //!   [`SmithPredictor`](controller::SmithPredictor) (paper, Figure 3) with their states, the
 //!   anti-windup, the bumpless swap and the [`Status`](controller::Status) counters.
+//! * [`finite_memory`]: [`ExactLaw`](finite_memory::ExactLaw), the exact dead-time law (an FIR
+//!   over the delay line of x in feedback with a delayed rational part) and its state.
 //! * [`state_space`]: the alternative float form on nalgebra's `SMatrix`.
 //!
 //! # Use
@@ -26,6 +28,7 @@
 //! use controller_core::kernel::F64;
 //! // C0 = 0.1/(1 − z⁻¹); G0 = 0.5 z⁻¹/(1 − 0.5 z⁻¹); 3 samples of delay.
 //! let set = CoefficientSet {
+//!     exact: None,
 //!     version: FORMAT_VERSION, design_hash: 1, plant_identity: 0, ts: 0.01, format: NumberFormat::F64,
 //!     controller: Cascade::from_array(0.1, [Section::new(1.0, 0.0, 0.0, -1.0, 0.0)]),
 //!     smith: Some(SmithModel {
@@ -86,7 +89,7 @@
 //!
 //! | type | bytes |
 //! |---|---|
-//! | `CoefficientSet` (all capacities) | 1608 |
+//! | `CoefficientSet` (all capacities; 3.6 kB of it the exact law's 256 FIR taps) | 5240 |
 //! | `Status` | 12 |
 //! | `SmithPredictor<F32, 3, 1>` / `<F64, 3, 1>` / `<Q31, 3, 1>` | 264 / 480 / 192 |
 //! | `SmithState<F32, 3, 1, 0, 60>` / `<F64, …>` / `<Q31, …>` | 352 / 680 / 368 |
@@ -107,6 +110,7 @@ pub mod blob;
 pub mod coefficients;
 pub mod controller;
 pub mod delay;
+pub mod finite_memory;
 pub mod float;
 pub mod identity;
 pub mod kernel;

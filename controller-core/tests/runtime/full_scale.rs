@@ -27,6 +27,7 @@ const STEPS_TO_RAIL: usize = 8;
 /// C0 = 0.5/(1 − z⁻¹) in Q2.29 (the integrator exact), limits ±1.
 fn set() -> CoefficientSet {
     CoefficientSet {
+        exact: None,
         version: FORMAT_VERSION,
         design_hash: 0x0123_4567_89AB_CDEF,
         plant_identity: 0,
@@ -37,6 +38,7 @@ fn set() -> CoefficientSet {
         u_min: -1.0,
         u_max: 1.0,
         q31: Some(Q31Tables {
+            exact: None,
             coeff_frac_bits: FRAC,
             input_full_scale: INPUT_FULL_SCALE,
             output_full_scale: OUTPUT_FULL_SCALE,

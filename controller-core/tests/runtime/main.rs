@@ -4,6 +4,7 @@ mod common;
 
 mod blob;
 mod delay;
+mod exact_law;
 mod full_scale;
 mod loops;
 mod q31_kernel;

@@ -42,7 +42,7 @@ fn q31_smith_state_without_delay_line_fits_128_bytes() {
 #[cfg(target_pointer_width = "64")]
 fn table() -> Vec<(&'static str, usize, usize)> {
     vec![
-        ("CoefficientSet", size_of::<CoefficientSet>(), 1608),
+        ("CoefficientSet", size_of::<CoefficientSet>(), 5240),
         ("Status", size_of::<Status>(), 12),
         (
             "SmithPredictor<F32, 3, 1>",

@@ -6,7 +6,7 @@
 use std::fmt::Write as _;
 
 use controller_core::CoefficientSet;
-use controller_core::coefficients::{Cascade, Section, SectionQ31};
+use controller_core::coefficients::{Cascade, ExactModel, ExactQ31, Section, SectionQ31};
 
 use crate::analysis::certificate::Certificate;
 use crate::deploy::quantise::Realisation;
@@ -105,6 +105,50 @@ fn q31_vec_lit(v: &[SectionQ31]) -> String {
         "::controller_core::heapless::Vec::from_array([{}])",
         secs.join(", ")
     )
+}
+
+fn f64_vec_lit(v: &[f64]) -> String {
+    let xs: Vec<String> = v.iter().map(|&x| lit(x)).collect();
+    format!(
+        "::controller_core::heapless::Vec::from_array([{}])",
+        xs.join(", ")
+    )
+}
+
+fn i32_vec_lit(v: &[i32]) -> String {
+    let xs: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+    format!(
+        "::controller_core::heapless::Vec::from_array([{}])",
+        xs.join(", ")
+    )
+}
+
+/// The `exact` field of a set (the exact dead-time law's FIR taps, R(z) and N).
+pub fn exact_field(x: Option<&ExactModel>) -> String {
+    match x {
+        None => "None".into(),
+        Some(x) => format!(
+            "Some(::controller_core::coefficients::ExactModel {{ taps: {}, delayed_feedback: {}, delay_samples: {} }})",
+            f64_vec_lit(&x.taps),
+            cascade_lit(&x.delayed_feedback),
+            x.delay_samples
+        ),
+    }
+}
+
+/// The `exact` field of a set's Q31 tables.
+pub fn exact_q31_field(x: Option<&ExactQ31>) -> String {
+    match x {
+        None => "None".into(),
+        Some(x) => format!(
+            "Some(::controller_core::coefficients::ExactQ31 {{ tap_frac_bits: {}, x_full_scale: {}, e_gain: {}, taps: {}, delayed_feedback: {} }})",
+            x.tap_frac_bits,
+            lit(x.x_full_scale),
+            x.e_gain,
+            i32_vec_lit(&x.taps),
+            q31_vec_lit(&x.delayed_feedback)
+        ),
+    }
 }
 
 fn tables(s: &mut String, prefix: &str, what: &str, c: &Cascade, q: &[SectionQ31], frac_bits: u8) {
@@ -299,9 +343,15 @@ pub fn rust_source(
                     None => "None".into(),
                 }
             );
+            let _ = writeln!(
+                s,
+                "            exact: {},",
+                exact_q31_field(q.exact.as_ref())
+            );
             s.push_str("        }),\n");
         }
     }
+    let _ = writeln!(s, "        exact: {},", exact_field(set.exact.as_ref()));
     s.push_str("    };\n");
     if let Some(q) = &set.q31 {
         tables(

@@ -283,6 +283,7 @@ pub fn coefficient_set(
     // deploys without Q31 tables (the report's resolution says why).
     let carried = r.report.resolution.q31_refused.is_none();
     let q31 = Q31Tables {
+        exact: None,
         coeff_frac_bits: r.frac_bits,
         input_full_scale: r.input_full_scale,
         output_full_scale: r.output_full_scale,
@@ -297,6 +298,7 @@ pub fn coefficient_set(
         },
     };
     let set = CoefficientSet {
+        exact: None,
         version: FORMAT_VERSION,
         design_hash: design_hash(design),
         plant_identity: design.problem.plant.identity(law.ts).map_err(|source| {

@@ -69,6 +69,7 @@ pub fn float_set(
     format: NumberFormat,
 ) -> CoefficientSet {
     CoefficientSet {
+        exact: None,
         version: FORMAT_VERSION,
         design_hash: 0xC0FF_EE00_0000_0157,
         plant_identity: 0x0000_5EED_0000_0001,
@@ -156,6 +157,7 @@ pub fn with_q31(mut set: CoefficientSet) -> CoefficientSet {
         None => (heapless::Vec::new(), None),
     };
     set.q31 = Some(Q31Tables {
+        exact: None,
         coeff_frac_bits: FRAC,
         input_full_scale: FULL_SCALE,
         output_full_scale: FULL_SCALE,
