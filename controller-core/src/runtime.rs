@@ -1,5 +1,6 @@
 //! One façade over the runtime for processes and host simulations (feature
-//! `alloc`): [`from_set`] picks [`Controller`] or [`SmithPredictor`] in f32,
+//! `alloc`): [`from_set`] picks [`Controller`], [`SmithPredictor`] or the exact law
+//! ([`ExactLaw`]) in f32,
 //! f64 or Q31 from the coefficient set and returns a boxed [`Law`] stepped in
 //! f64. The controller process and hinf's in-process simulation both step
 //! this same code, which is why a lockstep run across processes equals the
@@ -14,10 +15,11 @@ use alloc::vec;
 
 use crate::CoefficientSet;
 use crate::NumberFormat;
-use crate::coefficients::{MAX_DELAY_SAMPLES, MAX_SECTIONS, Section};
+use crate::coefficients::{MAX_DELAY_SAMPLES, MAX_FIR_TAPS, MAX_SECTIONS, Section};
 use crate::controller::{
     ConfigError, Controller, ControllerState, Options, SmithPredictor, SmithState, Status,
 };
+use crate::finite_memory::{ExactKernel, ExactLaw, ExactState};
 use crate::kernel::{F32, F64, Kernel, Q31};
 
 /// A discrete control law: one call per sample.
@@ -311,9 +313,75 @@ where
     }
 }
 
-/// The law of a validated coefficient set, in the set's number format, as a
-/// Smith predictor if the set has a Smith model.
+/// The exact dead-time law and its state (a delay line of [`MAX_FIR_TAPS`] entries of x).
+/// `options` do not apply (no anti-windup form, see [`crate::finite_memory`]); a preset
+/// resets it and reports `false`.
+struct HostedExact<K: ExactKernel> {
+    ts: f64,
+    law: ExactLaw<K, NC, NR>,
+    state: Box<ExactState<K, NC, NR, MAX_FIR_TAPS>>,
+    saturated: bool,
+}
+
+/// Delayed-feedback sections held by the exact law.
+const NR: usize = MAX_SECTIONS;
+
+impl<K: ExactKernel> HostedExact<K> {
+    fn new(set: &CoefficientSet) -> Result<Self, ConfigError> {
+        let law = ExactLaw::new(set)?;
+        let state = Box::new(ExactState::new(&law)?);
+        Ok(HostedExact {
+            ts: set.ts,
+            law,
+            state,
+            saturated: false,
+        })
+    }
+}
+
+impl<K: ExactKernel> Law for HostedExact<K>
+where
+    K::Phys: Phys,
+{
+    fn ts(&self) -> f64 {
+        self.ts
+    }
+    fn step(&mut self, r: f64, y: f64) -> f64 {
+        let before = self.state.status().saturated;
+        let u = self
+            .law
+            .step(&mut self.state, Phys::from_f64(r), Phys::from_f64(y));
+        self.saturated = self.state.status().saturated != before;
+        u.to_f64()
+    }
+    fn preset(&mut self, _r: f64, _y: f64, _u: f64) -> bool {
+        self.reset();
+        false
+    }
+    fn reset(&mut self) {
+        // The capacity check passed when the law was built.
+        if let Ok(s) = ExactState::new(&self.law) {
+            *self.state = s;
+        }
+    }
+    fn saturated(&self) -> bool {
+        self.saturated
+    }
+    fn status(&self) -> Status {
+        *self.state.status()
+    }
+}
+
+/// The law of a validated coefficient set, in the set's number format: the exact law if the
+/// set carries it, a Smith predictor if it has a Smith model, else the plain controller.
 pub fn from_set(set: CoefficientSet, options: Options) -> Result<Box<dyn Law>, ConfigError> {
+    if set.exact.is_some() {
+        return Ok(match set.format {
+            NumberFormat::F64 => Box::new(HostedExact::<F64>::new(&set)?),
+            NumberFormat::F32 => Box::new(HostedExact::<F32>::new(&set)?),
+            NumberFormat::Q31 => Box::new(HostedExact::<Q31>::new(&set)?),
+        });
+    }
     Ok(match (set.format, set.smith.is_some()) {
         (NumberFormat::F64, false) => Box::new(Hosted::<Controller<F64, NC>>::new(set, options)?),
         (NumberFormat::F32, false) => Box::new(Hosted::<Controller<F32, NC>>::new(set, options)?),

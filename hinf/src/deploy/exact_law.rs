@@ -27,7 +27,13 @@ use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use serde::Serialize;
 
-use controller_core::coefficients::Section;
+use controller_core::coefficients::{
+    Cascade, ExactModel, ExactQ31, FORMAT_VERSION, MAX_FIR_TAPS, MAX_SECTIONS,
+    Q31_COEFF_ABS_SUM_LIMIT, Q31_FRAC_BITS_RANGE, Q31Tables, Section, SectionQ31,
+};
+use controller_core::{BlobError, CoefficientSet, SetError};
+
+use crate::deploy::quantise::{self, FULL_SCALE_HEADROOM};
 
 use crate::deploy::discretise::{self, DiscretiseError, Lagged, NYQUIST_RADIUS, ZTf};
 use crate::deploy::sections::{self, SectionsError};
@@ -137,6 +143,44 @@ pub enum ExactLawError {
         what: &'static str,
         /// The problem.
         source: SectionsError,
+    },
+    /// More FIR taps than controller-core holds.
+    #[error("Π needs {needed} FIR taps, controller-core holds {max} (MAX_FIR_TAPS)")]
+    TooManyTaps {
+        /// Taps needed.
+        needed: usize,
+        /// [`MAX_FIR_TAPS`].
+        max: usize,
+    },
+    /// More sections than controller-core holds.
+    #[error("{what} needs {needed} sections, controller-core holds {max} (MAX_SECTIONS)")]
+    TooManySections {
+        /// Which cascade.
+        what: &'static str,
+        /// Sections needed.
+        needed: usize,
+        /// [`MAX_SECTIONS`].
+        max: usize,
+    },
+    /// No Q31 format holds the coefficients with a guard bit and the accumulator bound.
+    #[error("no Q31 fractional-bit count holds the exact law's coefficients")]
+    NoQ31Format,
+    /// The plant has no identity.
+    #[error("plant identity: {0}")]
+    PlantIdentity(controller_core::identity::IdentityError),
+    /// The set failed controller-core's validation.
+    #[error("coefficient set rejected: {0}")]
+    Set(SetError),
+    /// Encoding the blob failed.
+    #[error("blob encoding: {0}")]
+    Blob(BlobError),
+    /// The sampled loop with the true delay is unstable.
+    #[error(
+        "the sampled loop of the exact law with the true delay has {unstable} closed-loop pole(s) outside the unit circle"
+    )]
+    Unstable {
+        /// Closed-loop poles outside the unit circle.
+        unstable: i64,
     },
     /// The balanced reduction of a rational part failed numerically.
     #[error("the balanced reduction of {what} failed (its Gramian equations are singular)")]
@@ -565,6 +609,13 @@ pub struct HostStepper {
 }
 
 impl HostStepper {
+    /// x\[k\] of the last step.
+    pub fn last_x(&self) -> f64 {
+        self.x[0]
+    }
+}
+
+impl HostStepper {
     /// The law at rest.
     pub fn new(law: &ExactLaw) -> HostStepper {
         let len = law.taps.len().max(law.delay_samples) + 1;
@@ -798,4 +849,243 @@ pub fn continuous_cost(k: &ExactController, problem: &Problem, ts: f64) -> Cost 
     sup(cost_grid(ts)
         .into_iter()
         .map(|w| (w, functional(problem, k.response(w), w, t1))))
+}
+
+/// The deployed set of an exact law: what a design file with `scenario = "exact"` becomes.
+#[derive(Clone, Debug)]
+pub struct ExactGenerated {
+    /// The coefficient set (format version 3, `exact` present).
+    pub set: CoefficientSet,
+    /// Its blob.
+    pub blob: Vec<u8>,
+    /// Rust source: const items building the same set, and the blob.
+    pub rust_source: String,
+    /// The discrete law the set holds.
+    pub law: ExactLaw,
+    /// The discrete Nyquist test with the design's true delay.
+    pub check: ExactLoopCheck,
+    /// The achieved cost of the discrete law.
+    pub cost: Cost,
+}
+
+/// x's full scale over the largest expected |r|: the ℓ1 norm of the sampled closed loop
+/// from r to x, times [`FULL_SCALE_HEADROOM`] (disturbances of the plant input of the size
+/// of the actuator range then fit the headroom).
+fn x_full_scale(law: &ExactLaw, plant: &Lagged, input_full_scale: f64) -> f64 {
+    /// The ℓ1 sum stops when a window of this many samples adds less than 1e-12 of it …
+    const WINDOW: usize = 4096;
+    /// … or after this many samples.
+    const MAX_SAMPLES: usize = 2_000_000;
+    let (b, a) = plant.tf.difference_equation();
+    let mut k = HostStepper::new(law);
+    let len = plant.lag + b.len() + 1;
+    let (mut u, mut y) = (
+        std::collections::VecDeque::from(vec![0.0; len]),
+        std::collections::VecDeque::from(vec![0.0; a.len()]),
+    );
+    let (mut sum, mut window) = (0.0, 0.0);
+    for t in 0..MAX_SAMPLES {
+        // y[t] = Σ b_i u[t − lag − i] − Σ a_i y[t − i]; u, y newest first.
+        let mut yt = 0.0;
+        for (i, bi) in b.iter().enumerate() {
+            yt += bi * u[plant.lag + i - 1];
+        }
+        for (i, ai) in a.iter().enumerate().skip(1) {
+            yt -= ai * y[i - 1];
+        }
+        y.push_front(yt);
+        y.pop_back();
+        let r = if t == 0 { 1.0 } else { 0.0 };
+        u.push_front(k.step(r - yt));
+        u.pop_back();
+        sum += k.last_x().abs();
+        window += k.last_x().abs();
+        if (t + 1) % WINDOW == 0 {
+            if window <= 1e-12 * sum {
+                break;
+            }
+            window = 0.0;
+        }
+    }
+    FULL_SCALE_HEADROOM * input_full_scale * sum
+}
+
+fn heap_sections(
+    v: &[Section],
+    what: &'static str,
+) -> Result<heapless::Vec<Section, MAX_SECTIONS>, ExactLawError> {
+    heapless::Vec::from_slice(v).map_err(|_| ExactLawError::TooManySections {
+        what,
+        needed: v.len(),
+        max: MAX_SECTIONS,
+    })
+}
+
+fn heap_q31(
+    v: &[SectionQ31],
+    what: &'static str,
+) -> Result<heapless::Vec<SectionQ31, MAX_SECTIONS>, ExactLawError> {
+    heapless::Vec::from_slice(v).map_err(|_| ExactLawError::TooManySections {
+        what,
+        needed: v.len(),
+        max: MAX_SECTIONS,
+    })
+}
+
+/// The largest fractional bits f with every value below 2^(30 − f) (a guard bit) and
+/// `Σ|round(v·2^f)| + 2^f < 2^32` (the accumulator bound of [`ExactQ31`]).
+fn tap_frac_bits(values: &[f64]) -> Option<u8> {
+    let max = values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    Q31_FRAC_BITS_RANGE.rev().find(|&f| {
+        let scale = f64::from(f).exp2();
+        let sum: f64 = values
+            .iter()
+            .map(|v| (v * scale).round().abs())
+            .sum::<f64>()
+            + scale;
+        max * scale <= (1u64 << 30) as f64 && sum < Q31_COEFF_ABS_SUM_LIMIT as f64
+    })
+}
+
+/// The Q31 tables of a law (see [`ExactQ31`]): full scales, sections scaled to unit ℓ1
+/// nodes, taps with their own fractional bits.
+fn q31_tables(design: &Design, law: &ExactLaw, plant: &Lagged) -> Result<Q31Tables, ExactLawError> {
+    let (lo, hi) = (design.deploy.runtime.u_min, design.deploy.runtime.u_max);
+    let u_abs = lo.abs().max(hi.abs());
+    let output = FULL_SCALE_HEADROOM * u_abs;
+    // y in steady state spans the plant's DC gain times the actuator range; r the same.
+    let input = FULL_SCALE_HEADROOM * u_abs * plant.tf.dc_gain().norm().max(f64::MIN_POSITIVE);
+    let x_fs = x_full_scale(law, plant, input);
+    let g = 1.0 / (1.0 + law.taps[0]);
+    let sos = |tf: &ZTf, gain: f64, what| {
+        sections::build(tf, gain).map_err(|source| ExactLawError::Sections { what, source })
+    };
+    let m = sos(&law.forward, x_fs / output, "M (Q31)")?;
+    let r = sos(&law.delayed_feedback, g, "R (Q31)")?;
+    let f = quantise::choose_frac_bits(&[&m.sections, &r.sections])
+        .map_err(|_| ExactLawError::NoQ31Format)?;
+    let e_gain = g * input / x_fs;
+    let scaled: Vec<f64> = law.taps[1..].iter().map(|w| g * w).collect();
+    let all: Vec<f64> = scaled.iter().copied().chain([e_gain]).collect();
+    let ft = tap_frac_bits(&all).ok_or(ExactLawError::NoQ31Format)?;
+    let scale = f64::from(ft).exp2();
+    let q = |v: f64| (v * scale).round() as i32;
+    let mut taps: heapless::Vec<i32, MAX_FIR_TAPS> =
+        heapless::Vec::from_iter(scaled.iter().map(|&v| q(v)));
+    let rs: Vec<SectionQ31> = r
+        .sections
+        .iter()
+        .map(|s| quantise::round_section(s, f))
+        .collect();
+    // K's integrator in integers: at DC, x·(2^ft·(1 + R_q(1)) + Σ taps) = e_gain·e, so the
+    // largest tap takes the rounded imbalance: what is left is below half an LSB of a tap
+    // (R_q(1) from the rounded sections; their poles within 0.005 of z = 1 make the DC gain
+    // of each 1/(2^f + a1 + a2) sensitive to one LSB by ~1e-4 relative).
+    let one = f64::from(1u32 << f);
+    let r_dc: f64 = rs
+        .iter()
+        .map(|s| f64::from(s.b0 + s.b1 + s.b2) / (one + f64::from(s.a1) + f64::from(s.a2)))
+        .product();
+    let imbalance = scale * (1.0 + r_dc) + taps.iter().map(|&t| f64::from(t)).sum::<f64>();
+    if let Some(big) = taps.iter_mut().max_by_key(|t| t.unsigned_abs()) {
+        *big = big.saturating_sub(imbalance.round() as i32);
+    }
+    let ms: Vec<SectionQ31> = m
+        .sections
+        .iter()
+        .map(|s| quantise::round_section(s, f))
+        .collect();
+    Ok(Q31Tables {
+        coeff_frac_bits: f,
+        input_full_scale: input,
+        output_full_scale: output,
+        controller: heap_q31(&ms, "M (Q31)")?,
+        model: heapless::Vec::new(),
+        delayed_model: None,
+        exact: Some(ExactQ31 {
+            tap_frac_bits: ft,
+            x_full_scale: x_fs,
+            e_gain: q(e_gain),
+            taps,
+            delayed_feedback: heap_q31(&rs, "R (Q31)")?,
+        }),
+    })
+}
+
+/// The coefficient set of an exact law for a design (its format, limits, plant identity;
+/// the design's scenario is not read): M's sections as the `controller`, Π's taps, R and N
+/// as `exact`, and Q31 tables.
+pub fn coefficient_set(design: &Design, law: &ExactLaw) -> Result<CoefficientSet, ExactLawError> {
+    if law.taps.len() > MAX_FIR_TAPS {
+        return Err(ExactLawError::TooManyTaps {
+            needed: law.taps.len(),
+            max: MAX_FIR_TAPS,
+        });
+    }
+    let mut d = design.clone();
+    d.deploy.discrete.ts = law.ts;
+    let plant = discretise::plant_term(&d, d.problem.plant.delay).map_err(|source| {
+        ExactLawError::Discretise {
+            what: "the sampled plant",
+            source,
+        }
+    })?;
+    let set = CoefficientSet {
+        version: FORMAT_VERSION,
+        design_hash: super::design_hash(design),
+        plant_identity: design
+            .problem
+            .plant
+            .identity(law.ts)
+            .map_err(ExactLawError::PlantIdentity)?,
+        ts: law.ts,
+        format: design.deploy.runtime.format,
+        controller: Cascade {
+            gain: 1.0,
+            sections: heap_sections(&law.forward_sections, "M")?,
+        },
+        smith: None,
+        u_min: design.deploy.runtime.u_min,
+        u_max: design.deploy.runtime.u_max,
+        q31: Some(q31_tables(design, law, &plant)?),
+        exact: Some(ExactModel {
+            taps: heapless::Vec::from_slice(&law.taps).map_err(|_| ExactLawError::TooManyTaps {
+                needed: law.taps.len(),
+                max: MAX_FIR_TAPS,
+            })?,
+            delayed_feedback: Cascade {
+                gain: 1.0,
+                sections: heap_sections(&law.feedback_sections, "R")?,
+            },
+            delay_samples: law.delay_samples as u32,
+        }),
+    };
+    set.validate().map_err(ExactLawError::Set)?;
+    Ok(set)
+}
+
+/// Everything for a design's exact controller: the law at the design's ts, its Nyquist
+/// test with the true delay (an unstable loop is an error), its cost, the set, the blob and
+/// Rust source.
+pub fn generate(design: &Design, k: &ExactController) -> Result<ExactGenerated, ExactLawError> {
+    let law = ExactLaw::of_design(k, design)?;
+    let check = nyquist_with_delay(&law, design, design.problem.plant.delay)?;
+    if !check.stable() {
+        return Err(ExactLawError::Unstable {
+            unstable: check.closed_loop_unstable,
+        });
+    }
+    let cost = discrete_cost(&law, &design.problem, design.problem.plant.delay);
+    let set = coefficient_set(design, &law)?;
+    let mut buf = vec![0u8; controller_core::blob::MAX_BLOB_LEN];
+    let blob = set.to_blob(&mut buf).map_err(ExactLawError::Blob)?.to_vec();
+    let rust_source = super::emit_rust::set_source(&design.name, &set, &blob);
+    Ok(ExactGenerated {
+        set,
+        blob,
+        rust_source,
+        law,
+        check,
+        cost,
+    })
 }

@@ -316,3 +316,115 @@ fn the_stepper_is_the_transfer_function() {
         }
     }
 }
+
+/// The plant `z^(−lag)·P(z)` stepped by its difference equation.
+struct PlantStepper {
+    b: Vec<f64>,
+    a: Vec<f64>,
+    lag: usize,
+    u: std::collections::VecDeque<f64>,
+    y: std::collections::VecDeque<f64>,
+}
+
+impl PlantStepper {
+    fn new(p: &discretise::Lagged) -> PlantStepper {
+        let (b, a) = p.tf.difference_equation();
+        let n = p.lag + b.len() + 1;
+        PlantStepper {
+            u: std::iter::repeat_n(0.0, n).collect(),
+            y: std::iter::repeat_n(0.0, a.len()).collect(),
+            b,
+            a,
+            lag: p.lag,
+        }
+    }
+    /// y[t] from the inputs so far (u up to t − 1).
+    fn output(&mut self) -> f64 {
+        let mut y = 0.0;
+        for (i, bi) in self.b.iter().enumerate() {
+            y += bi * self.u[self.lag + i - 1];
+        }
+        for (i, ai) in self.a.iter().enumerate().skip(1) {
+            y -= ai * self.y[i - 1];
+        }
+        self.y.push_front(y);
+        self.y.pop_back();
+        y
+    }
+    fn input(&mut self, u: f64) {
+        self.u.push_front(u);
+        self.u.pop_back();
+    }
+}
+
+/// The deployed set of the exact law in every format, run by controller-core's façade in a
+/// closed loop with the sampled plant (r: a step, then a step down), against the host's
+/// independent stepper in a loop of its own (each law sees its own loop's error: the
+/// integrator of a law is implicit, so a law fed another loop's steady error would ramp); the blob round-trips and a flipped bit is
+/// refused; the generated source carries the tables.
+#[test]
+fn the_deployed_exact_law_runs_as_the_host_computes_it() {
+    /// f64: controller-core's increment-form sections against hinf's textbook DF1 and
+    /// another FIR order, on poles within 0.005 of z = 1: measured ≤ 5.5e-13 of max |u|.
+    const F64_REL: f64 = 1e-11;
+    /// f32 and Q31 are limited by coefficient sensitivity, not by signal rounding: M's and
+    /// R's poles lie within 0.005 of z = 1, where one rounding of a1, a2 moves a section's
+    /// DC gain 1/(1 + a1 + a2) by ~1e-4 relative in Q2.29 (~1e-5 in f32), and R enters
+    /// `1/(1 + Π + z^(−N)·R)`, whose denominator nearly vanishes at low frequency (K's
+    /// integrator), amplifying that by ~7 at 0.1 rad/s. Measured: f32 ≤ 3.0e-4, Q31 ≤ 2.1e-3
+    /// of max |u| (the integer taps keep the integrator exact, see `exact_law`).
+    const F32_REL: f64 = 1e-3;
+    /// See [`F32_REL`].
+    const Q31_REL: f64 = 5e-3;
+    for name in DESIGNS {
+        let d = design(name);
+        let k = exact(&d);
+        let g = exact_law::generate(&d, &k).unwrap();
+        assert_eq!(g.set.version, controller_core::coefficients::FORMAT_VERSION);
+        assert_eq!(
+            controller_core::CoefficientSet::from_blob(&g.blob),
+            Ok(g.set.clone())
+        );
+        let mut bad = g.blob.clone();
+        bad[40] ^= 1;
+        assert!(controller_core::CoefficientSet::from_blob(&bad).is_err());
+        assert!(
+            g.rust_source
+                .contains("exact: Some(::controller_core::coefficients::ExactModel")
+        );
+        assert!(
+            g.rust_source
+                .contains(&format!("pub const BLOB: [u8; {}]", g.blob.len()))
+        );
+        let plant = sampled_plant(&d, d.deploy.discrete.ts);
+        let steps = (200.0 / d.deploy.discrete.ts) as usize;
+        for (format, rel) in [
+            (controller_core::NumberFormat::F64, F64_REL),
+            (controller_core::NumberFormat::F32, F32_REL),
+            (controller_core::NumberFormat::Q31, Q31_REL),
+        ] {
+            let mut set = g.set.clone();
+            set.format = format;
+            let mut law = controller_core::runtime::from_set(set, Default::default()).unwrap();
+            let mut host = HostStepper::new(&g.law);
+            let (mut p, mut ph) = (PlantStepper::new(&plant), PlantStepper::new(&plant));
+            let (mut worst, mut peak) = (0.0f64, 0.0f64);
+            for t in 0..steps {
+                let r = if t < steps / 2 { 1.0 } else { 0.5 };
+                let (y, yh) = (p.output(), ph.output());
+                let u = law.step(r, y);
+                let uh = host.step(r - yh);
+                worst = worst.max((u - uh).abs());
+                peak = peak.max(uh.abs());
+                p.input(u);
+                ph.input(uh);
+            }
+            println!(
+                "{name} {format}: max |u − u_host| = {:.2e} of max |u| {peak:.3}",
+                worst / peak
+            );
+            assert!(worst <= rel * peak, "{name} {format}: {worst:e} of {peak}");
+            assert_eq!(law.status().rejected, 0);
+        }
+    }
+}
