@@ -399,7 +399,13 @@ pub fn fir_taps(fm: &FiniteMemory, ts: f64, rule: Quadrature) -> Result<Vec<f64>
         return Err(ExactLawError::SamplePeriod(ts));
     }
     let t = fm.delay;
-    let samples = t / ts;
+    // A whole number of samples within rounding is whole (no sliver of a last tap).
+    let raw = t / ts;
+    let samples = if (raw - raw.round()).abs() <= DELAY_INTEGER_TOL {
+        raw.round()
+    } else {
+        raw
+    };
     // The number of taps, and the window part of sample i as (start, end) in samples.
     let (count, offset) = match rule {
         Quadrature::Centred => ((samples + 0.5).ceil() as usize, -0.5),

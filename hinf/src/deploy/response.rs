@@ -9,7 +9,8 @@
 //!   otherwise). Each cascade is evaluated from its sections' roots
 //!   ([`sections::to_ztf`]), so the integrator stays exactly at z = 1.
 //! - The whole controller from `e = r − y` to `u`, at `z = e^(jω·ts)`:
-//!   `K = C0` for a plain set, `K = C0/(1 + C0·(G0 − z^(−d)·D))` for a Smith set.
+//!   `K = C0` for a plain set, `K = C0/(1 + C0·(G0 − z^(−d)·D))` for a Smith set,
+//!   `K = M/(1 + Σ w_i·z^(−i) + z^(−N)·R)` for the exact law (C0 is then M).
 //! - The plant is the sampled one the discrete Nyquist test of code
 //!   generation uses ([`discretise::plant_term`]): the design's true process
 //!   and delay T1, ZOH-exact. `S`, `T` and `M` are those of this sampled loop.
@@ -37,6 +38,8 @@ pub struct DeployedLaw {
     pub controller: ZTf,
     /// The Smith predictor's correction `G0 − z^(−d)·D`, as two lagged terms.
     pub predictor: Option<[Lagged; 2]>,
+    /// The exact law's feedback parts: Π's taps, R(z) and N (`controller` is then M(z)).
+    pub exact: Option<(Vec<f64>, Lagged)>,
 }
 
 fn cascade_tf(c: &Cascade) -> ZTf {
@@ -62,10 +65,21 @@ impl DeployedLaw {
                 },
             ]
         });
+        let exact = set.exact.as_ref().map(|x| {
+            (
+                x.taps.to_vec(),
+                Lagged {
+                    tf: cascade_tf(&x.delayed_feedback),
+                    lag: x.delay_samples as usize,
+                    sign: 1.0,
+                },
+            )
+        });
         DeployedLaw {
             ts: set.ts,
             controller: cascade_tf(&set.controller),
             predictor,
+            exact,
         }
     }
 
@@ -73,6 +87,15 @@ impl DeployedLaw {
     pub fn controller_at(&self, omega: f64) -> Complex64 {
         let theta = omega * self.ts;
         let c = self.controller.freq(theta);
+        if let Some((taps, r)) = &self.exact {
+            // K = M/(1 + Σ w_i z^(−i) + z^(−N)·R).
+            let q = Complex64::from_polar(1.0, -theta);
+            let fir = taps
+                .iter()
+                .rev()
+                .fold(Complex64::new(0.0, 0.0), |acc, &w| acc * q + w);
+            return c / (1.0 + fir + r.eval_polar(1.0, theta));
+        }
         match &self.predictor {
             None => c,
             Some(terms) => {

@@ -428,3 +428,23 @@ fn the_deployed_exact_law_runs_as_the_host_computes_it() {
         }
     }
 }
+
+/// The deployed response of an exact set (its f64 sections, `hinf response --discrete`)
+/// is the discrete law's K(e^(jω·ts)).
+#[test]
+fn the_deployed_response_of_an_exact_set_is_the_law() {
+    /// The sections are the law's factors regrouped and rescaled: rounding only.
+    const RESPONSE_REL: f64 = 1e-9;
+    for name in DESIGNS {
+        let d = design(name);
+        let g = exact_law::generate(&d, &exact(&d)).unwrap();
+        let deployed = hinf::deploy::response::DeployedLaw::of(&g.set);
+        for w in [1e-3, 0.1, 1.0, 10.0, 60.0] {
+            let (got, want) = (deployed.controller_at(w), g.law.controller_at(w));
+            assert!(
+                (got - want).norm() <= RESPONSE_REL * want.norm(),
+                "{name} ω {w}: {got} vs {want}"
+            );
+        }
+    }
+}
