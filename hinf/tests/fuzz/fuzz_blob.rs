@@ -1,6 +1,6 @@
 //! The blob decoder under arbitrary bytes and under CRC-valid mutations of the blobs codegen
 //! writes for every shipped design (Q31, f32 and f64 sets, integer and fractional Smith
-//! delays): never a panic; an accepted blob is a valid set whose canonical encoding decodes to
+//! delays, the exact dead-time law of the paper's two designs in each format): never a panic; an accepted blob is a valid set whose canonical encoding decodes to
 //! the same set, and its law runs.
 
 use std::sync::OnceLock;
@@ -41,10 +41,16 @@ fn seeds() -> &'static [Vec<u8>] {
             }
         }
         designs.extend(extra);
-        designs
+        let mut blobs: Vec<Vec<u8>> = designs
             .iter()
             .map(|d| hinf::deploy::generate_design(d).unwrap().blob)
-            .collect()
+            .collect();
+        // The exact dead-time law's sets (FIR taps, R, the Q31 tables) in every format.
+        for d in designs.iter().filter(|d| d.name == "fig5-k50" || d.name == "fig6-k10") {
+            let k = hinf::exact::structure::exact_controller(&d.problem).unwrap().1;
+            blobs.push(hinf::deploy::exact_law::generate(d, &k).unwrap().blob);
+        }
+        blobs
     })
 }
 
