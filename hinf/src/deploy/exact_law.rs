@@ -870,6 +870,8 @@ pub struct ExactGenerated {
     pub law: ExactLaw,
     /// The discrete Nyquist test with the design's true delay.
     pub check: ExactLoopCheck,
+    /// The same test of the law the Q31 tables realise (their integers read back).
+    pub check_q31: ExactLoopCheck,
     /// The achieved cost of the discrete law.
     pub cost: Cost,
 }
@@ -1018,6 +1020,38 @@ fn q31_tables(design: &Design, law: &ExactLaw, plant: &Lagged) -> Result<Q31Tabl
     })
 }
 
+/// The law the Q31 tables of `set` realise, read back from their integers into the form
+/// of [`ExactLaw`] (with `G = e_gain·2^(−f_t)·x_fs/input` the realised 1/(1 + w_0): `w_0 =
+/// 1/G − 1`, `w_i = taps_i·2^(−f_t)/G`, `R = (g·R)_q/G`, `M = M_q·output/x_fs`); `None`
+/// without exact Q31 tables.
+pub fn quantised_law(set: &CoefficientSet, law: &ExactLaw) -> Option<ExactLaw> {
+    let q = set.q31.as_ref()?;
+    let xq = q.exact.as_ref()?;
+    let f = f64::from(q.coeff_frac_bits).exp2();
+    let ft = f64::from(xq.tap_frac_bits).exp2();
+    let float = |v: &[SectionQ31]| -> Vec<Section> {
+        v.iter()
+            .map(|s| {
+                Section::new(
+                    f64::from(s.b0) / f,
+                    f64::from(s.b1) / f,
+                    f64::from(s.b2) / f,
+                    f64::from(s.a1) / f,
+                    f64::from(s.a2) / f,
+                )
+            })
+            .collect()
+    };
+    let g = f64::from(xq.e_gain) / ft * xq.x_full_scale / q.input_full_scale;
+    let mut taps = vec![1.0 / g - 1.0];
+    taps.extend(xq.taps.iter().map(|&t| f64::from(t) / ft / g));
+    let mut out = law.clone();
+    out.forward = sections::to_ztf(&float(&q.controller), q.output_full_scale / xq.x_full_scale);
+    out.delayed_feedback = sections::to_ztf(&float(&xq.delayed_feedback), 1.0 / g);
+    out.taps = taps;
+    Some(out)
+}
+
 /// The coefficient set of an exact law for a design (its format, limits, plant identity;
 /// the design's scenario is not read): M's sections as the `controller`, Π's taps, R and N
 /// as `exact`, and Q31 tables.
@@ -1086,12 +1120,30 @@ pub fn generate(design: &Design, k: &ExactController) -> Result<ExactGenerated, 
     let mut buf = vec![0u8; controller_core::blob::MAX_BLOB_LEN];
     let blob = set.to_blob(&mut buf).map_err(ExactLawError::Blob)?.to_vec();
     let rust_source = super::emit_rust::set_source(&design.name, &set, &blob);
+    let mut d = design.clone();
+    d.deploy.discrete.ts = law.ts;
+    let plant = discretise::plant_term(&d, d.problem.plant.delay).map_err(|source| {
+        ExactLawError::Discretise {
+            what: "the sampled plant",
+            source,
+        }
+    })?;
+    let check_q31 = match quantised_law(&set, &law) {
+        Some(q) => nyquist(&q, &plant)?,
+        None => return Err(ExactLawError::NoQ31Format),
+    };
+    if !check_q31.stable() {
+        return Err(ExactLawError::Unstable {
+            unstable: check_q31.closed_loop_unstable,
+        });
+    }
     Ok(ExactGenerated {
         set,
         blob,
         rust_source,
         law,
         check,
+        check_q31,
         cost,
     })
 }

@@ -376,11 +376,28 @@ fn the_deployed_exact_law_runs_as_the_host_computes_it() {
     const F32_REL: f64 = 1e-3;
     /// See [`F32_REL`].
     const Q31_REL: f64 = 5e-3;
+    /// The Q31 law's modulus margin against the exact law's: the margin sits near the
+    /// crossover, where the coefficient sensitivity above is ~1e-3 relative.
+    const Q31_MARGIN_TOL: f64 = 1e-2;
     for name in DESIGNS {
         let d = design(name);
         let k = exact(&d);
         let g = exact_law::generate(&d, &k).unwrap();
         assert_eq!(g.set.version, controller_core::coefficients::FORMAT_VERSION);
+        // The law the Q31 integers realise passes the Nyquist test with the true delay, and
+        // its margin is that of the exact law to the quantisation's size.
+        assert!(g.check_q31.stable(), "{name}: {:?}", g.check_q31);
+        assert_eq!(g.check_q31.controller_unstable, 0);
+        println!(
+            "{name}: modulus margin {} exact, {} Q31",
+            g.check.modulus_margin, g.check_q31.modulus_margin
+        );
+        assert!(
+            (g.check_q31.modulus_margin - g.check.modulus_margin).abs() < Q31_MARGIN_TOL,
+            "{name}: {:?} vs {:?}",
+            g.check_q31,
+            g.check
+        );
         assert_eq!(
             controller_core::CoefficientSet::from_blob(&g.blob),
             Ok(g.set.clone())

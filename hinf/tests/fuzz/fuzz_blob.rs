@@ -46,8 +46,13 @@ fn seeds() -> &'static [Vec<u8>] {
             .map(|d| hinf::deploy::generate_design(d).unwrap().blob)
             .collect();
         // The exact dead-time law's sets (FIR taps, R, the Q31 tables) in every format.
-        for d in designs.iter().filter(|d| d.name == "fig5-k50" || d.name == "fig6-k10") {
-            let k = hinf::exact::structure::exact_controller(&d.problem).unwrap().1;
+        for d in designs
+            .iter()
+            .filter(|d| d.name == "fig5-k50" || d.name == "fig6-k10")
+        {
+            let k = hinf::exact::structure::exact_controller(&d.problem)
+                .unwrap()
+                .1;
             blobs.push(hinf::deploy::exact_law::generate(d, &k).unwrap().blob);
         }
         blobs
