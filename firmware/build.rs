@@ -26,4 +26,15 @@ fn main() {
     let blob =
         fs::read(&path).unwrap_or_else(|e| panic!("HINF_FIRMWARE_BLOB={}: {e}", path.display()));
     fs::write(out.join("coefficients.blob"), blob).expect("OUT_DIR is writable");
+    // Optional: the exact dead-time law's blob (empty when unset: the run is skipped).
+    println!("cargo:rerun-if-env-changed=HINF_FIRMWARE_EXACT_BLOB");
+    let exact = match env::var_os("HINF_FIRMWARE_EXACT_BLOB") {
+        Some(p) => {
+            let p = PathBuf::from(p);
+            println!("cargo:rerun-if-changed={}", p.display());
+            fs::read(&p).unwrap_or_else(|e| panic!("HINF_FIRMWARE_EXACT_BLOB={}: {e}", p.display()))
+        }
+        None => Vec::new(),
+    };
+    fs::write(out.join("exact.blob"), exact).expect("OUT_DIR is writable");
 }

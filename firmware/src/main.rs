@@ -22,7 +22,8 @@
 //! Runs: `known` (a 20-`nop` step, checking the method), `section_q31` and
 //! `section_f32` (one section), `delay_line_q31` (read + push), `clamp_q31`, and
 //! the Smith predictor: `smith_q31` (Q31 in, Q31 out), `smith_q31_phys` (f32
-//! physical units in and out of the Q31 law) and `smith_f32`.
+//! physical units in and out of the Q31 law) and `smith_f32`; with
+//! `HINF_FIRMWARE_EXACT_BLOB` set, `exact_q31` (the exact dead-time law, Q31).
 #![no_std]
 #![no_main]
 
@@ -183,6 +184,10 @@ extern "C" fn smith_q31_phys(run: &mut scenario::SmithRunQ31, r: f32, y: f32) ->
     run.step(r, y)
 }
 
+extern "C" fn exact_q31(run: &mut scenario::ExactRunQ31, r: i32, y: i32) -> i32 {
+    run.step_signal(r, y)
+}
+
 extern "C" fn smith_f32(run: &mut scenario::SmithRunF32, r: f32, y: f32) -> f32 {
     run.step(r, y)
 }
@@ -253,6 +258,9 @@ const HEX_DIGITS: &[u8; 16] = b"0123456789abcdef";
 /// The coefficient blob `build.rs` placed in `OUT_DIR`.
 static BLOB: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/coefficients.blob"));
 
+/// The exact law's blob (`HINF_FIRMWARE_EXACT_BLOB`), empty when none was given.
+static EXACT_BLOB: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/exact.blob"));
+
 #[entry]
 fn main() -> ! {
     let mut cp = cortex_m::Peripherals::take().expect("first and only take");
@@ -316,6 +324,16 @@ fn main() -> ! {
     report_outputs("smith_f32", out_f.iter().map(|u| u.to_bits()));
     report_status("smith_f32", run.status());
     report_cost("smith_f32", t, empty_f, cal);
+
+    if !EXACT_BLOB.is_empty() {
+        let exact = or_exit("exact blob rejected", CoefficientSet::from_blob(EXACT_BLOB));
+        scenario::inputs_q31(&exact, &mut rq, &mut yq);
+        let mut run = or_exit("q31 exact", scenario::ExactRunQ31::new(&exact));
+        let t = timed_run_i32(&mut run, exact_q31, &rq, &yq, &mut out);
+        report_outputs("exact_q31", out.iter().map(|&u| u as u32));
+        report_status("exact_q31", run.status());
+        report_cost("exact_q31", t, empty, cal);
+    }
 
     hprintln!("done");
     finish(debug::EXIT_SUCCESS)

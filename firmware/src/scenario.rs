@@ -5,6 +5,7 @@
 use controller_core::CoefficientSet;
 use controller_core::controller::{ConfigError, Options, SmithPredictor, SmithState, Status};
 use controller_core::delay::DelayLine;
+use controller_core::finite_memory::{ExactLaw, ExactState};
 use controller_core::float::{Biquad, Df1};
 use controller_core::kernel::{F32, Kernel, Q31};
 use controller_core::q31::{self, Q31Section, Q31State};
@@ -170,6 +171,40 @@ impl<K: Kernel> SmithRun<K> {
     /// One step in signal units (Q31 integers for [`Q31`]).
     #[inline(always)]
     pub fn step_signal(&mut self, r: K::Signal, y: K::Signal) -> K::Signal {
+        self.law.step_signal(&mut self.state, r, y)
+    }
+
+    /// The counters after the run.
+    pub fn status(&self) -> Status {
+        *self.state.status()
+    }
+}
+
+/// The exact dead-time law of fig5-k50 at ts = 0.05 s: M of order 7 and R of order 8
+/// (4 sections each), 61 FIR taps, N = 60 (a delay line of 64 entries of x).
+pub const EXACT_SECTIONS: usize = 4;
+/// Delay-line capacity of the exact law's x.
+pub const EXACT_DELAY_CAPACITY: usize = 64;
+
+/// The exact law (Q31) and its state: one run of the exact design.
+pub struct ExactRunQ31 {
+    /// The configuration, from the coefficient set.
+    pub law: ExactLaw<Q31, EXACT_SECTIONS, EXACT_SECTIONS>,
+    /// Its history.
+    pub state: ExactState<Q31, EXACT_SECTIONS, EXACT_SECTIONS, EXACT_DELAY_CAPACITY>,
+}
+
+impl ExactRunQ31 {
+    /// The set's exact law, zero state.
+    pub fn new(set: &CoefficientSet) -> Result<Self, ConfigError> {
+        let law = ExactLaw::new(set)?;
+        let state = ExactState::new(&law)?;
+        Ok(ExactRunQ31 { law, state })
+    }
+
+    /// One step in signal units (Q31 integers).
+    #[inline(always)]
+    pub fn step_signal(&mut self, r: i32, y: i32) -> i32 {
         self.law.step_signal(&mut self.state, r, y)
     }
 

@@ -85,6 +85,7 @@ fn build_firmware(blob: &Path) -> PathBuf {
         .args(["build", "--release"])
         .env("CARGO_TARGET_DIR", &target_dir)
         .env("HINF_FIRMWARE_BLOB", blob)
+        .env("HINF_FIRMWARE_EXACT_BLOB", exact_blob_path())
         .env_remove("RUSTFLAGS")
         .env_remove("CARGO_ENCODED_RUSTFLAGS")
         .env_remove("CARGO_BUILD_TARGET")
@@ -238,6 +239,27 @@ fn blob() -> &'static [u8] {
     })
 }
 
+/// The exact dead-time law's blob (fig5-k50's weights, Q31), which the firmware runs too.
+fn exact_blob() -> &'static [u8] {
+    static BLOB: OnceLock<Vec<u8>> = OnceLock::new();
+    BLOB.get_or_init(|| {
+        let path = workspace_root().join("designs").join("fig5-k50.toml");
+        let design = hinf::design::Design::load(&path).expect("fig5-k50 loads");
+        let k = hinf::exact::structure::exact_controller(&design.problem)
+            .expect("the exact controller")
+            .1;
+        hinf::deploy::exact_law::generate(&design, &k)
+            .expect("the exact law deploys")
+            .blob
+    })
+}
+
+fn exact_blob_path() -> PathBuf {
+    let p = Path::new(env!("CARGO_TARGET_TMPDIR")).join("firmware-exact.blob");
+    std::fs::write(&p, exact_blob()).expect("writing the exact blob");
+    p
+}
+
 /// Builds and runs the firmware once for all tests in this file.
 fn report() -> &'static Report {
     static REPORT: OnceLock<Report> = OnceLock::new();
@@ -360,6 +382,19 @@ fn q31_smith_in_physical_units_matches_host_bit_for_bit() {
     let host = host_run(&r, &y, |r, y| run.step(r, y).to_bits());
     assert_same_bits("smith_q31_phys", &host);
     assert_same_status("smith_q31_phys", run.status());
+}
+
+/// The exact law on the M7 equals the host bit for bit; its instruction count is printed
+/// beside the Smith step's (`cargo test --release -p integration-tests --test qemu --
+/// --nocapture`).
+#[test]
+fn q31_exact_law_matches_host_bit_for_bit() {
+    let set = CoefficientSet::from_blob(exact_blob()).expect("the exact blob decodes");
+    let (r, y) = q31_inputs(&set);
+    let mut run = scenario::ExactRunQ31::new(&set).expect("the exact law fits the scenario");
+    let host = host_run(&r, &y, |r, y| run.step_signal(r, y) as u32);
+    assert_same_bits("exact_q31", &host);
+    assert_same_status("exact_q31", run.status());
 }
 
 #[test]
