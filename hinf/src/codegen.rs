@@ -263,10 +263,12 @@ fn all_source(files: &[GeneratedFile]) -> String {
     for f in files {
         let _ = writeln!(s, "    {},", rust_string_literal(&f.generated.name));
     }
+    // A static, not a const: a set is 5.2 kB since format 3 (the exact law's taps), and a
+    // const array would be copied wherever it is used.
     s.push_str("];\n\n/// The coefficient sets, in the order of [`NAMES`].\n");
     let _ = writeln!(
         s,
-        "pub const SETS: [::controller_core::CoefficientSet; {}] = [",
+        "pub static SETS: [::controller_core::CoefficientSet; {}] = [",
         files.len()
     );
     for f in files {
