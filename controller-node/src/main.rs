@@ -27,6 +27,7 @@ fn fail(exit: Exit, message: String) -> ExitCode {
 
 fn main() -> ExitCode {
     let args = ControllerArgs::parse();
+    hinf_wire::transport::set_relayed(args.relayed);
     if args.list {
         for name in builtin_names() {
             println!("{name}");

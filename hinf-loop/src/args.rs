@@ -62,6 +62,17 @@ pub const REALTIME_PERIOD_BOUND: f64 = 4.0;
 /// set-up and both exits.
 pub const RUN_BOUND_MARGIN: Duration = Duration::from_secs(30);
 
+/// When the plant applies u\[k\].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Apply {
+    /// At the period boundary k·ts (the sampled-data loop of the design).
+    Period,
+    /// When it arrives, k·ts + τ_k (a real actuator; realtime only).
+    Arrival,
+}
+
+named_values!(Apply, "--apply", Apply::Period => "period", Apply::Arrival => "arrival");
+
 /// What the plant applies when no valid actuation arrived in time.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SafeActuation {
@@ -175,6 +186,15 @@ pub struct PlantArgs {
     /// (the controller must be discretised at the same one).
     #[arg(long, hide = true)]
     pub ts: Option<f64>,
+    /// The services are bridged to another host by a relay (`hinf run
+    /// --link`): create them with room for its ports.
+    #[arg(long)]
+    pub relayed: bool,
+    /// When u[k] takes effect: period (at k·ts) or arrival (when it comes;
+    /// realtime only).
+    #[arg(long, default_value_t = Apply::Period,
+          value_parser = PossibleValuesParser::new(Apply::NAMES).try_map(|s| s.parse::<Apply>()))]
+    pub apply: Apply,
 }
 
 impl PlantArgs {
@@ -198,6 +218,8 @@ impl PlantArgs {
             seed: None,
             latency: false,
             ts: None,
+            relayed: false,
+            apply: Apply::Period,
         }
     }
 
@@ -251,6 +273,8 @@ impl PlantArgs {
         a.opt("--seed", self.seed);
         a.switch("--latency", self.latency);
         a.opt("--ts", self.ts.map(exact));
+        a.switch("--relayed", self.relayed);
+        a.flag("--apply", self.apply);
         a.0
     }
 }
@@ -303,6 +327,10 @@ pub struct ControllerArgs {
     /// measurement and its u) to this CSV file, as the plant's run.csv.
     #[arg(long)]
     pub records: Option<PathBuf>,
+    /// The services are bridged to another host by a relay (`hinf run
+    /// --link`): create them with room for its ports.
+    #[arg(long)]
+    pub relayed: bool,
 }
 
 /// Where the controller's coefficient set comes from.
@@ -333,6 +361,7 @@ impl ControllerArgs {
             rt_priority: None,
             hello_timeout: DEFAULT_HELLO_TIMEOUT,
             records: None,
+            relayed: false,
         }
     }
 
@@ -350,6 +379,7 @@ impl ControllerArgs {
         a.opt("--rt-priority", self.rt_priority);
         a.flag("--hello-timeout", self.hello_timeout);
         a.opt("--records", self.records.as_ref().map(|p| p.display()));
+        a.switch("--relayed", self.relayed);
         a.0
     }
 }
@@ -409,6 +439,8 @@ mod tests {
         all.seed = Some(5);
         all.latency = true;
         all.ts = Some(0.001);
+        all.relayed = true;
+        all.apply = Apply::Arrival;
         for a in [default, all] {
             let argv = std::iter::once("plant-sim".to_string()).chain(a.to_args());
             assert_eq!(PlantArgs::try_parse_from(argv).unwrap(), a);
@@ -425,6 +457,7 @@ mod tests {
         blob.stall_limit = Deadline::Periods(40.0);
         blob.rt_priority = Some(3);
         blob.records = Some("out/controller.csv".into());
+        blob.relayed = true;
         for a in [builtin, blob] {
             let argv = std::iter::once("controller-node".to_string()).chain(a.to_args());
             assert_eq!(ControllerArgs::try_parse_from(argv).unwrap(), a);

@@ -507,6 +507,35 @@ impl Pair {
         })
     }
 
+    /// [`Pair::start`] with each process in its own iceoryx2 domain (`roots`:
+    /// plant's, controller's, given as `HINF_IOX2_ROOT`).
+    pub fn start_in(
+        plant: &PlantArgs,
+        controller: &ControllerArgs,
+        cpus: [Option<usize>; 2],
+        roots: [&Path; 2],
+    ) -> Result<Pair, LaunchError> {
+        let root_env = crate::link::ROOT_ENV;
+        let plant = Launch::new("plant-sim", sibling("plant-sim")?, plant.to_args())
+            .pinned(cpus[0])
+            .with_env(root_env, roots[0].display().to_string())
+            .spawn()?;
+        let controller = Launch::new(
+            "controller-node",
+            sibling("controller-node")?,
+            controller.to_args(),
+        )
+        .pinned(cpus[1])
+        .with_env(root_env, roots[1].display().to_string())
+        .spawn()?;
+        Ok(Pair {
+            plant,
+            controller,
+            overdue: None,
+            expect_ready: [true, true],
+        })
+    }
+
     /// Wait for both. When one exits with a failure, the other has `grace`
     /// to notice on its own, then is stopped with SIGTERM. A process that
     /// has not reported `ready` within [`READY_DEADLINE`], or a pair still

@@ -66,6 +66,7 @@ pub mod event;
 pub mod exit;
 pub mod latency;
 pub mod launch;
+pub mod link;
 pub mod mode;
 pub mod records;
 pub mod report;

@@ -107,4 +107,7 @@ pub struct RunReport<Step> {
     /// plot), and a step response that had not settled when the run ended
     /// (`step.settled` false: the metrics describe a truncated response).
     pub problems: Vec<String>,
+    /// The link between the two hosts (`hinf run --link`), absent for a local run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<crate::link::LinkReport>,
 }

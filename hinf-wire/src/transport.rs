@@ -81,6 +81,39 @@ pub const MAX_PUBLISHERS_PER_SERVICE: usize = 1;
 /// cleanup. A second receiver cannot answer: the answering service is claimed.
 pub const MAX_SUBSCRIBERS_PER_SERVICE: usize = 2;
 
+/// The ports a relay takes on every service it bridges (iceoryx2's link
+/// tunnel: one publisher and one subscriber on each, on both hosts, the
+/// sending side's included). A process started with [`set_relayed`] creates
+/// its services with this much more room for publishers and subscribers.
+pub const RELAY_PORTS: usize = 1;
+
+/// Set once by a process of a run that crosses hosts (`--relayed`).
+static RELAYED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// This process's services are bridged by a relay (`hinf run --link`): they
+/// are created with [`RELAY_PORTS`] more publishers and subscribers. Call
+/// before the ports are opened.
+pub fn set_relayed(on: bool) {
+    RELAYED.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Whether [`set_relayed`] was called with `true`.
+pub fn relayed() -> bool {
+    RELAYED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// The publishers our services are created with: [`MAX_PUBLISHERS_PER_SERVICE`],
+/// plus [`RELAY_PORTS`] when [`relayed`].
+pub fn max_publishers() -> usize {
+    MAX_PUBLISHERS_PER_SERVICE + if relayed() { RELAY_PORTS } else { 0 }
+}
+
+/// The subscribers our services are created with: [`MAX_SUBSCRIBERS_PER_SERVICE`],
+/// plus [`RELAY_PORTS`] when [`relayed`].
+pub fn max_subscribers() -> usize {
+    MAX_SUBSCRIBERS_PER_SERVICE + if relayed() { RELAY_PORTS } else { 0 }
+}
+
 /// Attempts at claiming a publisher slot held by a port of a dead node, each
 /// after removing the dead nodes' resources again.
 const CLAIM_ATTEMPTS: usize = 5;
@@ -829,8 +862,8 @@ pub(crate) fn pubsub<T: Debug + Copy + ZeroCopySend>(
                     .history_size(SERVICE_HISTORY)
                     .subscriber_max_buffer_size(SERVICE_MAX_BUFFER)
                     .enable_safe_overflow(SAFE_OVERFLOW)
-                    .max_publishers(MAX_PUBLISHERS_PER_SERVICE)
-                    .max_subscribers(MAX_SUBSCRIBERS_PER_SERVICE)
+                    .max_publishers(max_publishers())
+                    .max_subscribers(max_subscribers())
                     .create()
                 {
                     Ok(s) => return Ok(s),
@@ -1117,9 +1150,16 @@ pub struct PlantPorts {
     pub y_ready: Notifier<Ipc>,
     /// Wakes the plant when u\[k\] is there (event mode).
     pub u_ready: Listener<Ipc>,
+    /// The `y` service (for its subscriber count).
+    y_service: PubSub<Measurement>,
 }
 
 impl PlantPorts {
+    /// How many subscribers `y` has now (the controller's, or a relay's).
+    pub fn y_subscribers(&self) -> usize {
+        self.y_service.dynamic_config().number_of_subscribers()
+    }
+
     /// Open (or create) the run's services and the plant's ports. The plant's
     /// subscribers exist when this returns, so nothing a controller sends later is lost.
     pub fn open(run: &RunId) -> Result<PlantPorts, TransportError> {
@@ -1139,6 +1179,7 @@ impl PlantPorts {
             hellos: subscriber(&hello, &run.service("hello"), PLANT_SUBSCRIBER_BUFFER)?,
             y_ready: notifier(&y_ready, &run.service("y-ready"))?,
             u_ready: listener(&u_ready, &run.service("u-ready"))?,
+            y_service: y,
             node,
         })
     }

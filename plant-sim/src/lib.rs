@@ -20,6 +20,7 @@
 //! - [`PlantConfig`]: what configures a run (built from `hinf_loop::args::PlantArgs`).
 #![deny(missing_docs)]
 
+pub mod arrival;
 pub mod plant_side;
 
 use std::path::PathBuf;
@@ -65,6 +66,8 @@ pub struct PlantConfig {
     /// Measure the round trip of every exchange (y published → u taken) and,
     /// in realtime, every wake-up's lateness; reported in the summary.
     pub latency: bool,
+    /// When u\[k\] takes effect (arrival: realtime only).
+    pub apply: hinf_loop::args::Apply,
 }
 
 /// One sample of the plant side of the loop.
@@ -87,6 +90,13 @@ pub trait LoopPlant {
     /// Apply u\[k\] over the period and advance to k+1 ([`plant_side::run`]
     /// passes only finite values).
     fn apply(&mut self, u: f64);
+    /// Apply u\[k\] from `after` seconds into the period on (it arrived
+    /// then; u\[k−1\] acts until then) and advance to k+1. A plant that
+    /// cannot do so applies it over the whole period.
+    fn apply_after(&mut self, u: f64, after: f64) {
+        let _ = after;
+        self.apply(u);
+    }
 }
 
 /// The design's plant: [`hinf::sim::plant::DiscretePlant`] with the design's

@@ -10,10 +10,12 @@ use std::process::ExitCode;
 use clap::Parser;
 use hinf::design::Design;
 use hinf::sim::plant::PlantOverrides;
-use hinf_loop::args::PlantArgs;
+use hinf_loop::args::{Apply, PlantArgs};
 use hinf_loop::event::{Event, emit};
 use hinf_loop::exit::Exit;
+use hinf_loop::mode::Mode;
 use hinf_loop::summary::Summary;
+use plant_sim::arrival::ArrivalPlant;
 use plant_sim::{DesignPlant, LoopPlant, PlantConfig};
 
 fn fail(exit: Exit, message: String) -> ExitCode {
@@ -27,6 +29,7 @@ fn fail(exit: Exit, message: String) -> ExitCode {
 
 fn main() -> ExitCode {
     let args = PlantArgs::parse();
+    hinf_wire::transport::set_relayed(args.relayed);
     // `hinf run` stops a plant with SIGTERM: end at the next period, flush.
     hinf_loop::stop::install_sigterm_handler();
     let design = match Design::load(&args.design) {
@@ -63,6 +66,27 @@ fn main() -> ExitCode {
             );
         }
     };
+    if args.apply == Apply::Arrival && args.mode != Mode::Realtime {
+        return fail(
+            Exit::Invalid,
+            "--apply arrival needs --mode realtime: in lockstep u[k] arrives at k·ts of simulated time (use --apply period)".into(),
+        );
+    }
+    let mut arrival = match args.apply {
+        Apply::Period => None,
+        Apply::Arrival => {
+            let spec = hinf::sim::plant::PlantSpec::from_design(&design, &overrides);
+            match ArrivalPlant::new(&spec, steps, design.sim.reference) {
+                Ok(p) => Some(p),
+                Err(e) => {
+                    return fail(
+                        Exit::Invalid,
+                        format!("invalid plant in {}: {e}", args.design.display()),
+                    );
+                }
+            }
+        }
+    };
     let cfg = PlantConfig {
         run: args.run_id.clone(),
         mode: args.mode,
@@ -76,6 +100,7 @@ fn main() -> ExitCode {
         records: args.records,
         progress_every: args.progress_every,
         latency: args.latency,
+        apply: args.apply,
     };
     if let Some(prio) = args.rt_priority {
         match hinf_wire::sched::set_realtime(prio) {
@@ -83,7 +108,11 @@ fn main() -> ExitCode {
             Err(e) => eprintln!("plant-sim: warning: {e}; running without real-time scheduling"),
         }
     }
-    match plant_sim::run(&cfg, &mut plant) {
+    let stepped: &mut dyn LoopPlant = match arrival.as_mut() {
+        Some(a) => a,
+        None => &mut plant,
+    };
+    match plant_sim::run(&cfg, stepped) {
         Ok(summary) => {
             let stopped = summary.stopped_at;
             emit(&Event::Summary(Summary::Plant(Box::new(summary))));

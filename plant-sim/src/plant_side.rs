@@ -15,7 +15,7 @@ use hinf_wire::{
 
 use hinf_loop::latency::LatencyHistogram;
 
-use hinf_loop::args::SafeActuation;
+use hinf_loop::args::{Apply, SafeActuation};
 use hinf_loop::mode::Mode;
 use hinf_loop::records::{Record, RecordWriter};
 use hinf_loop::summary::PlantSummary;
@@ -340,7 +340,13 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
     let mut admission = Admission::default();
     let give_up = Monotonic::now().after(cfg.hello_timeout);
     let first = loop {
-        if let Some(h) = admission.screen_hellos(&ports, &me, None, &cfg.run, &mut summary)? {
+        // A relayed y[0] published before the relay subscribes to y would be
+        // lost (no history): a hello can come through a relay that has not
+        // found this plant's y yet.
+        let relay_ready = !transport::relayed() || ports.y_subscribers() > 0;
+        if relay_ready
+            && let Some(h) = admission.screen_hellos(&ports, &me, None, &cfg.run, &mut summary)?
+        {
             break h;
         }
         if give_up.has_passed() {
@@ -502,10 +508,14 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
             None => None,
         };
         flags_prev = 0;
+        // When u[k] arrived, after y[k] went out (apply-on-arrival).
+        let mut arrived_after = None;
         let answered_u = match answer {
             Some(a) => {
+                let waited = Monotonic::now().since(published);
+                arrived_after = Some(waited.as_secs_f64());
                 if let Some(h) = rtt.as_mut().filter(|_| k >= rtt_from) {
-                    h.record_ns(Monotonic::now().since(published).as_nanos() as u64);
+                    h.record_ns(waited.as_nanos() as u64);
                 }
                 if k == 0 {
                     t0 = Monotonic::now();
@@ -572,7 +582,11 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
                 status: row_status,
             })?;
         }
-        plant.apply(u);
+        match (cfg.apply, arrived_after) {
+            // A safe actuation replaces nothing that arrived: held from the boundary.
+            (Apply::Arrival, Some(after)) if !applied.safe && k > 0 => plant.apply_after(u, after),
+            _ => plant.apply(u),
+        }
         u_applied = u;
         if cfg.progress_every.is_some_and(|n| n > 0 && k % n == 0) {
             emit(&Event::Progress {

@@ -19,11 +19,12 @@ use crate::present::plot::{LinePlot, Series};
 use crate::{CmdResult, Failure};
 use hinf::analysis::metrics::StepMetrics;
 use hinf::design::{Design, Scenario};
-use hinf_loop::args::{ControllerArgs, Law, PlantArgs};
+use hinf_loop::args::{Apply, ControllerArgs, Law, PlantArgs};
 use hinf_loop::deadline::Deadline;
 use hinf_loop::event::Event;
 use hinf_loop::exit::Exit;
 use hinf_loop::launch::{Pair, controller_summary, plant_summary, sibling};
+use hinf_loop::link::{Domains, LinkKind, LinkReport, Tunnels};
 use hinf_loop::mode::{Mode, Wait};
 use hinf_loop::records;
 use hinf_loop::report::{ChildExit, Exits, Outcome, RecordsExtent, RunReport};
@@ -93,6 +94,18 @@ pub struct RunArgs {
     /// --rt-priority for the plant) do not apply to it.
     #[arg(long, value_name = "CMD")]
     pub plant_cmd: Option<String>,
+    /// Run the two processes as on two hosts: each in its own iceoryx2
+    /// domain (a root under the temp dir, no shared memory between them),
+    /// one `hinf-link-tunnel` per domain, zenoh between them on
+    /// tcp/127.0.0.1 with a port allocated for the run. run.json gets
+    /// `link` (the round trip through both tunnels).
+    #[arg(long, value_name = "LINK",
+          value_parser = PossibleValuesParser::new(LinkKind::NAMES).try_map(|s| s.parse::<LinkKind>()))]
+    pub link: Option<LinkKind>,
+    /// When the plant applies u[k]: period (at k·ts) or arrival (when it
+    /// comes, realtime only). Default: arrival with --link in realtime, else period.
+    #[arg(long, value_parser = PossibleValuesParser::new(Apply::NAMES).try_map(|s| s.parse::<Apply>()))]
+    pub apply: Option<Apply>,
 }
 
 /// The environment of a `--plant-cmd` process: the run id.
@@ -390,6 +403,16 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
             "--plant-cmd is empty: give the shell command that starts the plant".into(),
         ));
     }
+    if args.link.is_some() && args.plant_cmd.is_some() {
+        return Err(Failure::Invalid(
+            "--link runs plant-sim on its own host: it does not take --plant-cmd".into(),
+        ));
+    }
+    if args.link.is_some() && args.wait == Wait::Poll {
+        return Err(Failure::Invalid(
+            "--link needs --wait event: the tunnels wake on the events each side sends after publishing".into(),
+        ));
+    }
     if let Some(t1) = args.true_delay
         && !(t1.is_finite() && t1 >= 0.0)
     {
@@ -448,10 +471,25 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     plant_args.wake = wait;
     plant_args.records = (!args.soak).then(|| records.clone());
     plant_args.delay = args.true_delay;
-    // The round trip of every exchange goes into run.json (`round_trip`).
-    plant_args.latency = mode == Mode::Realtime;
+    // The round trip of every exchange goes into run.json (`round_trip`);
+    // across a link in either mode (the link's own figure).
+    plant_args.latency = mode == Mode::Realtime || args.link.is_some();
+    plant_args.relayed = args.link.is_some();
+    plant_args.apply = args
+        .apply
+        .unwrap_or(if args.link.is_some() && mode == Mode::Realtime {
+            Apply::Arrival
+        } else {
+            Apply::Period
+        });
+    if plant_args.apply == Apply::Arrival && mode != Mode::Realtime {
+        return Err(Failure::Invalid(
+            "--apply arrival needs --mode realtime: in lockstep u[k] arrives at k·ts of simulated time".into(),
+        ));
+    }
     let mut ctl_args = ControllerArgs::new(Law::Blob(blob.clone()), run.clone());
     ctl_args.wake = wait;
+    ctl_args.relayed = args.link.is_some();
     plant_args.controller_timeout = args.controller_timeout;
     ctl_args.plant_timeout = args.plant_timeout;
     if let Some(limit) = args.stall_limit {
@@ -465,9 +503,25 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     let started = Instant::now();
     // A pair that outlives every deadline of its own is stopped, not awaited for ever.
     let run_bound = plant_args.run_bound(steps, design.deploy.discrete.ts);
-    let pair = match foreign {
-        None => Pair::start(&plant_args, &ctl_args, [None, None]),
-        Some(cmd) => {
+    // Across a link: two domains, a tunnel in each, both up before the
+    // processes start (each tunnel removes itself and its domain on drop).
+    let link = match args.link {
+        Some(LinkKind::Zenoh) => {
+            let domains = Domains::create(&run).map_err(|e| Failure::Other(e.into()))?;
+            let tunnels = Tunnels::start(&run, &domains).map_err(|e| Failure::Other(e.into()))?;
+            Some((domains, tunnels))
+        }
+        None => None,
+    };
+    let pair = match (foreign, &link) {
+        (None, Some((domains, _))) => Pair::start_in(
+            &plant_args,
+            &ctl_args,
+            [None, None],
+            [&domains.plant, &domains.controller],
+        ),
+        (None, None) => Pair::start(&plant_args, &ctl_args, [None, None]),
+        (Some(cmd), _) => {
             ctl_args.records = plant_args.records.take();
             start_foreign(cmd, args, &design, steps, &run, &ctl_args)?
         }
@@ -476,6 +530,11 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     .wait(PEER_FAILURE_GRACE, run_bound)
     .map_err(|e| Failure::Other(e.into()))?;
     let wall_s = started.elapsed().as_secs_f64();
+    let link = link.map(|(domains, tunnels)| {
+        let endpoint = tunnels.endpoint.clone();
+        let bridged = tunnels.stop();
+        (domains, endpoint, bridged)
+    });
     let (plant, ctl) = (&pair.plant, &pair.controller);
     let plant_events = plant.events();
     let ctl_events = ctl.events();
@@ -584,6 +643,33 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
             .as_ref()
             .is_some_and(|c| c.contiguous && c.samples == steps),
     };
+    let link_report = link.as_ref().map(|(domains, endpoint, bridged)| {
+        let round_trip = ps
+            .as_ref()
+            .and_then(|p| p.rtt.as_ref())
+            .map(|d| d.summary.clone());
+        let extra_delay = round_trip
+            .clone()
+            .filter(|_| plant_args.apply == Apply::Arrival);
+        let delay_margin_s = extra_delay
+            .as_ref()
+            .and_then(|_| delay_margin(&design, args.true_delay, &mut problems));
+        let margin_covers_max = match (&extra_delay, delay_margin_s) {
+            (Some(d), Some(m)) => Some(d.max_us * MICROS_TO_S < m),
+            _ => None,
+        };
+        LinkReport {
+            kind: LinkKind::Zenoh,
+            endpoint: endpoint.clone(),
+            plant_root: domains.plant.clone(),
+            controller_root: domains.controller.clone(),
+            round_trip,
+            bridged: bridged.clone(),
+            extra_delay,
+            delay_margin_s,
+            margin_covers_max,
+        }
+    });
     let report = RunReport {
         name: design.name.clone(),
         run_id: run.to_string(),
@@ -624,6 +710,7 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
         overdue: pair.overdue.clone(),
         records: extent,
         problems,
+        link: link_report,
     };
     let json_path = args.out.join(RUN_JSON);
     std::fs::write(
@@ -632,6 +719,32 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     )
     .with_context(|| format!("writing {}", json_path.display()))?;
     Ok(RunOutcome { report, json_path })
+}
+
+/// µs to s.
+const MICROS_TO_S: f64 = 1e-6;
+
+/// The design's delay margin with the run's true delay (`hinf analyze`'s
+/// `delay_margin`), s; a failure is noted in `problems`.
+fn delay_margin(
+    design: &Design,
+    true_delay: Option<f64>,
+    problems: &mut Vec<String>,
+) -> Option<f64> {
+    let mut d = design.clone();
+    if let Some(t1) = true_delay {
+        d.problem.plant.delay = t1;
+    }
+    let analysed = hinf::synthesis::synthesize(&d.problem)
+        .map_err(|e| e.to_string())
+        .and_then(|syn| hinf::analysis::analyze(&syn, &d.sim).map_err(|e| e.to_string()));
+    match analysed {
+        Ok(a) => a.delay_margin,
+        Err(e) => {
+            problems.push(format!("the design's delay margin: {e}"));
+            None
+        }
+    }
 }
 
 /// Start controller-node, wait for its `ready` (which names this user's
