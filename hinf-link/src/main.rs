@@ -31,6 +31,10 @@ struct Cli {
     /// Wake on this local iceoryx2 event service (repeatable).
     #[arg(long)]
     wake_on: Vec<String>,
+    /// Notify this local iceoryx2 event service after each propagation the
+    /// peer's data woke (repeatable).
+    #[arg(long)]
+    ring_after: Vec<String>,
     /// Bridge only services whose names start with this (repeatable; default all).
     #[arg(long)]
     allow_prefix: Vec<String>,
@@ -52,6 +56,7 @@ fn main() -> ExitCode {
         zenoh_config: cli.zenoh_config,
         loopback_only: cli.loopback_only,
         wake_on: cli.wake_on,
+        ring_after: cli.ring_after,
         allow_prefix: cli.allow_prefix,
         tick: Duration::from_millis(cli.tick_ms),
         node_name: cli.node_name,

@@ -13,6 +13,13 @@
 //!   its hello without an event), so the tunnel also looks every tick. No
 //!   sample of a running loop waits for it.
 //!
+//! - **doorbell** (`--ring-after`): the peer's sample and the notification
+//!   that follows it travel on two zenoh keys and may be taken in either
+//!   order, and a notification relayed before its sample wakes our process
+//!   too early (it then sleeps until its next check, up to 100 ms). So after
+//!   every propagation the peer's data woke, the tunnel notifies the local
+//!   process's wake-up event itself, once the sample is in place.
+//!
 //! Each wake propagates first (the sample that woke it), then discovers,
 //! then propagates what discovery opened.
 
@@ -20,6 +27,7 @@ use std::collections::BTreeSet;
 use std::time::Duration;
 
 use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 use iceoryx2_integrations_zenoh_link_carrier::ZenohCarrier;
 use iceoryx2_link::Link;
@@ -92,6 +100,9 @@ pub struct TunnelOptions {
     pub loopback_only: bool,
     /// Local event services to wake on.
     pub wake_on: Vec<String>,
+    /// Local event services to notify after each propagation the peer's
+    /// data woke (the doorbell of the receiving process, see the module docs).
+    pub ring_after: Vec<String>,
     /// Bridge only services whose name starts with one of these (all when empty).
     pub allow_prefix: Vec<String>,
     /// The discovery tick.
@@ -135,12 +146,16 @@ pub fn run(opts: &TunnelOptions) -> Result<(), TunnelError> {
     for s in &opts.wake_on {
         locals.push(local_listener(&link, s)?);
     }
+    let mut bells = Vec::with_capacity(opts.ring_after.len());
+    for s in &opts.ring_after {
+        bells.push(local_notifier(&link, s)?);
+    }
     domain.guard_shared_memory(shm)?;
 
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
         .map_err(|e| link_err("creating the wait set", e))?;
-    let _wake_guard = waitset
+    let wake_guard = waitset
         .attach_notification(&wake)
         .map_err(|e| link_err("attaching the reactive wake", e))?;
     let mut local_guards = Vec::with_capacity(locals.len());
@@ -179,6 +194,13 @@ pub fn run(opts: &TunnelOptions) -> Result<(), TunnelError> {
         if let Err(e) = link.propagate() {
             warnings.say(format!("propagation: {e}"));
         }
+        if id.has_event_from(&wake_guard) {
+            for b in &bells {
+                if let Err(e) = b.notify() {
+                    warnings.say(format!("ringing a --ring-after service: {e:?}"));
+                }
+            }
+        }
         if id.has_event_from(&tick_guard) {
             let now = bridged_names(&link);
             if now != bridged {
@@ -214,15 +236,35 @@ fn local_listener(link: &ZenohTunnel, name: &str) -> Result<Listener<ipc::Servic
         .map_err(|e| link_err(format!("creating a listener on {name}"), e))
 }
 
+/// A notifier on the local event service `name` (opened, or created with
+/// the domain's defaults).
+fn local_notifier(link: &ZenohTunnel, name: &str) -> Result<Notifier<ipc::Service>, TunnelError> {
+    let sname = ServiceName::new(name).map_err(|e| TunnelError::ServiceName {
+        name: name.to_string(),
+        detail: format!("{e:?}"),
+    })?;
+    let service = link
+        .node()
+        .service_builder(&sname)
+        .event()
+        .open_or_create()
+        .map_err(|e| link_err(format!("opening the event service {name}"), e))?;
+    service
+        .notifier_builder()
+        .create()
+        .map_err(|e| link_err(format!("creating a notifier on {name}"), e))
+}
+
 /// The local services the tunnel bridges now, as `name(pattern)`.
 fn bridged_names(link: &ZenohTunnel) -> BTreeSet<String> {
     let mut names = BTreeSet::new();
     let _ = ipc::Service::list(link.node().config(), |details| {
         let c = &details.static_details;
         if link.bridges().contains(c.service_hash()) {
+            use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Static;
             let pattern = match c.messaging_pattern() {
-                MessagingPattern::PublishSubscribe(_) => "pubsub",
-                MessagingPattern::Event(_) => "event",
+                Static::PublishSubscribe(_) => "pubsub",
+                Static::Event(_) => "event",
                 _ => "other",
             };
             names.insert(format!("{}({pattern})", c.name()));

@@ -40,6 +40,16 @@ pub const TUNNEL_BRIDGED: &str = "hinf-link-tunnel: bridged";
 /// normally; as generous as a loop process's own ready deadline.
 pub const TUNNEL_READY_DEADLINE: Duration = crate::launch::READY_DEADLINE;
 
+/// The plant's root under the run's link directory.
+const PLANT_ROOT: &str = "p";
+/// The controller's root under the run's link directory.
+const CONTROLLER_ROOT: &str = "c";
+
+/// FNV-1a, 32 bits: offset basis and prime (the published constants).
+const FNV32_OFFSET: u32 = 0x811c_9dc5;
+/// See [`FNV32_OFFSET`].
+const FNV32_PRIME: u32 = 0x0100_0193;
+
 /// Mode of a domain root: owner only (what `hinf_wire::domain` requires).
 const ROOT_MODE: u32 = 0o700;
 
@@ -85,7 +95,7 @@ pub struct LinkReport {
     /// The round trip y published → u received through both tunnels, at
     /// the plant, every exchange after the warm-up (µs).
     pub round_trip: Option<LatencySummary>,
-    /// What each tunnel bridged last (`name(pattern)`), plant's then controller's.
+    /// What each tunnel bridged during the run (`name(pattern)`), plant's then controller's.
     pub bridged: [Vec<String>; 2],
     /// Realtime with `--apply arrival`: the extra loop delay the plant saw,
     /// y\[k\] published → u\[k\] applied (µs; the round trip, as applied).
@@ -172,9 +182,15 @@ pub struct Domains {
 }
 
 impl Domains {
-    /// Create `<temp>/hinf-link-<run>-<pid>/{plant,controller}`, each 0700.
+    /// Create `<temp>/hl<hash of the run id and pid>/{p,c}`, each 0700 (an
+    /// iceoryx2 listener's socket is `<root>/<prefix><hash>_<ids>`, near the
+    /// limit already: every byte of the root counts).
     pub fn create(run: &RunId) -> Result<Domains, LinkError> {
-        let base = std::env::temp_dir().join(format!("hinf-link-{run}-{}", std::process::id()));
+        let tag = format!("{run}-{}", std::process::id());
+        let hash = tag.bytes().fold(FNV32_OFFSET, |h, b| {
+            (h ^ u32::from(b)).wrapping_mul(FNV32_PRIME)
+        });
+        let base = std::env::temp_dir().join(format!("hl{hash:08x}"));
         let mk = |p: &Path| {
             std::fs::DirBuilder::new()
                 .mode(ROOT_MODE)
@@ -186,8 +202,8 @@ impl Domains {
         };
         mk(&base)?;
         let d = Domains {
-            plant: base.join(Side::Plant.name()),
-            controller: base.join(Side::Controller.name()),
+            plant: base.join(PLANT_ROOT),
+            controller: base.join(CONTROLLER_ROOT),
             base,
         };
         mk(&d.plant)?;
@@ -223,14 +239,16 @@ pub struct Tunnels {
 
 /// The arguments of one side's tunnel.
 pub fn tunnel_args(side: Side, run: &RunId, endpoint: &str) -> Vec<String> {
-    let (role, wake) = match side {
-        Side::Plant => ("--listen", run.service("y-ready")),
-        Side::Controller => ("--connect", run.service("u-ready")),
+    // Each side wakes its tunnel on what it sends and is rung for what it receives.
+    let (role, wake, ring) = match side {
+        Side::Plant => ("--listen", run.service("y-ready"), run.service("u-ready")),
+        Side::Controller => ("--connect", run.service("u-ready"), run.service("y-ready")),
     };
     vec![
         format!("{role}={endpoint}"),
         "--loopback-only".into(),
         format!("--wake-on={wake}"),
+        format!("--ring-after={ring}"),
         format!("--allow-prefix={}", run.service("")),
         format!("--node-name=link-{}-{run}", side.name()),
     ]
@@ -249,7 +267,6 @@ impl Tunnels {
                 tunnel_args(side, run, &endpoint),
             )
             .with_env(ROOT_ENV, domains.root(side).display().to_string())
-            .capturing_stderr()
             .spawn()?;
             r.wait_line("ready", TUNNEL_READY_DEADLINE, |l| {
                 l.starts_with(TUNNEL_READY)
@@ -266,7 +283,7 @@ impl Tunnels {
     }
 
     /// Stop both (SIGTERM, then SIGKILL after the launcher's grace) and
-    /// return what each bridged last.
+    /// return what each bridged during the run.
     pub fn stop(mut self) -> [Vec<String>; 2] {
         let mut last = [Vec::new(), Vec::new()];
         for (i, t) in [&mut self.plant, &mut self.controller]
@@ -274,20 +291,21 @@ impl Tunnels {
             .enumerate()
         {
             let _ = t.terminate();
-            last[i] = last_bridged(t.lines());
+            last[i] = ever_bridged(t.lines());
         }
         last
     }
 }
 
-/// The services of the last `bridged` line among `lines`.
-pub fn last_bridged(lines: &[String]) -> Vec<String> {
-    lines
+/// Every service any `bridged` line among `lines` names, sorted (the set
+/// shrinks again as the processes end and their services go).
+pub fn ever_bridged(lines: &[String]) -> Vec<String> {
+    let all: std::collections::BTreeSet<String> = lines
         .iter()
-        .rev()
-        .find_map(|l| l.strip_prefix(TUNNEL_BRIDGED))
-        .map(|rest| rest.split_whitespace().map(str::to_string).collect())
-        .unwrap_or_default()
+        .filter_map(|l| l.strip_prefix(TUNNEL_BRIDGED))
+        .flat_map(|rest| rest.split_whitespace().map(str::to_string))
+        .collect();
+    all.into_iter().collect()
 }
 
 #[cfg(test)]
@@ -307,6 +325,8 @@ mod tests {
         }
         assert!(p.contains(&format!("--wake-on={}", run.service("y-ready"))));
         assert!(c.contains(&format!("--wake-on={}", run.service("u-ready"))));
+        assert!(p.contains(&format!("--ring-after={}", run.service("u-ready"))));
+        assert!(c.contains(&format!("--ring-after={}", run.service("y-ready"))));
     }
 
     #[test]
@@ -320,14 +340,18 @@ mod tests {
     }
 
     #[test]
-    fn the_last_bridged_line_wins() {
+    fn every_service_ever_bridged_is_reported_once() {
         let lines = vec![
-            format!("{TUNNEL_BRIDGED} a(pubsub)"),
+            format!("{TUNNEL_BRIDGED} c(pubsub)"),
             "other".to_string(),
-            format!("{TUNNEL_BRIDGED} a(pubsub) b(event)"),
+            format!("{TUNNEL_BRIDGED} a(pubsub) b(event) c(pubsub)"),
+            format!("{TUNNEL_BRIDGED} "),
         ];
-        assert_eq!(last_bridged(&lines), vec!["a(pubsub)", "b(event)"]);
-        assert!(last_bridged(&[]).is_empty());
+        assert_eq!(
+            ever_bridged(&lines),
+            vec!["a(pubsub)", "b(event)", "c(pubsub)"]
+        );
+        assert!(ever_bridged(&[]).is_empty());
     }
 
     #[test]
