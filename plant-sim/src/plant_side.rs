@@ -289,6 +289,11 @@ fn joined(h: &Hello, k: u64, resume: bool, u_hold: f64) {
     });
 }
 
+/// How long a relayed plant keeps its ports after the final measurement:
+/// the relay takes it within a millisecond of the notification on an idle
+/// machine; this covers a loaded one.
+const RELAY_DRAIN: Duration = Duration::from_millis(200);
+
 /// Run the plant: wait for a controller, then `cfg.steps` periods.
 pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary, PlantSimError> {
     let ts = plant.ts();
@@ -611,6 +616,12 @@ pub fn run(cfg: &PlantConfig, plant: &mut dyn LoopPlant) -> Result<PlantSummary,
         };
         transport::publish(&ports.measurements, last)?;
         transport::notify(&ports.y_ready, l.events)?;
+        if transport::relayed() {
+            // The relay copies the final sample out of this process's shared
+            // memory when the notification wakes it; ending at once could take
+            // the sample with it. Nothing acknowledges the copy, so this is a grace.
+            std::thread::sleep(RELAY_DRAIN);
+        }
     }
     if let Some(w) = records {
         w.finish()?;

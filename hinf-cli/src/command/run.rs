@@ -492,6 +492,11 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     ctl_args.relayed = args.link.is_some();
     plant_args.controller_timeout = args.controller_timeout;
     ctl_args.plant_timeout = args.plant_timeout;
+    // Across hosts the controller cannot see whether a silent plant's
+    // process is alive: a longer default silence before it gives up.
+    if args.link.is_some() && args.plant_timeout.is_none() {
+        ctl_args.plant_timeout = Some(LINK_PLANT_TIMEOUT);
+    }
     if let Some(limit) = args.stall_limit {
         plant_args.stall_limit = limit;
         ctl_args.stall_limit = limit;
@@ -720,6 +725,11 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     .with_context(|| format!("writing {}", json_path.display()))?;
     Ok(RunOutcome { report, json_path })
 }
+
+/// The controller's default plant timeout across a link: ten periods (a
+/// loaded machine stalls the plant for a few; the local default, 1.5
+/// periods, relies on seeing the plant's process alive).
+const LINK_PLANT_TIMEOUT: Deadline = Deadline::Periods(10.0);
 
 /// µs to s.
 const MICROS_TO_S: f64 = 1e-6;
