@@ -66,7 +66,7 @@ impl Endpoints {
             }
             if loopback_only {
                 let port = e.strip_prefix(LOOPBACK_TCP);
-                if !port.is_some_and(|p| p.parse::<u16>().is_ok()) {
+                if port.is_none_or(|p| p.parse::<u16>().is_err()) {
                     return Err(PeerConfigError::NotLoopback {
                         endpoint: e.clone(),
                     });

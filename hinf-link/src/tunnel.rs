@@ -43,6 +43,10 @@ pub type ZenohTunnel = Link<ipc::Service, Tunnel<ZenohCarrier>>;
 /// within a few hellos; a running loop's samples never wait for it.
 pub const DISCOVERY_TICK: Duration = Duration::from_millis(10);
 
+/// The event id of a doorbell: iceoryx2's default, what our processes'
+/// notifiers send (their waiters take any id).
+const DOORBELL_EVENT_ID: usize = 0;
+
 /// The line a tunnel prints on stdout once it is set up (the launcher waits for it).
 pub const READY_LINE: &str = "hinf-link-tunnel: ready";
 
@@ -196,7 +200,10 @@ pub fn run(opts: &TunnelOptions) -> Result<(), TunnelError> {
         }
         if id.has_event_from(&wake_guard) {
             for b in &bells {
-                if let Err(e) = b.notify() {
+                // Skip the listeners of the link's own node: its event bridge
+                // would relay the doorbell to the peer, whose doorbell would
+                // come back (what iceoryx2's link does with its own notifications).
+                if let Err(e) = b.__internal_notify(EventId::new(DOORBELL_EVENT_ID), true) {
                     warnings.say(format!("ringing a --ring-after service: {e:?}"));
                 }
             }
