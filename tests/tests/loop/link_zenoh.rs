@@ -5,6 +5,9 @@
 //! - Lockstep across the link equals the local lockstep run bit for bit.
 //! - Our processes open the services a tunnel created (it mirrors a
 //!   remote service with the domain's defaults before our process exists).
+//! - Realtime at the paper's 20 Hz: every sample is accounted for (answered
+//!   or given the safe actuation, counted), and the extra loop delay the
+//!   plant applied on arrival is compared with the design's delay margin.
 //!
 //! The tunnel binary is built by `hinf-link/` (its own workspace) into this
 //! workspace's target directory (`.ci/run`); without it these tests fail
@@ -44,7 +47,7 @@ fn design() -> String {
 
 fn hinf_run(run_id: &str, out: &Path, extra: &[&str]) {
     let o = Command::new(bin("hinf"))
-        .args(["run", &design(), "--mode", "lockstep", "--json"])
+        .args(["run", &design(), "--json"])
         .args(["--run-id", run_id, "--out", &out.display().to_string()])
         .args(extra)
         .output()
@@ -63,8 +66,12 @@ fn lockstep_across_the_zenoh_link_equals_the_local_lockstep_run_bit_for_bit() {
     let link_id = unique_run_id("link-zenoh");
     let dir = scratch_dir(&link_id);
     let (local_out, link_out) = (dir.join("local"), dir.join("link"));
-    hinf_run(&local_id, &local_out, &[]);
-    hinf_run(&link_id, &link_out, &["--link", "zenoh"]);
+    hinf_run(&local_id, &local_out, &["--mode", "lockstep"]);
+    hinf_run(
+        &link_id,
+        &link_out,
+        &["--mode", "lockstep", "--link", "zenoh"],
+    );
 
     let local = hinf_loop::records::read(&local_out.join("run.csv")).unwrap();
     let link = hinf_loop::records::read(&link_out.join("run.csv")).unwrap();
@@ -195,5 +202,51 @@ fn the_processes_open_the_services_a_tunnel_created() {
     assert!(summary.contiguous);
     tunnels.stop();
     drop(domains);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Samples of the realtime test (10 s at ts = 0.05 s).
+const REALTIME_STEPS: &str = "200";
+
+#[test]
+fn realtime_across_the_link_accounts_for_every_sample_and_reports_the_extra_delay() {
+    let _cores = integration_tests::both_cores();
+    let run_id = unique_run_id("link-rt");
+    let dir = scratch_dir(&run_id);
+    let out = dir.join("out");
+    hinf_run(
+        &run_id,
+        &out,
+        &[
+            "--mode",
+            "realtime",
+            "--link",
+            "zenoh",
+            "--steps",
+            REALTIME_STEPS,
+        ],
+    );
+    let report = read_run_json(&out);
+    let plant = report.plant.as_ref().expect("the plant's summary");
+    let steps: u64 = REALTIME_STEPS.parse().unwrap();
+    assert_eq!(plant.samples, steps);
+    // Nothing silent: each period is answered or counted as a safe actuation.
+    assert_eq!(
+        plant.answered + plant.safe_periods,
+        plant.samples,
+        "{plant:?}"
+    );
+    assert!(plant.deadline_misses <= plant.safe_periods, "{plant:?}");
+    let link = report.link.expect("run.json has `link`");
+    let extra = link
+        .extra_delay
+        .expect("apply-on-arrival is the default across the link");
+    assert_eq!(
+        extra.samples,
+        plant.answered - 1,
+        "every answer after u[0] applied on arrival"
+    );
+    let margin = link.delay_margin_s.expect("the design's delay margin");
+    assert_eq!(link.margin_covers_max, Some(extra.max_us * 1e-6 < margin));
     std::fs::remove_dir_all(&dir).ok();
 }
