@@ -190,7 +190,7 @@ pub struct PlantArgs {
     /// --link`): create them with room for its ports.
     #[arg(long)]
     pub relayed: bool,
-    /// When u[k] takes effect: period (at k·ts) or arrival (when it comes;
+    /// When each actuation takes effect: period (at k·ts) or arrival (when it comes;
     /// realtime only).
     #[arg(long, default_value_t = Apply::Period,
           value_parser = PossibleValuesParser::new(Apply::NAMES).try_map(|s| s.parse::<Apply>()))]

@@ -102,7 +102,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "LINK",
           value_parser = PossibleValuesParser::new(LinkKind::NAMES).try_map(|s| s.parse::<LinkKind>()))]
     pub link: Option<LinkKind>,
-    /// When the plant applies u[k]: period (at k·ts) or arrival (when it
+    /// When the plant applies each actuation: period (at k·ts) or arrival (when it
     /// comes, realtime only). Default: arrival with --link in realtime, else period.
     #[arg(long, value_parser = PossibleValuesParser::new(Apply::NAMES).try_map(|s| s.parse::<Apply>()))]
     pub apply: Option<Apply>,
