@@ -367,6 +367,32 @@ pub fn run(args: RunArgs) -> CmdResult {
                 m.peak_control
             );
         }
+        if let Some(l) = &report.link {
+            let ms = |d: &hinf_loop::latency::LatencySummary| {
+                format!(
+                    "p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+                    d.p50_us / 1e3,
+                    d.p99_us / 1e3,
+                    d.max_us / 1e3
+                )
+            };
+            println!(
+                "  link ({}): round trip {}",
+                l.endpoint,
+                l.round_trip.as_ref().map_or("not measured".into(), ms)
+            );
+            if let (Some(d), Some(m)) = (&l.extra_delay, l.delay_margin_s) {
+                println!(
+                    "  extra loop delay (applied on arrival) {}; delay margin {m:.3} s {} the maximum",
+                    ms(d),
+                    if l.margin_covers_max == Some(true) {
+                        "covers"
+                    } else {
+                        "does not cover"
+                    }
+                );
+            }
+        }
         for p in &report.problems {
             println!("  NOTE: {p}");
         }
