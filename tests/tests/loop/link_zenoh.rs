@@ -10,8 +10,8 @@
 //!   plant applied on arrival is compared with the design's delay margin.
 //!
 //! The tunnel binary is built by `hinf-link/` (its own workspace) into this
-//! workspace's target directory (`.ci/run`); without it these tests fail
-//! naming the build command.
+//! workspace's target directory (`.ci/run`). Without it the tests say how
+//! to build it and pass; with `HINF_REQUIRE_LINK=1` (CI) they fail.
 
 use std::path::Path;
 use std::process::Command;
@@ -36,6 +36,25 @@ const DIRECT_STEPS: u64 = 40;
 /// Bounds a hang of a process or a tunnel (not a synchronisation: each wait
 /// returns at the line it waits for).
 const GUARD: Duration = Duration::from_secs(60);
+
+/// Set to 1 (CI does) and a missing tunnel binary fails the tests.
+const REQUIRE_ENV: &str = "HINF_REQUIRE_LINK";
+
+/// Whether the tunnel binary is there; when not, how to build it (a failure
+/// under [`REQUIRE_ENV`]).
+fn link_ready() -> bool {
+    let missing = match hinf_loop::link::tunnel_binary() {
+        Ok(_) => return true,
+        Err(e) => format!(
+            "{e}: build it with `CARGO_TARGET_DIR=$PWD/target cargo build --release --manifest-path hinf-link/Cargo.toml`"
+        ),
+    };
+    if std::env::var(REQUIRE_ENV).is_ok_and(|v| v == "1") {
+        panic!("{REQUIRE_ENV}=1 and {missing}");
+    }
+    eprintln!("SKIPPED (the link test needs the tunnel): {missing}");
+    false
+}
 
 fn design() -> String {
     workspace_root()
@@ -62,6 +81,9 @@ fn hinf_run(run_id: &str, out: &Path, extra: &[&str]) {
 
 #[test]
 fn lockstep_across_the_zenoh_link_equals_the_local_lockstep_run_bit_for_bit() {
+    if !link_ready() {
+        return;
+    }
     let local_id = unique_run_id("link-local");
     let link_id = unique_run_id("link-zenoh");
     let dir = scratch_dir(&link_id);
@@ -123,6 +145,9 @@ fn lockstep_across_the_zenoh_link_equals_the_local_lockstep_run_bit_for_bit() {
 /// the loop runs to the end.
 #[test]
 fn the_processes_open_the_services_a_tunnel_created() {
+    if !link_ready() {
+        return;
+    }
     let run_id = unique_run_id("link-open");
     let run: RunId = run_id.parse().unwrap();
     let dir = scratch_dir(&run_id);
@@ -210,6 +235,9 @@ const REALTIME_STEPS: &str = "200";
 
 #[test]
 fn realtime_across_the_link_accounts_for_every_sample_and_reports_the_extra_delay() {
+    if !link_ready() {
+        return;
+    }
     let _cores = integration_tests::both_cores();
     let run_id = unique_run_id("link-rt");
     let dir = scratch_dir(&run_id);
