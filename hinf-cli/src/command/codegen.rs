@@ -32,17 +32,14 @@ pub(crate) fn failure(e: DeployError) -> Failure {
     }
 }
 
-/// A verb that deploys refuses an exact design, naming why (exit 2).
-pub(crate) fn refuse_exact(design: &hinf::design::Design) -> Result<(), Failure> {
-    hinf::synthesis::designed::check_deployable(&design.problem)
-        .map_err(|e| Failure::Invalid(format!("design `{}`: {e}", design.name)))
-}
-
 /// Run `hinf codegen`.
 pub fn run(args: CodegenArgs) -> CmdResult {
-    refuse_exact(&hinf::design::Design::load(&args.file)?)?;
-    let g = deploy::generate(&args.file).map_err(failure)?;
-    let paths = deploy::write(&g, &args.out).map_err(failure)?;
+    let d = deploy::deploy(&args.file).map_err(failure)?;
+    let paths = deploy::write_deployment(&d, &args.out).map_err(failure)?;
+    let g = match d {
+        deploy::Deployment::Polynomial(g) => g,
+        deploy::Deployment::Exact(x) => return print_exact(&args, &x, &paths),
+    };
     let r = &g.realisation.report;
     if args.json {
         let v = json!({
@@ -81,6 +78,62 @@ pub fn run(args: CodegenArgs) -> CmdResult {
             r.error_bound.rounding
         );
         for p in &paths {
+            println!("  wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+/// `hinf codegen` of an exact design: the set and the exact law's discrete
+/// Nyquist verdict and discrete cost beside γ_exact.
+fn print_exact(
+    args: &CodegenArgs,
+    x: &deploy::ExactDeployment,
+    paths: &[PathBuf],
+) -> CmdResult {
+    let g = &x.generated;
+    if args.json {
+        let v = json!({
+            "name": x.name,
+            "scenario": "exact",
+            "files": paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+            "blob_len": g.blob.len(),
+            "version": g.set.version,
+            "design_hash": format!("{:016x}", g.set.design_hash),
+            "plant_identity": format!("{:016x}", g.set.plant_identity),
+            "format": g.set.format.to_string(),
+            "fir_taps": g.law.taps.len(),
+            "delay_samples": g.law.delay_samples,
+            "gamma_exact": x.gamma_exact,
+            "discrete_cost": g.cost.value,
+            "discrete_cost_omega": g.cost.omega,
+            "nyquist_stable": g.check.stable(),
+            "nyquist_modulus_margin": g.check.modulus_margin,
+            "quantised_loop_stable": g.check_q31.stable(),
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "{}: exact law, {} FIR taps, M {} and R {} sections, N = {} samples, {}, blob {} bytes",
+            x.name,
+            g.law.taps.len(),
+            g.law.forward_sections.len(),
+            g.law.feedback_sections.len(),
+            g.law.delay_samples,
+            g.set.format,
+            g.blob.len()
+        );
+        println!(
+            "  sampled loop with the true delay: {} (modulus margin {:.4}); Q31 tables: {}",
+            if g.check.stable() { "stable" } else { "unstable" },
+            g.check.modulus_margin,
+            if g.check_q31.stable() { "stable" } else { "unstable" },
+        );
+        println!(
+            "  discrete cost {:.6} (at {:.4} rad/s) against γ_exact {:.6}",
+            g.cost.value, g.cost.omega, x.gamma_exact
+        );
+        for p in paths {
             println!("  wrote {}", p.display());
         }
     }

@@ -70,7 +70,7 @@ struct Row {
 enum RowKind {
     /// A polynomial design.
     Polynomial(Box<Synthesis>, Box<Analysis>),
-    /// An exact design (no coefficient set yet).
+    /// An exact design (its set is the exact law's).
     Exact(Box<ExactAnalysis>),
 }
 
@@ -189,16 +189,25 @@ pub fn run(args: DemoArgs) -> CmdResult {
     let pb = spinner("discretising, quantising and generating coefficient sets");
     let coeff_dir = out.join("coefficients");
     let mut generated = Vec::new();
-    let mut skipped = Vec::new();
     for row in rows.iter().chain(std::iter::once(&tuned_row)) {
-        let RowKind::Polynomial(syn, _) = &row.kind else {
-            skipped.push(row.design.name.clone());
-            continue;
+        // The exact row deploys its exact law; its discrete cost goes in the table.
+        let (d, cost) = match &row.kind {
+            RowKind::Polynomial(syn, _) => (
+                hinf::deploy::Deployment::Polynomial(Box::new(
+                    hinf::deploy::generate_synthesis(&row.design, syn)
+                        .map_err(|e| anyhow!("{}: {e}", row.design.name))?,
+                )),
+                None,
+            ),
+            RowKind::Exact(_) => {
+                let x = hinf::deploy::generate_exact(&row.design)
+                    .map_err(|e| anyhow!("{}: {e}", row.design.name))?;
+                let cost = x.generated.cost.value;
+                (hinf::deploy::Deployment::Exact(Box::new(x)), Some(cost))
+            }
         };
-        let g = hinf::deploy::generate_synthesis(&row.design, syn)
-            .map_err(|e| anyhow!("{}: {e}", row.design.name))?;
-        hinf::deploy::write(&g, &coeff_dir).map_err(|e| anyhow!("{e}"))?;
-        generated.push((g.name.clone(), g.blob.len(), g.set.format));
+        hinf::deploy::write_deployment(&d, &coeff_dir).map_err(|e| anyhow!("{e}"))?;
+        generated.push((d.name().to_string(), d.blob().len(), d.set().format, cost));
     }
     done(
         pb,
@@ -208,16 +217,10 @@ pub fn run(args: DemoArgs) -> CmdResult {
             coeff_dir.display()
         ),
     );
-    let not_deployed = hinf::synthesis::designed::ExactNotDeployable;
-    for name in &skipped {
-        eprintln!("  skipped {name}: {not_deployed}");
-    }
-    report += "## Coefficient sets\n\n| design | format | blob bytes |\n|---|---|---|\n";
-    for (name, len, format) in &generated {
-        let _ = writeln!(report, "| {name} | {format} | {len} |");
-    }
-    for name in &skipped {
-        let _ = writeln!(report, "| {name} | — | skipped: {not_deployed} |");
+    report += "## Coefficient sets\n\n| design | format | blob bytes | discrete cost (exact law) |\n|---|---|---|---|\n";
+    for (name, len, format, cost) in &generated {
+        let cost = cost.map_or("—".to_string(), |c| format!("{c:.4}"));
+        let _ = writeln!(report, "| {name} | {format} | {len} | {cost} |");
     }
     let _ = writeln!(
         report,

@@ -69,25 +69,22 @@ pub fn run(args: ResponseArgs) -> CmdResult {
         .map_err(|e| Failure::Invalid(e.to_string()))?;
     let (design, designed) = crate::synth::load_designed(&args.file)?;
     let syn = match designed {
-        Designed::Polynomial(syn) => Some(syn),
+        Designed::Polynomial(syn) => syn,
         Designed::Exact(e) if !args.discrete => {
             let points = hinf::analysis::exact_loop::continuous_response(&e, &range);
             return print_points(&args, &design, &points, None, Some(e.controller.delay));
         }
-        Designed::Exact(_) => None,
-    };
-    let Some(syn) = syn else {
-        return Err(Failure::Invalid(
-            hinf::synthesis::designed::ExactNotDeployable.to_string(),
-        ));
+        Designed::Exact(e) => {
+            // The deployed exact law's set, evaluated like any other set.
+            let x = hinf::deploy::generate_exact(&design).map_err(crate::codegen::failure)?;
+            let set = &x.generated.set;
+            let points = discrete_points(&design, set, &range)?;
+            return print_points(&args, &design, &points, Some(set.ts), Some(e.controller.delay));
+        }
     };
     let (points, ts) = if args.discrete {
         let g = hinf::deploy::generate_synthesis(&design, &syn).map_err(crate::codegen::failure)?;
-        let points = discrete_response(&design, &g.set, &range).map_err(|e| match e {
-            DeployedResponseError::Range(r) => Failure::Invalid(r.to_string()),
-            DeployedResponseError::Plant(p) => Failure::Other(anyhow::anyhow!("{p}")),
-        })?;
-        (points, Some(g.set.ts))
+        (discrete_points(&design, &g.set, &range)?, Some(g.set.ts))
     } else {
         (continuous_response(&syn, &range), None)
     };
@@ -98,6 +95,18 @@ pub fn run(args: ResponseArgs) -> CmdResult {
         ts,
         design.problem.smith_model_delay(),
     )
+}
+
+/// The deployed set's sampled-loop response.
+fn discrete_points(
+    design: &hinf::design::Design,
+    set: &controller_core::CoefficientSet,
+    range: &FrequencyRange,
+) -> Result<Vec<ResponsePoint>, Failure> {
+    discrete_response(design, set, range).map_err(|e| match e {
+        DeployedResponseError::Range(r) => Failure::Invalid(r.to_string()),
+        DeployedResponseError::Plant(p) => Failure::Other(anyhow::anyhow!("{p}")),
+    })
 }
 
 /// Print the points as `--json` or CSV; `model_delay` is the Smith

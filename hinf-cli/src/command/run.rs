@@ -256,7 +256,7 @@ fn controller_blob(
     out: &Path,
     model_delay_override: bool,
 ) -> Result<PathBuf, Failure> {
-    let generated = match hinf::deploy::generate_design(design) {
+    let generated = match hinf::deploy::deploy_design(design) {
         Err(hinf::deploy::DeployError::Discretise {
             source: source @ hinf::deploy::discretise::DiscretiseError::Unstable { .. },
             ..
@@ -270,13 +270,13 @@ fn controller_blob(
             );
             let mut nominal = design.clone();
             nominal.problem.plant.delay = model_delay;
-            hinf::deploy::generate_design(&nominal)
+            hinf::deploy::deploy_design(&nominal)
         }
         other => other,
     }
     .map_err(|e| Failure::Invalid(e.to_string()))?;
     let path = out.join(CONTROLLER_BLOB);
-    std::fs::write(&path, &generated.blob)
+    std::fs::write(&path, generated.blob())
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(path)
 }
@@ -405,7 +405,6 @@ pub fn run(args: RunArgs) -> CmdResult {
 /// run.json and run.svg into `args.out`. Prints nothing on stdout.
 pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     let mut design = Design::load(&args.file)?;
-    crate::codegen::refuse_exact(&design)?;
     if let Some(t2) = args.model_delay {
         match &mut design.problem.scenario {
             Scenario::Smith { model_delay, .. } if t2.is_finite() && t2 >= 0.0 => *model_delay = t2,

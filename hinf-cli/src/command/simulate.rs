@@ -87,9 +87,8 @@ fn sim_failure(e: SimError) -> Failure {
 /// codegen rejects is invalid input here too (exit 2), as is a plant that
 /// cannot be sampled at the design's ts or a run longer than
 /// `MAX_SIM_SAMPLES` samples.
-fn discrete_run(d: &Design, syn: &hinf::synthesis::Synthesis) -> Result<SimResult, Failure> {
-    let generated = hinf::deploy::generate_synthesis(d, syn).map_err(crate::codegen::failure)?;
-    let res = deployed_step_response(d, &generated.set).map_err(|e| match e {
+fn discrete_run(d: &Design, set: &controller_core::CoefficientSet) -> Result<SimResult, Failure> {
+    let res = deployed_step_response(d, set).map_err(|e| match e {
         DeployedRunError::Plant(_) | DeployedRunError::TooLong(_) => {
             Failure::Invalid(format!("design `{}`: {e}", d.name))
         }
@@ -109,19 +108,20 @@ fn discrete_run(d: &Design, syn: &hinf::synthesis::Synthesis) -> Result<SimResul
 /// Run `hinf simulate`.
 pub fn run(args: SimulateArgs) -> CmdResult {
     let design = Design::load(&args.file)?;
-    if args.discrete {
-        crate::codegen::refuse_exact(&design)?;
-    } else if let hinf::design::Scenario::Exact { .. } = design.problem.scenario {
+    let exact = matches!(design.problem.scenario, hinf::design::Scenario::Exact { .. });
+    if exact && !args.discrete {
         return Err(Failure::Invalid(format!(
             "design `{}`: scenario exact: {}",
             design.name,
             hinf::analysis::exact_loop::STEP_UNAVAILABLE
         )));
     }
-    let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
     let run: SimResult = if args.discrete {
-        discrete_run(&design, &syn)?
+        // Either kind: the deployed set, stepped by controller-core's runtime.
+        let d = hinf::deploy::deploy_design(&design).map_err(crate::codegen::failure)?;
+        discrete_run(&design, d.set())?
     } else {
+        let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
         simulate(&syn, &design.sim).map_err(sim_failure)?
     };
     let kind = if args.discrete {

@@ -114,6 +114,15 @@ pub enum DeployError {
         /// What went wrong with it.
         source: Box<DeployError>,
     },
+    /// The exact law of a `scenario = "exact"` design failed (its synthesis,
+    /// discretisation, Nyquist test with the true delay or set).
+    #[error("design `{name}`: scenario \"exact\": {source}")]
+    Exact {
+        /// The design's name.
+        name: String,
+        /// The problem.
+        source: ExactDeployError,
+    },
     /// Writing or listing files failed.
     #[error("{path}: {source}")]
     Io {
@@ -138,8 +147,124 @@ impl DeployError {
             | DeployError::Set { .. }
             | DeployError::PlantIdentity { .. } => true,
             DeployError::Synthesis { source, .. } => source.is_invalid_design(),
+            DeployError::Exact { source, .. } => source.is_invalid_design(),
             DeployError::File { source, .. } => source.is_invalid_design(),
             DeployError::Blob { .. } | DeployError::Io { .. } => false,
+        }
+    }
+}
+
+/// Where an exact design's deployment failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ExactDeployError {
+    /// The exact theory refused the problem or failed.
+    #[error(transparent)]
+    Synthesis(crate::exact::ExactError),
+    /// The discrete law, its loop check or its set failed.
+    #[error(transparent)]
+    Law(exact_law::ExactLawError),
+}
+
+impl ExactDeployError {
+    /// True when the design must change: the theory refuses it, or its law
+    /// fails a check of the design's settings (sampling, sizes, loop).
+    pub fn is_invalid_design(&self) -> bool {
+        match self {
+            ExactDeployError::Synthesis(e) => e.is_invalid_design(),
+            ExactDeployError::Law(e) => !matches!(
+                e,
+                exact_law::ExactLawError::Reduction { .. }
+                    | exact_law::ExactLawError::NonFiniteTap { .. }
+                    | exact_law::ExactLawError::Blob(_)
+            ),
+        }
+    }
+}
+
+/// Everything generated for one exact design (`scenario = "exact"`).
+#[derive(Clone, Debug)]
+pub struct ExactDeployment {
+    /// The design's name.
+    pub name: String,
+    /// The Rust identifier of its module.
+    pub ident: String,
+    /// γ_exact of the continuous optimum.
+    pub gamma_exact: f64,
+    /// The set, blob, source, discrete law, its Nyquist tests and cost.
+    pub generated: exact_law::ExactGenerated,
+    /// The report (γ_exact, the discrete cost, the Nyquist verdicts) as pretty JSON.
+    pub report_json: String,
+}
+
+/// The JSON report of an exact design's deployment.
+#[derive(Serialize)]
+struct ExactReportFile<'a> {
+    name: &'a str,
+    design_hash: String,
+    plant_identity: String,
+    scenario: &'static str,
+    ts: f64,
+    format: String,
+    gamma_exact: f64,
+    discrete_cost: exact_law::Cost,
+    nyquist: exact_law::ExactLoopCheck,
+    nyquist_q31: exact_law::ExactLoopCheck,
+    fir_taps: usize,
+    delay_samples: usize,
+    allpass_delay: f64,
+}
+
+/// A deployed design of either kind: the polynomial pipeline ([`Generated`])
+/// or the exact law ([`ExactDeployment`]).
+#[derive(Clone, Debug)]
+pub enum Deployment {
+    /// Scenarios neglect, pade, smith.
+    Polynomial(Box<Generated>),
+    /// Scenario exact.
+    Exact(Box<ExactDeployment>),
+}
+
+impl Deployment {
+    /// The design's name.
+    pub fn name(&self) -> &str {
+        match self {
+            Deployment::Polynomial(g) => &g.name,
+            Deployment::Exact(x) => &x.name,
+        }
+    }
+    /// The Rust identifier of its module.
+    pub fn ident(&self) -> &str {
+        match self {
+            Deployment::Polynomial(g) => &g.ident,
+            Deployment::Exact(x) => &x.ident,
+        }
+    }
+    /// The coefficient set.
+    pub fn set(&self) -> &CoefficientSet {
+        match self {
+            Deployment::Polynomial(g) => &g.set,
+            Deployment::Exact(x) => &x.generated.set,
+        }
+    }
+    /// The blob of the set.
+    pub fn blob(&self) -> &[u8] {
+        match self {
+            Deployment::Polynomial(g) => &g.blob,
+            Deployment::Exact(x) => &x.generated.blob,
+        }
+    }
+    /// The module body (const items).
+    pub fn rust_source(&self) -> &str {
+        match self {
+            Deployment::Polynomial(g) => &g.rust_source,
+            Deployment::Exact(x) => &x.generated.rust_source,
+        }
+    }
+    /// The report as pretty JSON.
+    pub fn report_json(&self) -> &str {
+        match self {
+            Deployment::Polynomial(g) => &g.report_json,
+            Deployment::Exact(x) => &x.report_json,
         }
     }
 }
@@ -392,7 +517,64 @@ pub fn generate_design(design: &Design) -> Result<Generated, DeployError> {
     generate_synthesis(design, &syn)
 }
 
-/// Generate everything for a design file.
+/// Deploy the exact controller of a design: [`exact_law::generate`] with the
+/// controller of [`synthesis::designed::exact_synthesis`].
+pub fn generate_exact(design: &Design) -> Result<ExactDeployment, DeployError> {
+    design.check_name().map_err(DeployError::Design)?;
+    let name = design.name.clone();
+    let fail = |source| DeployError::Exact {
+        name: name.clone(),
+        source,
+    };
+    let syn = synthesis::designed::exact_synthesis(&design.problem)
+        .map_err(|e| fail(ExactDeployError::Synthesis(e)))?;
+    let g = exact_law::generate(design, &syn.controller)
+        .map_err(|e| fail(ExactDeployError::Law(e)))?;
+    let report = ExactReportFile {
+        name: &name,
+        design_hash: format!("{:016x}", g.set.design_hash),
+        plant_identity: format!("{:016x}", g.set.plant_identity),
+        scenario: design.problem.scenario_name(),
+        ts: g.law.ts,
+        format: g.set.format.to_string(),
+        gamma_exact: syn.gamma.value,
+        discrete_cost: g.cost,
+        nyquist: g.check,
+        nyquist_q31: g.check_q31,
+        fir_taps: g.law.taps.len(),
+        delay_samples: g.law.delay_samples,
+        allpass_delay: g.law.allpass_delay,
+    };
+    let report_json =
+        serde_json::to_string_pretty(&report).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+    Ok(ExactDeployment {
+        ident: ident(&name),
+        name,
+        gamma_exact: syn.gamma.value,
+        generated: g,
+        report_json,
+    })
+}
+
+/// Deploy a design of any scenario: [`generate_exact`] for `exact`,
+/// [`generate_design`] (unchanged) for the others.
+pub fn deploy_design(design: &Design) -> Result<Deployment, DeployError> {
+    match design.problem.scenario {
+        crate::design::Scenario::Exact { .. } => {
+            Ok(Deployment::Exact(Box::new(generate_exact(design)?)))
+        }
+        _ => Ok(Deployment::Polynomial(Box::new(generate_design(design)?))),
+    }
+}
+
+/// [`deploy_design`] of a design file.
+pub fn deploy(design_path: &Path) -> Result<Deployment, DeployError> {
+    let design = Design::load(design_path).map_err(DeployError::Design)?;
+    deploy_design(&design)
+}
+
+/// Generate everything for a design file (polynomial scenarios; an exact
+/// design is refused by the synthesis, use [`deploy`]).
 pub fn generate(design_path: &Path) -> Result<Generated, DeployError> {
     let design = Design::load(design_path).map_err(DeployError::Design)?;
     generate_design(&design)
@@ -411,18 +593,33 @@ pub(crate) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> DeployError + '_
 /// of that alphabet, which cannot hold a path separator or start with a dot,
 /// becomes a file name, so the files land in `dir` itself.
 pub fn write(g: &Generated, dir: &Path) -> Result<[PathBuf; 3], DeployError> {
-    crate::design::check_name(&g.name).map_err(|rule| {
+    write_files(&g.name, &g.rust_source, &g.blob, &g.report_json, dir)
+}
+
+/// [`write`] for a deployment of either kind.
+pub fn write_deployment(d: &Deployment, dir: &Path) -> Result<[PathBuf; 3], DeployError> {
+    write_files(d.name(), d.rust_source(), d.blob(), d.report_json(), dir)
+}
+
+fn write_files(
+    name: &str,
+    rust_source: &str,
+    blob: &[u8],
+    report_json: &str,
+    dir: &Path,
+) -> Result<[PathBuf; 3], DeployError> {
+    crate::design::check_name(name).map_err(|rule| {
         DeployError::Design(DesignError::Name {
-            name: g.name.clone(),
+            name: name.to_string(),
             rule,
         })
     })?;
     std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let rs = dir.join(format!("{}.rs", g.name));
-    let bin = dir.join(format!("{}.bin", g.name));
-    let json = dir.join(format!("{}.report.json", g.name));
-    std::fs::write(&rs, &g.rust_source).map_err(io(&rs))?;
-    std::fs::write(&bin, &g.blob).map_err(io(&bin))?;
-    std::fs::write(&json, &g.report_json).map_err(io(&json))?;
+    let rs = dir.join(format!("{name}.rs"));
+    let bin = dir.join(format!("{name}.bin"));
+    let json = dir.join(format!("{name}.report.json"));
+    std::fs::write(&rs, rust_source).map_err(io(&rs))?;
+    std::fs::write(&bin, blob).map_err(io(&bin))?;
+    std::fs::write(&json, report_json).map_err(io(&json))?;
     Ok([rs, bin, json])
 }

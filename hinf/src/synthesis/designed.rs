@@ -88,20 +88,3 @@ impl Designed {
         }
     }
 }
-
-/// A verb that deploys (discretises, generates code, runs the loop) was
-/// given an exact design: the discretisation of its finite-memory block is
-/// not wired in yet.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "scenario exact: deployment not wired yet (discretising its finite-memory block is not implemented; synth, analyze, response and --export work on it)"
-)]
-pub struct ExactNotDeployable;
-
-/// `Err` for a problem of scenario `exact`, which no deploying verb takes yet.
-pub fn check_deployable(problem: &Problem) -> Result<(), ExactNotDeployable> {
-    match problem.scenario {
-        Scenario::Exact { .. } => Err(ExactNotDeployable),
-        _ => Ok(()),
-    }
-}
