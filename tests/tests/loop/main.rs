@@ -7,6 +7,7 @@ mod foreign_services;
 mod link_zenoh;
 mod loop_cli;
 mod loop_faults;
+mod loop_exact;
 mod loop_lockstep;
 mod loop_realtime;
 mod other_users;
