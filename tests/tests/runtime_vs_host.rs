@@ -1,7 +1,8 @@
 //! controller-core's runtime against hinf's independent f64 law (direct
 //! polynomial form of C0(z), G0(z) and the delayed model), on every design in
 //! designs/: f64 to 1e-12, f32 to 1e-5 of max |u|, Q31 within the quantisation
-//! report's bound.
+//! report's bound; an exact design's set against hinf's stepper of its discrete law, each
+//! in its own closed loop.
 //!
 //! The inputs are a realistic (r, y) record: a closed-loop run of the host law
 //! on the exact discrete plant with measurement noise; both laws are then fed
@@ -11,6 +12,7 @@
 //! law against a Tustin discretisation of C0(s) done here by hand.
 
 use controller_core::NumberFormat;
+use hinf::deploy::exact_law::HostStepper;
 use hinf::deploy::{self, Generated};
 use hinf::design::{Design, Scenario};
 use hinf::sim::plant::{DiscretePlant, PlantOverrides};
@@ -112,6 +114,55 @@ fn check(d: &Design) {
     );
 }
 
+/// hinf's exact-law stepper as a loop law (it takes e = r − y).
+struct HostExact(HostStepper);
+
+impl ControlLaw for HostExact {
+    fn step(&mut self, r: f64, y: f64) -> f64 {
+        self.0.step(r - y)
+    }
+}
+
+/// An exact design's deployed set, run by controller-core's runtime in each format in a
+/// closed loop with the noise-free sampled plant, against hinf's independent stepper of the
+/// discrete law ([`HostStepper`]) in a loop of its own (the law's integrator is implicit: a
+/// law fed another loop's steady error would ramp). Tolerances are those of
+/// hinf/tests/deploy/exact_law.rs (same law structure, same sensitivity near z = 1).
+fn check_exact(d: &Design) {
+    /// f64: increment-form sections against textbook DF1 (fig5-exact: 1.6e-12 of max |u|).
+    const F64_REL: f64 = 1e-11;
+    /// f32: coefficient sensitivity of M's and R's poles near z = 1 (fig5-exact: 6.8e-4).
+    const F32_REL: f64 = 1e-3;
+    /// Q31: the same sensitivity in Q2.29 (fig5-exact: 1.2e-3).
+    const Q31_REL: f64 = 5e-3;
+    let x = deploy::generate_exact(d).unwrap();
+    let g = &x.generated;
+    let run = |law: &mut dyn ControlLaw| -> Vec<f64> {
+        let mut plant = DiscretePlant::from_design(d, &PlantOverrides::default()).unwrap();
+        stepper::run(&mut plant, law, |_| 1.0, STEPS)
+            .iter()
+            .map(|r| r.u)
+            .collect()
+    };
+    let host = run(&mut HostExact(HostStepper::new(&g.law)));
+    let u_peak = host.iter().map(|u| u.abs()).fold(0.0, f64::max);
+    assert!(u_peak > 0.1, "{}: the loop is driven", d.name);
+    for (format, rel) in [
+        (NumberFormat::F64, F64_REL),
+        (NumberFormat::F32, F32_REL),
+        (NumberFormat::Q31, Q31_REL),
+    ] {
+        let u = run(&mut RuntimeLaw::with_format(&g.set, format).unwrap());
+        let e = host
+            .iter()
+            .zip(&u)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        eprintln!("{} {format}: max |u − u_host| = {:.2e} of max |u| {u_peak:.4}", d.name, e / u_peak);
+        assert!(e <= rel * u_peak, "{} {format}: {e:e} > {rel:e}·{u_peak}", d.name);
+    }
+}
+
 #[test]
 fn every_design_runtime_matches_the_host_law() {
     let dir = format!("{}/../designs", env!("CARGO_MANIFEST_DIR"));
@@ -130,8 +181,9 @@ fn every_design_runtime_matches_the_host_law() {
     );
     for n in &names {
         let d = design(n);
-        // Exact designs have no deployed law until their deployment is wired.
-        if !matches!(d.problem.scenario, Scenario::Exact { .. }) {
+        if matches!(d.problem.scenario, Scenario::Exact { .. }) {
+            check_exact(&d);
+        } else {
             check(&d);
         }
     }
