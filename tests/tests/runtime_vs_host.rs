@@ -158,8 +158,16 @@ fn check_exact(d: &Design) {
             .zip(&u)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        eprintln!("{} {format}: max |u − u_host| = {:.2e} of max |u| {u_peak:.4}", d.name, e / u_peak);
-        assert!(e <= rel * u_peak, "{} {format}: {e:e} > {rel:e}·{u_peak}", d.name);
+        eprintln!(
+            "{} {format}: max |u − u_host| = {:.2e} of max |u| {u_peak:.4}",
+            d.name,
+            e / u_peak
+        );
+        assert!(
+            e <= rel * u_peak,
+            "{} {format}: {e:e} > {rel:e}·{u_peak}",
+            d.name
+        );
     }
 }
 

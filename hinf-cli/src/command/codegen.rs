@@ -86,11 +86,7 @@ pub fn run(args: CodegenArgs) -> CmdResult {
 
 /// `hinf codegen` of an exact design: the set and the exact law's discrete
 /// Nyquist verdict and discrete cost beside γ_exact.
-fn print_exact(
-    args: &CodegenArgs,
-    x: &deploy::ExactDeployment,
-    paths: &[PathBuf],
-) -> CmdResult {
+fn print_exact(args: &CodegenArgs, x: &deploy::ExactDeployment, paths: &[PathBuf]) -> CmdResult {
     let g = &x.generated;
     if args.json {
         let v = json!({
@@ -125,9 +121,17 @@ fn print_exact(
         );
         println!(
             "  sampled loop with the true delay: {} (modulus margin {:.4}); Q31 tables: {}",
-            if g.check.stable() { "stable" } else { "unstable" },
+            if g.check.stable() {
+                "stable"
+            } else {
+                "unstable"
+            },
             g.check.modulus_margin,
-            if g.check_q31.stable() { "stable" } else { "unstable" },
+            if g.check_q31.stable() {
+                "stable"
+            } else {
+                "unstable"
+            },
         );
         println!(
             "  discrete cost {:.6} (at {:.4} rad/s) against γ_exact {:.6}",

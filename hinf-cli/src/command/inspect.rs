@@ -49,6 +49,18 @@ pub fn to_json(s: &CoefficientSet) -> serde_json::Value {
             "controller": q.controller.iter().map(|s| s.to_array()).collect::<Vec<_>>(),
             "model": q.model.iter().map(|s| s.to_array()).collect::<Vec<_>>(),
             "delayed_model": q.delayed_model.as_ref().map(|v| v.iter().map(|s| s.to_array()).collect::<Vec<_>>()),
+            "exact": q.exact.as_ref().map(|x| json!({
+                "tap_frac_bits": x.tap_frac_bits,
+                "x_full_scale": x.x_full_scale,
+                "e_gain": x.e_gain,
+                "taps": x.taps.iter().collect::<Vec<_>>(),
+                "delayed_feedback": x.delayed_feedback.iter().map(|s| s.to_array()).collect::<Vec<_>>(),
+            })),
+        })),
+        "exact": s.exact.as_ref().map(|x| json!({
+            "taps": x.taps.iter().collect::<Vec<_>>(),
+            "delayed_feedback": cascade_json(&x.delayed_feedback),
+            "delay_samples": x.delay_samples,
         })),
     })
 }

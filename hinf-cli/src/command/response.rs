@@ -79,7 +79,13 @@ pub fn run(args: ResponseArgs) -> CmdResult {
             let x = hinf::deploy::generate_exact(&design).map_err(crate::codegen::failure)?;
             let set = &x.generated.set;
             let points = discrete_points(&design, set, &range)?;
-            return print_points(&args, &design, &points, Some(set.ts), Some(e.controller.delay));
+            return print_points(
+                &args,
+                &design,
+                &points,
+                Some(set.ts),
+                Some(e.controller.delay),
+            );
         }
     };
     let (points, ts) = if args.discrete {

@@ -108,7 +108,10 @@ fn discrete_run(d: &Design, set: &controller_core::CoefficientSet) -> Result<Sim
 /// Run `hinf simulate`.
 pub fn run(args: SimulateArgs) -> CmdResult {
     let design = Design::load(&args.file)?;
-    let exact = matches!(design.problem.scenario, hinf::design::Scenario::Exact { .. });
+    let exact = matches!(
+        design.problem.scenario,
+        hinf::design::Scenario::Exact { .. }
+    );
     if exact && !args.discrete {
         return Err(Failure::Invalid(format!(
             "design `{}`: scenario exact: {}",

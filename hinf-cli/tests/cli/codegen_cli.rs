@@ -116,22 +116,22 @@ fn an_invalid_design_is_invalid_input() {
 fn generate_dir_writes_every_design_and_the_index() {
     let out = scratch("dir");
     let files = hinf::codegen::write_dir(&designs(), &out).unwrap();
-    // Every design but the exact ones, whose deployment is not wired yet.
+    // Every design, the exact ones with the exact law's set.
     let all_files = hinf::codegen::design_files(&designs()).unwrap();
-    let n = all_files
-        .iter()
-        .filter(|p| {
-            let d = hinf::design::Design::load(p).unwrap();
-            hinf::synthesis::designed::check_deployable(&d.problem).is_ok()
-        })
-        .count();
-    assert!(n < all_files.len(), "designs/fig5-exact.toml is skipped");
-    assert_eq!(files.len(), n);
+    assert_eq!(files.len(), all_files.len());
     let all = std::fs::read_to_string(out.join("all.rs")).unwrap();
     for f in &files {
-        assert!(all.contains(&format!("pub mod {} {{", f.generated.ident)));
-        let blob = std::fs::read(out.join(format!("{}.bin", f.generated.name))).unwrap();
-        assert_eq!(CoefficientSet::from_blob(&blob).unwrap(), f.generated.set);
+        assert!(all.contains(&format!("pub mod {} {{", f.generated.ident())));
+        let blob = std::fs::read(out.join(format!("{}.bin", f.generated.name()))).unwrap();
+        assert_eq!(
+            &CoefficientSet::from_blob(&blob).unwrap(),
+            f.generated.set()
+        );
     }
+    let exact = files
+        .iter()
+        .find(|f| f.generated.name() == "fig5-exact")
+        .expect("designs/fig5-exact.toml is generated");
+    assert!(exact.generated.set().exact.is_some(), "with the exact law");
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -1,6 +1,7 @@
 //! `scenario = "exact"` on the command line: `synth` (text, `--json`,
 //! `--export`), `analyze`, `response`, and the typed refusals (a key of
-//! another scenario, an integrating plant, the deploying verbs).
+//! another scenario, an integrating plant, the continuous step simulation),
+//! and the deploying verbs (codegen, inspect, response and simulate --discrete).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -205,26 +206,79 @@ fn an_integrating_plant_is_refused_with_the_theory_s_reason() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// The deploying verbs take an exact design: codegen writes a version-3 blob with the
+/// exact law (`hinf inspect` decodes it), its JSON puts the discrete cost beside
+/// γ_exact, `response --discrete` and `simulate --discrete` run the deployed set; the
+/// continuous step simulation is still refused, by name.
 #[test]
-fn the_deploying_verbs_refuse_an_exact_design() {
+fn the_deploying_verbs_deploy_an_exact_design() {
+    /// The discrete law's cost against γ_exact, relative: the ZOH's half-sample lag costs
+    /// O(ω·ts/2) at the functional's peak, 0.22 rad/s · 0.025 s ≈ 5e-3 (measured 3.4e-3).
+    const COST_REL: f64 = 1e-2;
     let dir = scratch("deploy");
     let out_dir = dir.join("out");
     let d = repo_design();
-    for args in [
-        vec!["codegen", d.as_str(), "--out", out_dir.to_str().unwrap()],
-        vec!["simulate", d.as_str(), "--discrete"],
-        vec!["response", d.as_str(), "--discrete"],
-        vec!["run", d.as_str(), "--mode", "lockstep"],
-    ] {
-        let out = hinf(&args);
-        assert_eq!(out.status.code(), Some(2), "{args:?}");
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            err.contains("scenario exact: deployment not wired yet"),
-            "{args:?}: {err}"
-        );
-    }
-    assert!(!out_dir.exists(), "nothing written");
+    let out = hinf(&["codegen", &d, "--out", out_dir.to_str().unwrap(), "--json"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["scenario"], "exact");
+    assert_eq!(v["nyquist_stable"], true);
+    assert_eq!(v["quantised_loop_stable"], true);
+    let (gamma, cost) = (
+        v["gamma_exact"].as_f64().unwrap(),
+        v["discrete_cost"].as_f64().unwrap(),
+    );
+    // The deployed law's cost is the optimum's to the sampling's size.
+    assert!(
+        (cost - gamma).abs() <= COST_REL * gamma,
+        "{cost} vs γ_exact {gamma}"
+    );
+    let blob = out_dir.join("fig5-exact.bin");
+    let out = hinf(&["inspect", blob.to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(0));
+    let set: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(set["valid"], true);
+    assert_eq!(set["version"], 3);
+    assert_eq!(
+        set["exact"]["taps"].as_array().unwrap().len() as u64,
+        v["fir_taps"].as_u64().unwrap()
+    );
+    assert_eq!(set["exact"]["delay_samples"], v["delay_samples"]);
+    assert!(
+        set["q31"]["exact"].is_object(),
+        "Q31 tables of the exact law"
+    );
+
+    let out = hinf(&["response", &d, "--discrete", "--json", "--points", "20"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["discrete"], true);
+    assert_eq!(r["points"].as_array().unwrap().len(), 20);
+
+    let out = hinf(&["simulate", &d, "--discrete", "--json"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["step"]["settled"], true, "{s}");
+
+    let out = hinf(&["simulate", &d]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("scenario exact"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

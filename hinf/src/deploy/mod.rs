@@ -528,8 +528,8 @@ pub fn generate_exact(design: &Design) -> Result<ExactDeployment, DeployError> {
     };
     let syn = synthesis::designed::exact_synthesis(&design.problem)
         .map_err(|e| fail(ExactDeployError::Synthesis(e)))?;
-    let g = exact_law::generate(design, &syn.controller)
-        .map_err(|e| fail(ExactDeployError::Law(e)))?;
+    let g =
+        exact_law::generate(design, &syn.controller).map_err(|e| fail(ExactDeployError::Law(e)))?;
     let report = ExactReportFile {
         name: &name,
         design_hash: format!("{:016x}", g.set.design_hash),

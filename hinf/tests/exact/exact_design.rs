@@ -12,9 +12,7 @@ use hinf::design::{Problem, Scenario};
 use hinf::exact::ExactError;
 use hinf::exact::nyquist::loop_count;
 use hinf::model::poly::Poly;
-use hinf::synthesis::designed::{
-    Designed, DesignedError, ExactSynthesis, check_deployable, design, exact_synthesis,
-};
+use hinf::synthesis::designed::{Designed, DesignedError, ExactSynthesis, design, exact_synthesis};
 use hinf::synthesis::{SynthError, synthesize};
 
 use crate::common::load;
@@ -184,14 +182,12 @@ fn the_polynomial_synthesis_refuses_an_exact_problem() {
     assert!(matches!(e, SynthError::ExactScenario), "{e:?}");
     assert!(e.is_invalid_design());
     assert!(e.to_string().contains("scenario = \"exact\""), "{e}");
-    assert!(check_deployable(&p).is_err());
     // A polynomial scenario goes through design() to the same synthesis.
     let neglect = load("fig5-k50").problem;
     let Designed::Polynomial(s) = design(&neglect).unwrap() else {
         panic!("neglect dispatched to the exact synthesis")
     };
     assert_eq!(*s, synthesize(&neglect).unwrap());
-    assert!(check_deployable(&neglect).is_ok());
 }
 
 /// An integrating plant: the exact theory's typed refusal, as an invalid design.
