@@ -6,6 +6,7 @@ mod foreign;
 mod foreign_services;
 mod link_zenoh;
 mod loop_cli;
+mod loop_exact;
 mod loop_faults;
 mod loop_lockstep;
 mod loop_realtime;
