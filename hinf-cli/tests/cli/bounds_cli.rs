@@ -8,6 +8,7 @@
 //! (an 8 PB or 80 GB allocation), spun for ever, took minutes or wrote outside
 //! `--out`: each test here failed on that code.
 
+use controller_core::blob::MAX_BLOB_LEN;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::mpsc;
@@ -443,12 +444,19 @@ fn a_blob_file_is_measured_before_it_is_read() {
     refused(
         &hinf(&["inspect", big.to_str().unwrap()]),
         "100 MB",
-        &["100000000 bytes (not read)", "MAX_BLOB_LEN = 2584"],
+        &[
+            "100000000 bytes (not read)",
+            &format!("MAX_BLOB_LEN = {MAX_BLOB_LEN}"),
+        ],
     );
     // An endless input without a length: read up to one byte past the limit.
     // The old code read /dev/zero until memory ran out.
     let o = hinf(&["inspect", "/dev/zero", "--json"]);
-    refused(&o, "/dev/zero", &["read stopped at 2585"]);
+    refused(
+        &o,
+        "/dev/zero",
+        &[&format!("read stopped at {}", MAX_BLOB_LEN + 1)],
+    );
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["valid"], false);
     assert_eq!(v["kind"], "TooLong");

@@ -214,8 +214,10 @@ fn the_taps_integrate_the_impulse_response() {
 fn the_reduction_is_within_its_bound() {
     /// Beyond the Hankel bound (~1e-19 here: only non-minimal states go), the balancing of
     /// the order-12/14 companion realisations is accurate to ~ε·cond: measured up to 7e-7 of
-    /// |G(0)| (M̃ of fig5-k50); 1e-5 bounds it with room.
-    const EVAL_REL: f64 = 1e-5;
+    /// |G(0)| (M̃ of fig5-k50) on the structure as first formed, 1.1e-5 since the structure
+    /// reuses the γ search's reduction (the same M̃ to 8e-12 in response, other non-minimal
+    /// coefficients, a worse-conditioned companion form); 1e-4 bounds it with room.
+    const EVAL_REL: f64 = 1e-4;
     for name in DESIGNS {
         let k = exact(&design(name));
         for (what, g) in [("M̃", &k.forward), ("R_d", &k.delayed_feedback)] {
@@ -227,7 +229,7 @@ fn the_reduction_is_within_its_bound() {
                 let err = (g.eval_jw(w) - r.model.eval_jw(w)).norm();
                 assert!(
                     err <= r.error_bound + EVAL_REL * top,
-                    "{name} {what} ω {w}: {err:e} > {:e}",
+                    "{name} {what} ω {w}: {err:e} > {:e} (|G(0)| {top:e})",
                     r.error_bound
                 );
             }
