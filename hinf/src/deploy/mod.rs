@@ -596,7 +596,7 @@ pub fn write(g: &Generated, dir: &Path) -> Result<[PathBuf; 3], DeployError> {
     write_files(&g.name, &g.rust_source, &g.blob, &g.report_json, dir)
 }
 
-/// [`write`] for a deployment of either kind.
+/// [`write()`] for a deployment of either kind.
 pub fn write_deployment(d: &Deployment, dir: &Path) -> Result<[PathBuf; 3], DeployError> {
     write_files(d.name(), d.rust_source(), d.blob(), d.report_json(), dir)
 }
