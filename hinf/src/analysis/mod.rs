@@ -6,6 +6,7 @@
 pub mod certificate;
 pub mod delay_nyquist;
 pub mod exact_loop;
+pub mod exact_step;
 pub mod margins;
 pub mod metrics;
 pub mod response;

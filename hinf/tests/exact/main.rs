@@ -8,4 +8,5 @@ mod exact_design;
 mod exact_errors;
 mod exact_limits;
 mod exact_pade;
+mod exact_step;
 mod exact_structure;
