@@ -20,7 +20,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use crate::command::run;
 use crate::{CmdResult, Failure};
 use hinf::analysis::certificate::Form;
-use hinf::analysis::exact_loop::{ExactAnalysis, analyze_exact};
+use hinf::analysis::exact_loop::{ExactAnalysis, analyze_exact_with_step};
 use hinf::analysis::metrics::StepMetrics;
 use hinf::analysis::{Analysis, analyze};
 use hinf::design::builtin;
@@ -134,8 +134,9 @@ pub fn run(args: DemoArgs) -> CmdResult {
                The `exact` row is the controller that attains γ_exact (scenario `exact`, a \
                modified Smith predictor with a finite-memory block Π, `hinf synth \
                designs/fig5-exact.toml`): it has no λ of a model, its certificates are its \
-               delay error `delay_bound` on the real loop, and its step response and coefficient \
-               set are not computed yet.\n\n";
+               delay error `delay_bound` on the real loop, its step response is the continuous \
+               loop with Π (`hinf simulate designs/fig5-exact.toml`) and its coefficient set the \
+               exact law.\n\n";
 
     // 2. Tune the Smith design against a 1.5 s delay error.
     let pb = spinner("auto-tuning the Smith design against a 1.5 s delay error");
@@ -275,7 +276,9 @@ fn analyse(d: Design) -> Result<Row, Failure> {
             let analysis = analyze(&syn, &d.sim).map_err(|e| fail(&e))?;
             RowKind::Polynomial(syn, Box::new(analysis))
         }
-        Designed::Exact(e) => RowKind::Exact(Box::new(analyze_exact(&e).map_err(|e| fail(&e))?)),
+        Designed::Exact(e) => RowKind::Exact(Box::new(
+            analyze_exact_with_step(&e, &d.sim).map_err(|e| fail(&e))?,
+        )),
     };
     Ok(Row { design: d, kind })
 }
@@ -332,7 +335,7 @@ fn cost_cell(t: Option<hinf::analysis::true_cost::TrueCost>) -> String {
 }
 
 /// An exact design's row: no λ (it is designed on the real plant), an
-/// infinite-dimensional controller, no step response yet.
+/// infinite-dimensional controller.
 fn exact_cells(name: &str, a: &ExactAnalysis) -> [String; COLUMNS] {
     [
         name.to_string(),
@@ -354,8 +357,12 @@ fn exact_cells(name: &str, a: &ExactAnalysis) -> [String; COLUMNS] {
         .to_string(),
         a.delay_margin
             .map_or("n/a (unstable)".to_string(), |d| fmt_opt_s(finite(d))),
-        "n/a".to_string(),
-        "n/a".to_string(),
+        a.step
+            .map_or("n/a".to_string(), |m| format!("{:.1} %", m.overshoot_pct)),
+        a.step.map_or("n/a".to_string(), |m| {
+            m.settling_time_2pct
+                .map_or("—".to_string(), |t| format!("{t:.1} s"))
+        }),
     ]
 }
 

@@ -4,18 +4,19 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::present::design_figures::{design_figures, write};
+use crate::present::design_figures::{design_figures, exact_design_figures, write};
 use crate::present::figures::write_all;
 use crate::{CmdResult, Failure};
 use hinf::analysis::certificate::Certificates;
 use hinf::design::Design;
-use hinf::synthesis::synthesize;
+use hinf::synthesis::designed::{Designed, design as design_of};
 
 /// Arguments of `hinf figures`.
 #[derive(Debug, Args)]
 pub struct FiguresArgs {
     /// Design files (TOML) to draw: Bode, sensitivities, certificates,
-    /// Nyquist and step response of each, named from the design's name.
+    /// Nyquist and step response of each (an exact design's too), named
+    /// from the design's name.
     /// Without files, the paper's figures.
     pub files: Vec<PathBuf>,
     /// The directory to write the SVG and CSV files into (created if missing).
@@ -36,13 +37,19 @@ pub fn run(args: FiguresArgs) -> CmdResult {
     let mut drawn = Vec::new();
     for file in &args.files {
         let design = Design::load(file)?;
-        if let hinf::design::Scenario::Exact { .. } = design.problem.scenario {
-            return Err(Failure::Invalid(format!(
-                "design `{}`: scenario exact: its figures are not drawn yet (`hinf response` gives its frequency response, `hinf analyze` its margins)",
-                design.name
-            )));
-        }
-        let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
+        let syn = match design_of(&design.problem).map_err(crate::synth::designed_failure)? {
+            Designed::Polynomial(syn) => syn,
+            Designed::Exact(e) => {
+                // A delay beyond the analysis grid's limit is the design's fault (exit 2).
+                if let Err(err) = hinf::analysis::exact_loop::analysis_grid(&e)
+                    && err.is_invalid_input()
+                {
+                    return Err(Failure::Invalid(err.to_string()));
+                }
+                drawn.push(exact_design_figures(&design, &e).map_err(other)?);
+                continue;
+            }
+        };
         // A delay beyond the certificate grid's limit is the design's fault (exit 2), as in analyze.
         if let Err(e) = Certificates::of(&syn)
             && e.is_invalid_input()

@@ -6,11 +6,12 @@ use clap::Args;
 use serde_json::json;
 
 use crate::{CmdResult, Failure};
+use hinf::analysis::exact_step::{ExactStepError, exact_step};
 use hinf::analysis::metrics::StepMetrics;
 use hinf::analysis::simulate::{SimError, SimOptions, SimResult, simulate};
 use hinf::design::Design;
 use hinf::sim::stepper::{DeployedRunError, deployed_step_response};
-use hinf::synthesis::synthesize;
+use hinf::synthesis::designed::{Designed, design as design_of};
 
 /// Arguments of `hinf simulate`.
 #[derive(Debug, Args)]
@@ -81,6 +82,14 @@ fn sim_failure(e: SimError) -> Failure {
     }
 }
 
+fn exact_step_failure(e: ExactStepError) -> Failure {
+    match e {
+        ExactStepError::Sim(e) => sim_failure(e),
+        e if e.is_invalid_input() => Failure::Invalid(e.to_string()),
+        e => Failure::Other(anyhow::anyhow!("{e}")),
+    }
+}
+
 /// The deployed discrete law: the coefficient set codegen emits, stepped by
 /// controller-core's runtime against the exact ZOH plant with the true delay
 /// (the same stepper as the loop across processes). A design whose law
@@ -108,24 +117,17 @@ fn discrete_run(d: &Design, set: &controller_core::CoefficientSet) -> Result<Sim
 /// Run `hinf simulate`.
 pub fn run(args: SimulateArgs) -> CmdResult {
     let design = Design::load(&args.file)?;
-    let exact = matches!(
-        design.problem.scenario,
-        hinf::design::Scenario::Exact { .. }
-    );
-    if exact && !args.discrete {
-        return Err(Failure::Invalid(format!(
-            "design `{}`: scenario exact: {}",
-            design.name,
-            hinf::analysis::exact_loop::STEP_UNAVAILABLE
-        )));
-    }
     let run: SimResult = if args.discrete {
         // Either kind: the deployed set, stepped by controller-core's runtime.
         let d = hinf::deploy::deploy_design(&design).map_err(crate::codegen::failure)?;
         discrete_run(&design, d.set())?
     } else {
-        let syn = synthesize(&design.problem).map_err(crate::synth::failure)?;
-        simulate(&syn, &design.sim).map_err(sim_failure)?
+        // Either kind: the exact design's loop with its finite-memory block
+        // by `hinf::analysis::exact_step`.
+        match design_of(&design.problem).map_err(crate::synth::designed_failure)? {
+            Designed::Polynomial(syn) => simulate(&syn, &design.sim).map_err(sim_failure)?,
+            Designed::Exact(e) => exact_step(&e, &design.sim).map_err(exact_step_failure)?,
+        }
     };
     let kind = if args.discrete {
         "discrete (controller-core runtime, quantised coefficients)"

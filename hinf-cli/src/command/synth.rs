@@ -13,8 +13,8 @@ use crate::export::{
 use crate::{CmdResult, Failure, one_line};
 use hinf::design::{Design, MAX_PADE_ORDER};
 use hinf::exact::structure::FiniteMemory;
+use hinf::synthesis::Synthesis;
 use hinf::synthesis::designed::{Designed, DesignedError, ExactSynthesis, design};
-use hinf::synthesis::{SynthError, Synthesis};
 
 /// A tool the design can be exported to, as a script that runs as it is
 /// and checks itself against hinf (see [`crate::export`]).
@@ -47,15 +47,6 @@ pub struct SynthArgs {
           value_parser = clap::builder::TypedValueParser::map(
               clap::value_parser!(u16).range(1..=MAX_PADE_ORDER as i64), usize::from))]
     pub pade_order: usize,
-}
-
-/// Map a synthesis error onto the exit-status classes.
-pub(crate) fn failure(e: SynthError) -> Failure {
-    if e.is_invalid_design() {
-        Failure::Invalid(one_line(e))
-    } else {
-        Failure::Other(anyhow::anyhow!(one_line(e)))
-    }
 }
 
 /// Map an error of either kind of synthesis onto the exit-status classes.

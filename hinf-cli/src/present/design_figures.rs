@@ -10,6 +10,12 @@
 //!   and of the deployed law (controller-core's runtime against the sampled
 //!   plant), when the design deploys.
 //!
+//! An exact design (scenario `exact`, [`exact_design_figures`]) has the
+//! same five, of its loop with the structure's K (Π included): the
+//! certificates are its delay-error bounds on the real loop's T, the step
+//! the continuous loop by [`hinf::analysis::exact_step`] and the deployed
+//! exact law.
+//!
 //! The numbers are the library's ([`hinf::analysis::response`],
 //! [`hinf::analysis::certificate`], [`hinf::analysis::simulate`],
 //! [`hinf::sim::stepper`]); this module only samples and draws them.
@@ -26,6 +32,8 @@ use hinf::design::Design;
 use hinf::numeric::grid::log_grid;
 use hinf::sim::stepper::deployed_step_response;
 use hinf::synthesis::Synthesis;
+use hinf::synthesis::designed::ExactSynthesis;
+use num_complex::Complex64;
 
 /// Decades drawn below the loop's first gain crossing (or 1 rad/s without one).
 pub const DECADES_BELOW: f64 = 3.0;
@@ -109,6 +117,16 @@ pub fn bode(name: &str, syn: &Synthesis, w: &[f64]) -> Result<FigureFiles, PlotE
         .into_iter()
         .map(f64::to_degrees)
         .collect();
+    bode_plot(name, w, mag, phase)
+}
+
+/// The Bode figure from |L| and its unwrapped phase in degrees.
+fn bode_plot(
+    name: &str,
+    w: &[f64],
+    mag: Vec<f64>,
+    phase: Vec<f64>,
+) -> Result<FigureFiles, PlotError> {
     let unit = vec![1.0; w.len()];
     let gain = LinePlot::new(
         format!("{name}: loop gain |L(jω)| with the true delay"),
@@ -148,6 +166,15 @@ pub fn bode(name: &str, syn: &Synthesis, w: &[f64]) -> Result<FigureFiles, PlotE
 /// |S|, |T| and |M| of the real loop.
 pub fn sensitivities(name: &str, syn: &Synthesis, w: &[f64]) -> Result<FigureFiles, PlotError> {
     let r: Vec<_> = w.iter().map(|&x| loop_at(syn, x)).collect();
+    sensitivities_plot(name, w, &r)
+}
+
+/// The sensitivities figure from the loop's responses on `w`.
+fn sensitivities_plot(
+    name: &str,
+    w: &[f64],
+    r: &[hinf::analysis::response::LoopResponse],
+) -> Result<FigureFiles, PlotError> {
     let col = |f: fn(&hinf::analysis::response::LoopResponse) -> f64| r.iter().map(f).collect();
     let plot = LinePlot::new(
         format!("{name}: sensitivities of the real loop (true delay)"),
@@ -182,6 +209,17 @@ pub fn certificates(
     w: &[f64],
 ) -> Result<FigureFiles, PlotError> {
     let t = complementary_sensitivity(syn);
+    let t_mag: Vec<f64> = w.iter().map(|&x| t.eval_jw(x).norm()).collect();
+    certificates_plot(name, certs, w, &t_mag)
+}
+
+/// The certificates figure from |T| on `w`.
+fn certificates_plot(
+    name: &str,
+    certs: &Certificates,
+    w: &[f64],
+    t_mag: &[f64],
+) -> Result<FigureFiles, PlotError> {
     let mut bounds: Vec<(String, Bound)> = vec![
         (
             format!("paper: |T|·{}", bound_label(&certs.paper.bound)),
@@ -213,7 +251,7 @@ pub fn certificates(
     .legend_at(Legend::LowerLeft);
     let mut top: f64 = 1.0;
     for (label, b) in &bounds {
-        let y: Vec<f64> = w.iter().map(|&x| t.eval_jw(x).norm() * b.eval(x)).collect();
+        let y: Vec<f64> = w.iter().zip(t_mag).map(|(&x, t)| t * b.eval(x)).collect();
         top = y
             .iter()
             .copied()
@@ -241,6 +279,11 @@ fn circle(label: &str, centre: f64, radius: f64) -> Series {
 /// −1 point and the unit circle. Its CSV is `omega,re,im`.
 pub fn nyquist(name: &str, syn: &Synthesis, w: &[f64]) -> Result<FigureFiles, PlotError> {
     let l: Vec<_> = w.iter().map(|&x| loop_at(syn, x).loop_gain).collect();
+    nyquist_plot(name, w, &l)
+}
+
+/// The Nyquist figure from L on `w`.
+fn nyquist_plot(name: &str, w: &[f64], l: &[Complex64]) -> Result<FigureFiles, PlotError> {
     let plot = LinePlot::new(
         format!("{name}: Nyquist curve of the real loop L(jω) (true delay)"),
         "Re L(jω)",
@@ -257,7 +300,7 @@ pub fn nyquist(name: &str, syn: &Synthesis, w: &[f64]) -> Result<FigureFiles, Pl
     .with_series(circle("the −1 point", -1.0, CRITICAL_MARKER_RADIUS))
     .with_series(circle("|L| = 1", 0.0, 1.0));
     let mut csv = String::from("omega,re,im\n");
-    for (x, v) in w.iter().zip(&l) {
+    for (x, v) in w.iter().zip(l) {
         csv += &format!("{x},{},{}\n", v.re, v.im);
     }
     Ok(FigureFiles {
@@ -279,6 +322,21 @@ pub fn step(
         name: name.clone(),
         source,
     })?;
+    let deployed = hinf::deploy::generate_synthesis(design, syn)
+        .map(|g| g.set)
+        .map_err(crate::one_line);
+    step_plot(design, &run, deployed, notes)
+}
+
+/// The step figure from the continuous run and the deployed set (or why
+/// there is none).
+fn step_plot(
+    design: &Design,
+    run: &hinf::analysis::simulate::SimResult,
+    deployed: Result<controller_core::CoefficientSet, String>,
+    notes: &mut Vec<String>,
+) -> Result<FigureFiles, FigureError> {
+    let name = &design.name;
     let every = ((PLOT_SAMPLE / design.sim.dt).round() as usize).max(1);
     let pick = |v: &[f64]| v.iter().step_by(every).copied().collect::<Vec<f64>>();
     let r = design.sim.reference.abs();
@@ -295,23 +353,20 @@ pub fn step(
     if r > 0.0 {
         plot = plot.y_range(-STEP_BELOW * r, STEP_ABOVE * r);
     }
-    match hinf::deploy::generate_synthesis(design, syn) {
-        Ok(g) => match deployed_step_response(design, &g.set) {
+    match deployed {
+        Ok(set) => match deployed_step_response(design, &set) {
             Ok(d) => {
                 let t = d.records.iter().map(|x| x.t).collect();
                 let y = d.records.iter().map(|x| x.y).collect();
                 plot = plot.with_series(Series::new(
-                    format!("deployed ({}, ts = {} s)", g.set.format, g.set.ts),
+                    format!("deployed ({}, ts = {} s)", set.format, set.ts),
                     t,
                     y,
                 ));
             }
             Err(e) => notes.push(format!("{name}: deployed step response omitted: {e}")),
         },
-        Err(e) => notes.push(format!(
-            "{name}: deployed step response omitted: {}",
-            crate::one_line(e)
-        )),
+        Err(e) => notes.push(format!("{name}: deployed step response omitted: {e}")),
     }
     Ok(files(format!("{name}-step"), &plot)?)
 }
@@ -336,6 +391,72 @@ pub fn design_figures(design: &Design, syn: &Synthesis) -> Result<DesignFigures,
         certificates(name, syn, &certs, &w)?,
         nyquist(name, syn, &w)?,
         step(design, syn, &mut notes)?,
+    ];
+    Ok(DesignFigures { figures, notes })
+}
+
+/// Every figure of an exact design (see the module docs): the loop from
+/// [`hinf::analysis::exact_loop::loop_at`], the plot range around its first
+/// gain crossing, the phase unwrapped from `arg(L·e^(jωτ))` (the delay's
+/// `−ωτ` added exactly, so the grid need not resolve its turns).
+pub fn exact_design_figures(
+    design: &Design,
+    syn: &ExactSynthesis,
+) -> Result<DesignFigures, FigureError> {
+    use hinf::analysis::exact_loop;
+    design.check_name().map_err(|source| FigureError::Design {
+        name: design.name.clone(),
+        source,
+    })?;
+    let name = &design.name;
+    let wc = hinf::exact::nyquist::delay_range(&syn.controller, &syn.g0)
+        .crossings
+        .first()
+        .copied()
+        .unwrap_or(1.0);
+    let d = wc.log10();
+    let w = log_grid(
+        10f64.powf(d.floor() - DECADES_BELOW),
+        10f64.powf(d.ceil() + DECADES_ABOVE),
+        POINTS_PER_DECADE,
+    );
+    let r: Vec<_> = w.iter().map(|&x| exact_loop::loop_at(syn, x)).collect();
+    let l: Vec<Complex64> = r.iter().map(|p| p.loop_gain).collect();
+    let tau = syn.problem.plant.loop_delay();
+    let mut unwrapped = 0.0;
+    let mut prev: Option<Complex64> = None;
+    let phase: Vec<f64> = w
+        .iter()
+        .zip(&l)
+        .map(|(&x, &v)| {
+            let a = v * Complex64::new(0.0, x * tau).exp();
+            unwrapped += prev.map_or(a.arg(), |q| (a / q).arg());
+            prev = Some(a);
+            (unwrapped - x * tau).to_degrees()
+        })
+        .collect();
+    let grid = exact_loop::analysis_grid(syn).map_err(|e| FigureError::Certificate {
+        name: name.clone(),
+        msg: e.to_string(),
+    })?;
+    let certs = exact_loop::certificates(syn, &grid);
+    let t_mag: Vec<f64> = r.iter().map(|p| p.t.norm()).collect();
+    let run = hinf::analysis::exact_step::exact_step(syn, &design.sim).map_err(|source| {
+        FigureError::ExactStep {
+            name: name.clone(),
+            source,
+        }
+    })?;
+    let deployed = hinf::deploy::generate_exact(design)
+        .map(|g| g.generated.set)
+        .map_err(crate::one_line);
+    let mut notes = Vec::new();
+    let figures = vec![
+        bode_plot(name, &w, l.iter().map(|v| v.norm()).collect(), phase)?,
+        sensitivities_plot(name, &w, &r)?,
+        certificates_plot(name, &certs, &w, &t_mag)?,
+        nyquist_plot(name, &w, &l)?,
+        step_plot(design, &run, deployed, &mut notes)?,
     ];
     Ok(DesignFigures { figures, notes })
 }

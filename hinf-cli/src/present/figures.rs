@@ -60,6 +60,14 @@ pub enum FigureError {
         /// Why.
         source: SimError,
     },
+    /// The continuous step response of an exact design failed.
+    #[error("step response of {name}: {source}")]
+    ExactStep {
+        /// Which.
+        name: String,
+        /// Why.
+        source: hinf::analysis::exact_step::ExactStepError,
+    },
     /// A certificate failed.
     #[error("certificate of {name}: {msg}")]
     Certificate {

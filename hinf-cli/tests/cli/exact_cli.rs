@@ -1,6 +1,6 @@
 //! `scenario = "exact"` on the command line: `synth` (text, `--json`,
 //! `--export`), `analyze`, `response`, and the typed refusals (a key of
-//! another scenario, an integrating plant, the continuous step simulation),
+//! another scenario, an integrating plant),
 //! and the deploying verbs (codegen, inspect, response and simulate --discrete).
 
 use std::path::{Path, PathBuf};
@@ -112,12 +112,13 @@ fn analyze_json_gives_gamma_exact_and_the_delay_error_it_tolerates() {
         assert_eq!(c["delay_bound"].as_f64().unwrap(), 0.15);
     }
     assert!(a["ms"].as_f64().unwrap() >= 1.0);
+    // analyze leaves the step out and says where it is.
     assert!(a["step"].is_null());
     assert!(
         a["step_unavailable"]
             .as_str()
             .unwrap()
-            .contains("finite-memory")
+            .contains("hinf simulate")
     );
     // Text: γ_exact, the true cost and the suboptimality, then the delay lines.
     let out = hinf(&["analyze", &repo_design()]);
@@ -208,8 +209,9 @@ fn an_integrating_plant_is_refused_with_the_theory_s_reason() {
 
 /// The deploying verbs take an exact design: codegen writes a version-3 blob with the
 /// exact law (`hinf inspect` decodes it), its JSON puts the discrete cost beside
-/// γ_exact, `response --discrete` and `simulate --discrete` run the deployed set; the
-/// continuous step simulation is still refused, by name.
+/// γ_exact, `response --discrete` and `simulate --discrete` run the deployed set, and the
+/// continuous `simulate` runs the loop with Π (its run agrees with the deployed law's to
+/// the sampling's size).
 #[test]
 fn the_deploying_verbs_deploy_an_exact_design() {
     /// The discrete law's cost against γ_exact, relative: the ZOH's half-sample lag costs
@@ -275,10 +277,29 @@ fn the_deploying_verbs_deploy_an_exact_design() {
     let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(s["step"]["settled"], true, "{s}");
 
-    let out = hinf(&["simulate", &d]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("scenario exact"), "{err}");
+    let out = hinf(&["simulate", &d, "--json"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let c: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(c["controller"], "continuous");
+    assert_eq!(c["step"]["settled"], true, "{c}");
+    assert_eq!(c["step"]["diverged"], false, "{c}");
+    // The deployed law at ts = 0.05 s lags the continuous loop by about
+    // half a sample (ZOH), which adds ≈ r·ts/2 = 0.025 to the IAE of 9.54;
+    // 1 % of it is four times that.
+    const IAE_REL: f64 = 1e-2;
+    let (iae_c, iae_d) = (
+        c["step"]["iae"].as_f64().unwrap(),
+        s["step"]["iae"].as_f64().unwrap(),
+    );
+    assert!(
+        (iae_c - iae_d).abs() <= IAE_REL * iae_c,
+        "continuous IAE {iae_c} vs deployed {iae_d}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -8,6 +8,7 @@ mod codegen_cli;
 mod design_figures_cli;
 mod errors_cli;
 mod exact_cli;
+mod exact_step_cli;
 mod export_cli;
 mod plant_cli;
 mod q31_range;

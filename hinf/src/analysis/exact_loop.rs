@@ -17,10 +17,10 @@
 //!   `sup |T|·ωK < 1` (paper form) and `sup |T|·2 sin(min(ωK, π)/2) < 1`
 //!   (tight), the neglect certificate's shapes on the delayed loop's T.
 //!
-//! The step response is not computed: the simulation machinery
-//! ([`mod@crate::analysis::simulate`]) runs rational controllers (and the Smith
-//! predictor), and the finite-memory block Π needs a distributed-delay
-//! (convolution over its window) simulation that is not written yet.
+//! - **Step response** ([`analyze_exact_with_step`]): the continuous loop
+//!   with Π by [`crate::analysis::exact_step`]; [`analyze_exact`] leaves it
+//!   out (`step` is `None`, [`STEP_NOT_SIMULATED`] says where it is).
+//!
 //! Frequencies are in rad/s, delays in s.
 
 use num_complex::Complex64;
@@ -41,9 +41,10 @@ use crate::exact::ExactError;
 use crate::exact::nyquist::{delay_range, loop_count};
 use crate::synthesis::designed::ExactSynthesis;
 
-/// Why the step response of an exact design is absent (the `step` field is
-/// `null`); see the module docs.
-pub const STEP_UNAVAILABLE: &str = "the exact controller's finite-memory block needs a distributed-delay simulation, not implemented: the step response is left out";
+/// Why [`analyze_exact`] has no step response (the `step` field is `null`):
+/// it takes no `[sim]` settings; [`analyze_exact_with_step`] and
+/// `hinf simulate` run it.
+pub const STEP_NOT_SIMULATED: &str = "not simulated by this analysis: `hinf simulate FILE` gives the exact loop's continuous step response";
 
 /// Why an exact design's analysis failed.
 #[derive(Debug, thiserror::Error)]
@@ -54,6 +55,9 @@ pub enum ExactAnalysisError {
     /// The exact Nyquist test could not be decided.
     #[error("exact test: {0}")]
     Nyquist(#[from] ExactError),
+    /// The step response could not be simulated.
+    #[error("step response: {0}")]
+    Step(#[from] crate::analysis::exact_step::ExactStepError),
 }
 
 impl ExactAnalysisError {
@@ -62,6 +66,7 @@ impl ExactAnalysisError {
         match self {
             ExactAnalysisError::Certificate(c) => c.is_invalid_input(),
             ExactAnalysisError::Nyquist(_) => false,
+            ExactAnalysisError::Step(e) => e.is_invalid_input(),
         }
     }
 }
@@ -110,9 +115,12 @@ pub struct ExactAnalysis {
     /// κ₁/κ₀: the neutral feedthrough of the controller's delayed feedback
     /// (|·| < 1: its high-frequency poles are at Re s = ln|κ₁/κ₀|/T).
     pub neutral_ratio: f64,
-    /// The step response: `None`, see [`STEP_UNAVAILABLE`].
+    /// The continuous step response with the design's `[sim]` settings
+    /// ([`analyze_exact_with_step`]); `None` from [`analyze_exact`].
     pub step: Option<StepMetrics>,
-    /// Why `step` is absent.
+    /// Why `step` is absent ([`STEP_NOT_SIMULATED`]; empty, and left out of
+    /// JSON, when it is there).
+    #[serde(skip_serializing_if = "str::is_empty")]
     pub step_unavailable: &'static str,
 }
 
@@ -408,8 +416,21 @@ pub fn analyze_exact(syn: &ExactSynthesis) -> Result<ExactAnalysis, ExactAnalysi
             .map(|c| c.value / gamma),
         neutral_ratio: syn.controller.neutral_ratio,
         step: None,
-        step_unavailable: STEP_UNAVAILABLE,
+        step_unavailable: STEP_NOT_SIMULATED,
     })
+}
+
+/// [`analyze_exact`] with the continuous step response of the loop
+/// ([`crate::analysis::exact_step::exact_step`]) at the design's `[sim]`
+/// settings, as [`crate::analysis::analyze`] has it for the other scenarios.
+pub fn analyze_exact_with_step(
+    syn: &ExactSynthesis,
+    sim: &crate::design::SimSpec,
+) -> Result<ExactAnalysis, ExactAnalysisError> {
+    let mut a = analyze_exact(syn)?;
+    a.step = Some(crate::analysis::exact_step::exact_step(syn, sim)?.metrics);
+    a.step_unavailable = "";
+    Ok(a)
 }
 
 /// The log part of [`analysis_grid`], points a decade: the sweep's grid.

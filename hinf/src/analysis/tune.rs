@@ -14,6 +14,15 @@
 //! A design whose delay bound K is 0 has nothing to tune: every certificate's
 //! margin is 0 whatever the weight ([`TuneError::NoDelayUncertainty`]).
 //!
+//! Scenario `exact` is tuned the same way: at each k the exact design
+//! ([`crate::synthesis::designed::exact_synthesis`], the optimum on the real
+//! plant for that weight) and its delay-error certificate, `delay_bound` K
+//! as the multiplicative uncertainty `e^(−jωδ) − 1` of the real loop's T
+//! ([`crate::analysis::exact_loop::certificates`]): the same small-gain
+//! test as the neglect scenario's, so the tuned weight is the least control
+//! penalty whose optimal loop is certified for every delay error |δ| ≤ K.
+//! Its λ is γ_exact.
+//!
 //! Beside the certificate, the tuned design's real loop (the true delay, and
 //! the Smith predictor where there is one) is reported: its stability, delay
 //! margin, sensitivity peak Ms and step metrics.
@@ -67,6 +76,17 @@ pub enum TuneError {
         /// Where K = 0 comes from and what to set to tune against a delay error.
         why: &'static str,
     },
+    /// An exact synthesis in the search failed.
+    #[error("exact synthesis at k = {k}: {source}")]
+    Exact {
+        /// The scale tried.
+        k: f64,
+        /// The error.
+        source: Box<crate::exact::ExactError>,
+    },
+    /// The analysis of the tuned exact design failed.
+    #[error("analysis of the tuned exact design: {0}")]
+    ExactAnalysis(Box<crate::analysis::exact_loop::ExactAnalysisError>),
     /// The step response of the tuned design could not be simulated.
     #[error("step response of the tuned design: {0}")]
     Sim(#[from] SimError),
@@ -116,6 +136,8 @@ impl TuneError {
             TuneError::Sim(e) => !matches!(e, SimError::Realisation { .. }),
             TuneError::NoDelayUncertainty { .. } => false,
             TuneError::Synth { source, .. } => source.is_invalid_design(),
+            TuneError::Exact { source, .. } => source.is_invalid_design(),
+            TuneError::ExactAnalysis(e) => e.is_invalid_input(),
             TuneError::Certificate { source, .. } => source.is_invalid_input(),
             TuneError::Nyquist(e) => e.is_invalid_input(),
             TuneError::NeverPasses { .. } | TuneError::AlwaysPasses { .. } => false,
@@ -234,7 +256,34 @@ fn zero_bound_reason(design: &Design) -> &'static str {
     }
 }
 
+/// The exact design at scale k and its certificate on the exact analysis grid.
+fn evaluate_exact(
+    design: &Design,
+    form: Form,
+    k: f64,
+) -> Result<(crate::synthesis::designed::ExactSynthesis, Certificate), TuneError> {
+    use crate::analysis::exact_loop;
+    let e = crate::synthesis::designed::exact_synthesis(&design.with_m_scale(k).problem).map_err(
+        |source| TuneError::Exact {
+            k,
+            source: Box::new(source),
+        },
+    )?;
+    let grid =
+        exact_loop::analysis_grid(&e).map_err(|source| TuneError::Certificate { k, source })?;
+    let certs = exact_loop::certificates(&e, &grid);
+    let c = match form {
+        Form::Paper => certs.paper,
+        Form::Tight => certs.tight,
+    };
+    Ok((e, c))
+}
+
 fn evaluate(design: &Design, form: Form, k: f64) -> Result<(Certificate, f64), TuneError> {
+    if let Scenario::Exact { .. } = design.problem.scenario {
+        let (e, c) = evaluate_exact(design, form, k)?;
+        return Ok((c, e.gamma.value));
+    }
     let syn = synthesize(&design.with_m_scale(k).problem)
         .map_err(|source| TuneError::Synth { k, source })?;
     let c = certificate(&syn, form).map_err(|source| TuneError::Certificate { k, source })?;
@@ -334,6 +383,38 @@ pub fn tune_with_progress(
         .windows(2)
         .all(|w| w[1].margin <= w[0].margin * (1.0 + MONOTONE_REL_TOL));
     let tuned = design.with_m_scale(k_pass);
+    let w = &tuned.problem.weights;
+    if let Scenario::Exact { .. } = tuned.problem.scenario {
+        let (e, cert) = evaluate_exact(design, form, k_pass)?;
+        let boxed = |e: crate::analysis::exact_loop::ExactAnalysisError| {
+            TuneError::ExactAnalysis(Box::new(e))
+        };
+        let a = crate::analysis::exact_loop::analyze_exact(&e).map_err(boxed)?;
+        let step = crate::analysis::exact_step::exact_step(&e, &tuned.sim)
+            .map_err(|s| boxed(s.into()))?
+            .metrics;
+        let stable = a.stable_with_true_delay;
+        return Ok(TuneResult {
+            k: k_pass,
+            k_fail,
+            m_num: w.m_num.to_desc(),
+            m_den: w.m_den.to_desc(),
+            m_weight: w.shorthand_in_use(tuned.problem.plant.delay),
+            lambda: e.gamma.value,
+            margin: cert.margin,
+            certificate: cert,
+            // As for the other scenarios: 0 when unstable, ∞ without a crossing.
+            delay_margin: a.delay_margin.unwrap_or(0.0),
+            stable_with_true_delay: stable,
+            ms: a.margins.ms,
+            ms_omega: a.margins.ms_omega,
+            step,
+            bracket,
+            monotone,
+            scan: samples,
+            design: tuned.clone(),
+        });
+    }
     let syn =
         synthesize(&tuned.problem).map_err(|source| TuneError::Synth { k: k_pass, source })?;
     let cert =
