@@ -20,7 +20,7 @@
 //!
 //! The same stepper runs a rational controller (no Π, no delayed
 //! feedback), which is how it is checked against
-//! [`crate::analysis::simulate`]. It returns the same [`SimResult`] as that
+//! [`mod@crate::analysis::simulate`]. It returns the same [`SimResult`] as that
 //! simulation, on the design's `[sim]` grid `t = k·dt` (linear
 //! interpolation of the internal samples).
 
