@@ -17,20 +17,32 @@ use hinf::synthesis::synthesize;
 
 use crate::common::load;
 
-/// The two exact designs: designs/fig5-exact.toml and design (ii)'s
-/// weights (fig6-k10) with scenario exact.
+/// The exact designs: designs/fig5-exact.toml, design (ii)'s weights
+/// (fig6-k10) with scenario exact, and fig5-exact behind a transport delay
+/// of [`TRANSPORT_DELAY`] (the loop's delay off the internal grid: the
+/// plant's step is split at the kink of its delayed input).
 fn designs() -> &'static [(&'static str, ExactSynthesis)] {
     static SYN: OnceLock<Vec<(&'static str, ExactSynthesis)>> = OnceLock::new();
     SYN.get_or_init(|| {
         let fig5 = load("fig5-exact").problem;
         let mut fig6 = load("fig6-k10").problem;
         fig6.scenario = Scenario::Exact { delay_bound: 0.15 };
-        [("fig5-exact", fig5), ("fig6-k10 as exact", fig6)]
-            .into_iter()
-            .map(|(n, p)| (n, exact_synthesis(&p).expect("exact design")))
-            .collect()
+        let mut linked = fig5.clone();
+        linked.plant.transport_delay = TRANSPORT_DELAY;
+        [
+            ("fig5-exact", fig5),
+            ("fig6-k10 as exact", fig6),
+            ("fig5-exact with a transport delay", linked),
+        ]
+        .into_iter()
+        .map(|(n, p)| (n, exact_synthesis(&p).expect("exact design")))
+        .collect()
     })
 }
+
+/// A transport delay, s: 0.37 of the default internal step h = 1 ms past
+/// a whole number of steps, far inside the loop's 11.47 s delay margin.
+const TRANSPORT_DELAY: f64 = 0.01237;
 
 /// The independent step response: for the stable loop,
 /// `y(t) = (2/π)∫₀^∞ Re T(jω)·sin(ωt)/ω dω` with T(jω) from
@@ -94,7 +106,8 @@ fn probe_times() -> Vec<f64> {
 
 /// Agreement of the simulation with the inversion at the default step
 /// h = T/3000 = 1 ms: measured 4.1e-9 (fig5-exact) and 3.0e-8 (fig6-k10),
-/// the inversion itself good to ~1.5e-8 (above); ten times the larger.
+/// the inversion itself good to ~1.5e-8 (above); ten times the larger. The
+/// transport-delay case (the kinked plant step) is held to the same bounds.
 const FOURIER_TOL_FINE: f64 = 3e-7;
 
 /// The same at the coarsest step the stepper picks, h = T/200 = 15 ms,
