@@ -1,24 +1,6 @@
 //! `hinf analyze`, `tune`, `simulate` and `figures` through the binary.
 
-use std::process::Command;
-
-fn hinf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .output()
-        .unwrap()
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let out = hinf(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
+use crate::run_hinf::{hinf, json};
 
 #[test]
 fn analyze_json_has_the_issue_keys() {

@@ -8,6 +8,7 @@
 //! (an 8 PB or 80 GB allocation), spun for ever, took minutes or wrote outside
 //! `--out`: each test here failed on that code.
 
+use crate::run_hinf::scratch_dir;
 use controller_core::blob::MAX_BLOB_LEN;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -61,10 +62,7 @@ scenario = \"neglect\"
 
 /// A fresh directory under the system temp dir, unique to this test.
 fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hinf-bounds-cli-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    scratch_dir("bounds-cli", tag)
 }
 
 /// GOOD with each `(from, to)` replaced, written to `dir/file`; its path.

@@ -1,28 +1,14 @@
 //! `hinf codegen` and `hinf inspect`, and `generate_dir`'s failure naming the file.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 
+use crate::run_hinf::{designs, hinf_in_package as hinf, scratch_dir};
 use controller_core::CoefficientSet;
 use hinf::deploy;
 
-fn designs() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../designs")
-}
-
 /// A fresh directory under the system temp dir, unique to this test process.
 fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hinf-codegen-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn hinf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .output()
-        .unwrap()
+    scratch_dir("codegen", tag)
 }
 
 #[test]

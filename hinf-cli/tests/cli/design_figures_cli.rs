@@ -3,17 +3,9 @@
 //! parse as XML with drawn lines, and the numbers of the real loop.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
+use crate::run_hinf::hinf;
 use num_complex::Complex64;
-
-fn hinf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .output()
-        .unwrap()
-}
 
 /// The figures of one design, by stem suffix.
 const FIGURES: [&str; 5] = ["bode", "sensitivities", "certificates", "nyquist", "step"];

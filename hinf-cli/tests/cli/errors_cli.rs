@@ -2,15 +2,9 @@
 //! errors name the file (and the line and column when toml gives them), on one
 //! line; invalid input exits 2, anything else 1.
 
+use crate::run_hinf::{hinf_in_package as hinf, scratch_dir};
 use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn hinf(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .output()
-        .expect("run hinf")
-}
+use std::process::Output;
 
 /// A valid design, one key per line: line 5 is `delay = 3.0`.
 const GOOD: &str = "name = \"e\"
@@ -29,10 +23,7 @@ scenario = \"neglect\"
 
 /// A fresh directory under the system temp dir, unique to this test.
 fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hinf-errors-cli-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    scratch_dir("errors-cli", tag)
 }
 
 /// GOOD with `from` replaced by `to`, written to `dir/name`.

@@ -3,25 +3,12 @@
 //! another scenario, an integrating plant, the continuous step simulation),
 //! and the deploying verbs (codegen, inspect, response and simulate --discrete).
 
+use crate::run_hinf::{hinf_in_package as hinf, scratch_dir, succeeded};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn hinf(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .output()
-        .expect("run hinf")
-}
+use std::process::Command;
 
 fn ok_json(args: &[&str]) -> serde_json::Value {
-    let out = hinf(args);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    serde_json::from_slice(&succeeded(args, hinf(args))).unwrap()
 }
 
 fn repo_design() -> String {
@@ -29,10 +16,7 @@ fn repo_design() -> String {
 }
 
 fn scratch(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hinf-exact-cli-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch_dir("exact-cli", tag)
 }
 
 /// designs/fig5-exact.toml with `from` replaced by `to`, written into `dir`.

@@ -10,15 +10,9 @@
 //! missing: `pip install 'control==0.10.*'`; `apt-get install -y octave
 //! octave-control` (`.ci/run` installs both).
 
+use crate::run_hinf::{hinf_in_package as hinf, scratch_dir};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn hinf(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .output()
-        .expect("run hinf")
-}
+use std::process::Command;
 
 /// Plants outside the repository, as a user writes them.
 const OWN_DESIGNS: &[(&str, &str)] = &[
@@ -93,10 +87,7 @@ fn design_files(dir: &Path) -> Vec<PathBuf> {
 }
 
 fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hinf-export-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch_dir("export", tag)
 }
 
 /// The script of `file` for `tool`, written into `dir` under a name Octave

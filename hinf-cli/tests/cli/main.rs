@@ -13,6 +13,7 @@ mod plant_cli;
 mod q31_range;
 mod readme_defaults;
 mod response_cli;
+mod run_hinf;
 mod settled_cli;
 mod synth_cli;
 mod transport_delay_cli;

@@ -5,27 +5,13 @@
 //! arithmetic on the JSON, not the library's plant).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
+use crate::run_hinf::{hinf_in_package as hinf, scratch_dir, workspace_file};
 use serde_json::Value;
-
-fn hinf(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .output()
-        .expect("run hinf")
-}
-
-fn workspace_file(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)
-}
 
 /// A fresh directory under the system temp dir, unique to this test.
 fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hinf-plant-cli-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    scratch_dir("plant-cli", tag)
 }
 
 /// smith-robust with a fractional true delay (3.02 s = 60.4 samples), white

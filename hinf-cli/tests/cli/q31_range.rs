@@ -3,8 +3,8 @@
 //! a "stable" report and a loop whose every u is NaN (∓1e50) or 0 (∓1e10).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
+use crate::run_hinf::{designs, hinf_in_package as hinf, scratch_dir};
 use controller_core::blob::BLOB_CRC;
 
 /// Exit status for invalid input (README, CLI reference).
@@ -16,23 +16,9 @@ const HUGE_FULL_SCALE: f64 = 1e300;
 /// fig5-k50's output full scale: 2 (FULL_SCALE_HEADROOM) × 10 (its limits).
 const FIG5_OUTPUT_FULL_SCALE: f64 = 20.0;
 
-fn designs() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../designs")
-}
-
 /// A fresh directory under the system temp dir, unique to this test process.
 fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hinf-q31range-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn hinf(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .output()
-        .unwrap()
+    scratch_dir("q31range", tag)
 }
 
 /// designs/fig5-k50.toml with the limits ∓`limit`, written into `dir`.

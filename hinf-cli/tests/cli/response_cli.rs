@@ -2,27 +2,9 @@
 //! here from the design file's plant and the controller `synth --json` prints.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
+use crate::run_hinf::{hinf, stdout};
 use num_complex::Complex64;
-
-fn hinf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .output()
-        .unwrap()
-}
-
-fn stdout(args: &[&str]) -> String {
-    let out = hinf(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
 
 /// Two evaluations of the same complex expression (the binary's and this
 /// test's, in different orders, through shortest round-trip decimal text)

@@ -2,14 +2,7 @@
 //! `analyze` with a `[sim] t_end` shorter than the settling say
 //! `settled: false` and print a note naming the fix.
 
-use std::process::{Command, Output};
-
-fn hinf(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .output()
-        .expect("run hinf")
-}
+use crate::run_hinf::stdout;
 
 /// smith-k0.5 with `[sim] t_end` seconds (its step settles in 18.9 s).
 fn with_t_end(t_end: f64) -> std::path::PathBuf {
@@ -21,16 +14,6 @@ fn with_t_end(t_end: f64) -> std::path::PathBuf {
     let p = std::env::temp_dir().join(format!("hinf-settled-{}-{t_end}.toml", std::process::id()));
     std::fs::write(&p, format!("{text}\n[sim]\nt_end = {t_end:?}\n")).unwrap();
     p
-}
-
-fn stdout(args: &[&str]) -> String {
-    let out = hinf(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
 }
 
 #[test]

@@ -1,13 +1,8 @@
 //! `hinf synth`: JSON keys, exports, exit statuses, one-line errors.
 
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn hinf(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .output()
-        .expect("run hinf")
-}
+use crate::run_hinf::hinf_in_package as hinf;
 
 fn design(name: &str) -> String {
     format!("{}/../designs/{name}.toml", env!("CARGO_MANIFEST_DIR"))

@@ -2,25 +2,7 @@
 //! the text, the delay margin lowered by exactly S, the file's value
 //! replaced, and a bad value refused as invalid input.
 
-use std::process::Command;
-
-fn hinf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .output()
-        .unwrap()
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let out = hinf(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
+use crate::run_hinf::{hinf, json};
 
 /// An extra delay keeps |L| and lowers each crossing's margin PM/ω by
 /// exactly itself; the two runs differ only by rounding (the crossings are

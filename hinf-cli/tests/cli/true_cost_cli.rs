@@ -2,29 +2,10 @@
 //! from `hinf synth --json`'s controller, `null` for a loop unstable with
 //! the true delay, the text line, and the achieved-cost figure of `hinf figures`.
 
-use std::process::Command;
-
 use num_complex::Complex64;
 
+use crate::run_hinf::{hinf, json};
 use hinf::design::{Design, Scenario};
-
-fn hinf(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .output()
-        .unwrap()
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let out = hinf(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
 
 /// The sweep here samples every [`STEP`] rad/s without refinement: a peak of
 /// relative curvature c ≲ T² ≈ 10 is missed by at most c·(STEP/2)² ≈ 2.5e-7;

@@ -3,33 +3,13 @@
 //! is refused, a zero delay bound needs no tuning, and the JSON speaks the
 //! vocabulary of `analyze` (`delay_bound`, `certificate`, `step`).
 
+use crate::run_hinf::{hinf, json, scratch_dir};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn hinf(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hinf"))
-        .args(args)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .output()
-        .expect("run hinf")
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let out = hinf(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
+use std::process::Output;
 
 /// A fresh directory for one test.
 fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hinf-tune-cli-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch_dir("tune-cli", tag)
 }
 
 fn s(p: &Path) -> &str {
