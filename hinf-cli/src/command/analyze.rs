@@ -151,55 +151,105 @@ fn cert_line(label: &str, c: &Certificate) -> String {
 /// What a margin of an unstable loop reads.
 const UNSTABLE: &str = "n/a (unstable)";
 
-/// Ms, the gain, phase and delay margins: `n/a (unstable)` for an unstable loop.
-fn margin_lines(a: &Analysis) -> String {
-    loop_margin_lines(
-        &a.margins,
-        a.stable_with_true_delay,
-        &a.gain_crossings,
-        a.delay_margin,
-    )
+/// What the text report says of the real loop, the same in either kind of
+/// analysis.
+struct RealLoop<'a> {
+    transport_delay: f64,
+    loop_delay: f64,
+    certificates: &'a hinf::analysis::certificate::Certificates,
+    stable: bool,
+    nyquist: &'a hinf::analysis::delay_nyquist::NyquistReport,
+    margins: &'a hinf::analysis::margins::Margins,
+    gain_crossings: &'a [hinf::analysis::delay_nyquist::GainCrossing],
+    delay_margin: Option<f64>,
 }
 
-/// [`margin_lines`] from the pieces either kind of analysis has.
-fn loop_margin_lines(
-    m: &hinf::analysis::margins::Margins,
-    stable: bool,
-    gain_crossings: &[hinf::analysis::delay_nyquist::GainCrossing],
-    delay_margin: Option<f64>,
-) -> String {
-    let or_unstable = |v: Option<String>| v.unwrap_or_else(|| UNSTABLE.to_string());
-    let ms = or_unstable(
-        m.ms.zip(m.ms_omega)
-            .map(|(ms, w)| format!("{ms:.4} at ω = {w:.4} rad/s")),
-    );
-    let gm = match (m.gain_margin, m.gain_margin_db, m.gain_margin_omega) {
-        (Some(gm), Some(db), Some(w)) => format!("{gm:.4} ({db:.2} dB) at ω = {w:.4} rad/s"),
-        _ if stable => format!(
-            "infinite (no phase crossing up to {:.4} rad/s, where |L| < {})",
-            m.phase_crossings_searched_to,
-            hinf::analysis::margins::MARGIN_GAIN_FLOOR
-        ),
-        _ => UNSTABLE.to_string(),
+/// The [`RealLoop`] of an [`Analysis`] or an [`ExactAnalysis`]: their fields
+/// of the same names.
+macro_rules! real_loop {
+    ($a:expr) => {
+        RealLoop {
+            transport_delay: $a.transport_delay,
+            loop_delay: $a.loop_delay,
+            certificates: &$a.certificates,
+            stable: $a.stable_with_true_delay,
+            nyquist: &$a.nyquist,
+            margins: &$a.margins,
+            gain_crossings: &$a.gain_crossings,
+            delay_margin: $a.delay_margin,
+        }
     };
-    let pm = match (m.phase_margin, m.phase_margin_omega) {
-        (Some(pm), Some(w)) => format!("{pm:.2}° at ω = {w:.4} rad/s"),
-        _ if stable => "infinite (no gain crossing)".to_string(),
-        _ => UNSTABLE.to_string(),
-    };
-    let crossings = format!(
-        "{} gain crossing{}",
-        gain_crossings.len(),
-        if gain_crossings.len() == 1 { "" } else { "s" }
-    );
-    let dm = match delay_margin {
-        Some(d) if d.is_finite() => format!("{d:.4} s ({crossings})"),
-        Some(_) => format!("infinite ({crossings})"),
-        None => UNSTABLE.to_string(),
-    };
-    format!(
-        "Ms                 {ms}\ngain margin        {gm}\nphase margin       {pm}\ndelay margin       {dm}\n"
-    )
+}
+
+impl RealLoop<'_> {
+    /// The loop delay line when a transport delay adds to the plant's
+    /// (empty without one); `model` says what the design keeps of it.
+    fn loop_delay_line(&self, model: &str) -> String {
+        if self.transport_delay > 0.0 {
+            format!(
+                "loop delay         {} s (the plant's {} s + transport {} s; {model})\n",
+                self.loop_delay,
+                self.loop_delay - self.transport_delay,
+                self.transport_delay
+            )
+        } else {
+            String::new()
+        }
+    }
+
+    /// The two certificates, the true delay's Nyquist verdict (`test` names
+    /// the test) and the margins.
+    fn check_lines(&self, test: &str) -> String {
+        let mut out = cert_line("paper certificate", &self.certificates.paper);
+        out += "\n";
+        out += &cert_line("tight certificate", &self.certificates.tight);
+        out += "\n";
+        out += &format!(
+            "true delay         {} ({test}: P = {}, N = {}, Z = {})\n",
+            if self.stable { "stable" } else { "UNSTABLE" },
+            self.nyquist.open_loop_rhp_poles,
+            self.nyquist.clockwise_encirclements,
+            self.nyquist.unstable_roots
+        );
+        out + &self.margin_lines()
+    }
+
+    /// Ms, the gain, phase and delay margins: `n/a (unstable)` for an unstable loop.
+    fn margin_lines(&self) -> String {
+        let (m, stable, gain_crossings) = (self.margins, self.stable, self.gain_crossings);
+        let or_unstable = |v: Option<String>| v.unwrap_or_else(|| UNSTABLE.to_string());
+        let ms = or_unstable(
+            m.ms.zip(m.ms_omega)
+                .map(|(ms, w)| format!("{ms:.4} at ω = {w:.4} rad/s")),
+        );
+        let gm = match (m.gain_margin, m.gain_margin_db, m.gain_margin_omega) {
+            (Some(gm), Some(db), Some(w)) => format!("{gm:.4} ({db:.2} dB) at ω = {w:.4} rad/s"),
+            _ if stable => format!(
+                "infinite (no phase crossing up to {:.4} rad/s, where |L| < {})",
+                m.phase_crossings_searched_to,
+                hinf::analysis::margins::MARGIN_GAIN_FLOOR
+            ),
+            _ => UNSTABLE.to_string(),
+        };
+        let pm = match (m.phase_margin, m.phase_margin_omega) {
+            (Some(pm), Some(w)) => format!("{pm:.2}° at ω = {w:.4} rad/s"),
+            _ if stable => "infinite (no gain crossing)".to_string(),
+            _ => UNSTABLE.to_string(),
+        };
+        let crossings = format!(
+            "{} gain crossing{}",
+            gain_crossings.len(),
+            if gain_crossings.len() == 1 { "" } else { "s" }
+        );
+        let dm = match self.delay_margin {
+            Some(d) if d.is_finite() => format!("{d:.4} s ({crossings})"),
+            Some(_) => format!("infinite ({crossings})"),
+            None => UNSTABLE.to_string(),
+        };
+        format!(
+            "Ms                 {ms}\ngain margin        {gm}\nphase margin       {pm}\ndelay margin       {dm}\n"
+        )
+    }
 }
 
 /// The true cost as the text report and the demo show it: the value and
@@ -238,36 +288,15 @@ pub(crate) fn suboptimality_text(a: &Analysis) -> String {
 pub fn summary(name: &str, a: &Analysis, sim: &hinf::design::SimSpec) -> String {
     let mut out = format!("design             {name} (scenario {})\n", a.scenario);
     out += &format!("lambda             {:.8}\n", a.lambda);
-    if a.transport_delay > 0.0 {
-        out += &format!(
-            "loop delay         {} s (the plant's {} s + transport {} s; the synthesis model keeps the plant's)\n",
-            a.loop_delay,
-            a.loop_delay - a.transport_delay,
-            a.transport_delay
-        );
-    }
+    let real = real_loop!(a);
+    out += &real.loop_delay_line("the synthesis model keeps the plant's");
     out += &format!(
         "true cost          {} (λ's functional on the real plant, delay exact)\n",
         true_cost_text(a.true_cost.as_ref())
     );
     out += &format!("exact optimum      {}\n", gamma_exact_text(a));
     out += &format!("suboptimality      {}\n", suboptimality_text(a));
-    out += &cert_line("paper certificate", &a.certificates.paper);
-    out += "\n";
-    out += &cert_line("tight certificate", &a.certificates.tight);
-    out += "\n";
-    out += &format!(
-        "true delay         {} (Nyquist: P = {}, N = {}, Z = {})\n",
-        if a.stable_with_true_delay {
-            "stable"
-        } else {
-            "UNSTABLE"
-        },
-        a.nyquist.open_loop_rhp_poles,
-        a.nyquist.clockwise_encirclements,
-        a.nyquist.unstable_roots
-    );
-    out += &margin_lines(a);
+    out += &real.check_lines("Nyquist");
     if let Some(r) = &a.model_delay_range {
         out += &format!(
             "model delay range  T2 in [{:.4}, {:.4}] s{}\n",
@@ -319,13 +348,9 @@ pub fn summary(name: &str, a: &Analysis, sim: &hinf::design::SimSpec) -> String 
 /// and the suboptimality, then what a delay error does to it.
 pub fn exact_summary(name: &str, a: &ExactAnalysis) -> String {
     let mut out = format!("design             {name} (scenario {})\n", a.scenario);
+    let real = real_loop!(a);
+    out += &real.loop_delay_line("the controller is designed for the plant's");
     if a.transport_delay > 0.0 {
-        out += &format!(
-            "loop delay         {} s (the plant's {} s + transport {} s; the controller is designed for the plant's)\n",
-            a.loop_delay,
-            a.loop_delay - a.transport_delay,
-            a.transport_delay
-        );
         out += &format!(
             "exact optimum      {:.8} (γ_exact of the loop's delay: the least cost of any controller on the real loop)\n",
             a.gamma_exact
@@ -346,27 +371,7 @@ pub fn exact_summary(name: &str, a: &ExactAnalysis) -> String {
             "{r:.10} (true cost / γ_exact; 1 is the best possible)"
         ))
     );
-    out += &cert_line("paper certificate", &a.certificates.paper);
-    out += "\n";
-    out += &cert_line("tight certificate", &a.certificates.tight);
-    out += "\n";
-    out += &format!(
-        "true delay         {} (Nyquist with the true delay: P = {}, N = {}, Z = {})\n",
-        if a.stable_with_true_delay {
-            "stable"
-        } else {
-            "UNSTABLE"
-        },
-        a.nyquist.open_loop_rhp_poles,
-        a.nyquist.clockwise_encirclements,
-        a.nyquist.unstable_roots
-    );
-    out += &loop_margin_lines(
-        &a.margins,
-        a.stable_with_true_delay,
-        &a.gain_crossings,
-        a.delay_margin,
-    );
+    out += &real.check_lines("Nyquist with the true delay");
     match &a.true_delay_range {
         Some(r) => {
             out += &format!(
