@@ -30,10 +30,8 @@ use crate::analysis::certificate::{
     Bound, Certificate, CertificateError, Certificates, Form, Kind, certificate_grid,
     sup_over_omega,
 };
-use crate::analysis::delay_nyquist::{CROSSING_REL_TOL, DelayRange, GainCrossing, NyquistReport};
-use crate::analysis::margins::{
-    MARGIN_GAIN_FLOOR, Margins, PHASE_CROSSING_WINDOW, PhaseCrossing, phase_margin_deg,
-};
+use crate::analysis::delay_nyquist::{DelayRange, GainCrossing, NyquistReport};
+use crate::analysis::margins::{MARGIN_GAIN_FLOOR, Margins, stable_margins};
 use crate::analysis::metrics::StepMetrics;
 use crate::analysis::response::{FrequencyRange, LoopResponse, ResponsePoint};
 use crate::analysis::true_cost::TrueCost;
@@ -241,40 +239,6 @@ fn gain_crossings(syn: &ExactSynthesis, omegas: &[f64]) -> Vec<GainCrossing> {
         .collect()
 }
 
-/// The phase crossings of L on `grid` (L on the negative real axis), each
-/// bisected to [`CROSSING_REL_TOL`] on the sign of arg(−L).
-fn phase_crossings(syn: &ExactSynthesis, grid: &[f64]) -> Vec<PhaseCrossing> {
-    let h = |w: f64| (-loop_at(syn, w).loop_gain).arg();
-    let near = |x: f64| x.is_finite() && x.abs() < PHASE_CROSSING_WINDOW;
-    let mut out = Vec::new();
-    let Some(&first) = grid.first() else {
-        return out;
-    };
-    let mut prev = (first, h(first));
-    for &w in &grid[1..] {
-        let hw = h(w);
-        if near(prev.1) && near(hw) && (prev.1 > 0.0) != (hw > 0.0) {
-            let s_lo = prev.1 > 0.0;
-            let (mut lo, mut hi) = (prev.0, w);
-            while hi - lo > CROSSING_REL_TOL * hi {
-                let m = 0.5 * (lo + hi);
-                if (h(m) > 0.0) == s_lo {
-                    lo = m;
-                } else {
-                    hi = m;
-                }
-            }
-            let wc = 0.5 * (lo + hi);
-            out.push(PhaseCrossing {
-                omega: wc,
-                gain_margin: 1.0 / loop_at(syn, wc).loop_gain.norm(),
-            });
-        }
-        prev = (w, hw);
-    }
-    out
-}
-
 /// Ms, the gain and phase margins of the loop (`None` everywhere when unstable).
 fn margins(
     syn: &ExactSynthesis,
@@ -291,42 +255,16 @@ fn margins(
     let searched = &grid[..=last_loud];
     let searched_to = searched.last().copied().unwrap_or(0.0);
     if !stable {
-        return Margins {
-            ms: None,
-            ms_omega: None,
-            gain_margin: None,
-            gain_margin_db: None,
-            gain_margin_omega: None,
-            phase_margin: None,
-            phase_margin_omega: None,
-            phase_crossings: Vec::new(),
-            phase_crossings_searched_to: searched_to,
-        };
+        return Margins::unstable(searched_to);
     }
-    let (ms, ms_omega) = sup_over_omega(&|w: f64| loop_at(syn, w).s.norm(), grid);
-    let pcs = phase_crossings(syn, searched);
-    let worst_gm = pcs.iter().min_by(|a, b| {
-        a.gain_margin
-            .ln()
-            .abs()
-            .total_cmp(&b.gain_margin.ln().abs())
-    });
-    let worst_pm = crossings.iter().min_by(|a, b| {
-        phase_margin_deg(a)
-            .abs()
-            .total_cmp(&phase_margin_deg(b).abs())
-    });
-    Margins {
-        ms: Some(ms),
-        ms_omega: Some(ms_omega),
-        gain_margin: worst_gm.map(|c| c.gain_margin),
-        gain_margin_db: worst_gm.map(|c| 20.0 * c.gain_margin.log10()),
-        gain_margin_omega: worst_gm.map(|c| c.omega),
-        phase_margin: worst_pm.map(phase_margin_deg),
-        phase_margin_omega: worst_pm.map(|c| c.omega),
-        phase_crossings: pcs,
-        phase_crossings_searched_to: searched_to,
-    }
+    stable_margins(
+        |w| loop_at(syn, w).s.norm(),
+        |w| loop_at(syn, w).loop_gain,
+        grid,
+        searched,
+        searched_to,
+        crossings,
+    )
 }
 
 /// The exact Nyquist test of the loop with the true delay, as a [`NyquistReport`].

@@ -88,7 +88,7 @@ pub struct Margins {
 
 impl Margins {
     /// The margins of a loop that is not closed-loop stable: none.
-    fn unstable(searched_to: f64) -> Margins {
+    pub(crate) fn unstable(searched_to: f64) -> Margins {
         Margins {
             ms: None,
             ms_omega: None,
@@ -142,7 +142,15 @@ pub fn margin_grid(l: &DelayLoop) -> Result<(Vec<f64>, f64), NyquistError> {
 /// The phase crossings of `L` on `grid`, each bisected to
 /// [`CROSSING_REL_TOL`] on the sign of arg(−L).
 pub fn phase_crossings(l: &DelayLoop, grid: &[f64]) -> Vec<PhaseCrossing> {
-    let h = |w: f64| (-loop_gain(l, w)).arg();
+    phase_crossings_of(|w| loop_gain(l, w), grid)
+}
+
+/// [`phase_crossings`] of any loop gain `L(jω)` (the exact design's loop too).
+pub(crate) fn phase_crossings_of(
+    loop_gain: impl Fn(f64) -> Complex64,
+    grid: &[f64],
+) -> Vec<PhaseCrossing> {
+    let h = |w: f64| (-loop_gain(w)).arg();
     let mut out = Vec::new();
     let Some(&first) = grid.first() else {
         return out;
@@ -155,7 +163,7 @@ pub fn phase_crossings(l: &DelayLoop, grid: &[f64]) -> Vec<PhaseCrossing> {
             let wc = bisect(&h, prev.0, w);
             out.push(PhaseCrossing {
                 omega: wc,
-                gain_margin: 1.0 / loop_gain(l, wc).norm(),
+                gain_margin: 1.0 / loop_gain(wc).norm(),
             });
         }
         prev = (w, hw);
@@ -188,8 +196,29 @@ pub fn margins_of(
     if !report.stable {
         return Ok(Margins::unstable(w_end));
     }
-    let (ms, ms_omega) = sup_over_omega(&|w: f64| sensitivity(l, w).norm(), &grid);
-    let pcs = phase_crossings(l, &grid);
+    Ok(stable_margins(
+        |w| sensitivity(l, w).norm(),
+        |w| loop_gain(l, w),
+        &grid,
+        &grid,
+        w_end,
+        crossings,
+    ))
+}
+
+/// The margins of a closed-loop stable loop given |S(jω)| and L(jω): Ms on
+/// `grid`, the worst gain margin of the phase crossings on `searched` (which
+/// covers (0, `searched_to`]), the worst phase margin of `crossings`.
+pub(crate) fn stable_margins(
+    sensitivity_norm: impl Fn(f64) -> f64,
+    loop_gain: impl Fn(f64) -> Complex64,
+    grid: &[f64],
+    searched: &[f64],
+    searched_to: f64,
+    crossings: &[GainCrossing],
+) -> Margins {
+    let (ms, ms_omega) = sup_over_omega(&sensitivity_norm, grid);
+    let pcs = phase_crossings_of(loop_gain, searched);
     let worst_gm = pcs.iter().min_by(|a, b| {
         a.gain_margin
             .ln()
@@ -201,7 +230,7 @@ pub fn margins_of(
             .abs()
             .total_cmp(&phase_margin_deg(b).abs())
     });
-    Ok(Margins {
+    Margins {
         ms: Some(ms),
         ms_omega: Some(ms_omega),
         gain_margin: worst_gm.map(|c| c.gain_margin),
@@ -210,8 +239,8 @@ pub fn margins_of(
         phase_margin: worst_pm.map(phase_margin_deg),
         phase_margin_omega: worst_pm.map(|c| c.omega),
         phase_crossings: pcs,
-        phase_crossings_searched_to: w_end,
-    })
+        phase_crossings_searched_to: searched_to,
+    }
 }
 
 /// The margins of a loop: its exact Nyquist test, its gain crossings, then
