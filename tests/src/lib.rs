@@ -6,6 +6,8 @@
 //! by JSON key.
 #![deny(missing_docs)]
 
+pub mod lockstep;
+
 use std::path::{Path, PathBuf};
 use std::process::ExitStatus;
 use std::sync::atomic::{AtomicU32, Ordering};

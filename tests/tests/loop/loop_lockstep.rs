@@ -10,8 +10,8 @@ use std::process::Command;
 use controller_core::{CoefficientSet, NumberFormat};
 use hinf::analysis::metrics::{LoadStep, StepMetrics};
 use hinf::design::{Design, Scenario};
-use hinf::sim::plant::{DiscretePlant, PlantOverrides};
-use hinf::sim::stepper::{self, RuntimeLaw};
+use hinf::sim::stepper;
+use integration_tests::lockstep::{assert_bit_equal, in_process_loop, run_lockstep, step_bits};
 use integration_tests::{bin, read_run_json, scratch_dir, unique_run_id, workspace_root};
 
 /// The paper's Smith design.
@@ -24,9 +24,6 @@ const MODEL_DELAY: f64 = 3.5;
 /// the two runs compared are a real closed loop, not two idle ones).
 const TRACKING_TOL: f64 = 0.02;
 
-/// Stack of the thread that runs the in-process loop, bytes.
-const DSIM_STACK: usize = 64 << 20;
-
 /// What `hinf simulate --json` prints, as far as this test reads it (the
 /// object is the CLI's own output, not a `hinf-loop` type; other keys are
 /// ignored).
@@ -34,29 +31,6 @@ const DSIM_STACK: usize = 64 << 20;
 struct SimulateOutput {
     /// The step metrics of the run.
     step: StepMetrics,
-}
-
-/// Every field of step metrics, the floats as their bits: equal only for
-/// identical metrics. Exhaustive, so that a new field cannot be left out.
-fn bits(m: &StepMetrics) -> (u64, Option<u64>, u64, u64, u64, bool, bool) {
-    let StepMetrics {
-        overshoot_pct,
-        settling_time_2pct,
-        iae,
-        steady_state_error,
-        peak_control,
-        diverged,
-        settled,
-    } = *m;
-    (
-        overshoot_pct.to_bits(),
-        settling_time_2pct.map(f64::to_bits),
-        iae.to_bits(),
-        steady_state_error.to_bits(),
-        peak_control.to_bits(),
-        diverged,
-        settled,
-    )
 }
 
 /// A copy of the design in `format`.
@@ -90,21 +64,8 @@ fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
         }
     }
     let out = dir.join("out");
-    let status = Command::new(bin("hinf"))
-        .args([
-            "run",
-            &file.display().to_string(),
-            "--mode",
-            "lockstep",
-            "--wait",
-            wait,
-        ])
-        .args(["--out", &out.display().to_string(), "--run-id", &run_id])
-        .args(&extra)
-        .status()
-        .expect("run hinf");
-    assert!(status.success(), "hinf run failed: {status}");
-    let rows = hinf_loop::records::read(&out.join("run.csv")).unwrap();
+    extra.extend(["--wait".to_string(), wait.to_string()]);
+    let rows = run_lockstep(&file, &out, &run_id, &extra);
 
     // The same loop in one process, from the same design through the same code.
     let generated = hinf::deploy::generate_design(&design).unwrap();
@@ -127,40 +88,9 @@ fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
         (t2 / design.deploy.discrete.ts).round(),
         "the predictor's delay is T2"
     );
-    let steps = (design.sim.t_end / design.deploy.discrete.ts).round() as usize;
     let reference = design.sim.reference;
-    let in_process = design.clone();
-    // dsim's runtime builds its delay line (MAX_DELAY_SAMPLES entries) on the
-    // stack first: more than a test thread's default stack in a debug build.
-    let expected = std::thread::Builder::new()
-        .stack_size(DSIM_STACK)
-        .spawn(move || {
-            let mut law = RuntimeLaw::new(&set).unwrap();
-            let mut plant =
-                DiscretePlant::from_design(&in_process, &PlantOverrides::default()).unwrap();
-            stepper::run(&mut plant, &mut law, |_| reference, steps)
-        })
-        .unwrap()
-        .join()
-        .unwrap();
-
-    assert_eq!(rows.len(), expected.len());
-    for (got, want) in rows.iter().zip(&expected) {
-        assert_eq!(got.k, want.k);
-        for (what, a, b) in [
-            ("t", got.t, want.t),
-            ("r", got.r, want.r),
-            ("y", got.y, want.y),
-            ("u", got.u, want.u),
-        ] {
-            assert_eq!(
-                a.to_bits(),
-                b.to_bits(),
-                "{format}: {what}[{}] = {a} across processes, {b} in process",
-                got.k
-            );
-        }
-    }
+    let expected = in_process_loop(&design, set);
+    assert_bit_equal(&rows, &expected, format);
     let last = rows.last().unwrap();
     assert!(
         (last.r - last.y).abs() < TRACKING_TOL,
@@ -170,7 +100,7 @@ fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
     let summary = read_run_json(&out);
     assert!(summary.contiguous, "{summary:?}");
     assert_eq!(summary.lost, 0);
-    let run_step = summary.step.as_ref().map(bits);
+    let run_step = summary.step.as_ref().map(step_bits);
 
     // One vocabulary: the run's step metrics are those of the in-process
     // samples and, for the design's own T2, `hinf simulate --discrete`'s,
@@ -183,7 +113,7 @@ fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
         serde_json::from_str(&serde_json::to_string(&in_process_step).unwrap()).unwrap();
     assert_eq!(
         run_step,
-        Some(bits(&in_process_step)),
+        Some(step_bits(&in_process_step)),
         "{format}: hinf run's step metrics {:?}, in process {in_process_step:?}",
         summary.step
     );
@@ -206,7 +136,7 @@ fn lockstep_equals_dsim(format: &str, wait: &str, model_delay: Option<f64>) {
         });
         assert_eq!(
             run_step,
-            Some(bits(&sim.step)),
+            Some(step_bits(&sim.step)),
             "{format}: hinf run's step metrics {:?}, hinf simulate --discrete's {:?}",
             summary.step,
             sim.step

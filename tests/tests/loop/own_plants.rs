@@ -14,16 +14,11 @@ use std::process::{Command, Output};
 use controller_core::CoefficientSet;
 use hinf::analysis::metrics::StepMetrics;
 use hinf::design::Design;
-use hinf::sim::plant::{DiscretePlant, PlantOverrides};
-use hinf::sim::stepper::{self, RuntimeLaw};
+use integration_tests::lockstep::{assert_bit_equal, in_process_loop, step_bits};
 use integration_tests::{bin, read_run_json, scratch_dir, unique_run_id};
 
 /// Exit status for invalid input (README, CLI reference).
 const INVALID_INPUT: i32 = 2;
-
-/// Stack of the thread that runs the in-process loop, bytes (the runtime
-/// builds its delay line on the stack).
-const DSIM_STACK: usize = 64 << 20;
 
 /// Every loop tracks the unit step after its load is rejected: final |r − y|
 /// below this (the resonance carries measurement noise of std 0.01, the rest
@@ -103,28 +98,6 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     path
 }
 
-/// Every field of step metrics, the floats as their bits.
-fn bits(m: &StepMetrics) -> (u64, Option<u64>, u64, u64, u64, bool, bool) {
-    let StepMetrics {
-        overshoot_pct,
-        settling_time_2pct,
-        settled,
-        iae,
-        steady_state_error,
-        peak_control,
-        diverged,
-    } = *m;
-    (
-        overshoot_pct.to_bits(),
-        settling_time_2pct.map(f64::to_bits),
-        iae.to_bits(),
-        steady_state_error.to_bits(),
-        peak_control.to_bits(),
-        diverged,
-        settled,
-    )
-}
-
 #[derive(serde::Deserialize)]
 struct SimulateOutput {
     step: StepMetrics,
@@ -177,8 +150,8 @@ fn end_to_end(text: &str, formats: &[&str]) {
     let summary = read_run_json(&out);
     assert!(summary.contiguous && summary.lost == 0, "{summary:?}");
     assert_eq!(
-        summary.step.as_ref().map(bits),
-        Some(bits(&sim.step)),
+        summary.step.as_ref().map(step_bits),
+        Some(step_bits(&sim.step)),
         "{}: hinf run's step metrics {:?}, simulate --discrete's {:?}",
         design.name,
         summary.step,
@@ -190,31 +163,8 @@ fn end_to_end(text: &str, formats: &[&str]) {
     let set =
         CoefficientSet::from_blob(&std::fs::read(out.join("controller.bin")).unwrap()).unwrap();
     assert_eq!(set, hinf::deploy::generate_design(&design).unwrap().set);
-    let steps = (design.sim.t_end / design.deploy.discrete.ts).round() as usize;
-    let reference = design.sim.reference;
-    let d = design.clone();
-    let expected = std::thread::Builder::new()
-        .stack_size(DSIM_STACK)
-        .spawn(move || {
-            let mut law = RuntimeLaw::new(&set).unwrap();
-            let mut plant = DiscretePlant::from_design(&d, &PlantOverrides::default()).unwrap();
-            stepper::run(&mut plant, &mut law, |_| reference, steps)
-        })
-        .unwrap()
-        .join()
-        .unwrap();
-    assert_eq!(rows.len(), expected.len());
-    for (got, want) in rows.iter().zip(&expected) {
-        for (what, a, b) in [("y", got.y, want.y), ("u", got.u, want.u)] {
-            assert_eq!(
-                a.to_bits(),
-                b.to_bits(),
-                "{}: {what}[{}] = {a} across processes, {b} in process",
-                design.name,
-                got.k
-            );
-        }
-    }
+    let expected = in_process_loop(&design, set);
+    assert_bit_equal(&rows, &expected, &design.name);
     let last = rows.last().unwrap();
     assert!(
         (last.r - last.y).abs() < TRACKING_TOL,
