@@ -637,6 +637,92 @@ fn unusable(service: &str, problem: &'static str, fix: &'static str) -> OpenFail
 /// The fix for a service of another user or in a broken state.
 const UNUSABLE_FIX: &str = "every process of a run must run as the same user with the config of docs/protocol.md; end the processes of this run id (their dead nodes are cleaned at the next start), or use another --run-id";
 
+/// A setting of existing service `service` that the loop cannot work with.
+fn incompatible(
+    service: &str,
+    setting: &'static str,
+    found: String,
+    required: String,
+) -> OpenFailure {
+    OpenFailure::Fail(TransportError::IncompatibleService {
+        service: service.to_string(),
+        setting,
+        found,
+        required,
+    })
+}
+
+/// The open errors that mean the same for either kind of service.
+enum SharedOpenError {
+    /// Another process is creating or removing the service.
+    Race,
+    /// The service is of another messaging pattern.
+    MessagingPattern,
+    /// The service has attributes.
+    Attributes,
+    /// The service admits fewer nodes than the loop needs.
+    TooFewNodes,
+    /// The service's nodes are all in use.
+    NodesInUse,
+    /// The service is of another iceoryx2 version.
+    VersionMismatch,
+    /// This user may not open the service.
+    Permissions,
+    /// The service's files are missing or corrupted.
+    Corrupted,
+    /// iceoryx2 could not record this node's use of the service.
+    ServiceTag,
+    /// iceoryx2 failed inside.
+    Internal,
+}
+
+/// What `shared`, iceoryx2's open error `e` of service `service` of
+/// `pattern`, means; `max_nodes` reads the existing service's node limit.
+fn shared_open_failure(
+    service: &str,
+    pattern: &str,
+    max_nodes: impl Fn() -> Option<usize>,
+    shared: SharedOpenError,
+    e: &impl Debug,
+) -> OpenFailure {
+    use SharedOpenError as S;
+    let found_nodes = |show: fn(usize) -> String| max_nodes().map_or(UNKNOWN.to_string(), show);
+    let nodes = format!("at least {MIN_NODES_PER_SERVICE} (the plant's and the controller's node)");
+    match shared {
+        S::Race => OpenFailure::Retry(format!("{e:?}")),
+        S::MessagingPattern => incompatible(
+            service,
+            "messaging pattern",
+            "another pattern".into(),
+            pattern.into(),
+        ),
+        S::Attributes => incompatible(
+            service,
+            "attributes",
+            UNKNOWN.into(),
+            "none (the loop requires no attribute)".into(),
+        ),
+        S::TooFewNodes => incompatible(service, "max_nodes", found_nodes(|n| n.to_string()), nodes),
+        S::NodesInUse => incompatible(
+            service,
+            "max_nodes",
+            found_nodes(|n| format!("{n} (all in use)")),
+            format!("{nodes} and a free one for this process"),
+        ),
+        S::VersionMismatch => OpenFailure::Fail(TransportError::Iceoryx2VersionMismatch {
+            service: service.to_string(),
+        }),
+        S::Permissions => unusable(service, "this user may not open it", UNUSABLE_FIX),
+        S::Corrupted => unusable(service, "its files are missing or corrupted", UNUSABLE_FIX),
+        S::ServiceTag => unusable(
+            service,
+            "iceoryx2 could not record this node's use of it (the domain root's nodes directory)",
+            UNUSABLE_FIX,
+        ),
+        S::Internal => OpenFailure::Fail(ipc_err(format!("opening service {service}"), e)),
+    }
+}
+
 /// Map every open error iceoryx2 0.10 gives for a pub/sub service.
 fn pubsub_open_failure<T: ZeroCopySend>(
     service: &str,
@@ -649,13 +735,13 @@ fn pubsub_open_failure<T: ZeroCopySend>(
             existing(sname, MessagingPattern::PublishSubscribe)
                 .map_or(UNKNOWN.to_string(), |c| pick(c.publish_subscribe()))
         };
-    let setting = |setting: &'static str, found: String, required: String| {
-        OpenFailure::Fail(TransportError::IncompatibleService {
-            service: service.to_string(),
-            setting,
-            found,
-            required,
-        })
+    let setting = |setting, found, required| incompatible(service, setting, found, required);
+    let shared = |s| {
+        let max_nodes = || {
+            existing(sname, MessagingPattern::PublishSubscribe)
+                .map(|c| c.publish_subscribe().max_nodes())
+        };
+        shared_open_failure(service, "publish-subscribe", max_nodes, s, &e)
     };
     let types = |found: String| {
         OpenFailure::Fail(TransportError::IncompatibleTypes {
@@ -664,10 +750,9 @@ fn pubsub_open_failure<T: ZeroCopySend>(
             required: our_type::<T>(),
         })
     };
-    let nodes = format!("at least {MIN_NODES_PER_SERVICE} (the plant's and the controller's node)");
     match e {
         E::DoesNotExist | E::Interrupt | E::HangsInCreation | E::IsMarkedForDestruction => {
-            OpenFailure::Retry(format!("{e:?}"))
+            shared(SharedOpenError::Race)
         }
         E::IncompatibleTypes => types(
             existing(sname, MessagingPattern::PublishSubscribe)
@@ -677,16 +762,8 @@ fn pubsub_open_failure<T: ZeroCopySend>(
         E::UnableToAcquireTypeDefinition | E::InvalidTypeDefinition => {
             types("a serialised payload with a type definition".to_string())
         }
-        E::IncompatibleMessagingPattern => setting(
-            "messaging pattern",
-            "another pattern".into(),
-            "publish-subscribe".into(),
-        ),
-        E::IncompatibleAttributes => setting(
-            "attributes",
-            UNKNOWN.into(),
-            "none (the loop requires no attribute)".into(),
-        ),
+        E::IncompatibleMessagingPattern => shared(SharedOpenError::MessagingPattern),
+        E::IncompatibleAttributes => shared(SharedOpenError::Attributes),
         E::DoesNotSupportRequestedMinBufferSize => setting(
             "subscriber_max_buffer_size",
             found(|c| c.subscriber_max_buffer_size().to_string()),
@@ -712,32 +789,18 @@ fn pubsub_open_failure<T: ZeroCopySend>(
             found(|c| c.max_subscribers().to_string()),
             "at least 1".into(),
         ),
-        E::DoesNotSupportRequestedAmountOfNodes => {
-            setting("max_nodes", found(|c| c.max_nodes().to_string()), nodes)
-        }
-        E::ExceedsMaxNumberOfNodes => setting(
-            "max_nodes",
-            found(|c| format!("{} (all in use)", c.max_nodes())),
-            format!("{nodes} and a free one for this process"),
-        ),
+        E::DoesNotSupportRequestedAmountOfNodes => shared(SharedOpenError::TooFewNodes),
+        E::ExceedsMaxNumberOfNodes => shared(SharedOpenError::NodesInUse),
         E::IncompatibleOverflowBehavior => setting(
             "enable_safe_overflow",
             found(|c| c.has_safe_overflow().to_string()),
             SAFE_OVERFLOW.to_string(),
         ),
-        E::VersionMismatch => OpenFailure::Fail(TransportError::Iceoryx2VersionMismatch {
-            service: service.to_string(),
-        }),
-        E::InsufficientPermissions => unusable(service, "this user may not open it", UNUSABLE_FIX),
-        E::ServiceInCorruptedState => {
-            unusable(service, "its files are missing or corrupted", UNUSABLE_FIX)
-        }
-        E::UnableToCreateServiceTag => unusable(
-            service,
-            "iceoryx2 could not record this node's use of it (the domain root's nodes directory)",
-            UNUSABLE_FIX,
-        ),
-        E::InternalFailure => OpenFailure::Fail(ipc_err(format!("opening service {service}"), e)),
+        E::VersionMismatch => shared(SharedOpenError::VersionMismatch),
+        E::InsufficientPermissions => shared(SharedOpenError::Permissions),
+        E::ServiceInCorruptedState => shared(SharedOpenError::Corrupted),
+        E::UnableToCreateServiceTag => shared(SharedOpenError::ServiceTag),
+        E::InternalFailure => shared(SharedOpenError::Internal),
     }
 }
 
@@ -747,32 +810,20 @@ fn event_open_failure(service: &str, sname: &ServiceName, e: EventOpenError) -> 
     let found = |pick: fn(&iceoryx2::service::static_config::event::StaticConfig) -> String| {
         existing(sname, MessagingPattern::Event).map_or(UNKNOWN.to_string(), |c| pick(c.event()))
     };
-    let setting = |setting: &'static str, found: String, required: String| {
-        OpenFailure::Fail(TransportError::IncompatibleService {
-            service: service.to_string(),
-            setting,
-            found,
-            required,
-        })
+    let setting = |setting, found, required| incompatible(service, setting, found, required);
+    let shared = |s| {
+        let max_nodes = || existing(sname, MessagingPattern::Event).map(|c| c.event().max_nodes());
+        shared_open_failure(service, "event", max_nodes, s, &e)
     };
-    let nodes = format!("at least {MIN_NODES_PER_SERVICE} (the plant's and the controller's node)");
     // The loop requires nothing of a deadline, an event id or the notifier
     // lifecycle events: iceoryx2 reports these only for requirements we never set.
     let any = || "any (the loop requires nothing of it)".to_string();
     match e {
         E::DoesNotExist | E::Interrupt | E::HangsInCreation | E::IsMarkedForDestruction => {
-            OpenFailure::Retry(format!("{e:?}"))
+            shared(SharedOpenError::Race)
         }
-        E::IncompatibleMessagingPattern => setting(
-            "messaging pattern",
-            "another pattern".into(),
-            "event".into(),
-        ),
-        E::IncompatibleAttributes => setting(
-            "attributes",
-            UNKNOWN.into(),
-            "none (the loop requires no attribute)".into(),
-        ),
+        E::IncompatibleMessagingPattern => shared(SharedOpenError::MessagingPattern),
+        E::IncompatibleAttributes => shared(SharedOpenError::Attributes),
         E::IncompatibleDeadline => {
             setting("deadline", found(|c| format!("{:?}", c.deadline())), any())
         }
@@ -806,72 +857,134 @@ fn event_open_failure(service: &str, sname: &ServiceName, e: EventOpenError) -> 
             found(|c| c.event_id_max_value().to_string()),
             any(),
         ),
-        E::DoesNotSupportRequestedAmountOfNodes => {
-            setting("max_nodes", found(|c| c.max_nodes().to_string()), nodes)
-        }
-        E::ExceedsMaxNumberOfNodes => setting(
-            "max_nodes",
-            found(|c| format!("{} (all in use)", c.max_nodes())),
-            format!("{nodes} and a free one for this process"),
-        ),
-        E::VersionMismatch => OpenFailure::Fail(TransportError::Iceoryx2VersionMismatch {
-            service: service.to_string(),
-        }),
-        E::InsufficientPermissions => unusable(service, "this user may not open it", UNUSABLE_FIX),
-        E::ServiceInCorruptedState => {
-            unusable(service, "its files are missing or corrupted", UNUSABLE_FIX)
-        }
-        E::UnableToCreateServiceTag => unusable(
-            service,
-            "iceoryx2 could not record this node's use of it (the domain root's nodes directory)",
-            UNUSABLE_FIX,
-        ),
-        E::InternalFailure => OpenFailure::Fail(ipc_err(format!("opening service {service}"), e)),
+        E::DoesNotSupportRequestedAmountOfNodes => shared(SharedOpenError::TooFewNodes),
+        E::ExceedsMaxNumberOfNodes => shared(SharedOpenError::NodesInUse),
+        E::VersionMismatch => shared(SharedOpenError::VersionMismatch),
+        E::InsufficientPermissions => shared(SharedOpenError::Permissions),
+        E::ServiceInCorruptedState => shared(SharedOpenError::Corrupted),
+        E::UnableToCreateServiceTag => shared(SharedOpenError::ServiceTag),
+        E::InternalFailure => shared(SharedOpenError::Internal),
     }
 }
 
-/// Open pub/sub service `name` with only what the loop needs, or create it
-/// with our settings when it does not exist; retry a race with another
+/// A kind of iceoryx2 service the loop opens (publish-subscribe of one
+/// payload type, event): how one is opened and created, what an opened one
+/// must allow, and what its open errors mean.
+trait ServiceKind {
+    /// The opened service.
+    type Service;
+    /// iceoryx2's error on opening one.
+    type OpenError: Debug;
+    /// Open the existing service `sname`.
+    fn open(node: &Node<Ipc>, sname: &ServiceName) -> Result<Self::Service, Self::OpenError>;
+    /// The open error that says the service does not exist (create it then).
+    fn does_not_exist(e: &Self::OpenError) -> bool;
+    /// Create service `sname` with our settings; iceoryx2's error in words.
+    fn create(node: &Node<Ipc>, sname: &ServiceName) -> Result<Self::Service, String>;
+    /// Check an opened service `name` against what the loop needs.
+    fn check(name: &str, service: &Self::Service) -> Result<(), TransportError>;
+    /// What a failed open of `name` means.
+    fn open_failure(name: &str, sname: &ServiceName, e: Self::OpenError) -> OpenFailure;
+}
+
+/// Publish-subscribe services of payload `T`.
+struct PubSubKind<T>(std::marker::PhantomData<T>);
+
+impl<T: Debug + Copy + ZeroCopySend> ServiceKind for PubSubKind<T> {
+    type Service = PubSub<T>;
+    type OpenError = PublishSubscribeOpenError;
+
+    fn open(node: &Node<Ipc>, sname: &ServiceName) -> Result<PubSub<T>, Self::OpenError> {
+        node.service_builder(sname).publish_subscribe::<T>().open()
+    }
+
+    fn does_not_exist(e: &Self::OpenError) -> bool {
+        matches!(e, PublishSubscribeOpenError::DoesNotExist)
+    }
+
+    fn create(node: &Node<Ipc>, sname: &ServiceName) -> Result<PubSub<T>, String> {
+        node.service_builder(sname)
+            .publish_subscribe::<T>()
+            .history_size(SERVICE_HISTORY)
+            .subscriber_max_buffer_size(SERVICE_MAX_BUFFER)
+            .enable_safe_overflow(SAFE_OVERFLOW)
+            .max_publishers(max_publishers())
+            .max_subscribers(max_subscribers())
+            .create()
+            .map_err(|e| format!("{e:?}"))
+    }
+
+    fn check(name: &str, service: &PubSub<T>) -> Result<(), TransportError> {
+        let c = service.static_config();
+        check_pubsub_settings(
+            name,
+            c.history_size(),
+            c.has_safe_overflow(),
+            c.max_nodes(),
+            c.subscriber_max_borrowed_samples(),
+        )
+    }
+
+    fn open_failure(name: &str, sname: &ServiceName, e: Self::OpenError) -> OpenFailure {
+        pubsub_open_failure::<T>(name, sname, e)
+    }
+}
+
+/// Event services (created with iceoryx2's defaults).
+struct EventKind;
+
+impl ServiceKind for EventKind {
+    type Service = EventService;
+    type OpenError = EventOpenError;
+
+    fn open(node: &Node<Ipc>, sname: &ServiceName) -> Result<EventService, EventOpenError> {
+        node.service_builder(sname).event().open()
+    }
+
+    fn does_not_exist(e: &EventOpenError) -> bool {
+        matches!(e, EventOpenError::DoesNotExist)
+    }
+
+    fn create(node: &Node<Ipc>, sname: &ServiceName) -> Result<EventService, String> {
+        node.service_builder(sname)
+            .event()
+            .create()
+            .map_err(|e| format!("{e:?}"))
+    }
+
+    fn check(name: &str, service: &EventService) -> Result<(), TransportError> {
+        check_event_settings(name, service.static_config().max_nodes())
+    }
+
+    fn open_failure(name: &str, sname: &ServiceName, e: EventOpenError) -> OpenFailure {
+        event_open_failure(name, sname, e)
+    }
+}
+
+/// Open service `name` of kind `K` with only what the loop needs, or create
+/// it with our settings when it does not exist; retry a race with another
 /// process until `until` ([`SETUP_DEADLINE`] after the side's set-up began).
-pub(crate) fn pubsub<T: Debug + Copy + ZeroCopySend>(
+fn open_service<K: ServiceKind>(
     node: &Node<Ipc>,
     name: &str,
     until: Monotonic,
-) -> Result<PubSub<T>, TransportError> {
+) -> Result<K::Service, TransportError> {
     let sname = service_name(name)?;
     // The service's segments get predictable names (the run id is on the command line).
     guard_shared_memory()?;
     let mut last = None;
     while last.is_none() || !until.has_passed() {
-        let retry = match node.service_builder(&sname).publish_subscribe::<T>().open() {
+        let retry = match K::open(node, &sname) {
             Ok(s) => {
-                let c = s.static_config();
-                check_pubsub_settings(
-                    name,
-                    c.history_size(),
-                    c.has_safe_overflow(),
-                    c.max_nodes(),
-                    c.subscriber_max_borrowed_samples(),
-                )?;
+                K::check(name, &s)?;
                 return Ok(s);
             }
-            Err(PublishSubscribeOpenError::DoesNotExist) => {
-                match node
-                    .service_builder(&sname)
-                    .publish_subscribe::<T>()
-                    .history_size(SERVICE_HISTORY)
-                    .subscriber_max_buffer_size(SERVICE_MAX_BUFFER)
-                    .enable_safe_overflow(SAFE_OVERFLOW)
-                    .max_publishers(max_publishers())
-                    .max_subscribers(max_subscribers())
-                    .create()
-                {
-                    Ok(s) => return Ok(s),
-                    // Another process created it meanwhile (or is at it): open it next time.
-                    Err(e) => format!("{e:?}"),
-                }
-            }
-            Err(e) => match pubsub_open_failure::<T>(name, &sname, e) {
+            Err(e) if K::does_not_exist(&e) => match K::create(node, &sname) {
+                Ok(s) => return Ok(s),
+                // Another process created it meanwhile (or is at it): open it next time.
+                Err(why) => why,
+            },
+            Err(e) => match K::open_failure(name, &sname, e) {
                 OpenFailure::Retry(why) => why,
                 OpenFailure::Fail(err) => return Err(err),
             },
@@ -882,37 +995,24 @@ pub(crate) fn pubsub<T: Debug + Copy + ZeroCopySend>(
     Err(not_opened(name, last))
 }
 
-/// Open event service `name` (any settings with [`MIN_NODES_PER_SERVICE`]
-/// nodes), or create it with iceoryx2's defaults; retrying as [`pubsub`].
+/// Open pub/sub service `name` ([`open_service`]): no history, safe
+/// overflow, enough nodes and borrowed samples; created with our settings.
+pub(crate) fn pubsub<T: Debug + Copy + ZeroCopySend>(
+    node: &Node<Ipc>,
+    name: &str,
+    until: Monotonic,
+) -> Result<PubSub<T>, TransportError> {
+    open_service::<PubSubKind<T>>(node, name, until)
+}
+
+/// Open event service `name` ([`open_service`]): any settings with
+/// [`MIN_NODES_PER_SERVICE`] nodes; created with iceoryx2's defaults.
 pub(crate) fn event(
     node: &Node<Ipc>,
     name: &str,
     until: Monotonic,
 ) -> Result<EventService, TransportError> {
-    let sname = service_name(name)?;
-    guard_shared_memory()?;
-    let mut last = None;
-    while last.is_none() || !until.has_passed() {
-        let retry = match node.service_builder(&sname).event().open() {
-            Ok(s) => {
-                check_event_settings(name, s.static_config().max_nodes())?;
-                return Ok(s);
-            }
-            Err(EventOpenError::DoesNotExist) => {
-                match node.service_builder(&sname).event().create() {
-                    Ok(s) => return Ok(s),
-                    Err(e) => format!("{e:?}"),
-                }
-            }
-            Err(e) => match event_open_failure(name, &sname, e) {
-                OpenFailure::Retry(why) => why,
-                OpenFailure::Fail(err) => return Err(err),
-            },
-        };
-        last = Some(retry);
-        std::thread::sleep(OPEN_RETRY);
-    }
-    Err(not_opened(name, last))
+    open_service::<EventKind>(node, name, until)
 }
 
 /// The error of a port that cannot be created because the service's slots
@@ -927,47 +1027,62 @@ fn slots_taken(service: &str, setting: &'static str, max: usize) -> TransportErr
     }
 }
 
+/// A port just created for service `name`, or the typed error:
+/// [`slots_taken`] when `taken` says the service's slots for that kind of
+/// port (`setting`, `max` of them) are all in use.
+fn port<P, E: Debug>(
+    created: Result<P, E>,
+    taken: impl Fn(&E) -> bool,
+    name: &str,
+    kind: &str,
+    setting: &'static str,
+    max: impl FnOnce() -> usize,
+) -> Result<P, TransportError> {
+    match created {
+        Ok(p) => Ok(p),
+        Err(e) if taken(&e) => Err(slots_taken(name, setting, max())),
+        Err(e) => Err(ipc_err(format!("creating the {name} {kind}"), e)),
+    }
+}
+
 /// A subscriber of `service` with a buffer of `buffer` samples.
 fn subscriber<T: Debug + Copy + ZeroCopySend>(
     service: &PubSub<T>,
     name: &str,
     buffer: usize,
 ) -> Result<Subscriber<Ipc, T, ()>, TransportError> {
-    match service.subscriber_builder().buffer_size(buffer).create() {
-        Ok(s) => Ok(s),
-        Err(SubscriberCreateError::ExceedsMaxSupportedSubscribers) => Err(slots_taken(
-            name,
-            "max_subscribers",
-            service.static_config().max_subscribers(),
-        )),
-        Err(e) => Err(ipc_err(format!("creating the {name} subscriber"), e)),
-    }
+    port(
+        service.subscriber_builder().buffer_size(buffer).create(),
+        |e| matches!(e, SubscriberCreateError::ExceedsMaxSupportedSubscribers),
+        name,
+        "subscriber",
+        "max_subscribers",
+        || service.static_config().max_subscribers(),
+    )
 }
 
 /// A listener of event service `name`.
 fn listener(service: &EventService, name: &str) -> Result<Listener<Ipc>, TransportError> {
-    match service.listener_builder().create() {
-        Ok(l) => Ok(l),
-        Err(ListenerCreateError::ExceedsMaxSupportedListeners) => Err(slots_taken(
-            name,
-            "max_listeners",
-            service.static_config().max_listeners(),
-        )),
-        Err(e) => Err(ipc_err(format!("creating the {name} listener"), e)),
-    }
+    port(
+        service.listener_builder().create(),
+        |e| matches!(e, ListenerCreateError::ExceedsMaxSupportedListeners),
+        name,
+        "listener",
+        "max_listeners",
+        || service.static_config().max_listeners(),
+    )
 }
 
 /// A notifier of event service `name`.
 fn notifier(service: &EventService, name: &str) -> Result<Notifier<Ipc>, TransportError> {
-    match service.notifier_builder().create() {
-        Ok(n) => Ok(n),
-        Err(NotifierCreateError::ExceedsMaxSupportedNotifiers) => Err(slots_taken(
-            name,
-            "max_notifiers",
-            service.static_config().max_notifiers(),
-        )),
-        Err(e) => Err(ipc_err(format!("creating the {name} notifier"), e)),
-    }
+    port(
+        service.notifier_builder().create(),
+        |e| matches!(e, NotifierCreateError::ExceedsMaxSupportedNotifiers),
+        name,
+        "notifier",
+        "max_notifiers",
+        || service.static_config().max_notifiers(),
+    )
 }
 
 /// The measurement queue of a controller on a `y` service that allows
@@ -1136,6 +1251,32 @@ pub fn notify(notifier: &Notifier<Ipc>, peer_waits_on_events: bool) -> Result<()
     Ok(())
 }
 
+/// The five services of a run, opened (or created) by either side.
+struct RunServices {
+    y: PubSub<Measurement>,
+    u: PubSub<Actuation>,
+    hello: PubSub<Hello>,
+    y_ready: EventService,
+    u_ready: EventService,
+}
+
+impl RunServices {
+    /// Open the services of `run` through `node`, in the order both sides use.
+    fn open(
+        node: &Node<Ipc>,
+        run: &RunId,
+        until: Monotonic,
+    ) -> Result<RunServices, TransportError> {
+        Ok(RunServices {
+            y: pubsub::<Measurement>(node, &run.service("y"), until)?,
+            u: pubsub::<Actuation>(node, &run.service("u"), until)?,
+            hello: pubsub::<Hello>(node, &run.service("hello"), until)?,
+            y_ready: event(node, &run.service("y-ready"), until)?,
+            u_ready: event(node, &run.service("u-ready"), until)?,
+        })
+    }
+}
+
 /// The plant's ports.
 pub struct PlantPorts {
     /// The node (kept alive with the ports).
@@ -1168,11 +1309,13 @@ impl PlantPorts {
 
     fn open_by(run: &RunId, until: Monotonic) -> Result<PlantPorts, TransportError> {
         let node = node(&plant_node_name(run))?;
-        let y = pubsub::<Measurement>(&node, &run.service("y"), until)?;
-        let u = pubsub::<Actuation>(&node, &run.service("u"), until)?;
-        let hello = pubsub::<Hello>(&node, &run.service("hello"), until)?;
-        let y_ready = event(&node, &run.service("y-ready"), until)?;
-        let u_ready = event(&node, &run.service("u-ready"), until)?;
+        let RunServices {
+            y,
+            u,
+            hello,
+            y_ready,
+            u_ready,
+        } = RunServices::open(&node, run, until)?;
         Ok(PlantPorts {
             measurements: claim(&y, run, "measurements", &plant_node_name(run))?,
             actuations: subscriber(&u, &run.service("u"), PLANT_SUBSCRIBER_BUFFER)?,
@@ -1213,11 +1356,13 @@ impl ControllerPorts {
 
     fn open_by(run: &RunId, until: Monotonic) -> Result<ControllerPorts, TransportError> {
         let node = node(&controller_node_name(run))?;
-        let y = pubsub::<Measurement>(&node, &run.service("y"), until)?;
-        let u = pubsub::<Actuation>(&node, &run.service("u"), until)?;
-        let hello = pubsub::<Hello>(&node, &run.service("hello"), until)?;
-        let y_ready = event(&node, &run.service("y-ready"), until)?;
-        let u_ready = event(&node, &run.service("u-ready"), until)?;
+        let RunServices {
+            y,
+            u,
+            hello,
+            y_ready,
+            u_ready,
+        } = RunServices::open(&node, run, until)?;
         let queue = measurement_queue(y.static_config().subscriber_max_buffer_size());
         if queue < MEASUREMENT_QUEUE {
             eprintln!(
