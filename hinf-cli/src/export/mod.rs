@@ -24,6 +24,7 @@
 
 mod exact;
 mod matlab;
+mod numbers;
 mod python;
 
 use hinf::design::{Design, Scenario};

@@ -2,20 +2,8 @@
 
 use std::fmt::Write as _;
 
-use num_complex::Complex64;
-
-use super::{
-    AXIS_RTOL, EQUALIZING_DECADES, EQUALIZING_POINTS, EQUALIZING_RTOL, ExportModel, POLE_RTOL,
-    SMITH_POLE_RTOL, list,
-};
-
-fn complex_list(z: &[Complex64]) -> String {
-    let items: Vec<String> = z
-        .iter()
-        .map(|p| format!("complex({:?}, {:?})", p.re, p.im))
-        .collect();
-    format!("[{}]", items.join(", "))
-}
+use super::ExportModel;
+use super::numbers::{PYTHON, numbers};
 
 /// The checks and the loops, the same for every design (the numbers come
 /// before it).
@@ -122,9 +110,6 @@ print("all checks passed")
 pub fn python_script(m: &ExportModel) -> String {
     let d = m.design;
     let p = &d.problem;
-    let syn = m.syn;
-    let w = &p.weights;
-    let opt = |v: Option<f64>| v.map_or("None".to_string(), |x| format!("{x:?}"));
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -138,65 +123,7 @@ pub fn python_script(m: &ExportModel) -> String {
         scenario = p.scenario_name()
     );
     let _ = writeln!(s, "NAME = {:?}\nSCENARIO = {:?}", d.name, p.scenario_name());
-    let _ = writeln!(
-        s,
-        "# The real process G = B/A * e^(-s*DELAY), highest power first.\nB = {}\nA = {}\nDELAY = {:?}  # s, the true delay T1",
-        list(&p.plant.num.to_desc()),
-        list(&p.plant.den.to_desc()),
-        p.plant.delay
-    );
-    let _ = writeln!(
-        s,
-        "MODEL_DELAY = {}  # s, the Smith predictor's model delay T2 (None: no predictor)",
-        opt(p.smith_model_delay())
-    );
-    let _ = writeln!(
-        s,
-        "DESIGN_PADE_ORDER = {}  # the synthesis model's Pade order (scenario pade; None: G0 = B/A)",
-        m.design_pade_order()
-            .map_or("None".to_string(), |o| o.to_string())
-    );
-    let _ = writeln!(
-        s,
-        "PADE_ORDER = {}  # the order of the Pade models of the delays in this script",
-        m.pade_order
-    );
-    let _ = writeln!(
-        s,
-        "# Weights: Wq = WQ_NUM/WQ_DEN on S, Wr = WR_NUM/WR_DEN on M = C0*S.\nWQ_NUM = {}\nWQ_DEN = {}\nWR_NUM = {}\nWR_DEN = {}",
-        list(&w.s_num.to_desc()),
-        list(&w.s_den.to_desc()),
-        list(&w.m_num.to_desc()),
-        list(&w.m_den.to_desc())
-    );
-    let _ = writeln!(
-        s,
-        "# The noise model C/A0 of the cost: C, and A0 = the synthesis model's denominator as hinf\n\
-         # forms it (C = A0 when the design has no [noise]).\nNOISE_NUM = {}\nNOISE_DEN = {}",
-        list(&syn.c.to_desc()),
-        list(&syn.g0.den.to_desc())
-    );
-    let _ = writeln!(
-        s,
-        "# The controller hinf synthesised, lambda and its bounds, and the closed-loop poles.\n\
-         C0_NUM = {}\nC0_DEN = {}\nLAMBDA = {:?}\nLAMBDA_LO = {:?}\nLAMBDA_HI = {:?}\nSYNTH_POLES = {}",
-        list(&syn.controller.num.to_desc()),
-        list(&syn.controller.den.to_desc()),
-        syn.lambda,
-        syn.lambda_lo,
-        syn.lambda_hi,
-        complex_list(&syn.closed_loop_poles)
-    );
-    let _ = writeln!(
-        s,
-        "# Tolerances (hinf-cli export: POLE_RTOL, SMITH_POLE_RTOL, EQUALIZING_RTOL; the reasons are there).\n\
-         POLE_RTOL = {POLE_RTOL:?}  # design-loop poles, relative to max(1, |p|): rounding of simple roots\n\
-         SMITH_POLE_RTOL = {SMITH_POLE_RTOL:?}  # Smith structure: the plant's and Pade poles repeat there\n\
-         EQUALIZING_RTOL = {EQUALIZING_RTOL:?}  # max |J/lambda - 1|: hinf certifies 1e-8 in its own arithmetic\n\
-         AXIS_RTOL = {AXIS_RTOL:?}  # |Re p| below this times max(1, |p|) is on the imaginary axis\n\
-         EQUALIZING_DECADES = ({:?}, {:?})  # log10 rad/s\nEQUALIZING_POINTS = {EQUALIZING_POINTS}",
-        EQUALIZING_DECADES.0, EQUALIZING_DECADES.1
-    );
+    s += &numbers(m, &PYTHON);
     s += BODY;
     s
 }
