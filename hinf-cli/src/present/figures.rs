@@ -190,6 +190,17 @@ fn bound_plot(title: &str) -> LinePlot {
     .legend_at(Legend::LowerLeft)
 }
 
+/// `p` with the two bounds of a delay error up to `k` s on `w`: the paper's
+/// arc `ωK` and the tight chord.
+fn with_delay_error_bounds(p: LinePlot, k: f64, w: &[f64]) -> LinePlot {
+    p.with_series(inverse_bound("1/(ωK) (paper)", &Bound::Arc { k }, w))
+        .with_series(inverse_bound(
+            "1/(2 sin(min(ωK, π)/2)) (tight)",
+            &Bound::Chord { k },
+            w,
+        ))
+}
+
 fn cert_err(name: &str, e: impl std::fmt::Display) -> FigureError {
     FigureError::Certificate {
         name: name.into(),
@@ -207,17 +218,7 @@ pub fn bound_neglect() -> Result<LinePlot, FigureError> {
         k_bound = syn.problem.delay_bound();
         p = p.with_series(t_series(&format!("|T|, M weight {k}·s"), &syn, &w));
     }
-    p = p.with_series(inverse_bound(
-        "1/(ωK) (paper)",
-        &Bound::Arc { k: k_bound },
-        &w,
-    ));
-    p = p.with_series(inverse_bound(
-        "1/(2 sin(min(ωK, π)/2)) (tight)",
-        &Bound::Chord { k: k_bound },
-        &w,
-    ));
-    Ok(p)
+    Ok(with_delay_error_bounds(p, k_bound, &w))
 }
 
 /// |T| of design (ii) for each k against the Padé bounds.
@@ -288,17 +289,7 @@ pub fn bound_smith() -> Result<LinePlot, FigureError> {
         k_bound = syn.problem.delay_bound();
         p = p.with_series(t_series(label, &syn, &w));
     }
-    p = p.with_series(inverse_bound(
-        "1/(ωK) (paper)",
-        &Bound::Arc { k: k_bound },
-        &w,
-    ));
-    p = p.with_series(inverse_bound(
-        "1/(2 sin(min(ωK, π)/2)) (tight)",
-        &Bound::Chord { k: k_bound },
-        &w,
-    ));
-    Ok(p)
+    Ok(with_delay_error_bounds(p, k_bound, &w))
 }
 
 /// Every figure, by file stem.
