@@ -637,8 +637,9 @@ pub fn gain_crossings(l: &DelayLoop) -> Result<Vec<GainCrossing>, NyquistError> 
     Ok(out)
 }
 
-/// Bisection for the sign change of `h` on `[lo, hi]`.
-fn bisect<H: Fn(f64) -> f64>(h: &H, mut lo: f64, mut hi: f64) -> f64 {
+/// Bisection for the sign change of `h` on `[lo, hi]`, to [`CROSSING_REL_TOL`]
+/// (the gain crossings here, the phase crossings of [`crate::analysis::margins`]).
+pub(crate) fn bisect<H: Fn(f64) -> f64>(h: &H, mut lo: f64, mut hi: f64) -> f64 {
     let s_lo = h(lo) > 0.0;
     while hi - lo > CROSSING_REL_TOL * hi {
         let m = 0.5 * (lo + hi);

@@ -37,7 +37,7 @@ use serde::Serialize;
 
 use crate::analysis::certificate::sup_over_omega;
 use crate::analysis::delay_nyquist::{
-    CROSSING_REL_TOL, DelayLoop, GainCrossing, NyquistError, NyquistReport, gain_crossings, nyquist,
+    DelayLoop, GainCrossing, NyquistError, NyquistReport, bisect, gain_crossings, nyquist,
 };
 use num_complex::Complex64;
 
@@ -140,7 +140,8 @@ pub fn margin_grid(l: &DelayLoop) -> Result<(Vec<f64>, f64), NyquistError> {
 }
 
 /// The phase crossings of `L` on `grid`, each bisected to
-/// [`CROSSING_REL_TOL`] on the sign of arg(−L).
+/// [`CROSSING_REL_TOL`](crate::analysis::delay_nyquist::CROSSING_REL_TOL)
+/// on the sign of arg(−L).
 pub fn phase_crossings(l: &DelayLoop, grid: &[f64]) -> Vec<PhaseCrossing> {
     phase_crossings_of(|w| loop_gain(l, w), grid)
 }
@@ -169,20 +170,6 @@ pub(crate) fn phase_crossings_of(
         prev = (w, hw);
     }
     out
-}
-
-/// Bisection for the sign change of `h` on `[lo, hi]`.
-fn bisect<H: Fn(f64) -> f64>(h: &H, mut lo: f64, mut hi: f64) -> f64 {
-    let s_lo = h(lo) > 0.0;
-    while hi - lo > CROSSING_REL_TOL * hi {
-        let m = 0.5 * (lo + hi);
-        if (h(m) > 0.0) == s_lo {
-            lo = m;
-        } else {
-            hi = m;
-        }
-    }
-    0.5 * (lo + hi)
 }
 
 /// The margins of a loop given its Nyquist test and its gain crossings (as
