@@ -300,6 +300,16 @@ fn cert_cell(holds: bool, margin: f64) -> String {
     format!("{margin:.4} {}", if holds { "✓" } else { "✗" })
 }
 
+/// The verdict of the exact Nyquist test with the true delay.
+fn stability_cell(stable: bool) -> String {
+    if stable { "stable" } else { "UNSTABLE" }.to_string()
+}
+
+/// The delay margin, `n/a (unstable)` for an unstable loop.
+fn delay_margin_cell(d: Option<f64>) -> String {
+    d.map_or("n/a (unstable)".to_string(), |d| fmt_opt_s(finite(d)))
+}
+
 /// Columns of the design table.
 const COLUMNS: usize = 14;
 
@@ -346,14 +356,8 @@ fn exact_cells(name: &str, a: &ExactAnalysis) -> [String; COLUMNS] {
         "∞ (Π)".to_string(),
         cert_cell(a.certificates.paper.holds, a.certificates.paper.margin),
         cert_cell(a.certificates.tight.holds, a.certificates.tight.margin),
-        if a.stable_with_true_delay {
-            "stable"
-        } else {
-            "UNSTABLE"
-        }
-        .to_string(),
-        a.delay_margin
-            .map_or("n/a (unstable)".to_string(), |d| fmt_opt_s(finite(d))),
+        stability_cell(a.stable_with_true_delay),
+        delay_margin_cell(a.delay_margin),
         "n/a".to_string(),
         "n/a".to_string(),
     ]
@@ -377,14 +381,8 @@ fn cells(r: &Row) -> [String; COLUMNS] {
         s.controller.den.degree().to_string(),
         cert_cell(a.certificates.paper.holds, a.certificates.paper.margin),
         cert_cell(a.certificates.tight.holds, a.certificates.tight.margin),
-        if a.stable_with_true_delay {
-            "stable"
-        } else {
-            "UNSTABLE"
-        }
-        .to_string(),
-        a.delay_margin
-            .map_or("n/a (unstable)".to_string(), |d| fmt_opt_s(finite(d))),
+        stability_cell(a.stable_with_true_delay),
+        delay_margin_cell(a.delay_margin),
         format!("{:.1} %", a.step.overshoot_pct),
         a.step
             .settling_time_2pct
