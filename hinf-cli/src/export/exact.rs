@@ -25,7 +25,7 @@ use std::fmt::Write as _;
 
 use num_complex::Complex64;
 
-use super::list;
+use super::{MATLAB_VERDICT, PYTHON_VERDICT, list};
 use hinf::design::Design;
 use hinf::synthesis::designed::ExactSynthesis;
 
@@ -327,12 +327,6 @@ if spread > COST_RTOL:
     failures.append(f"cost not flat at gamma_exact: max |J/gamma - 1| = {spread:.3e} (tolerance {COST_RTOL:g})")
 else:
     print(f"cost on the real plant: |J(w)/gamma_exact - 1| <= {spread:.2e} at {len(COST_OMEGAS)} frequencies")
-
-if failures:
-    for f in failures:
-        print(f"FAILED: {f}", file=sys.stderr)
-    sys.exit(1)
-print("all checks passed")
 "#;
 
 /// The `--export python` script of an exact design.
@@ -349,6 +343,7 @@ pub fn exact_python_script(d: &Design, e: &ExactSynthesis) -> String {
     );
     s += &numbers(d, e, false).text;
     s += PYTHON_BODY;
+    s += PYTHON_VERDICT;
     s
 }
 
@@ -433,14 +428,6 @@ else
     fprintf('structure with internal delays (Pi as a %d-tap FIR): matches its FIR sum within %.1e; the FIR''s K is %.2e from the exact K\n', taps + 1, worst, dev);
   end
 end
-
-if ~isempty(failures)
-  for i = 1:numel(failures)
-    fprintf(2, 'FAILED: %s\n', failures{i});
-  end
-  error('hinf:export', '%d check(s) failed', numel(failures));
-end
-fprintf('all checks passed\n');
 "#;
 
 /// The `--export matlab` script of an exact design.
@@ -456,5 +443,6 @@ pub fn exact_matlab_script(d: &Design, e: &ExactSynthesis) -> String {
     );
     s += &numbers(d, e, true).text;
     s += MATLAB_BODY;
+    s += MATLAB_VERDICT;
     s
 }

@@ -9,8 +9,8 @@
 
 use std::fmt::Write as _;
 
-use super::ExportModel;
 use super::numbers::{MATLAB, numbers};
+use super::{ExportModel, MATLAB_VERDICT};
 
 /// The checks and the loops, the same for every design. Anonymous functions
 /// only: a script's local functions go at its end in MATLAB and before their
@@ -119,17 +119,9 @@ else
 end
 fprintf('real loop, T1 = %.17g s as a Pade model of order %d: %s (largest Re of %d poles %.4g; not checked: hinf analyze decides with the exact delay)\n', ...
         DELAY, PADE_ORDER, verdict, numel(real_poles), worst);
-
-if ~isempty(failures)
-  for i = 1:numel(failures)
-    fprintf(2, 'FAILED: %s\n', failures{i});
-  end
-  error('hinf:export', '%d check(s) failed', numel(failures));
-end
-fprintf('all checks passed\n');
 "#;
 
-/// The script: a header naming the design, the numbers, then [`BODY`].
+/// The script: a header naming the design, the numbers, [`BODY`], the verdict.
 pub fn matlab_script(m: &ExportModel) -> String {
     let d = m.design;
     let p = &d.problem;
@@ -152,5 +144,6 @@ pub fn matlab_script(m: &ExportModel) -> String {
     );
     s += &numbers(m, &MATLAB);
     s += BODY;
+    s += MATLAB_VERDICT;
     s
 }

@@ -97,6 +97,28 @@ impl ExportModel<'_> {
     }
 }
 
+/// How every MATLAB script ends: the failed checks on stderr and an error, or
+/// `all checks passed`.
+pub const MATLAB_VERDICT: &str = r#"
+if ~isempty(failures)
+  for i = 1:numel(failures)
+    fprintf(2, 'FAILED: %s\n', failures{i});
+  end
+  error('hinf:export', '%d check(s) failed', numel(failures));
+end
+fprintf('all checks passed\n');
+"#;
+
+/// How every python script ends: the failed checks on stderr and exit status
+/// 1, or `all checks passed`.
+pub const PYTHON_VERDICT: &str = r#"
+if failures:
+    for f in failures:
+        print(f"FAILED: {f}", file=sys.stderr)
+    sys.exit(1)
+print("all checks passed")
+"#;
+
 /// A coefficient list as both tools read it, `[a, b, c]`, with the digits
 /// that round-trip (Rust's `{:?}` of f64: `1e-5`, `-0.0`, `3.0`).
 pub fn list(c: &[f64]) -> String {

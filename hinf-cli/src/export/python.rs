@@ -2,8 +2,8 @@
 
 use std::fmt::Write as _;
 
-use super::ExportModel;
 use super::numbers::{PYTHON, numbers};
+use super::{ExportModel, PYTHON_VERDICT};
 
 /// The checks and the loops, the same for every design (the numbers come
 /// before it).
@@ -98,15 +98,9 @@ else:
     verdict = "stable"
 print(f"real loop, T1 = {DELAY!r} s as a Pade model of order {PADE_ORDER}: {verdict} "
       f"(largest Re of {len(real)} poles {worst:.4g}; not checked: hinf analyze decides with the exact delay)")
-
-if failures:
-    for f in failures:
-        print(f"FAILED: {f}", file=sys.stderr)
-    sys.exit(1)
-print("all checks passed")
 "#;
 
-/// The script: a header naming the design, the numbers, then [`BODY`].
+/// The script: a header naming the design, the numbers, [`BODY`], the verdict.
 pub fn python_script(m: &ExportModel) -> String {
     let d = m.design;
     let p = &d.problem;
@@ -125,5 +119,6 @@ pub fn python_script(m: &ExportModel) -> String {
     let _ = writeln!(s, "NAME = {:?}\nSCENARIO = {:?}", d.name, p.scenario_name());
     s += &numbers(m, &PYTHON);
     s += BODY;
+    s += PYTHON_VERDICT;
     s
 }
