@@ -37,7 +37,7 @@ use serde::Serialize;
 
 use crate::analysis::certificate::sup_over_omega;
 use crate::analysis::delay_nyquist::{
-    CROSSING_REL_TOL, DelayLoop, GainCrossing, NyquistError, NyquistReport, gain_crossings, nyquist,
+    DelayLoop, GainCrossing, NyquistError, NyquistReport, bisect, gain_crossings, nyquist,
 };
 use num_complex::Complex64;
 
@@ -88,7 +88,7 @@ pub struct Margins {
 
 impl Margins {
     /// The margins of a loop that is not closed-loop stable: none.
-    fn unstable(searched_to: f64) -> Margins {
+    pub(crate) fn unstable(searched_to: f64) -> Margins {
         Margins {
             ms: None,
             ms_omega: None,
@@ -140,9 +140,18 @@ pub fn margin_grid(l: &DelayLoop) -> Result<(Vec<f64>, f64), NyquistError> {
 }
 
 /// The phase crossings of `L` on `grid`, each bisected to
-/// [`CROSSING_REL_TOL`] on the sign of arg(−L).
+/// [`CROSSING_REL_TOL`](crate::analysis::delay_nyquist::CROSSING_REL_TOL)
+/// on the sign of arg(−L).
 pub fn phase_crossings(l: &DelayLoop, grid: &[f64]) -> Vec<PhaseCrossing> {
-    let h = |w: f64| (-loop_gain(l, w)).arg();
+    phase_crossings_of(|w| loop_gain(l, w), grid)
+}
+
+/// [`phase_crossings`] of any loop gain `L(jω)` (the exact design's loop too).
+pub(crate) fn phase_crossings_of(
+    loop_gain: impl Fn(f64) -> Complex64,
+    grid: &[f64],
+) -> Vec<PhaseCrossing> {
+    let h = |w: f64| (-loop_gain(w)).arg();
     let mut out = Vec::new();
     let Some(&first) = grid.first() else {
         return out;
@@ -155,26 +164,12 @@ pub fn phase_crossings(l: &DelayLoop, grid: &[f64]) -> Vec<PhaseCrossing> {
             let wc = bisect(&h, prev.0, w);
             out.push(PhaseCrossing {
                 omega: wc,
-                gain_margin: 1.0 / loop_gain(l, wc).norm(),
+                gain_margin: 1.0 / loop_gain(wc).norm(),
             });
         }
         prev = (w, hw);
     }
     out
-}
-
-/// Bisection for the sign change of `h` on `[lo, hi]`.
-fn bisect<H: Fn(f64) -> f64>(h: &H, mut lo: f64, mut hi: f64) -> f64 {
-    let s_lo = h(lo) > 0.0;
-    while hi - lo > CROSSING_REL_TOL * hi {
-        let m = 0.5 * (lo + hi);
-        if (h(m) > 0.0) == s_lo {
-            lo = m;
-        } else {
-            hi = m;
-        }
-    }
-    0.5 * (lo + hi)
 }
 
 /// The margins of a loop given its Nyquist test and its gain crossings (as
@@ -188,8 +183,29 @@ pub fn margins_of(
     if !report.stable {
         return Ok(Margins::unstable(w_end));
     }
-    let (ms, ms_omega) = sup_over_omega(&|w: f64| sensitivity(l, w).norm(), &grid);
-    let pcs = phase_crossings(l, &grid);
+    Ok(stable_margins(
+        |w| sensitivity(l, w).norm(),
+        |w| loop_gain(l, w),
+        &grid,
+        &grid,
+        w_end,
+        crossings,
+    ))
+}
+
+/// The margins of a closed-loop stable loop given |S(jω)| and L(jω): Ms on
+/// `grid`, the worst gain margin of the phase crossings on `searched` (which
+/// covers (0, `searched_to`]), the worst phase margin of `crossings`.
+pub(crate) fn stable_margins(
+    sensitivity_norm: impl Fn(f64) -> f64,
+    loop_gain: impl Fn(f64) -> Complex64,
+    grid: &[f64],
+    searched: &[f64],
+    searched_to: f64,
+    crossings: &[GainCrossing],
+) -> Margins {
+    let (ms, ms_omega) = sup_over_omega(&sensitivity_norm, grid);
+    let pcs = phase_crossings_of(loop_gain, searched);
     let worst_gm = pcs.iter().min_by(|a, b| {
         a.gain_margin
             .ln()
@@ -201,7 +217,7 @@ pub fn margins_of(
             .abs()
             .total_cmp(&phase_margin_deg(b).abs())
     });
-    Ok(Margins {
+    Margins {
         ms: Some(ms),
         ms_omega: Some(ms_omega),
         gain_margin: worst_gm.map(|c| c.gain_margin),
@@ -210,8 +226,8 @@ pub fn margins_of(
         phase_margin: worst_pm.map(phase_margin_deg),
         phase_margin_omega: worst_pm.map(|c| c.omega),
         phase_crossings: pcs,
-        phase_crossings_searched_to: w_end,
-    })
+        phase_crossings_searched_to: searched_to,
+    }
 }
 
 /// The margins of a loop: its exact Nyquist test, its gain crossings, then
