@@ -6,7 +6,7 @@ use clap::Args;
 
 use crate::{CmdResult, Failure};
 use hinf::analysis::certificate::Certificate;
-use hinf::analysis::exact_loop::{ExactAnalysis, ExactAnalysisError, analyze_exact};
+use hinf::analysis::exact_loop::{ExactAnalysis, ExactAnalysisError, analyze_exact_with_step};
 use hinf::analysis::smith_offset::{SmithLoadOffset, smith_load_offset};
 use hinf::analysis::true_cost::TrueCost;
 use hinf::analysis::{Analysis, AnalysisError, analyze};
@@ -80,7 +80,9 @@ pub(crate) fn load_and_analyze(
             let offset = smith_load_offset(&syn, &design.sim);
             Analysed::Polynomial(Box::new(a), offset)
         }
-        Designed::Exact(e) => Analysed::Exact(Box::new(analyze_exact(&e).map_err(exact_failure)?)),
+        Designed::Exact(e) => Analysed::Exact(Box::new(
+            analyze_exact_with_step(&e, &design.sim).map_err(exact_failure)?,
+        )),
     };
     Ok((design, a))
 }
@@ -283,6 +285,26 @@ pub(crate) fn suboptimality_text(a: &Analysis) -> String {
     }
 }
 
+/// The step line (and the note on a response that has not settled) of
+/// either analysis; `sim` is the design's `[sim]`.
+fn step_lines(s: &hinf::analysis::metrics::StepMetrics, sim: &hinf::design::SimSpec) -> String {
+    let mut out = format!(
+        "step               overshoot {:.2} %, settling (2 %) {}, IAE {:.4}, steady-state error {:.2e}, peak |u| {:.4}{}\n",
+        s.overshoot_pct,
+        s.settling_time_2pct
+            .map_or("never".into(), |t| format!("{t:.3} s")),
+        s.iae,
+        s.steady_state_error,
+        s.peak_control,
+        if s.diverged { ", DIVERGED" } else { "" }
+    );
+    let (end, by_load) = crate::simulate::window_end(sim, sim.t_end);
+    if let Some(n) = crate::simulate::not_settled(s, end, by_load, "raise [sim] t_end") {
+        out += &format!("{:<18} {n}\n", "NOTE");
+    }
+    out
+}
+
 /// The readable report; `sim` is the design's `[sim]` (for the note on a
 /// step response that has not settled).
 pub fn summary(name: &str, a: &Analysis, sim: &hinf::design::SimSpec) -> String {
@@ -326,27 +348,13 @@ pub fn summary(name: &str, a: &Analysis, sim: &hinf::design::SimSpec) -> String 
     } else if a.model_delay.is_some() {
         out += &format!("true delay range   {UNSTABLE}\n");
     }
-    let s = &a.step;
-    out += &format!(
-        "step               overshoot {:.2} %, settling (2 %) {}, IAE {:.4}, steady-state error {:.2e}, peak |u| {:.4}{}\n",
-        s.overshoot_pct,
-        s.settling_time_2pct
-            .map_or("never".into(), |t| format!("{t:.3} s")),
-        s.iae,
-        s.steady_state_error,
-        s.peak_control,
-        if s.diverged { ", DIVERGED" } else { "" }
-    );
-    let (end, by_load) = crate::simulate::window_end(sim, sim.t_end);
-    if let Some(n) = crate::simulate::not_settled(s, end, by_load, "raise [sim] t_end") {
-        out += &format!("{:<18} {n}\n", "NOTE");
-    }
+    out += &step_lines(&a.step, sim);
     out
 }
 
 /// The readable report of an exact design: γ_exact beside the true cost
 /// and the suboptimality, then what a delay error does to it.
-pub fn exact_summary(name: &str, a: &ExactAnalysis) -> String {
+pub fn exact_summary(name: &str, a: &ExactAnalysis, sim: &hinf::design::SimSpec) -> String {
     let mut out = format!("design             {name} (scenario {})\n", a.scenario);
     let real = real_loop!(a);
     out += &real.loop_delay_line("the controller is designed for the plant's");
@@ -395,7 +403,10 @@ pub fn exact_summary(name: &str, a: &ExactAnalysis) -> String {
         "neutral ratio      κ₁/κ₀ = {:.3e} (the delayed feedback's feedthrough, |·| < 1)\n",
         a.neutral_ratio
     );
-    out += &format!("step               n/a ({})\n", a.step_unavailable);
+    match &a.step {
+        Some(m) => out += &step_lines(m, sim),
+        None => out += &format!("step               n/a ({})\n", a.step_unavailable),
+    }
     out
 }
 
@@ -416,7 +427,7 @@ pub fn run(args: AnalyzeArgs) -> CmdResult {
                 let v = serde_json::to_value(&named).map_err(|e| Failure::Other(e.into()))?;
                 println!("{v}");
             } else {
-                print!("{}", exact_summary(&design.name, &a));
+                print!("{}", exact_summary(&design.name, &a, &design.sim));
             }
             return Ok(());
         }

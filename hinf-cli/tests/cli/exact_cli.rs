@@ -31,6 +31,10 @@ fn variant(dir: &Path, name: &str, from: &str, to: &str) -> String {
 /// The target: the true cost equals γ_exact to 1e-6 relative.
 const COST_REL: f64 = 1e-6;
 
+/// r − y at the end of the design's run, for a unit step: a tenth of the 2 % settling
+/// band (the loop has integral action; fig5-exact ends at 1.5e-5).
+const SETTLED_ERROR: f64 = 2e-3;
+
 #[test]
 fn synth_json_describes_the_structure() {
     let v = ok_json(&["synth", &repo_design(), "--json"]);
@@ -96,14 +100,16 @@ fn analyze_json_gives_gamma_exact_and_the_delay_error_it_tolerates() {
         assert_eq!(c["delay_bound"].as_f64().unwrap(), 0.15);
     }
     assert!(a["ms"].as_f64().unwrap() >= 1.0);
-    // analyze leaves the step out and says where it is.
-    assert!(a["step"].is_null());
+    // analyze gives the exact loop's step (as for the other scenarios): it settles on the
+    // reference, and the "not simulated" note is gone.
+    let step = &a["step"];
+    assert!(step["settling_time_2pct"].as_f64().is_some(), "{step}");
+    assert_eq!(step["diverged"], false);
     assert!(
-        a["step_unavailable"]
-            .as_str()
-            .unwrap()
-            .contains("hinf simulate")
+        step["steady_state_error"].as_f64().unwrap().abs() <= SETTLED_ERROR,
+        "{step}"
     );
+    assert!(a.get("step_unavailable").is_none());
     // Text: γ_exact, the true cost and the suboptimality, then the delay lines.
     let out = hinf(&["analyze", &repo_design()]);
     let text = String::from_utf8_lossy(&out.stdout);
