@@ -251,7 +251,7 @@ fn fill<K: Kernel, const N: usize>(
     Ok(out)
 }
 
-fn check_options(o: &Options) -> Result<(), ConfigError> {
+pub(crate) fn check_options(o: &Options) -> Result<(), ConfigError> {
     if o.tracking_pole.is_finite() && (0.0..1.0).contains(&o.tracking_pole) {
         Ok(())
     } else {
@@ -354,6 +354,24 @@ struct Outcome<K: Kernel> {
 fn saturate<T: PartialOrd>(status: &mut Status, v: T, lo: T, hi: T) -> T {
     status.saturated = status.saturated.wrapping_add(1);
     if v > hi { hi } else { lo }
+}
+
+/// Clamps v to `[lo, hi]` (`span` = [`Kernel::limit_span`] of them, v not NaN): one range
+/// test inline, the clamp and the saturation count out of line; the flag says it clamped.
+/// Shared by the Smith step and the exact law.
+#[inline(always)]
+pub(crate) fn limit<K: Kernel>(
+    status: &mut Status,
+    v: K::Signal,
+    lo: K::Signal,
+    hi: K::Signal,
+    span: u32,
+) -> (K::Signal, bool) {
+    if K::within(v, lo, hi, span) {
+        (v, false)
+    } else {
+        (saturate(status, v, lo, hi), true)
+    }
 }
 
 impl Status {
@@ -803,11 +821,7 @@ impl<K: Kernel, const NC: usize, const NM: usize, const ND: usize> SmithPredicto
         // The range test is one compare and an untaken branch in Q31 (v is not NaN here);
         // clamping and counting happen out of line.
         let (lo, hi) = (self.law.u_min, self.law.u_max);
-        let u = if K::within(v, lo, hi, self.law.u_span) {
-            v
-        } else {
-            saturate(&mut s.status, v, lo, hi)
-        };
+        let (u, _) = limit::<K>(&mut s.status, v, lo, hi, self.law.u_span);
         s.u_prev = u;
         s.status.steps = steps.wrapping_add(1);
         s.yhat = cascade::<K, NM, F>(&self.model, &mut s.model, u);

@@ -1,45 +1,55 @@
-//! The exact dead-time law: a finite-memory block as an FIR over the delay line of x, in
-//! feedback with a delayed rational part (hinf's `deploy::exact_law`, docs/exact-dead-time.md
-//! §9):
+//! The exact dead-time law K = M·D⁻¹, `D = 1 + Π + z^(−N)·R`: a finite-memory block as an
+//! FIR, in feedback with a delayed rational part (hinf's `deploy::exact_law`,
+//! docs/exact-dead-time.md §9), run in the "feedback of the saturated output" form (§10):
 //!
 //! ```text
-//! x[k] = g·(e[k] − Σ_{i=1}^{L−1} w_i·x[k−i] − (R·x)[k−N]),   g = 1/(1 + w_0)
-//! u[k] = clamp((M·x)[k], u_min, u_max)
+//! v[k] = (M·(g·e))[k] − Σ_{i=1}^{L−1} g·w_i·ū[k−i] − (g·R·ū)[k−N] + c,   g = 1/(1 + w_0)
+//! u[k] = clamp(v[k], u_min, u_max)
+//! ū[k] = u[k] − c   (anti-windup on, u clamped),   ū[k] = v[k] − c   (otherwise)
 //! ```
 //!
 //! with `e = r − y`, M(z) the set's `controller` cascade and the FIR taps `w`, R(z) and N ≥ 1
-//! from its [`ExactModel`](crate::coefficients::ExactModel). The current sample's tap `w_0`
-//! is the algebraic loop through Π; it is solved exactly by the factor g (N ≥ 1: R never sees
-//! the current x). Per sample, in this order: x\[k−N\] from the delay line through R, the
-//! FIR sum over x\[k−1\] … x\[k−L+1\] (newest first, a fixed order), x\[k\], the delay line
-//! pushed, M, the clamp.
+//! from its [`ExactModel`](crate::coefficients::ExactModel); c is 0 until a bumpless swap
+//! or an overflow restart sets it. Unsaturated, `g·D·v̄ = g·M·e` with v̄ = v − c: the law
+//! K = M/D exactly (its integrator is the positive feedback loop through the FIR and R,
+//! whose DC gain `−g·(Σ_{i≥1} w_i + R(1)) = 1` because D(1) = 0). Saturated with
+//! anti-windup, the loop is opened at the limit: v is M (stable) applied to e minus the FIR
+//! and R (stable) applied to the bounded ū, so every state stays bounded and the law leaves
+//! the limit as soon as the error asks for it. With anti-windup off, v̄ runs on through the
+//! loop: the classic windup. Per sample, in this order: g·e, M, ū\[k−N\] from the delay line
+//! through R, the FIR sum over ū\[k−1\] … ū\[k−L+1\] (newest first, a fixed order), v̄, the
+//! clamp, the delay line pushed.
 //!
 //! The floats fold g into R's first section and into the taps once, when the law is built;
-//! Q31 reads the folded integers of [`ExactQ31`](crate::coefficients::ExactQ31): an `i64`
-//! accumulator with the taps' own fractional bits, saturated to Q31 (never wrapped; the
-//! validated bound `|e_gain| + Σ|taps| + 2^f < 2^32` keeps the sum below 2^63), the low bits
-//! fed back to the next sample (no DC bias, which the law's integrator would turn into a
-//! drift of x).
+//! Q31 reads the folded integers of [`ExactQ31`](crate::coefficients::ExactQ31): `g·e` is
+//! `e_gain·e` shifted by the taps' fractional bits (in x's scale, M's input), and v̄ an `i64`
+//! accumulator with the taps' own fractional bits over `m − ρ` (saturated to Q31 first, so
+//! the validated bound `|e_gain| + Σ|taps| + 2^f < 2^32` keeps the sum below 2^63) and the
+//! taps, saturated to Q31 (never wrapped). Both roundings feed their low bits back to the next
+//! sample (no DC bias, which the law's integrator would turn into a drift).
 //!
-//! # What is not supported
+//! # Bumpless swap and preset
 //!
-//! - **Anti-windup.** u is clamped and [`Status::saturated`] counts it, but x carries the
-//!   law's integrator (the zero of `1 + Π + z^(−N)·R` at z = 1) and keeps integrating while
-//!   u is at a limit: the classic windup. The feedback-of-the-saturated-output form of the
-//!   other laws needs C0's integrator as a section, which this structure does not have.
-//! - **Bumpless swap** and **preset**: there is no `step_swap`; the runtime façade's preset
-//!   of an exact law only resets it.
+//! [`ExactLaw::step_swap`] installs another exact law in the running state: the delay line
+//! holds ū, the actuation history, and the sections' DF1 histories stay meaningful under the
+//! new coefficients (as for the other laws). In the swap step e goes to both laws; c is
+//! offset by the difference of their outputs, so u equals what the old law would have given
+//! (exactly up to one rounding in f64/f32, saturating in Q31) and the new law continues from
+//! there: a constant c is an initial condition of the integrator. The runtime façade's
+//! preset rests the law at (r, y) with the limits pinned to u and swaps the real limits in,
+//! as for the other laws. A swap to a plain controller or a Smith predictor is not
+//! supported (another state).
 //!
 //! Bad samples are handled as by the other laws: a NaN or infinite r or y holds the previous
 //! u, leaves the state untouched and counts [`Status::rejected`]; a float overflow inside
-//! the law restarts it from zero and holds u.
+//! the law restarts it from zero with c = the held u, so the next u continues from it.
 
 use core::fmt::Debug;
 
 use heapless::Vec;
 
 use crate::coefficients::{CoefficientSet, MAX_FIR_TAPS, MAX_SECTIONS, NumberFormat, SetError};
-use crate::controller::{ConfigError, Status};
+use crate::controller::{ConfigError, Options, Status, check_options, limit};
 use crate::delay::DelayLine;
 use crate::float::{Biquad, Float};
 use crate::kernel::{F32, F64, Kernel, Q31, Q31Scale, Sections};
@@ -76,18 +86,21 @@ pub struct ExactTables<K: ExactKernel> {
 pub trait ExactKernel: Kernel {
     /// One FIR tap.
     type Tap: Copy + Debug + PartialEq + Default;
-    /// What the loop solve carries from one sample to the next (Q31: the low bits of the
-    /// accumulator; nothing for floats).
+    /// What the roundings carry from one sample to the next (Q31: the low bits of g·e and of
+    /// the accumulator; nothing for floats).
     type Carry: Copy + Debug + PartialEq + Default;
     /// The runtime tables of a set validated with `capacity` delay-line entries.
     fn exact_tables(set: &CoefficientSet, capacity: u32) -> Result<ExactTables<Self>, SetError>;
-    /// `x = e_gain·e − ρ − Σ_j taps[j]·x[k−1−j]`, with `line` holding x\[k−1\], x\[k−2\], …
-    /// newest first (Q31: the accumulator shifted right by `shift`, saturated, the low bits
-    /// carried).
+    /// M's input `g·e` (Q31: `e_gain·e` shifted right by `tap_shift`, saturated, the low
+    /// bits carried).
+    fn error_gain(t: &ExactTables<Self>, carry: &mut Self::Carry, e: Self::Signal) -> Self::Signal;
+    /// `v̄ = m − ρ − Σ_j taps[j]·ū[k−1−j]`, with `line` holding ū\[k−1\], ū\[k−2\], …
+    /// newest first (Q31: `m − ρ` saturated, the accumulator shifted right by `tap_shift`,
+    /// saturated, the low bits carried).
     fn solve<const D: usize>(
         t: &ExactTables<Self>,
         carry: &mut Self::Carry,
-        e: Self::Signal,
+        m: Self::Signal,
         rho: Self::Signal,
         line: &DelayLine<Self::Signal, D>,
     ) -> Self::Signal;
@@ -160,14 +173,18 @@ macro_rules! float_exact {
                 })
             }
             #[inline]
+            fn error_gain(t: &ExactTables<Self>, _: &mut (), e: $t) -> $t {
+                t.e_gain * e
+            }
+            #[inline]
             fn solve<const D: usize>(
                 t: &ExactTables<Self>,
                 _: &mut (),
-                e: $t,
+                m: $t,
                 rho: $t,
                 line: &DelayLine<$t, D>,
             ) -> $t {
-                let mut acc = t.e_gain * e - rho;
+                let mut acc = m - rho;
                 for (w, x) in t.taps.iter().zip(line.newest_first()) {
                     acc -= w * x;
                 }
@@ -180,9 +197,23 @@ macro_rules! float_exact {
 float_exact!(F32, f32);
 float_exact!(F64, f64);
 
+/// `acc >> f` saturated to Q31, and the low `f` bits (0 ≤ low < 2^f) that go back into the
+/// next sample's sum; a saturated sample keeps none.
+#[inline(always)]
+fn shift_saturate_carry(acc: i64, f: u32) -> (i32, u32) {
+    let wide = acc >> f;
+    let x = q31::saturate_i32(wide);
+    let low = if i64::from(x) == wide {
+        (acc - (wide << f)) as u32
+    } else {
+        0
+    };
+    (x, low)
+}
+
 impl ExactKernel for Q31 {
     type Tap = i32;
-    type Carry = u32;
+    type Carry = [u32; 2];
     fn exact_tables(set: &CoefficientSet, capacity: u32) -> Result<ExactTables<Self>, SetError> {
         set.validate_with_capacity(capacity)?;
         let x = set.exact.as_ref().ok_or(SetError::ExactNoTaps)?;
@@ -209,30 +240,31 @@ impl ExactKernel for Q31 {
         })
     }
     #[inline]
+    fn error_gain(t: &ExactTables<Self>, carry: &mut [u32; 2], e: i32) -> i32 {
+        let f = t.tap_shift & 31;
+        let acc = i64::from(carry[0]) + i64::from(t.e_gain) * i64::from(e);
+        let (x, low) = shift_saturate_carry(acc, f);
+        carry[0] = low;
+        x
+    }
+    #[inline]
     fn solve<const D: usize>(
         t: &ExactTables<Self>,
-        carry: &mut u32,
-        e: i32,
+        carry: &mut [u32; 2],
+        m: i32,
         rho: i32,
         line: &DelayLine<i32, D>,
     ) -> i32 {
         let f = t.tap_shift & 31;
-        let mut acc = i64::from(*carry)
-            .wrapping_add(i64::from(t.e_gain) * i64::from(e))
-            .wrapping_sub(i64::from(rho) << f);
+        // m − ρ saturated to Q31 first: the accumulator then stays within the validated bound.
+        let d = m.saturating_sub(rho);
+        let mut acc = i64::from(carry[1]).wrapping_add(i64::from(d) << f);
         for (w, x) in t.taps.iter().zip(line.newest_first()) {
             acc = acc.wrapping_sub(i64::from(*w) * i64::from(*x));
         }
-        let wide = acc >> f;
-        let x = q31::saturate_i32(wide);
-        // The low f bits (0 ≤ err < 2^f) go back into the next sample's sum; a saturated
-        // sample keeps none.
-        *carry = if i64::from(x) == wide {
-            (acc - (wide << f)) as u32
-        } else {
-            0
-        };
-        x
+        let (v, low) = shift_saturate_carry(acc, f);
+        carry[1] = low;
+        v
     }
 }
 
@@ -244,15 +276,21 @@ pub struct ExactLaw<K: ExactKernel, const NF: usize, const NR: usize> {
     forward: [K::Section; NF],
     feedback: [K::Section; NR],
     tables: ExactTables<K>,
+    /// [`Kernel::limit_span`] of the limits.
+    u_span: u32,
+    /// Feed the clamped u (true) or the unclamped v (false: windup) back into the loop.
+    anti_windup: bool,
 }
 
-/// The history of an [`ExactLaw`] with a delay line of `D` entries of x.
+/// The history of an [`ExactLaw`] with a delay line of `D` entries of ū.
 #[derive(Clone, Debug)]
 pub struct ExactState<K: ExactKernel, const NF: usize, const NR: usize, const D: usize> {
     forward: [K::State; NF],
     feedback: [K::State; NR],
     line: DelayLine<K::Signal, D>,
     carry: K::Carry,
+    /// c: the output offset a swap or an overflow restart leaves (the integrator's share).
+    offset: K::Signal,
     u_prev: K::Signal,
     status: Status,
 }
@@ -275,23 +313,23 @@ fn fill<K: Kernel, const N: usize>(
 }
 
 impl<K: ExactKernel, const NF: usize, const NR: usize, const D: usize> ExactState<K, NF, NR, D> {
-    /// A zero state (x, u and every history 0) for `law`; the delay line must hold the
-    /// law's `max(L − 1, N)` entries of x.
+    /// A zero state (ū, u and every history 0) for `law`; the delay line must hold the
+    /// law's `max(L − 1, N)` entries of ū.
     pub fn new(law: &ExactLaw<K, NF, NR>) -> Result<Self, ConfigError> {
-        if law.tables.delay_len as usize > D {
-            return Err(ConfigError::DelayExceedsCapacity {
-                needed: law.tables.delay_len,
-                capacity: D,
-            });
-        }
-        Ok(ExactState {
+        law.check_capacity::<D>()?;
+        Ok(Self::zero(K::Signal::default(), Status::default()))
+    }
+
+    fn zero(offset: K::Signal, status: Status) -> Self {
+        ExactState {
             forward: [K::State::default(); NF],
             feedback: [K::State::default(); NR],
             line: DelayLine::new(K::Signal::default()),
             carry: K::Carry::default(),
-            u_prev: K::Signal::default(),
-            status: Status::default(),
-        })
+            offset,
+            u_prev: offset,
+            status,
+        }
     }
 
     /// The counters.
@@ -307,8 +345,16 @@ impl<K: ExactKernel, const NF: usize, const NR: usize, const D: usize> ExactStat
 
 impl<K: ExactKernel, const NF: usize, const NR: usize> ExactLaw<K, NF, NR> {
     /// Validates `set` (which must carry the exact law, and Q31 tables for [`Q31`]) and
-    /// builds the configuration.
+    /// builds the configuration with the default options (anti-windup on).
     pub fn new(set: &CoefficientSet) -> Result<Self, ConfigError> {
+        Self::with_options(set, Options::default())
+    }
+
+    /// [`ExactLaw::new`] with `options`: [`Options::anti_windup`] feeds the clamped u back
+    /// (the default) or the unclamped v (windup). The tracking pole is validated but not
+    /// used: the form tracks the limit within the sample (the other laws' ρ = 0).
+    pub fn with_options(set: &CoefficientSet, options: Options) -> Result<Self, ConfigError> {
+        check_options(&options)?;
         if set.exact.is_none() {
             return Err(ConfigError::Set(SetError::ExactNoTaps));
         }
@@ -319,13 +365,25 @@ impl<K: ExactKernel, const NF: usize, const NR: usize> ExactLaw<K, NF, NR> {
         Ok(ExactLaw {
             forward: fill::<K, NF>(&tables.forward, tables.section_shift)?,
             feedback: fill::<K, NR>(&tables.feedback, tables.section_shift)?,
+            u_span: K::limit_span(tables.u_min, tables.u_max),
+            anti_windup: options.anti_windup,
             tables,
         })
     }
 
-    /// Delay-line entries of x the state needs.
+    /// Delay-line entries of ū the state needs.
     pub fn delay_len(&self) -> u32 {
         self.tables.delay_len
+    }
+
+    fn check_capacity<const D: usize>(&self) -> Result<(), ConfigError> {
+        if self.tables.delay_len as usize > D {
+            return Err(ConfigError::DelayExceedsCapacity {
+                needed: self.tables.delay_len,
+                capacity: D,
+            });
+        }
+        Ok(())
     }
 
     /// One step in physical units: r and y in, u out.
@@ -369,27 +427,62 @@ impl<K: ExactKernel, const NF: usize, const NR: usize> ExactLaw<K, NF, NR> {
     ) -> K::Signal {
         let zero = K::Signal::default();
         let e = K::smith_error(r, y, zero, zero);
-        let xd = s.line.at(self.tables.delay_lag).unwrap_or(zero);
-        let rho = K::cascade::<NR, 0>(&self.feedback, &mut s.feedback, xd);
-        let x = K::solve(&self.tables, &mut s.carry, e, rho, &s.line);
-        s.line.push(x);
-        let v = K::cascade::<NF, 0>(&self.forward, &mut s.forward, x);
+        let vbar = self.loop_output(&mut s.forward, &mut s.feedback, &mut s.carry, &s.line, e);
+        self.finish(s, vbar)
+    }
+
+    /// v̄ = M·(g·e) − FIR·ū − (g·R·ū)\[k−N\] on the given histories (the delay line is read,
+    /// not pushed).
+    #[inline(always)]
+    fn loop_output<const D: usize>(
+        &self,
+        forward: &mut [K::State; NF],
+        feedback: &mut [K::State; NR],
+        carry: &mut K::Carry,
+        line: &DelayLine<K::Signal, D>,
+        e: K::Signal,
+    ) -> K::Signal {
+        let zero = K::Signal::default();
+        let ex = K::error_gain(&self.tables, carry, e);
+        let m = K::cascade::<NF, 0>(&self.forward, forward, ex);
+        let ud = line.at(self.tables.delay_lag).unwrap_or(zero);
+        let rho = K::cascade::<NR, 0>(&self.feedback, feedback, ud);
+        // A float overflow in m or ρ makes v̄ non-finite: one check, in `finish`.
+        K::solve(&self.tables, carry, m, rho, line)
+    }
+
+    /// v = v̄ + c, clamp and count, push ū, remember u. A non-finite v̄ (a float overflow
+    /// from huge finite inputs) restarts the law from zero with c = the held u.
+    #[inline(always)]
+    fn finish<const D: usize>(
+        &self,
+        s: &mut ExactState<K, NF, NR, D>,
+        vbar: K::Signal,
+    ) -> K::Signal {
         s.status.steps = s.status.steps.wrapping_add(1);
-        if !(K::valid(x) && K::valid(v)) {
-            // A float overflow from huge finite inputs: restart from zero, hold u.
-            let (u, status) = (s.u_prev, s.status);
-            s.forward = [K::State::default(); NF];
-            s.feedback = [K::State::default(); NR];
-            s.line.fill(zero);
-            s.carry = K::Carry::default();
-            s.u_prev = u;
-            s.status = status;
-            s.status.rejected = s.status.rejected.wrapping_add(1);
-            return u;
+        if !K::valid(vbar) {
+            return Self::restart(s);
         }
-        let (u, saturated) = K::clamp(v, self.tables.u_min, self.tables.u_max);
-        s.status.saturated = s.status.saturated.wrapping_add(u32::from(saturated));
+        let v = K::add(vbar, s.offset);
+        let (lo, hi) = (self.tables.u_min, self.tables.u_max);
+        let (u, saturated) = limit::<K>(&mut s.status, v, lo, hi, self.u_span);
+        // Unsaturated (or windup), v̄ itself: u − c would round in floats when c ≠ 0.
+        let fed = if saturated && self.anti_windup {
+            K::sub(u, s.offset)
+        } else {
+            vbar
+        };
+        s.line.push(fed);
         s.u_prev = u;
+        u
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn restart<const D: usize>(s: &mut ExactState<K, NF, NR, D>) -> K::Signal {
+        let (u, mut status) = (s.u_prev, s.status);
+        status.rejected = status.rejected.wrapping_add(1);
+        *s = ExactState::zero(u, status);
         u
     }
 
@@ -398,5 +491,46 @@ impl<K: ExactKernel, const NF: usize, const NR: usize> ExactLaw<K, NF, NR> {
         s.status.steps = s.status.steps.wrapping_add(1);
         s.status.rejected = s.status.rejected.wrapping_add(1);
         s.u_prev
+    }
+
+    /// One step in physical units that installs `new` bumplessly (see the module docs): u is
+    /// what this law gives for (r, y), and `new` continues from there. On a rejected sample
+    /// the swap still happens and u is held. `new` must have the same scales
+    /// ([`ConfigError::ScaleMismatch`]) and fit the state's delay line
+    /// ([`ConfigError::DelayExceedsCapacity`]); then nothing is changed.
+    pub fn step_swap<const D: usize>(
+        &mut self,
+        s: &mut ExactState<K, NF, NR, D>,
+        new: &Self,
+        r: K::Phys,
+        y: K::Phys,
+    ) -> Result<K::Phys, ConfigError> {
+        if self.tables.scale != new.tables.scale {
+            return Err(ConfigError::ScaleMismatch);
+        }
+        new.check_capacity::<D>()?;
+        let sc = self.tables.scale;
+        let u = match (K::input(&sc, r), K::input(&sc, y)) {
+            (Some(r), Some(y)) => {
+                let zero = K::Signal::default();
+                let e = K::smith_error(r, y, zero, zero);
+                // The old law's v on a copy of the histories.
+                let (mut f, mut b, mut c) = (s.forward, s.feedback, s.carry);
+                let old = self.loop_output(&mut f, &mut b, &mut c, &s.line, e);
+                *self = new.clone();
+                let vbar =
+                    self.loop_output(&mut s.forward, &mut s.feedback, &mut s.carry, &s.line, e);
+                if K::valid(old) && K::valid(vbar) {
+                    // c' = v_old − v̄_new: this step's v is the old law's.
+                    s.offset = K::sub(K::add(old, s.offset), vbar);
+                }
+                self.finish(s, vbar)
+            }
+            _ => {
+                *self = new.clone();
+                Self::reject(s)
+            }
+        };
+        Ok(K::output(&sc, u))
     }
 }

@@ -89,15 +89,19 @@ fn settle_steps(set: &CoefficientSet, options: &Options) -> usize {
         cascades.push(&m.model);
         cascades.extend(m.delayed_model.as_ref());
     }
+    if let Some(x) = &set.exact {
+        cascades.push(&x.delayed_feedback);
+    }
     let rho = cascades
         .iter()
         .flat_map(|c| c.sections.iter())
         .map(pole_radius)
         .fold(options.tracking_pole, f64::max);
-    let delay = set
-        .smith
-        .as_ref()
-        .map_or(0, |m| m.delay_samples as usize + 1);
+    let delay = match (&set.smith, &set.exact) {
+        (Some(m), _) => m.delay_samples as usize + 1,
+        (None, Some(x)) => x.delay_line_len() as usize + 1,
+        (None, None) => 0,
+    };
     let settle = if rho <= 0.0 {
         1
     } else if rho < 1.0 {
@@ -145,7 +149,7 @@ fn pinned(set: &CoefficientSet, u: f64) -> CoefficientSet {
 }
 
 /// A law of controller-core and its state, as the façade drives them: all that differs
-/// between the plain controller and the Smith predictor here.
+/// between the plain controller, the Smith predictor and the exact law here.
 trait Engine: Sized {
     /// The number format.
     type K: Kernel;
@@ -313,62 +317,36 @@ where
     }
 }
 
-/// The exact dead-time law and its state (a delay line of [`MAX_FIR_TAPS`] entries of x).
-/// `options` do not apply (no anti-windup form, see [`crate::finite_memory`]); a preset
-/// resets it and reports `false`.
-struct HostedExact<K: ExactKernel> {
-    ts: f64,
-    law: ExactLaw<K, NC, NR>,
-    state: Box<ExactState<K, NC, NR, MAX_FIR_TAPS>>,
-    saturated: bool,
-}
+/// The exact dead-time law with a delay line of [`MAX_FIR_TAPS`] entries (its state in one
+/// allocation): preset and options as for the other laws.
+struct Exact<K: ExactKernel>(ExactLaw<K, NC, NR>);
 
 /// Delayed-feedback sections held by the exact law.
 const NR: usize = MAX_SECTIONS;
 
-impl<K: ExactKernel> HostedExact<K> {
-    fn new(set: &CoefficientSet) -> Result<Self, ConfigError> {
-        let law = ExactLaw::new(set)?;
-        let state = Box::new(ExactState::new(&law)?);
-        Ok(HostedExact {
-            ts: set.ts,
-            law,
-            state,
-            saturated: false,
-        })
+impl<K: ExactKernel> Engine for Exact<K> {
+    type K = K;
+    type State = Box<ExactState<K, NC, NR, MAX_FIR_TAPS>>;
+    fn build(set: &CoefficientSet, options: Options) -> Result<Self, ConfigError> {
+        ExactLaw::with_options(set, options).map(Exact)
     }
-}
-
-impl<K: ExactKernel> Law for HostedExact<K>
-where
-    K::Phys: Phys,
-{
-    fn ts(&self) -> f64 {
-        self.ts
+    fn fresh(&self) -> Result<Self::State, ConfigError> {
+        Ok(Box::new(ExactState::new(&self.0)?))
     }
-    fn step(&mut self, r: f64, y: f64) -> f64 {
-        let before = self.state.status().saturated;
-        let u = self
-            .law
-            .step(&mut self.state, Phys::from_f64(r), Phys::from_f64(y));
-        self.saturated = self.state.status().saturated != before;
-        u.to_f64()
+    fn step(&self, s: &mut Self::State, r: K::Phys, y: K::Phys) -> K::Phys {
+        self.0.step(s, r, y)
     }
-    fn preset(&mut self, _r: f64, _y: f64, _u: f64) -> bool {
-        self.reset();
-        false
+    fn step_swap(
+        &mut self,
+        s: &mut Self::State,
+        new: &Self,
+        r: K::Phys,
+        y: K::Phys,
+    ) -> Result<K::Phys, ConfigError> {
+        self.0.step_swap(s, &new.0, r, y)
     }
-    fn reset(&mut self) {
-        // The capacity check passed when the law was built.
-        if let Ok(s) = ExactState::new(&self.law) {
-            *self.state = s;
-        }
-    }
-    fn saturated(&self) -> bool {
-        self.saturated
-    }
-    fn status(&self) -> Status {
-        *self.state.status()
+    fn status(s: &Self::State) -> &Status {
+        s.status()
     }
 }
 
@@ -377,9 +355,9 @@ where
 pub fn from_set(set: CoefficientSet, options: Options) -> Result<Box<dyn Law>, ConfigError> {
     if set.exact.is_some() {
         return Ok(match set.format {
-            NumberFormat::F64 => Box::new(HostedExact::<F64>::new(&set)?),
-            NumberFormat::F32 => Box::new(HostedExact::<F32>::new(&set)?),
-            NumberFormat::Q31 => Box::new(HostedExact::<Q31>::new(&set)?),
+            NumberFormat::F64 => Box::new(Hosted::<Exact<F64>>::new(set, options)?),
+            NumberFormat::F32 => Box::new(Hosted::<Exact<F32>>::new(set, options)?),
+            NumberFormat::Q31 => Box::new(Hosted::<Exact<Q31>>::new(set, options)?),
         });
     }
     Ok(match (set.format, set.smith.is_some()) {

@@ -5,6 +5,7 @@ mod common;
 mod blob;
 mod delay;
 mod exact_law;
+mod exact_windup_and_swap;
 mod full_scale;
 mod loops;
 mod q31_kernel;

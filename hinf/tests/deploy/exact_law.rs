@@ -367,14 +367,16 @@ impl PlantStepper {
 #[test]
 fn the_deployed_exact_law_runs_as_the_host_computes_it() {
     /// f64: controller-core's increment-form sections against hinf's textbook DF1 and
-    /// another FIR order, on poles within 0.005 of z = 1: measured ≤ 5.5e-13 of max |u|.
+    /// another FIR order, on poles within 0.005 of z = 1: measured ≤ 9.3e-13 of max |u|.
     const F64_REL: f64 = 1e-11;
     /// f32 and Q31 are limited by coefficient sensitivity, not by signal rounding: M's and
     /// R's poles lie within 0.005 of z = 1, where one rounding of a1, a2 moves a section's
     /// DC gain 1/(1 + a1 + a2) by ~1e-4 relative in Q2.29 (~1e-5 in f32), and R enters
     /// `1/(1 + Π + z^(−N)·R)`, whose denominator nearly vanishes at low frequency (K's
-    /// integrator), amplifying that by ~7 at 0.1 rad/s. Measured: f32 ≤ 3.0e-4, Q31 ≤ 2.1e-3
-    /// of max |u| (the integer taps keep the integrator exact, see `exact_law`).
+    /// integrator), amplifying that by ~7 at 0.1 rad/s. Measured: f32 ≤ 4.2e-4, Q31 ≤ 4.5e-3
+    /// of max |u| (the integer taps keep the integrator exact, see `exact_law`); 3.0e-4 and
+    /// 2.1e-3 before the saturated-output form, which puts M's signal rounding (M's poles are
+    /// the ones near z = 1) inside the integrator loop.
     const F32_REL: f64 = 1e-3;
     /// See [`F32_REL`].
     const Q31_REL: f64 = 5e-3;
