@@ -1,6 +1,6 @@
 //! The continuous step response of a loop whose controller has a
 //! finite-memory block: the exact design's `K = M̃/(1 + Π + e^(−sT)·R_d)`
-//! on the real plant `G0·e^(−sτ)` (docs/exact-dead-time.md §10).
+//! on the real plant `G0·e^(−sτ)` (docs/exact-dead-time.md §11).
 //!
 //! Every signal is represented by its samples on a fine grid `t = k·h`,
 //! `h = T/n`, and is linear between them (a jump only at t = 0, where the

@@ -1,5 +1,5 @@
 //! The continuous step response of the exact loop
-//! (`hinf::analysis::exact_step`, docs/exact-dead-time.md §10): against
+//! (`hinf::analysis::exact_step`, docs/exact-dead-time.md §11): against
 //! an independent inversion of the loop's frequency response, its order of
 //! convergence, integral action, and the same stepper on rational
 //! controllers against the RK4 simulation.
