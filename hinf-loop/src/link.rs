@@ -10,12 +10,15 @@
 
 use std::os::unix::fs::DirBuilderExt;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
 use crate::latency::LatencySummary;
 use crate::launch::{Launch, LaunchError, Running, sibling};
+use crate::report::ChildExit;
 use crate::run_id::RunId;
 
 /// The tunnel binary's name (built by `hinf-link/`, its own workspace).
@@ -64,7 +67,8 @@ pub enum LinkKind {
 named_values!(LinkKind, "link", LinkKind::Zenoh => "zenoh");
 
 /// The side of the loop a domain or tunnel belongs to.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Side {
     /// plant-sim's host.
     Plant,
@@ -109,6 +113,26 @@ pub struct LinkReport {
     /// without both figures).
     #[serde(default)]
     pub margin_covers_max: Option<bool>,
+    /// Every tunnel that died during the run and its restart, in order.
+    #[serde(default)]
+    pub restarts: Vec<TunnelRestart>,
+}
+
+/// A tunnel that died during a run, and what the supervisor did about it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TunnelRestart {
+    /// Whose tunnel.
+    pub side: Side,
+    /// The pid of the tunnel that died.
+    pub pid: u32,
+    /// How it ended.
+    pub exit: ChildExit,
+    /// When its death was seen, s after the tunnels started.
+    pub seen_after_s: f64,
+    /// Launches it took to get a tunnel ready again (0: the run ended first).
+    pub attempts: u32,
+    /// The pid of the tunnel that replaced it (none: not restarted).
+    pub new_pid: Option<u32>,
 }
 
 /// What can go wrong setting up a link.
@@ -254,34 +278,234 @@ pub fn tunnel_args(side: Side, run: &RunId, endpoint: &str) -> Vec<String> {
     ]
 }
 
+/// What it takes to launch one side's tunnel (again).
+#[derive(Clone, Debug)]
+struct TunnelLaunch {
+    bin: PathBuf,
+    run: RunId,
+    endpoint: String,
+    roots: [PathBuf; 2],
+}
+
+impl TunnelLaunch {
+    /// Start `side`'s tunnel and wait for its ready line.
+    fn start(&self, side: Side) -> Result<Running, LinkError> {
+        let mut r = Launch::new(
+            format!("{TUNNEL_BIN} ({})", side.name()),
+            &self.bin,
+            tunnel_args(side, &self.run, &self.endpoint),
+        )
+        .with_env(ROOT_ENV, self.roots[side_index(side)].display().to_string())
+        .spawn()?;
+        r.wait_line("ready", TUNNEL_READY_DEADLINE, |l| {
+            l.starts_with(TUNNEL_READY)
+        })?;
+        Ok(r)
+    }
+}
+
+/// Index of a side in the `[plant, controller]` arrays.
+fn side_index(side: Side) -> usize {
+    match side {
+        Side::Plant => 0,
+        Side::Controller => 1,
+    }
+}
+
+/// How often the supervisor looks whether a tunnel has died (a dead tunnel
+/// costs the loop its samples: the plant's safe actuation covers it).
+pub const SUPERVISE_POLL: Duration = Duration::from_millis(20);
+
+/// The wait before relaunching a dead tunnel; doubled after each failed
+/// launch up to [`RESTART_BACKOFF_MAX`] (a tunnel that dies at once, e.g.
+/// its port taken, is not relaunched in a tight loop).
+pub const RESTART_BACKOFF_FIRST: Duration = Duration::from_millis(100);
+
+/// The longest wait between two launches of a dead tunnel.
+pub const RESTART_BACKOFF_MAX: Duration = Duration::from_secs(2);
+
 impl Tunnels {
     /// Start the plant's tunnel on a fresh loopback port, wait for it, then
     /// the controller's, and wait for it.
     pub fn start(run: &RunId, domains: &Domains) -> Result<Tunnels, LinkError> {
-        let bin = tunnel_binary()?;
-        let endpoint = format!("tcp/127.0.0.1:{}", free_loopback_port()?);
-        let start = |side: Side| -> Result<Running, LinkError> {
-            let mut r = Launch::new(
-                format!("{TUNNEL_BIN} ({})", side.name()),
-                &bin,
-                tunnel_args(side, run, &endpoint),
-            )
-            .with_env(ROOT_ENV, domains.root(side).display().to_string())
-            .spawn()?;
-            r.wait_line("ready", TUNNEL_READY_DEADLINE, |l| {
-                l.starts_with(TUNNEL_READY)
-            })?;
-            Ok(r)
+        let launch = TunnelLaunch {
+            bin: tunnel_binary()?,
+            run: run.clone(),
+            endpoint: format!("tcp/127.0.0.1:{}", free_loopback_port()?),
+            roots: [domains.plant.clone(), domains.controller.clone()],
         };
-        let plant = start(Side::Plant)?;
-        let controller = start(Side::Controller)?;
+        let plant = launch.start(Side::Plant)?;
+        let controller = launch.start(Side::Controller)?;
         Ok(Tunnels {
             plant,
             controller,
-            endpoint,
+            endpoint: launch.endpoint,
         })
     }
 
+    /// Hand both tunnels to a supervisor thread that relaunches a dead one
+    /// (same binary, arguments, endpoint and domain root) with backoff
+    /// until [`Supervisor::stop`].
+    pub fn supervise(self, run: &RunId, domains: &Domains) -> Result<Supervisor, LinkError> {
+        let launch = TunnelLaunch {
+            bin: tunnel_binary()?,
+            run: run.clone(),
+            endpoint: self.endpoint.clone(),
+            roots: [domains.plant.clone(), domains.controller.clone()],
+        };
+        let (stop, stopped) = mpsc::channel::<()>();
+        let endpoint = self.endpoint.clone();
+        let thread = std::thread::Builder::new()
+            .name("tunnel-supervisor".into())
+            .spawn(move || supervise(self, &launch, &stopped))
+            .map_err(|e| LinkError::Io {
+                what: "starting the tunnel supervisor".into(),
+                detail: e.to_string(),
+            })?;
+        Ok(Supervisor {
+            stop,
+            thread,
+            endpoint,
+        })
+    }
+}
+
+/// Both tunnels of a run under a supervisor that restarts a dead one.
+pub struct Supervisor {
+    stop: mpsc::Sender<()>,
+    thread: JoinHandle<Supervised>,
+    /// The zenoh endpoint between the tunnels.
+    pub endpoint: String,
+}
+
+/// What the supervisor hands back when stopped.
+pub struct Supervised {
+    /// What each tunnel (every incarnation) bridged, plant's then controller's.
+    pub bridged: [Vec<String>; 2],
+    /// The deaths and restarts seen, in order.
+    pub restarts: Vec<TunnelRestart>,
+}
+
+impl Supervisor {
+    /// Stop supervising, stop both tunnels (SIGTERM, then SIGKILL after the
+    /// launcher's grace) and report.
+    pub fn stop(self) -> Supervised {
+        // The supervisor's wait ends on this message (or the sender's drop).
+        let _ = self.stop.send(());
+        self.thread.join().unwrap_or_else(|_| Supervised {
+            bridged: [Vec::new(), Vec::new()],
+            restarts: vec![],
+        })
+    }
+}
+
+/// One side's tunnel: running, or dead and waiting for its next launch.
+enum Slot {
+    Up(Running),
+    Down {
+        next_try: Instant,
+        backoff: Duration,
+        record: usize,
+    },
+}
+
+fn exit_of(s: std::process::ExitStatus) -> ChildExit {
+    use std::os::unix::process::ExitStatusExt;
+    match (s.code(), s.signal()) {
+        (Some(c), _) => ChildExit::Code(c),
+        (None, Some(signal)) => ChildExit::Signal { signal },
+        // Neither happens on Unix; say so if it does.
+        (None, None) => ChildExit::Code(-1),
+    }
+}
+
+/// The supervisor thread: poll both tunnels until told to stop.
+fn supervise(t: Tunnels, launch: &TunnelLaunch, stopped: &mpsc::Receiver<()>) -> Supervised {
+    let started = Instant::now();
+    let mut slots = [Slot::Up(t.plant), Slot::Up(t.controller)];
+    let mut seen: [std::collections::BTreeSet<String>; 2] = Default::default();
+    let mut restarts: Vec<TunnelRestart> = Vec::new();
+    let sides = [Side::Plant, Side::Controller];
+    loop {
+        for (i, slot) in slots.iter_mut().enumerate() {
+            match slot {
+                Slot::Up(r) => {
+                    let Ok(Some(status)) = r.try_exit() else {
+                        continue;
+                    };
+                    // Exited: read the rest of its output (returns at once).
+                    let _ = r.wait_exit(Duration::ZERO);
+                    seen[i].extend(ever_bridged(r.lines()));
+                    eprintln!(
+                        "hinf run: the {} tunnel (pid {}) died ({status}); restarting it",
+                        sides[i].name(),
+                        r.pid()
+                    );
+                    restarts.push(TunnelRestart {
+                        side: sides[i],
+                        pid: r.pid(),
+                        exit: exit_of(status),
+                        seen_after_s: started.elapsed().as_secs_f64(),
+                        attempts: 0,
+                        new_pid: None,
+                    });
+                    *slot = Slot::Down {
+                        next_try: Instant::now() + RESTART_BACKOFF_FIRST,
+                        backoff: RESTART_BACKOFF_FIRST,
+                        record: restarts.len() - 1,
+                    };
+                }
+                Slot::Down {
+                    next_try,
+                    backoff,
+                    record,
+                } => {
+                    if Instant::now() < *next_try {
+                        continue;
+                    }
+                    let rec = &mut restarts[*record];
+                    rec.attempts += 1;
+                    match launch.start(sides[i]) {
+                        Ok(r) => {
+                            rec.new_pid = Some(r.pid());
+                            eprintln!(
+                                "hinf run: the {} tunnel is back (pid {})",
+                                sides[i].name(),
+                                r.pid()
+                            );
+                            *slot = Slot::Up(r);
+                        }
+                        Err(e) => {
+                            eprintln!(
+                                "hinf run: relaunching the {} tunnel failed: {e}",
+                                sides[i].name()
+                            );
+                            *backoff = (*backoff * 2).min(RESTART_BACKOFF_MAX);
+                            *next_try = Instant::now() + *backoff;
+                        }
+                    }
+                }
+            }
+        }
+        match stopped.recv_timeout(SUPERVISE_POLL) {
+            Err(RecvTimeoutError::Timeout) => {}
+            Ok(()) | Err(RecvTimeoutError::Disconnected) => break,
+        }
+    }
+    for (i, slot) in slots.iter_mut().enumerate() {
+        if let Slot::Up(r) = slot {
+            let _ = r.terminate();
+            seen[i].extend(ever_bridged(r.lines()));
+        }
+    }
+    let [p, c] = seen;
+    Supervised {
+        bridged: [p.into_iter().collect(), c.into_iter().collect()],
+        restarts,
+    }
+}
+
+impl Tunnels {
     /// Stop both (SIGTERM, then SIGKILL after the launcher's grace) and
     /// return what each bridged during the run.
     pub fn stop(mut self) -> [Vec<String>; 2] {

@@ -19,7 +19,7 @@ use crate::present::plot::{LinePlot, Series};
 use crate::{CmdResult, Failure};
 use hinf::analysis::metrics::StepMetrics;
 use hinf::design::{Design, Scenario};
-use hinf_loop::args::{Apply, ControllerArgs, Law, PlantArgs};
+use hinf_loop::args::{Apply, ControllerArgs, Law, OnPlantLost, PlantArgs};
 use hinf_loop::deadline::Deadline;
 use hinf_loop::event::Event;
 use hinf_loop::exit::Exit;
@@ -523,6 +523,11 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     if args.link.is_some() && args.plant_timeout.is_none() {
         ctl_args.plant_timeout = Some(LINK_PLANT_TIMEOUT);
     }
+    // A plant gone silent across a link is most likely a dead tunnel, which
+    // the supervisor restarts: the controller waits for it and rejoins.
+    if args.link.is_some() {
+        ctl_args.on_plant_lost = OnPlantLost::Wait;
+    }
     if let Some(limit) = args.stall_limit {
         plant_args.stall_limit = limit;
         ctl_args.stall_limit = limit;
@@ -539,7 +544,9 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     let link = match args.link {
         Some(LinkKind::Zenoh) => {
             let domains = Domains::create(&run).map_err(|e| Failure::Other(e.into()))?;
-            let tunnels = Tunnels::start(&run, &domains).map_err(|e| Failure::Other(e.into()))?;
+            let tunnels = Tunnels::start(&run, &domains)
+                .and_then(|t| t.supervise(&run, &domains))
+                .map_err(|e| Failure::Other(e.into()))?;
             Some((domains, tunnels))
         }
         None => None,
@@ -563,8 +570,8 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
     let wall_s = started.elapsed().as_secs_f64();
     let link = link.map(|(domains, tunnels)| {
         let endpoint = tunnels.endpoint.clone();
-        let bridged = tunnels.stop();
-        (domains, endpoint, bridged)
+        let ended = tunnels.stop();
+        (domains, endpoint, ended)
     });
     let (plant, ctl) = (&pair.plant, &pair.controller);
     let plant_events = plant.events();
@@ -674,7 +681,7 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
             .as_ref()
             .is_some_and(|c| c.contiguous && c.samples == steps),
     };
-    let link_report = link.as_ref().map(|(domains, endpoint, bridged)| {
+    let link_report = link.as_ref().map(|(domains, endpoint, ended)| {
         let round_trip = ps
             .as_ref()
             .and_then(|p| p.rtt.as_ref())
@@ -695,10 +702,11 @@ pub fn execute(args: &RunArgs) -> Result<RunOutcome, Failure> {
             plant_root: domains.plant.clone(),
             controller_root: domains.controller.clone(),
             round_trip,
-            bridged: bridged.clone(),
+            bridged: ended.bridged.clone(),
             extra_delay,
             delay_margin_s,
             margin_covers_max,
+            restarts: ended.restarts.clone(),
         }
     });
     let report = RunReport {

@@ -42,7 +42,7 @@ const REQUIRE_ENV: &str = "HINF_REQUIRE_LINK";
 
 /// Whether the tunnel binary is there; when not, how to build it (a failure
 /// under [`REQUIRE_ENV`]).
-fn link_ready() -> bool {
+pub(crate) fn link_ready() -> bool {
     let missing = match hinf_loop::link::tunnel_binary() {
         Ok(_) => return true,
         Err(e) => format!(

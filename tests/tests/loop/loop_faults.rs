@@ -31,12 +31,12 @@ const PLANT_LOSS_BOUND_PERIODS: f64 = 2.0;
 
 /// Missed answers after which the plant declares its controller lost
 /// (plant-sim's default).
-const CONTROLLER_LOSS_PERIODS: u64 = 2;
+pub(crate) const CONTROLLER_LOSS_PERIODS: u64 = 2;
 
 /// How close a rejoining controller's first actuation comes to the held one,
 /// relative to max(1, |u|): Q31 output rounding (±10 full scale: 5e-9) and the
 /// preset's pin window, with margin. A restart from rest misses by O(0.1–1).
-const BUMP_TOL: f64 = 1e-6;
+pub(crate) const BUMP_TOL: f64 = 1e-6;
 
 pub(crate) fn design_file() -> String {
     workspace_root()

@@ -21,7 +21,7 @@ const LONG_STEPS: &str = "400";
 
 /// Rows the plant must have written before a test kills a process: well past
 /// the first flush, so the records have something to show.
-const ROWS_BEFORE_FAULT: usize = 3 * FLUSH_EVERY_ROWS as usize;
+pub(crate) const ROWS_BEFORE_FAULT: usize = 3 * FLUSH_EVERY_ROWS as usize;
 
 /// Bounds every wait (a failure guard, not a synchronisation).
 const HANG_GUARD: Duration = Duration::from_secs(60);
@@ -46,7 +46,7 @@ fn start_run(dir: &Path, run_id: &str, extra: &[&str]) -> Child {
 }
 
 /// Poll until `f` gives a value, within [`HANG_GUARD`].
-fn until<T>(what: &str, mut f: impl FnMut() -> Option<T>) -> T {
+pub(crate) fn until<T>(what: &str, mut f: impl FnMut() -> Option<T>) -> T {
     let end = Instant::now() + HANG_GUARD;
     loop {
         if let Some(v) = f() {
@@ -78,7 +78,7 @@ fn alive(pid: u32) -> bool {
     })
 }
 
-fn kill(pid: u32, signal: i32) {
+pub(crate) fn kill(pid: u32, signal: i32) {
     let pid = libc::pid_t::try_from(pid).expect("a pid");
     // SAFETY: kill(2) on a child of a process this test started.
     assert_eq!(unsafe { libc::kill(pid, signal) }, 0, "kill {pid}");
@@ -89,13 +89,13 @@ fn rows(csv: &Path) -> usize {
     std::fs::read_to_string(csv).map_or(0, |t| t.lines().count().saturating_sub(1))
 }
 
-fn wait_rows(csv: &Path, n: usize) {
+pub(crate) fn wait_rows(csv: &Path, n: usize) {
     until(&format!("{n} rows in {}", csv.display()), || {
         (rows(csv) >= n).then_some(())
     });
 }
 
-fn finish(mut hinf: Child) -> std::process::Output {
+pub(crate) fn finish(mut hinf: Child) -> std::process::Output {
     let end = Instant::now() + HANG_GUARD;
     while hinf.try_wait().expect("try_wait").is_none() {
         assert!(Instant::now() < end, "hinf run did not end");
@@ -106,7 +106,7 @@ fn finish(mut hinf: Child) -> std::process::Output {
 
 /// The records file parses, ends on a whole row, and holds the samples
 /// 0..rows in order.
-fn assert_whole_records(csv: &Path) -> usize {
+pub(crate) fn assert_whole_records(csv: &Path) -> usize {
     let rows = records::read(csv).unwrap_or_else(|e| panic!("{}: {e}", csv.display()));
     for (i, r) in rows.iter().enumerate() {
         assert_eq!(r.k, i as u64, "row {i} of {}", csv.display());
