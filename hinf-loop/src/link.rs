@@ -224,7 +224,15 @@ impl Domains {
                     detail: e.to_string(),
                 })
         };
+        // Roots of runs whose `hinf` was killed (no Drop ran) go first.
+        remove_stale_roots(&std::env::temp_dir());
         mk(&base)?;
+        std::fs::write(base.join(OWNER_FILE), std::process::id().to_string()).map_err(|e| {
+            LinkError::Io {
+                what: format!("writing {}", base.join(OWNER_FILE).display()),
+                detail: e.to_string(),
+            }
+        })?;
         let d = Domains {
             plant: base.join(PLANT_ROOT),
             controller: base.join(CONTROLLER_ROOT),
@@ -242,6 +250,47 @@ impl Domains {
             Side::Controller => &self.controller,
         }
     }
+}
+
+/// The file in a run's link directory that names the pid of the process
+/// that owns it (`hinf run`).
+pub const OWNER_FILE: &str = "owner.pid";
+
+/// The prefix of a run's link directory under the temp dir.
+const BASE_PREFIX: &str = "hl";
+
+/// Remove every link directory under `temp` whose owner (the pid in its
+/// [`OWNER_FILE`]) is gone: what a `hinf run` killed with SIGKILL left. A
+/// directory without that file, or of another user, is left alone.
+/// Returns how many were removed.
+pub fn remove_stale_roots(temp: &Path) -> usize {
+    use std::os::unix::fs::MetadataExt;
+    let Ok(entries) = std::fs::read_dir(temp) else {
+        return 0;
+    };
+    // SAFETY: geteuid(2) has no failure mode.
+    let me = unsafe { libc::geteuid() };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let path = e.path();
+        let ours = name.starts_with(BASE_PREFIX)
+            && std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_dir() && m.uid() == me);
+        if !ours {
+            continue;
+        }
+        let Some(pid) = std::fs::read_to_string(path.join(OWNER_FILE))
+            .ok()
+            .and_then(|t| t.trim().parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if !Path::new(&format!("/proc/{pid}")).exists() && std::fs::remove_dir_all(&path).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
 }
 
 impl Drop for Domains {
@@ -591,5 +640,36 @@ mod tests {
         let base = d.plant.parent().unwrap().to_path_buf();
         drop(d);
         assert!(!base.exists());
+    }
+
+    #[test]
+    fn a_root_whose_owner_is_gone_is_removed_and_a_live_ones_kept() {
+        let temp = std::env::temp_dir().join(format!("stale-roots-{}", std::process::id()));
+        std::fs::create_dir_all(&temp).unwrap();
+        // A pid that is gone: a child that has exited and been reaped.
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let gone = child.id();
+        child.wait().unwrap();
+        let stale = temp.join("hlstale");
+        let live = temp.join("hllive");
+        let unowned = temp.join("hlnofile");
+        for (dir, owner) in [
+            (&stale, Some(gone)),
+            (&live, Some(std::process::id())),
+            (&unowned, None),
+        ] {
+            std::fs::create_dir_all(dir.join(PLANT_ROOT)).unwrap();
+            if let Some(pid) = owner {
+                std::fs::write(dir.join(OWNER_FILE), pid.to_string()).unwrap();
+            }
+        }
+        assert_eq!(remove_stale_roots(&temp), 1);
+        assert!(!stale.exists(), "the dead owner's root is removed");
+        assert!(live.exists(), "a live owner's root is kept");
+        assert!(
+            unowned.exists(),
+            "a directory without an owner file is not ours to judge"
+        );
+        std::fs::remove_dir_all(&temp).unwrap();
     }
 }

@@ -81,6 +81,8 @@ fn a_killed_tunnel_is_a_lost_controller_and_its_restart_a_rejoin(side: Side) {
     let victim = until("the tunnel under hinf", || tunnel_of(hinf.id(), side));
     let csv = dir.join("run.csv");
     wait_rows(&csv, ROWS_BEFORE_FAULT);
+    // Rows written before the kill: the kill comes at k >= seen - 1.
+    let seen = std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count() - 1) as u64;
     kill(victim, libc::SIGKILL);
     let successor = until("the restarted tunnel", || {
         tunnel_of(hinf.id(), side).filter(|p| *p != victim)
@@ -127,27 +129,25 @@ fn a_killed_tunnel_is_a_lost_controller_and_its_restart_a_rejoin(side: Side) {
         "the records mark every safe actuation the summary counts"
     );
 
-    // The outage: the plant declared its controller lost (the last loss is
-    // the kill's; a loaded machine may add earlier ones) and held u.
+    // The outage: the plant declared its controller lost and held u. The
+    // kill's loss is the first whose missed periods reach the kill (a
+    // loaded machine may add losses of its own before and after).
     assert!(plant.controller_losses >= 1, "{plant:?}");
     let (k_lost, last, held) = report
         .faults
         .iter()
-        .rev()
         .find_map(|e| match e {
             Event::ControllerLost {
                 k,
                 last_answered,
                 safe_u,
                 ..
-            } => Some((*k, last_answered.expect("answered before"), *safe_u)),
+            } if k + CONTROLLER_LOSS_PERIODS >= seen => {
+                Some((*k, last_answered.expect("answered before"), *safe_u))
+            }
             _ => None,
         })
-        .expect("run.json's faults hold the controller's loss");
-    assert!(
-        k_lost >= ROWS_BEFORE_FAULT as u64 - CONTROLLER_LOSS_PERIODS,
-        "the loss at k = {k_lost} is the kill's"
-    );
+        .expect("run.json's faults hold the loss the kill caused");
     assert!(k_lost - last <= CONTROLLER_LOSS_PERIODS, "{k_lost} {last}");
     // The rejoin: the first row after the loss whose measurement said RESUME.
     let k_join = rows[k_lost as usize..]
