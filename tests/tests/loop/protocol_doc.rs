@@ -496,3 +496,41 @@ fn the_exit_statuses_are_exit_all_and_both_helps_list_them() {
         assert!(help.contains(&Exit::help()), "{process} --help:\n{help}");
     }
 }
+
+#[test]
+fn the_relayed_settings_leave_room_for_one_relay_port() {
+    let d = doc();
+    let rows = table(&d, "### Relayed services (`--relayed`)", 0);
+    let relayed = |what: &str| -> (usize, usize) {
+        let row = rows
+            .iter()
+            .find(|r| r[0] == what)
+            .unwrap_or_else(|| panic!("no row {what}"));
+        (number(&row[1]), number(&row[2]))
+    };
+    assert_eq!(
+        relayed("max_publishers"),
+        (
+            transport::MAX_PUBLISHERS_PER_SERVICE + transport::RELAY_PORTS,
+            transport::MAX_PUBLISHERS_PER_SERVICE
+        )
+    );
+    assert_eq!(
+        relayed("max_subscribers"),
+        (
+            transport::MAX_SUBSCRIBERS_PER_SERVICE + transport::RELAY_PORTS,
+            transport::MAX_SUBSCRIBERS_PER_SERVICE
+        )
+    );
+    assert!(d.contains(&format!("`RELAY_PORTS` = {}", transport::RELAY_PORTS)));
+    // The claim about the mirrors a tunnel creates: iceoryx2's defaults.
+    let ps = Config::default().defaults.publish_subscribe;
+    assert!(d.contains(&format!(
+        "(iceoryx2's: {} publishers,\n  {} subscribers, a subscriber buffer of {}, history {}, safe overflow)",
+        ps.max_publishers,
+        ps.max_subscribers,
+        ps.subscriber_max_buffer_size,
+        ps.publisher_history_size
+    )));
+    assert!(ps.enable_safe_overflow);
+}
