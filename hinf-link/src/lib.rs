@@ -10,4 +10,5 @@
 #![deny(missing_docs)]
 
 pub mod peer_config;
+pub mod pingpong;
 pub mod tunnel;
