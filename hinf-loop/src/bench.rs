@@ -10,6 +10,13 @@
 //! per mode the median over the rounds of each round's p50 and p99 and the
 //! rounds pooled, and per [`Ratio`] the median of the per-round ratios of p50
 //! with their spread.
+//!
+//! With `--link zenoh` the modes are the loop across hosts instead
+//! ([`LoopMode::LINK`]): the local loop ([`LoopMode::LoopEvent`]), the same
+//! loop through two iceoryx2 domains and two `hinf-link-tunnel`s
+//! ([`LoopMode::Tunnel`], as `hinf run --link zenoh` sets it up), and a raw
+//! zenoh ping-pong between two sessions on the same kind of endpoint
+//! ([`LoopMode::RawZenoh`]); the ratios are the tunnel's over each.
 
 use std::path::{Path, PathBuf};
 
@@ -18,6 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::args::{Args, exact};
 use crate::latency::{LatencyDistribution, LatencySummary, Placement};
+use crate::link::LinkKind;
 use crate::mode::Wait;
 
 /// The report file `loopbench loop --out DIR` writes in `DIR`.
@@ -94,6 +102,11 @@ pub struct LoopBenchArgs {
     /// Write `latency.json` and `latency.csv` here (`hinf bench loop` adds `latency.svg`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Measure the loop across hosts instead: local, through two tunnels of
+    /// this link, and the link's raw ping-pong (needs `hinf-link/`'s binaries).
+    #[arg(long,
+          value_parser = PossibleValuesParser::new(LinkKind::NAMES).try_map(|s| s.parse::<LinkKind>()))]
+    pub link: Option<LinkKind>,
 }
 
 impl Default for LoopBenchArgs {
@@ -104,6 +117,7 @@ impl Default for LoopBenchArgs {
             placement: Placement::Split,
             json: false,
             out: None,
+            link: None,
         }
     }
 }
@@ -121,6 +135,7 @@ impl LoopBenchArgs {
         a.flag("--placement", self.placement);
         a.switch("--json", self.json);
         a.opt("--out", self.out.as_ref().map(|p| p.display()));
+        a.opt("--link", self.link);
         a.0
     }
 
@@ -128,6 +143,32 @@ impl LoopBenchArgs {
     pub fn check(&self) -> Result<(), String> {
         check_cpus(self.placement)
     }
+
+    /// The modes this run measures.
+    pub fn modes(&self) -> &'static [LoopMode] {
+        match self.link {
+            None => &LoopMode::ALL,
+            Some(LinkKind::Zenoh) => &LoopMode::LINK,
+        }
+    }
+
+    /// The ratios this run reports.
+    pub fn ratios(&self) -> &'static [Ratio] {
+        match self.link {
+            None => &Ratio::ALL,
+            Some(LinkKind::Zenoh) => &Ratio::LINK,
+        }
+    }
+}
+
+/// Why a benchmark's arguments cannot run, with the condition named.
+#[derive(Debug, PartialEq, Eq, thiserror::Error)]
+pub enum BenchArgsError {
+    /// `bench periodic --link`: not measured there.
+    #[error(
+        "`bench periodic` does not take --link {0}: it measures this host's wake-up jitter and the law's compute time, which a link does not change; the link's extra delay is measured by `hinf bench loop --link {0}` (round trips) and `hinf run FILE --mode realtime --link {0}` (run.json's link.extra_delay)"
+    )]
+    PeriodicLink(LinkKind),
 }
 
 /// `loopbench periodic`'s (and `hinf bench periodic`'s) command line.
@@ -150,6 +191,10 @@ pub struct PeriodicBenchArgs {
     /// Print the JSON report on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Refused with a reason: see [`BenchArgsError::PeriodicLink`].
+    #[arg(long,
+          value_parser = PossibleValuesParser::new(LinkKind::NAMES).try_map(|s| s.parse::<LinkKind>()))]
+    pub link: Option<LinkKind>,
 }
 
 impl Default for PeriodicBenchArgs {
@@ -160,6 +205,7 @@ impl Default for PeriodicBenchArgs {
             wait: Wait::Event,
             rt_priority: DEFAULT_RT_PRIORITY,
             json: false,
+            link: None,
         }
     }
 }
@@ -180,11 +226,16 @@ impl PeriodicBenchArgs {
         a.flag("--wait", self.wait);
         a.flag("--rt-priority", self.rt_priority);
         a.switch("--json", self.json);
+        a.opt("--link", self.link);
         a.0
     }
 
-    /// Refuse to run where the two processes cannot get a core each.
+    /// Refuse to run where the two processes cannot get a core each, and
+    /// refuse a link ([`BenchArgsError::PeriodicLink`]).
     pub fn check(&self) -> Result<(), String> {
+        if let Some(link) = self.link {
+            return Err(BenchArgsError::PeriodicLink(link).to_string());
+        }
         check_cpus(Self::PLACEMENT)
     }
 }
@@ -221,6 +272,11 @@ pub enum LoopMode {
     Uds,
     /// UDP loopback ping-pong.
     Udp,
+    /// The loop (event wake-ups) through two iceoryx2 domains and two
+    /// `hinf-link-tunnel`s, zenoh between them (`--link zenoh`).
+    Tunnel,
+    /// Raw zenoh pub/sub ping-pong between two sessions (`hinf-link-pingpong`).
+    RawZenoh,
 }
 
 named_values!(LoopMode, "the loop benchmark mode",
@@ -230,6 +286,8 @@ named_values!(LoopMode, "the loop benchmark mode",
     LoopMode::RawEvent => "raw_event",
     LoopMode::Uds => "uds",
     LoopMode::Udp => "udp",
+    LoopMode::Tunnel => "tunnel",
+    LoopMode::RawZenoh => "raw_zenoh",
 );
 
 impl LoopMode {
@@ -243,15 +301,32 @@ impl LoopMode {
         LoopMode::Udp,
     ];
 
-    /// True for the raw iceoryx2 baselines.
+    /// The modes of `--link`: the local loop (events), the loop through the
+    /// tunnels, raw zenoh.
+    pub const LINK: [LoopMode; 3] = [LoopMode::LoopEvent, LoopMode::Tunnel, LoopMode::RawZenoh];
+
+    /// True for the raw baselines (iceoryx2, zenoh).
     pub fn is_raw(self) -> bool {
-        matches!(self, LoopMode::RawPoll | LoopMode::RawEvent)
+        matches!(
+            self,
+            LoopMode::RawPoll | LoopMode::RawEvent | LoopMode::RawZenoh
+        )
     }
 
     /// The order of the modes in round `round` (from 0): [`LoopMode::ALL`]
     /// in the even rounds, reversed in the odd ones.
     pub fn order(round: usize) -> [LoopMode; 6] {
         let mut order = LoopMode::ALL;
+        if round % 2 == 1 {
+            order.reverse();
+        }
+        order
+    }
+
+    /// The order of `modes` in round `round`: as given in the even rounds,
+    /// reversed in the odd ones.
+    pub fn order_of(modes: &[LoopMode], round: usize) -> Vec<LoopMode> {
+        let mut order = modes.to_vec();
         if round % 2 == 1 {
             order.reverse();
         }
@@ -281,6 +356,10 @@ pub enum Ratio {
     UdsOverLoopPoll,
     /// UDP over the loop with busy polling.
     UdpOverLoopPoll,
+    /// The loop through the tunnels over raw zenoh: the tunnel's own cost.
+    TunnelOverRawZenoh,
+    /// The loop through the tunnels over the local loop (events).
+    TunnelOverLoopEvent,
 }
 
 named_values!(Ratio, "the ratio",
@@ -288,6 +367,8 @@ named_values!(Ratio, "the ratio",
     Ratio::LoopEventOverRawEvent => "loop_event_over_raw_event",
     Ratio::UdsOverLoopPoll => "uds_over_loop_poll",
     Ratio::UdpOverLoopPoll => "udp_over_loop_poll",
+    Ratio::TunnelOverRawZenoh => "tunnel_over_raw_zenoh",
+    Ratio::TunnelOverLoopEvent => "tunnel_over_loop_event",
 );
 
 impl Ratio {
@@ -299,6 +380,9 @@ impl Ratio {
         Ratio::UdpOverLoopPoll,
     ];
 
+    /// The ratios of `--link`.
+    pub const LINK: [Ratio; 2] = [Ratio::TunnelOverRawZenoh, Ratio::TunnelOverLoopEvent];
+
     /// The numerator's mode.
     pub fn numerator(self) -> LoopMode {
         match self {
@@ -306,6 +390,7 @@ impl Ratio {
             Ratio::LoopEventOverRawEvent => LoopMode::LoopEvent,
             Ratio::UdsOverLoopPoll => LoopMode::Uds,
             Ratio::UdpOverLoopPoll => LoopMode::Udp,
+            Ratio::TunnelOverRawZenoh | Ratio::TunnelOverLoopEvent => LoopMode::Tunnel,
         }
     }
 
@@ -315,6 +400,8 @@ impl Ratio {
             Ratio::LoopPollOverRawPoll => LoopMode::RawPoll,
             Ratio::LoopEventOverRawEvent => LoopMode::RawEvent,
             Ratio::UdsOverLoopPoll | Ratio::UdpOverLoopPoll => LoopMode::LoopPoll,
+            Ratio::TunnelOverRawZenoh => LoopMode::RawZenoh,
+            Ratio::TunnelOverLoopEvent => LoopMode::LoopEvent,
         }
     }
 
@@ -325,7 +412,7 @@ impl Ratio {
                 Some((Bound::AtMost, GOAL_LOOP_OVER_RAW))
             }
             Ratio::UdsOverLoopPoll => Some((Bound::AtLeast, GOAL_UDS_OVER_POLL)),
-            Ratio::UdpOverLoopPoll => None,
+            Ratio::UdpOverLoopPoll | Ratio::TunnelOverRawZenoh | Ratio::TunnelOverLoopEvent => None,
         }
     }
 }
@@ -455,10 +542,13 @@ pub struct LoopReport {
     pub note: Option<String>,
     /// The load around the run.
     pub load_average: LoadAverage,
-    /// Every mode, in [`LoopMode::ALL`] order.
+    /// Every mode, in [`LoopMode::ALL`] order ([`LoopMode::LINK`] with a link).
     pub modes: Vec<ModeReport>,
-    /// Every ratio, in [`Ratio::ALL`] order.
+    /// Every ratio, in [`Ratio::ALL`] order ([`Ratio::LINK`] with a link).
     pub ratios: Vec<RatioReport>,
+    /// The link measured (`--link`); none: the local modes.
+    #[serde(default)]
+    pub link: Option<LinkKind>,
     /// The bench design's law stepped back to back in-process (hot), mean µs
     /// per step: the part of the loop's round trip that is the law itself.
     pub law_step_mean_us: f64,
@@ -620,6 +710,7 @@ mod tests {
             placement: Placement::None,
             json: true,
             out: Some("out/bench".into()),
+            link: Some(LinkKind::Zenoh),
         };
         for a in [LoopBenchArgs::default(), all] {
             match parse(a.to_args()).unwrap() {
@@ -633,6 +724,7 @@ mod tests {
             wait: Wait::Poll,
             rt_priority: 99,
             json: true,
+            link: Some(LinkKind::Zenoh),
         };
         for a in [PeriodicBenchArgs::default(), all] {
             match parse(a.to_args()).unwrap() {
@@ -665,11 +757,16 @@ mod tests {
         reversed.reverse();
         assert_eq!(LoopMode::order(1), reversed);
         assert_eq!(LoopMode::order(2), LoopMode::ALL);
-        for m in LoopMode::ALL {
+        assert_eq!(LoopMode::order_of(&LoopMode::LINK, 0), LoopMode::LINK);
+        assert_eq!(
+            LoopMode::order_of(&LoopMode::LINK, 1),
+            [LoopMode::RawZenoh, LoopMode::Tunnel, LoopMode::LoopEvent]
+        );
+        for m in LoopMode::ALL.into_iter().chain(LoopMode::LINK) {
             assert_eq!(serde_json::to_value(m).unwrap(), m.as_str());
             assert_eq!(m.as_str().parse::<LoopMode>(), Ok(m));
         }
-        for r in Ratio::ALL {
+        for r in Ratio::ALL.into_iter().chain(Ratio::LINK) {
             assert_eq!(serde_json::to_value(r).unwrap(), r.as_str());
             assert_eq!(
                 r.as_str(),
@@ -689,5 +786,29 @@ mod tests {
         assert!(met.met && met.bound == Bound::AtMost);
         assert!(!Goal::judge(Ratio::UdsOverLoopPoll, 2.0).unwrap().met);
         assert_eq!(Goal::judge(Ratio::UdpOverLoopPoll, 9.0), None);
+    }
+
+    #[test]
+    fn a_link_selects_its_modes_and_periodic_refuses_it() {
+        let link = LoopBenchArgs {
+            link: Some(LinkKind::Zenoh),
+            ..LoopBenchArgs::default()
+        };
+        assert_eq!(link.modes(), &LoopMode::LINK);
+        assert_eq!(LoopBenchArgs::default().modes(), &LoopMode::ALL);
+        // Every link ratio's modes are measured by a link run.
+        for r in link.ratios() {
+            assert!(link.modes().contains(&r.numerator()), "{r}");
+            assert!(link.modes().contains(&r.denominator()), "{r}");
+        }
+        // The default link run times at least 1e4 round trips per mode.
+        assert!(link.rounds * link.samples >= 10_000);
+        let periodic = PeriodicBenchArgs {
+            link: Some(LinkKind::Zenoh),
+            ..PeriodicBenchArgs::default()
+        };
+        let e = periodic.check().unwrap_err();
+        assert_eq!(e, BenchArgsError::PeriodicLink(LinkKind::Zenoh).to_string());
+        assert!(e.contains("--link zenoh"), "{e}");
     }
 }

@@ -151,6 +151,25 @@ pub fn tunnel_binary() -> Result<PathBuf, LinkError> {
     })
 }
 
+/// The raw zenoh ping-pong of `loopbench loop --link zenoh` (built by
+/// `hinf-link/` beside the tunnel).
+pub const PINGPONG_BIN: &str = "hinf-link-pingpong";
+
+/// The line the ping-pong's echo prints once it is set up
+/// (`hinf_link::pingpong::READY_LINE`).
+pub const PINGPONG_READY: &str = "hinf-link-pingpong: ready";
+
+/// The ping-pong binary: beside the tunnel binary ([`tunnel_binary`]).
+pub fn pingpong_binary() -> Result<PathBuf, LinkError> {
+    let tunnel = tunnel_binary()?;
+    let path = tunnel.with_file_name(PINGPONG_BIN);
+    if path.exists() {
+        Ok(path)
+    } else {
+        Err(LinkError::NoTunnel { path })
+    }
+}
+
 /// A free TCP port on 127.0.0.1: bound with port 0 and released (zenoh
 /// gives no way to read back a loopback port it bound; the window between
 /// release and the tunnel's bind is the only race, and a lost one fails the

@@ -9,6 +9,11 @@
 //! ratio is taken between runs close in time. The report gives per mode the
 //! median (and spread) of the per-round p50 and p99 and the rounds pooled;
 //! per [`Ratio`] the median, min and max of the per-round ratios of p50.
+//!
+//! With `--link zenoh` the modes are [`LoopMode::LINK`]: the local loop
+//! (events), the same loop through two domains and two tunnels as `hinf run
+//! --link zenoh` sets it up, and `hinf-link-pingpong` (raw zenoh, the tunnels'
+//! peer config) on a fresh loopback port per run.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -21,8 +26,11 @@ use hinf_loop::bench::{
     Bound, CSV_FILE, Cpus, Goal, LoadAverage, LoopBenchArgs, LoopMode, LoopReport, ModeReport,
     OverRounds, REPORT_FILE, Ratio, RatioReport,
 };
+use hinf_loop::deadline::Deadline;
 use hinf_loop::event::Event;
 use hinf_loop::latency::{LatencyDistribution, PAYLOAD_BYTES, Placement, WARMUP_ROUND_TRIPS};
+use hinf_loop::launch::Launch;
+use hinf_loop::link::{self, Domains, PINGPONG_READY, TUNNEL_READY_DEADLINE, Tunnels};
 use hinf_loop::mode::Wait;
 
 use crate::children::{
@@ -68,6 +76,111 @@ fn loop_mode(s: &Setup, wake: Wait) -> anyhow::Result<LatencyDistribution> {
     let plant_events = plant_events?;
     ctl_events?;
     distribution(&plant_summary(&plant_events)?.rtt, "loop round-trip")
+}
+
+/// The controller's silence limit across the link, as `hinf run --link`
+/// gives it (the controller cannot see the plant's process on another host).
+const LINK_PLANT_TIMEOUT: Deadline = Deadline::Periods(10.0);
+
+/// A child in the iceoryx2 domain `root`, pinned to `cpu`.
+fn start_in(
+    path: &Path,
+    args: &[String],
+    cpu: Option<usize>,
+    root: &Path,
+) -> anyhow::Result<hinf_loop::launch::Running> {
+    let name = path
+        .file_name()
+        .map_or("child".into(), |n| n.to_string_lossy().into_owned());
+    Ok(Launch::new(name, path, args.to_vec())
+        .pinned(cpu)
+        .with_env(link::ROOT_ENV, root.display().to_string())
+        .spawn()?)
+}
+
+/// The loop (events, lockstep) across two domains and two tunnels, as
+/// `hinf run --link zenoh` runs it: tunnels first, then the pair relayed.
+fn tunnel_mode(s: &Setup) -> anyhow::Result<LatencyDistribution> {
+    let plant_bin = sibling("plant-sim")?;
+    let ctl_bin = sibling("controller-node")?;
+    let run = run_id("tunnel")?;
+    let domains = Domains::create(&run)?;
+    let tunnels = Tunnels::start(&run, &domains)?;
+    let steps = s.samples + WARMUP_ROUND_TRIPS;
+    let mut plant_args = PlantArgs::new(s.design_file, run.clone());
+    plant_args.steps = Some(steps as u64);
+    plant_args.wake = Wait::Event;
+    plant_args.latency = true;
+    plant_args.relayed = true;
+    let mut ctl_args = ControllerArgs::new(Law::Builtin(BENCH_DESIGN.into()), run);
+    ctl_args.wake = Wait::Event;
+    ctl_args.relayed = true;
+    ctl_args.plant_timeout = Some(LINK_PLANT_TIMEOUT);
+    let plant = start_in(
+        &plant_bin,
+        &plant_args.to_args(),
+        s.placement.cpu(0),
+        &domains.plant,
+    )?;
+    let ctl = start_in(
+        &ctl_bin,
+        &ctl_args.to_args(),
+        s.placement.cpu(1),
+        &domains.controller,
+    )?;
+    let plant_events = finish("plant-sim", plant);
+    let ctl_events = finish("controller-node", ctl);
+    let _bridged = tunnels.stop();
+    drop(domains);
+    let plant_events = plant_events?;
+    ctl_events?;
+    distribution(&plant_summary(&plant_events)?.rtt, "tunnel round-trip")
+}
+
+/// Raw zenoh: `hinf-link-pingpong echo` listening on a fresh loopback port
+/// (pinned as the controller), `ping` connecting (pinned as the plant).
+fn zenoh_mode(s: &Setup) -> anyhow::Result<LatencyDistribution> {
+    let bin = link::pingpong_binary()?;
+    let run = run_id("zenoh")?;
+    let endpoint = format!("tcp/127.0.0.1:{}", link::free_loopback_port()?);
+    let key = format!("hinf/bench/{run}");
+    let mut echo = start(
+        &bin,
+        &[
+            "echo".into(),
+            format!("--listen={endpoint}"),
+            format!("--key={key}"),
+            "--loopback-only".into(),
+        ],
+        s.placement.cpu(1),
+    )?;
+    echo.wait_line("ready", TUNNEL_READY_DEADLINE, |l| {
+        l.starts_with(PINGPONG_READY)
+    })?;
+    let ping = start(
+        &bin,
+        &[
+            "ping".into(),
+            format!("--connect={endpoint}"),
+            format!("--key={key}"),
+            "--loopback-only".into(),
+            format!("--samples={}", s.samples),
+            format!("--warmup={WARMUP_ROUND_TRIPS}"),
+        ],
+        s.placement.cpu(0),
+    )?;
+    let ping_events = finish("hinf-link-pingpong ping", ping);
+    let echo_events = finish("hinf-link-pingpong echo", echo);
+    let ping_events = ping_events?;
+    echo_events?;
+    ping_events
+        .into_iter()
+        .rev()
+        .find_map(|e| match e {
+            Event::Latency(d) => Some(d),
+            _ => None,
+        })
+        .ok_or_else(|| anyhow!("hinf-link-pingpong: no latency"))
 }
 
 /// The raw iceoryx2 ping-pong: two `iox2-pingpong` processes.
@@ -150,6 +263,8 @@ fn measure(s: &Setup, mode: LoopMode) -> anyhow::Result<LatencyDistribution> {
         LoopMode::RawEvent => raw_mode(s, Wait::Event),
         LoopMode::Uds => socket_mode(s, SocketKind::Uds),
         LoopMode::Udp => socket_mode(s, SocketKind::Udp),
+        LoopMode::Tunnel => tunnel_mode(s),
+        LoopMode::RawZenoh => zenoh_mode(s),
     }
 }
 
@@ -175,14 +290,17 @@ pub fn law_step_mean_us(steps: usize) -> anyhow::Result<f64> {
     Ok(t0.elapsed().as_secs_f64() * US_PER_S / steps as f64)
 }
 
-/// The report's figures from the distributions measured: `rounds[mode]` holds
-/// the mode's distribution of each round, in round order.
+/// The report's figures of `modes` and `ratios` from the distributions
+/// measured: `rounds[mode]` holds the mode's distribution of each round, in
+/// round order.
 pub fn summarise(
     rounds: &HashMap<LoopMode, Vec<LatencyDistribution>>,
+    modes: &[LoopMode],
+    ratios: &[Ratio],
 ) -> (Vec<ModeReport>, Vec<RatioReport>) {
     let empty = Vec::new();
     let of = |m: LoopMode| rounds.get(&m).unwrap_or(&empty);
-    let modes: Vec<ModeReport> = LoopMode::ALL
+    let modes: Vec<ModeReport> = modes
         .iter()
         .map(|&mode| {
             let ds = of(mode);
@@ -197,7 +315,7 @@ pub fn summarise(
             }
         })
         .collect();
-    let ratios = Ratio::ALL
+    let ratios = ratios
         .iter()
         .map(|&ratio| {
             let per_round: Vec<f64> = of(ratio.numerator())
@@ -227,8 +345,16 @@ const SHARED_CORE_NOTE: &str = "busy polling needs the two ends on separate core
 pub fn run(a: &LoopBenchArgs, progress: bool) -> BenchResult<LoopReport> {
     a.check().map_err(Failure::Invalid)?;
     // Check every binary before measuring anything.
-    for b in ["plant-sim", "controller-node", "iox2-pingpong"] {
+    let own: &[&str] = match a.link {
+        None => &["plant-sim", "controller-node", "iox2-pingpong"],
+        Some(_) => &["plant-sim", "controller-node"],
+    };
+    for b in own {
         sibling(b)?;
+    }
+    if a.link.is_some() {
+        link::tunnel_binary().map_err(anyhow::Error::from)?;
+        link::pingpong_binary().map_err(anyhow::Error::from)?;
     }
     let dir = scratch()?;
     let design_file = dir.join(format!("{BENCH_DESIGN}.toml"));
@@ -243,7 +369,7 @@ pub fn run(a: &LoopBenchArgs, progress: bool) -> BenchResult<LoopReport> {
     let before = load_average();
     let mut rounds: HashMap<LoopMode, Vec<LatencyDistribution>> = HashMap::new();
     for round in 0..a.rounds {
-        for mode in LoopMode::order(round) {
+        for mode in LoopMode::order_of(a.modes(), round) {
             if progress {
                 eprintln!("loopbench loop: round {}/{}: {mode} …", round + 1, a.rounds);
             }
@@ -256,7 +382,7 @@ pub fn run(a: &LoopBenchArgs, progress: bool) -> BenchResult<LoopReport> {
     let after = load_average();
     let law_steps = a.samples.max(MIN_LAW_STEPS);
     let law_step_mean_us = law_step_mean_us(law_steps)?;
-    let (modes, ratios) = summarise(&rounds);
+    let (modes, ratios) = summarise(&rounds, a.modes(), a.ratios());
     Ok(LoopReport {
         placement: a.placement,
         cpus: Cpus {
@@ -264,7 +390,11 @@ pub fn run(a: &LoopBenchArgs, progress: bool) -> BenchResult<LoopReport> {
             echoing_end: a.placement.cpu(1),
         },
         design: BENCH_DESIGN.into(),
-        payload_bytes: PAYLOAD_BYTES,
+        // Across the link every mode carries the loop's own messages.
+        payload_bytes: match a.link {
+            None => PAYLOAD_BYTES,
+            Some(_) => std::mem::size_of::<hinf_wire::Measurement>(),
+        },
         rounds: a.rounds,
         samples_per_round: a.samples,
         note: (a.placement != Placement::Split).then(|| SHARED_CORE_NOTE.into()),
@@ -273,6 +403,7 @@ pub fn run(a: &LoopBenchArgs, progress: bool) -> BenchResult<LoopReport> {
         ratios,
         law_step_mean_us,
         law_steps,
+        link: a.link,
     })
 }
 
@@ -348,6 +479,13 @@ pub fn table(r: &LoopReport) -> String {
         );
     }
     let median_p50 = |m| r.mode(m).map_or(f64::NAN, |m| m.p50_us.median);
+    if r.link.is_some() {
+        t += &format!(
+            "\ntunnel − raw_zenoh (median p50s) = {:.1} µs: the two tunnels' own cost per round trip\n",
+            median_p50(LoopMode::Tunnel) - median_p50(LoopMode::RawZenoh),
+        );
+        return t;
+    }
     t += &format!(
         "\nthe Smith law's step in-process (hot, mean of {} steps): {:.3} µs; loop_poll − raw_poll (median p50s) = {:.3} µs\n",
         r.law_steps,
@@ -429,11 +567,12 @@ mod tests {
                     LoopMode::RawPoll => 1.0,
                     LoopMode::LoopEvent | LoopMode::RawEvent => 50.0,
                     LoopMode::Uds | LoopMode::Udp => 80.0,
+                    LoopMode::Tunnel | LoopMode::RawZenoh => 500.0,
                 };
                 (m, [1.0, 3.0, 1.0].map(|slow| fake(base * slow)).to_vec())
             })
             .collect();
-        let (modes, ratios) = summarise(&rounds);
+        let (modes, ratios) = summarise(&rounds, &LoopMode::ALL, &Ratio::ALL);
         assert_eq!(modes.len(), LoopMode::ALL.len());
         let lp = &modes[0];
         assert_eq!(lp.mode, LoopMode::LoopPoll);

@@ -4,6 +4,7 @@ mod admission;
 mod bench_cli;
 mod foreign;
 mod foreign_services;
+mod link_bench;
 mod link_zenoh;
 mod loop_cli;
 mod loop_exact;
